@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.20)
+project(mars VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Model-based anomaly detection and recovery for multirotor IMU attacks")
+
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(MARS_TOP_LEVEL ON)
+else()
+  set(MARS_TOP_LEVEL OFF)
+endif()
+
+option(MARS_BUILD_TESTS "Build the mars unit tests" ${MARS_TOP_LEVEL})
+option(MARS_BUILD_EXAMPLES "Build the mars examples" ${MARS_TOP_LEVEL})
+option(MARS_BUILD_BENCHMARKS "Build the mars benchmarks (Google Benchmark)" ${MARS_TOP_LEVEL})
+option(MARS_BUILD_IDENTIFY "Build mars-identify (needs Ceres)" ${MARS_TOP_LEVEL})
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+add_library(mars INTERFACE)
+add_library(mars::mars ALIAS mars)
+target_include_directories(mars INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(mars INTERFACE cxx_std_17)
+target_link_libraries(mars INTERFACE Eigen3::Eigen)
+
+# ---- install and package config -------------------------------------------
+set(MARS_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/mars/cmake)
+install(DIRECTORY include/mars DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS mars EXPORT marsTargets)
+install(EXPORT marsTargets NAMESPACE mars:: DESTINATION ${MARS_CMAKE_DIR})
+configure_package_config_file(cmake/marsConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/marsConfig.cmake INSTALL_DESTINATION ${MARS_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/marsConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion ARCH_INDEPENDENT)
+install(FILES ${PROJECT_BINARY_DIR}/marsConfig.cmake ${PROJECT_BINARY_DIR}/marsConfigVersion.cmake
+  DESTINATION ${MARS_CMAKE_DIR})
+
+if(MARS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+if(MARS_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(MARS_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+if(MARS_BUILD_IDENTIFY)
+  add_subdirectory(identify)
+endif()

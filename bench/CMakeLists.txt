@@ -1,0 +1,1 @@
+# Google Benchmark microbenchmarks land here (issue: benchmarks and target CPUs).

@@ -1,0 +1,40 @@
+// Prints the x500 hover rotor speed and the net wrench of the full rotor model at a few flight
+// conditions, beside the near-hover model the resilient estimator uses.
+#include <cstdio>
+
+#include <mars/mars.hpp>
+
+int main() {
+  using namespace mars;
+  const Quadrotor<double> af = x500<double>();
+  const double hover = af.hoverSpeed();
+  std::printf("x500: mass %.2f kg, hover rotor speed %.2f rad/s (%.0f rpm)\n\n", af.mass, hover,
+              hover * 60.0 / (2.0 * 3.14159265358979));
+
+  struct Case {
+    const char* name;
+    double dw[4];         // rotor speed offsets from hover, rad/s (PX4 order 1..4)
+    Vector3<double> v;    // body-frame air velocity, m/s
+    Vector3<double> rate; // body rate, rad/s
+  };
+  const Case cases[] = {
+      {"hover", {0, 0, 0, 0}, {0, 0, 0}, {0, 0, 0}},
+      {"roll right (left rotors +20)", {-20, 20, 20, -20}, {0, 0, 0}, {0, 0, 0}},
+      {"pitch up (front rotors +20)", {20, -20, 20, -20}, {0, 0, 0}, {0, 0, 0}},
+      {"yaw right (CCW rotors +20)", {20, 20, -20, -20}, {0, 0, 0}, {0, 0, 0}},
+      {"forward 5 m/s", {0, 0, 0, 0}, {5, 0, 0}, {0, 0, 0}},
+      {"forward 5 m/s, yawing 2 rad/s", {0, 0, 0, 0}, {5, 0, 0}, {0, 0, 2}},
+  };
+  std::printf("%-32s %28s   %30s   %s\n", "condition", "force f^B [N] (full)", "torque tau^B [N m] (full)",
+              "|tau_full - tau_near-hover|");
+  for (const Case& c : cases) {
+    RotorSpeeds<double, 4> w;
+    for (int i = 0; i < 4; ++i) w(i) = hover + c.dw[i];
+    const Wrench<double> full = netWrenchFull(af, w, c.v, c.rate);
+    const Wrench<double> near = netWrenchNearHover(af, w, c.v);
+    std::printf("%-32s (%8.4f %8.4f %8.4f)   (%9.5f %9.5f %9.5f)   %.2e\n", c.name, full.force.x(),
+                full.force.y(), full.force.z(), full.torque.x(), full.torque.y(), full.torque.z(),
+                (full.torque - near.torque).norm());
+  }
+  return 0;
+}

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The main job: installs missing Debian packages, builds the examples and runs the demo.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+pkgs=(cmake make g++ libeigen3-dev)
+missing=()
+for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing: ${missing[*]}"
+  if [ "$(id -u)" -eq 0 ]; then SUDO=; else SUDO=sudo; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi
+
+cmake -S . -B build/examples -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF \
+  -DMARS_BUILD_BENCHMARKS=OFF -DMARS_BUILD_IDENTIFY=OFF >/dev/null
+cmake --build build/examples -j"$(nproc)" --target mars_hover_wrench
+./build/examples/examples/mars_hover_wrench

@@ -1,0 +1,1 @@
+# mars-identify (Ceres) lands here (issue: identify).

@@ -1,0 +1,4 @@
+#pragma once
+/// @file Umbrella header of mars/core: status codes and math helpers.
+#include "mars/core/math.hpp"
+#include "mars/core/status.hpp"

@@ -1,0 +1,108 @@
+#pragma once
+/// @file Small fixed-size math helpers: finiteness checks, skew matrices, SO(3) exp/log.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace mars {
+
+template <typename Scalar> using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+template <typename Scalar> using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
+template <typename Scalar> using Quaternion = Eigen::Quaternion<Scalar>;
+
+/// Blocks template argument deduction, so Eigen expressions (e.g. Vector3d::Zero()) bind to
+/// fixed-size parameters whose Scalar is deduced from another argument.
+template <typename T> struct TypeIdentity { using type = T; };
+template <typename T> using NonDeduced = typename TypeIdentity<T>::type;
+
+/// Standard gravity, m/s^2 (acts along +z of the NED earth frame).
+template <typename Scalar> constexpr Scalar kGravity = Scalar(9.80665);
+
+/// True when every coefficient of a fixed-size Eigen expression is finite.
+template <typename Derived> bool allFinite(const Eigen::MatrixBase<Derived>& m) {
+  return m.allFinite();
+}
+/// True when a scalar is finite.
+template <typename Scalar> bool isFinite(Scalar s) { return std::isfinite(s); }
+/// True when all four quaternion coefficients are finite.
+template <typename Scalar> bool allFinite(const Quaternion<Scalar>& q) { return q.coeffs().allFinite(); }
+
+/// Skew-symmetric matrix: skew(a) * b == a.cross(b).
+template <typename Derived>
+Matrix3<typename Derived::Scalar> skew(const Eigen::MatrixBase<Derived>& a) {
+  using S = typename Derived::Scalar;
+  Matrix3<S> m;
+  m << S(0), -a(2), a(1), a(2), S(0), -a(0), -a(1), a(0), S(0);
+  return m;
+}
+
+/// Unit quaternion of the rotation vector phi (exponential map of SO(3)).
+template <typename Derived>
+Quaternion<typename Derived::Scalar> quatExp(const Eigen::MatrixBase<Derived>& phi) {
+  using S = typename Derived::Scalar;
+  const S angle2 = phi.squaredNorm();
+  const S angle = std::sqrt(angle2);
+  S k;  // sin(angle/2)/angle, with its Taylor series near zero
+  S w;
+  if (angle < S(1e-4)) {
+    k = S(0.5) - angle2 / S(48);
+    w = S(1) - angle2 / S(8);
+  } else {
+    k = std::sin(angle / S(2)) / angle;
+    w = std::cos(angle / S(2));
+  }
+  return Quaternion<S>(w, k * phi(0), k * phi(1), k * phi(2));
+}
+
+/// Rotation vector of a unit quaternion (logarithm of SO(3)), angle in [0, pi].
+template <typename Scalar> Vector3<Scalar> quatLog(const Quaternion<Scalar>& qin) {
+  Quaternion<Scalar> q = qin;
+  if (q.w() < Scalar(0)) q.coeffs() = -q.coeffs();  // shortest rotation
+  const Vector3<Scalar> v = q.vec();
+  const Scalar s = v.norm();
+  if (s < Scalar(1e-6)) return Scalar(2) / q.w() * v;  // small-angle limit
+  const Scalar angle = Scalar(2) * std::atan2(s, q.w());
+  return (angle / s) * v;
+}
+
+/// Yaw (heading) of a body-to-earth quaternion, ZYX Euler convention, rad in (-pi, pi].
+template <typename Scalar> Scalar yawOf(const Quaternion<Scalar>& q) {
+  return std::atan2(Scalar(2) * (q.w() * q.z() + q.x() * q.y()),
+                    Scalar(1) - Scalar(2) * (q.y() * q.y() + q.z() * q.z()));
+}
+
+/// Roll, pitch, yaw (ZYX Euler angles, rad) of a body-to-earth quaternion.
+template <typename Scalar> Vector3<Scalar> eulerOf(const Quaternion<Scalar>& q) {
+  const Scalar sinp = Scalar(2) * (q.w() * q.y() - q.z() * q.x());
+  const Scalar pitch = std::abs(sinp) >= Scalar(1) ? std::copysign(Scalar(EIGEN_PI / 2), sinp)
+                                                    : std::asin(sinp);
+  const Scalar roll = std::atan2(Scalar(2) * (q.w() * q.x() + q.y() * q.z()),
+                                 Scalar(1) - Scalar(2) * (q.x() * q.x() + q.y() * q.y()));
+  return Vector3<Scalar>(roll, pitch, yawOf(q));
+}
+
+/// Body-to-earth quaternion from ZYX Euler angles (roll, pitch, yaw), rad.
+template <typename Scalar> Quaternion<Scalar> quatFromEuler(Scalar roll, Scalar pitch, Scalar yaw) {
+  using AA = Eigen::AngleAxis<Scalar>;
+  return Quaternion<Scalar>(AA(yaw, Vector3<Scalar>::UnitZ()) * AA(pitch, Vector3<Scalar>::UnitY()) *
+                            AA(roll, Vector3<Scalar>::UnitX()));
+}
+
+/// Wrap an angle to (-pi, pi].
+template <typename Scalar> Scalar wrapPi(Scalar a) {
+  const Scalar twoPi = Scalar(2 * EIGEN_PI);
+  a = std::fmod(a + Scalar(EIGEN_PI), twoPi);
+  if (a < Scalar(0)) a += twoPi;
+  return a - Scalar(EIGEN_PI);
+}
+
+/// Rotate an earth-frame vector into the yaw-only ("heading") frame: R_z(psi)^T v.
+/// This is the projection the paper uses for V_C^B in the torque compensation (eq. 4),
+/// because roll and pitch are unknown while the IMU is under attack.
+template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar psi) {
+  const Scalar c = std::cos(psi), s = std::sin(psi);
+  return Vector3<Scalar>(c * v.x() + s * v.y(), -s * v.x() + c * v.y(), v.z());
+}
+
+}  // namespace mars

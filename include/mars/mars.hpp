@@ -1,0 +1,4 @@
+#pragma once
+/// @file Umbrella header of the mars core (everything except sim/ and io/).
+#include "mars/core.hpp"
+#include "mars/model.hpp"

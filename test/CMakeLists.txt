@@ -1,0 +1,41 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# mars_add_gtest(<name> <sources...>): one GoogleTest executable registered with CTest.
+function(mars_add_gtest name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE mars::mars GTest::gtest_main)
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+mars_add_gtest(test_core core/test_math.cpp)
+mars_add_gtest(test_model model/test_rotor.cpp model/test_airframe.cpp model/test_dynamics.cpp)
+mars_add_gtest(test_no_malloc model/test_no_malloc.cpp)
+
+# Every public header compiles on its own, with strict warnings, no exceptions and no RTTI, and
+# the templates are instantiated for float and double (test/headers/exercise.cpp).
+set(MARS_STRICT_FLAGS -Wall -Wextra -Wpedantic -Werror -fno-exceptions -fno-rtti)
+file(GLOB_RECURSE MARS_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
+     CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/mars/*.hpp)
+set(MARS_HEADER_TUS)
+foreach(header ${MARS_PUBLIC_HEADERS})
+  string(MAKE_C_IDENTIFIER ${header} id)
+  set(tu ${CMAKE_CURRENT_BINARY_DIR}/headers/${id}.cpp)
+  file(CONFIGURE OUTPUT ${tu} CONTENT "#include <${header}>\n#include <${header}>  // include guard\n")
+  list(APPEND MARS_HEADER_TUS ${tu})
+endforeach()
+add_executable(test_headers_standalone headers/exercise.cpp ${MARS_HEADER_TUS})
+target_link_libraries(test_headers_standalone PRIVATE mars::mars)
+target_compile_options(test_headers_standalone PRIVATE ${MARS_STRICT_FLAGS})
+add_test(NAME headers_standalone_no_exceptions COMMAND test_headers_standalone)
+
+# Install into a temporary prefix, then build and run a separate consumer project.
+add_test(NAME install_and_consume
+  COMMAND ${CMAKE_COMMAND}
+    -DMARS_BINARY_DIR=${PROJECT_BINARY_DIR}
+    -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_check
+    -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The test command: installs missing Debian packages, then builds and runs the whole suite twice:
+# GCC (Release) and Clang with AddressSanitizer + UndefinedBehaviorSanitizer.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+pkgs=(cmake make g++ clang libclang-rt-14-dev libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev)
+missing=()
+for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing: ${missing[*]}"
+  if [ "$(id -u)" -eq 0 ]; then SUDO=; else SUDO=sudo; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi
+
+jobs=$(nproc)
+export CTEST_OUTPUT_ON_FAILURE=1
+
+echo "== GCC, Release =="
+cmake -S . -B build/gcc-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ \
+  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build/gcc-release -j"$jobs"
+ctest --test-dir build/gcc-release -j"$jobs" --timeout 900
+
+echo "== Clang, ASan + UBSan =="
+san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_CXX_FLAGS="$san" -DCMAKE_EXE_LINKER_FLAGS="$san" \
+  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build build/clang-asan -j"$jobs"
+ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  ctest --test-dir build/clang-asan -j"$jobs" --timeout 900
+echo "all tests passed (gcc-release, clang-asan)"
