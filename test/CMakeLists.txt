@@ -11,7 +11,7 @@ endfunction()
 
 mars_add_gtest(test_core core/test_math.cpp)
 mars_add_gtest(test_model model/test_rotor.cpp model/test_airframe.cpp model/test_dynamics.cpp)
-mars_add_gtest(test_no_malloc model/test_no_malloc.cpp)
+mars_add_gtest(test_no_malloc test_no_malloc.cpp)
 
 # Every public header compiles on its own, with strict warnings, no exceptions and no RTTI, and
 # the templates are instantiated for float and double (test/headers/exercise.cpp).
@@ -39,3 +39,7 @@ add_test(NAME install_and_consume
     -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)
+
+mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_consistency.cpp
+               estimation/test_jacobians.cpp estimation/test_ekf.cpp estimation/test_robustness.cpp
+               estimation/test_standard.cpp)

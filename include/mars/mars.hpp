@@ -1,4 +1,5 @@
 #pragma once
 /// @file Umbrella header of the mars core (everything except sim/ and io/).
 #include "mars/core.hpp"
+#include "mars/estimation.hpp"
 #include "mars/model.hpp"

@@ -18,11 +18,38 @@ template <typename S, int N> S exercise(const mars::Airframe<S, N>& af) {
   return x.p.norm() + e.norm() + wrapPi(S(4)) + (skew(x.v) * x.v).norm() +
          S(toString(Status::Ok)[0] == 'o' ? 0 : 1);
 }
+template <typename S> S exerciseEstimation() {
+  using namespace mars;
+  RseParams<S, 4> p;
+  p.airframe = x500<S>();
+  ResilientEstimator<S, 4> rse(p);
+  StandardEstimator<S> std_;
+  StationaryInitializer<S> init;
+  ImuSample<S> imu;
+  imu.accel = Vector3<S>(S(0), S(0), -kGravity<S>);
+  init.add(imu);
+  S acc = S(0);
+  acc += S(int(rse.initializeStationary(0, Vector3<S>::Zero(), S(0))));
+  acc += S(int(std_.initializeStationary(0, init, Vector3<S>::Zero(), S(0))));
+  const RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+  for (int k = 1; k <= 25; ++k) {
+    acc += S(int(rse.propagate(k * 4000, w)));
+    acc += S(int(std_.predict(k * 4000, imu)));
+  }
+  acc += S(int(rse.updatePositionVelocity(100000, Vector3<S>::Zero(), Vector3<S>::Zero())));
+  acc += S(int(rse.updateHeading(100000, S(0))));
+  acc += S(int(std_.updatePositionVelocity(100000, Vector3<S>::Zero(), Vector3<S>::Zero())));
+  acc += S(int(std_.updateHeading(100000, S(0))));
+  return acc + rse.estimate().p.norm() + std_.estimate().p.norm();  // 0 when every call returned Ok
+}
 }  // namespace
 
 int main() {
   const double r = exercise(mars::x500<double>()) + exercise(mars::hexaX<double>()) +
                    double(exercise(mars::x500<float>())) + double(exercise(mars::octoX<float>()));
+  const double est = exerciseEstimation<double>() + double(exerciseEstimation<float>());
+  std::printf("estimators exercised: status sum %g (0 expected)\n", est);
+  if (est > 1e-3) return 1;
   std::printf("core exercised without exceptions/RTTI: %g\n", r);
   return r == r ? 0 : 1;  // NaN check without <cmath> exceptions
 }

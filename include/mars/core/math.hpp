@@ -17,7 +17,7 @@ template <typename T> struct TypeIdentity { using type = T; };
 template <typename T> using NonDeduced = typename TypeIdentity<T>::type;
 
 /// Standard gravity, m/s^2 (acts along +z of the NED earth frame).
-template <typename Scalar> constexpr Scalar kGravity = Scalar(9.80665);
+template <typename Scalar> inline const Scalar kGravity = Scalar(9.80665);
 
 /// True when every coefficient of a fixed-size Eigen expression is finite.
 template <typename Derived> bool allFinite(const Eigen::MatrixBase<Derived>& m) {
@@ -37,38 +37,65 @@ Matrix3<typename Derived::Scalar> skew(const Eigen::MatrixBase<Derived>& a) {
   return m;
 }
 
-/// Unit quaternion of the rotation vector phi (exponential map of SO(3)).
+/// Unit quaternion of the rotation vector phi (exponential map of SO(3)). Written with
+/// unqualified math calls so that automatic-differentiation scalars work through ADL.
 template <typename Derived>
 Quaternion<typename Derived::Scalar> quatExp(const Eigen::MatrixBase<Derived>& phi) {
   using S = typename Derived::Scalar;
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
   const S angle2 = phi.squaredNorm();
-  const S angle = std::sqrt(angle2);
   S k;  // sin(angle/2)/angle, with its Taylor series near zero
   S w;
-  if (angle < S(1e-4)) {
+  if (angle2 < S(1e-8)) {
     k = S(0.5) - angle2 / S(48);
     w = S(1) - angle2 / S(8);
   } else {
-    k = std::sin(angle / S(2)) / angle;
-    w = std::cos(angle / S(2));
+    const S angle = sqrt(angle2);
+    k = sin(angle / S(2)) / angle;
+    w = cos(angle / S(2));
   }
   return Quaternion<S>(w, k * phi(0), k * phi(1), k * phi(2));
 }
 
 /// Rotation vector of a unit quaternion (logarithm of SO(3)), angle in [0, pi].
 template <typename Scalar> Vector3<Scalar> quatLog(const Quaternion<Scalar>& qin) {
+  using std::atan2;
+  using std::sqrt;
   Quaternion<Scalar> q = qin;
   if (q.w() < Scalar(0)) q.coeffs() = -q.coeffs();  // shortest rotation
   const Vector3<Scalar> v = q.vec();
-  const Scalar s = v.norm();
-  if (s < Scalar(1e-6)) return Scalar(2) / q.w() * v;  // small-angle limit
-  const Scalar angle = Scalar(2) * std::atan2(s, q.w());
+  const Scalar s2 = v.squaredNorm();
+  if (s2 < Scalar(1e-12)) return (Scalar(2) / q.w()) * v;  // small-angle limit
+  const Scalar s = sqrt(s2);
+  const Scalar angle = Scalar(2) * atan2(s, q.w());
   return (angle / s) * v;
+}
+
+/// Right Jacobian of SO(3): Exp(phi + d) ~= Exp(phi) Exp(Jr(phi) d) for small d.
+template <typename Scalar> Matrix3<Scalar> rightJacobian(const Vector3<Scalar>& phi) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const Scalar t2 = phi.squaredNorm();
+  const Matrix3<Scalar> K = skew(phi);
+  Scalar c1, c2;  // (1 - cos t)/t^2 and (t - sin t)/t^3
+  if (t2 < Scalar(1e-6)) {
+    c1 = Scalar(0.5) - t2 / Scalar(24);
+    c2 = Scalar(1) / Scalar(6) - t2 / Scalar(120);
+  } else {
+    const Scalar t = sqrt(t2);
+    c1 = (Scalar(1) - cos(t)) / t2;
+    c2 = (t - sin(t)) / (t2 * t);
+  }
+  return Matrix3<Scalar>::Identity() - c1 * K + c2 * K * K;
 }
 
 /// Yaw (heading) of a body-to-earth quaternion, ZYX Euler convention, rad in (-pi, pi].
 template <typename Scalar> Scalar yawOf(const Quaternion<Scalar>& q) {
-  return std::atan2(Scalar(2) * (q.w() * q.z() + q.x() * q.y()),
+  using std::atan2;
+  return atan2(Scalar(2) * (q.w() * q.z() + q.x() * q.y()),
                     Scalar(1) - Scalar(2) * (q.y() * q.y() + q.z() * q.z()));
 }
 

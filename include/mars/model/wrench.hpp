@@ -41,6 +41,28 @@ Wrench<Scalar> netWrenchNearHover(const Airframe<Scalar, N>& af, const NonDeduce
   return total;
 }
 
+/// Sensitivity of the near-hover net wrench to each rotor speed: column i is
+/// d[f; tau]/d omega_i (6 x N). Used to propagate tachometer noise into the wrench covariance
+/// and by the identification tool.
+template <typename Scalar, int N>
+Eigen::Matrix<Scalar, 6, N> nearHoverSpeedJacobian(const Airframe<Scalar, N>& af,
+                                                   const NonDeduced<RotorSpeeds<Scalar, N>>& omega,
+                                                   const NonDeduced<Vector3<Scalar>>& vC) {
+  Eigen::Matrix<Scalar, 6, N> G;
+  const RotorCoefficients<Scalar>& c = af.rotor;
+  for (int i = 0; i < N; ++i) {
+    const RotorGeometry<Scalar>& g = af.rotors[i];
+    const Vector3<Scalar>& k = g.normal;
+    const Vector3<Scalar> vPerp = detail::inPlane(vC, k);
+    const Vector3<Scalar> vxk = vC.cross(k);
+    const Vector3<Scalar> dF = -Scalar(2) * c.a * omega(i) * k - c.lambda1 * vPerp + g.epsilon * c.lambda3 * vxk;
+    const Vector3<Scalar> dM = -Scalar(2) * c.b * g.epsilon * omega(i) * k - c.mu1 * vPerp - g.epsilon * c.mu3 * vxk;
+    G.template block<3, 1>(0, i) = dF;
+    G.template block<3, 1>(3, i) = g.position.cross(dF) + dM;
+  }
+  return G;
+}
+
 /// Dynamic torque compensation, eq. (4): tau_cp = tau + K_cp V_C^B + tau_b.
 /// The paper's K_cp is a per-axis vector (a diagonal Kcp); a full 3x3 gain is allowed so that a
 /// cross-axis braking law (v_x -> tau_y) or an identified matrix fits the same type.

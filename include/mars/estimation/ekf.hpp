@@ -1,0 +1,120 @@
+#pragma once
+/// @file Generic extended Kalman filter over a manifold state (appendix eqs. 10-13).
+///
+/// A State type provides
+///   using Scalar = ...;  static constexpr int DoF = n;          // tangent dimension
+///   State plus(const Eigen::Matrix<Scalar, DoF, 1>& dx) const;  // x [+] dx
+///   Eigen::Matrix<Scalar, DoF, 1> minus(const State& y) const;  // x [-] y
+///   bool allFinite() const;
+/// A process model provides
+///   using Input = ...;  bool inputFinite(const Input&) const;
+///   State propagate(const State& x, const Input& u, Scalar dt,
+///                   Eigen::Matrix<Scalar, DoF, DoF>* F, Eigen::Matrix<Scalar, DoF, DoF>* Q) const;
+/// and a measurement model provides
+///   static constexpr int Dim = m;  using Measurement = ...;
+///   Eigen::Matrix<Scalar, m, 1> predict(const State& x, Eigen::Matrix<Scalar, m, DoF>* H) const;
+///   Eigen::Matrix<Scalar, m, 1> residual(const Measurement& z, const Eigen::Matrix<Scalar, m, 1>& zHat) const;
+///   bool finite(const Measurement& z) const;
+/// Predict and update are separate calls, so each sensor is fused when it arrives.
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "mars/core/status.hpp"
+
+namespace mars {
+
+/// Innovation of the last update: what detectors consume.
+template <typename Scalar, int M> struct Innovation {
+  Eigen::Matrix<Scalar, M, 1> nu{Eigen::Matrix<Scalar, M, 1>::Zero()};  ///< z [-] h(x)
+  Eigen::Matrix<Scalar, M, M> S{Eigen::Matrix<Scalar, M, M>::Identity()};  ///< H P H^T + R
+  Scalar nis{0};       ///< normalised innovation squared nu^T S^-1 nu (chi-square, M dof)
+  bool gated{false};   ///< true when the chi-square gate rejected the measurement
+};
+
+template <typename State> class Ekf {
+ public:
+  using Scalar = typename State::Scalar;
+  static constexpr int N = State::DoF;
+  using Tangent = Eigen::Matrix<Scalar, N, 1>;
+  using Covariance = Eigen::Matrix<Scalar, N, N>;
+
+  /// Sets the state and covariance. Rejects non-finite or non-positive-definite input.
+  Status reset(const State& x0, const Covariance& P0) {
+    if (!x0.allFinite() || !P0.allFinite()) return Status::NonFinite;
+    const Covariance Ps = symmetrised(P0);
+    if (Eigen::LLT<Covariance>(Ps).info() != Eigen::Success) return Status::Singular;
+    x_ = x0;
+    P_ = Ps;
+    initialized_ = true;
+    return Status::Ok;
+  }
+
+  /// x <- f(x, u), P <- F P F^T + Q (eq. 11). dt must be in (0, maxDt].
+  template <typename Process>
+  Status predict(const Process& model, const typename Process::Input& u, Scalar dt, Scalar maxDt = Scalar(0.1)) {
+    if (!initialized_) return Status::NotInitialized;
+    if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
+    if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
+    Covariance F, Q;
+    const State x = model.propagate(x_, u, dt, &F, &Q);
+    const Covariance P = symmetrised(F * P_ * F.transpose() + Q);
+    if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
+    x_ = x;
+    P_ = P;
+    return Status::Ok;
+  }
+
+  /// Measurement update (eq. 13) in Joseph form with symmetrisation. With gate > 0 a
+  /// measurement whose NIS exceeds it is rejected (Status::Rejected, state untouched). The
+  /// innovation is written to *info whenever it could be computed, also when gated.
+  template <typename Meas, int M = Meas::Dim>
+  Status update(const Meas& model, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
+                Innovation<Scalar, M>* info = nullptr, Scalar gate = Scalar(0)) {
+    if (!initialized_) return Status::NotInitialized;
+    if (!model.finite(z) || !R.allFinite()) return Status::NonFinite;
+    Eigen::Matrix<Scalar, M, N> H;
+    const Eigen::Matrix<Scalar, M, 1> zHat = model.predict(x_, &H);
+    const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
+    const Eigen::Matrix<Scalar, N, M> PHt = P_ * H.transpose();
+    const Eigen::Matrix<Scalar, M, M> S = symmetrised(H * PHt + R);
+    const Eigen::LLT<Eigen::Matrix<Scalar, M, M>> llt(S);
+    if (llt.info() != Eigen::Success) return Status::Singular;
+    const Scalar nis = nu.dot(llt.solve(nu));
+    if (info) {
+      info->nu = nu;
+      info->S = S;
+      info->nis = nis;
+      info->gated = false;
+    }
+    if (!(nis == nis)) return Status::NonFinite;
+    if (gate > Scalar(0) && nis > gate) {
+      if (info) info->gated = true;
+      return Status::Rejected;
+    }
+    const Eigen::Matrix<Scalar, N, M> K = llt.solve(PHt.transpose()).transpose();  // P H^T S^-1
+    const Covariance IKH = Covariance::Identity() - K * H;
+    const Covariance P = symmetrised(IKH * P_ * IKH.transpose() + K * R * K.transpose());
+    const State x = x_.plus(K * nu);
+    if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
+    x_ = x;
+    P_ = P;
+    return Status::Ok;
+  }
+
+  const State& state() const { return x_; }
+  const Covariance& covariance() const { return P_; }
+  bool initialized() const { return initialized_; }
+
+ private:
+  template <typename D> static typename D::PlainObject symmetrised(const Eigen::MatrixBase<D>& A) {
+    const typename D::PlainObject a = A;
+    return Scalar(0.5) * (a + a.transpose());
+  }
+
+  State x_{};
+  Covariance P_{Covariance::Identity()};
+  bool initialized_{false};
+};
+
+}  // namespace mars

@@ -1,0 +1,84 @@
+#pragma once
+/// @file Measurement models shared by both estimators (paper's y = [p, v, psi]): GPS or
+/// motion-capture position and velocity, and compass heading. Each is templated on a State
+/// exposing p, v, q and the tangent offsets kPos, kVel, kAtt.
+
+#include "mars/core/math.hpp"
+
+namespace mars {
+
+/// Earth-frame position, m (GPS or motion capture).
+template <typename State> struct PositionMeasurement {
+  using Scalar = typename State::Scalar;
+  static constexpr int Dim = 3;
+  using Measurement = Vector3<Scalar>;
+  Vector3<Scalar> predict(const State& x, Eigen::Matrix<Scalar, 3, State::DoF>* H) const {
+    if (H) {
+      H->setZero();
+      H->template block<3, 3>(0, State::kPos).setIdentity();
+    }
+    return x.p;
+  }
+  Vector3<Scalar> residual(const Measurement& z, const Vector3<Scalar>& zHat) const { return z - zHat; }
+  bool finite(const Measurement& z) const { return z.allFinite(); }
+};
+
+/// Earth-frame velocity, m/s.
+template <typename State> struct VelocityMeasurement {
+  using Scalar = typename State::Scalar;
+  static constexpr int Dim = 3;
+  using Measurement = Vector3<Scalar>;
+  Vector3<Scalar> predict(const State& x, Eigen::Matrix<Scalar, 3, State::DoF>* H) const {
+    if (H) {
+      H->setZero();
+      H->template block<3, 3>(0, State::kVel).setIdentity();
+    }
+    return x.v;
+  }
+  Vector3<Scalar> residual(const Measurement& z, const Vector3<Scalar>& zHat) const { return z - zHat; }
+  bool finite(const Measurement& z) const { return z.allFinite(); }
+};
+
+/// Position and velocity together, [p; v] (one GPS fix).
+template <typename State> struct PositionVelocityMeasurement {
+  using Scalar = typename State::Scalar;
+  static constexpr int Dim = 6;
+  using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
+  using Measurement = Vector6;
+  Vector6 predict(const State& x, Eigen::Matrix<Scalar, 6, State::DoF>* H) const {
+    if (H) {
+      H->setZero();
+      H->template block<3, 3>(0, State::kPos).setIdentity();
+      H->template block<3, 3>(3, State::kVel).setIdentity();
+    }
+    Vector6 z;
+    z << x.p, x.v;
+    return z;
+  }
+  Vector6 residual(const Measurement& z, const Vector6& zHat) const { return z - zHat; }
+  bool finite(const Measurement& z) const { return z.allFinite(); }
+};
+
+/// Compass heading psi = atan2(R10, R00), rad; the residual is wrapped to (-pi, pi].
+template <typename State> struct HeadingMeasurement {
+  using Scalar = typename State::Scalar;
+  static constexpr int Dim = 1;
+  using Vector1 = Eigen::Matrix<Scalar, 1, 1>;
+  using Measurement = Vector1;
+  Vector1 predict(const State& x, Eigen::Matrix<Scalar, 1, State::DoF>* H) const {
+    const Matrix3<Scalar> R = x.q.toRotationMatrix();
+    if (H) {
+      // q (x) Exp(dtheta): dR = R skew(dtheta), so d[R00, R10] = [R01 dz - R02 dy, R11 dz - R12 dy].
+      const Scalar n = R(0, 0) * R(0, 0) + R(1, 0) * R(1, 0);
+      H->setZero();
+      (*H)(0, State::kAtt + 1) = (R(1, 0) * R(0, 2) - R(0, 0) * R(1, 2)) / n;
+      (*H)(0, State::kAtt + 2) = (R(0, 0) * R(1, 1) - R(1, 0) * R(0, 1)) / n;
+    }
+    using std::atan2;
+    return Vector1(atan2(R(1, 0), R(0, 0)));
+  }
+  Vector1 residual(const Measurement& z, const Vector1& zHat) const { return Vector1(wrapPi(Scalar(z(0) - zHat(0)))); }
+  bool finite(const Measurement& z) const { return z.allFinite(); }
+};
+
+}  // namespace mars

@@ -1,0 +1,313 @@
+#pragma once
+/// @file The resilient state estimator (RSE): an EKF over x = [p, v, q, Omega] driven by the
+/// rotor-model wrench u = [f^B, tau^B] instead of the IMU (paper Sec. III-A, appendix eqs. 8-13),
+/// fusing position/velocity (GPS or motion capture) and compass heading.
+
+#include <cstdint>
+
+#include "mars/core/math.hpp"
+#include "mars/core/status.hpp"
+#include "mars/estimation/ekf.hpp"
+#include "mars/estimation/measurements.hpp"
+#include "mars/estimation/state.hpp"
+#include "mars/model/airframe.hpp"
+#include "mars/model/dynamics.hpp"
+#include "mars/model/wrench.hpp"
+
+namespace mars {
+
+/// Input of the RSE process model: the net wrench and its covariance (6x6, [f; tau]).
+template <typename Scalar> struct RseInput {
+  Wrench<Scalar> u{};
+  Eigen::Matrix<Scalar, 6, 6> covariance{Eigen::Matrix<Scalar, 6, 6>::Zero()};
+};
+
+/// Process noise of the RSE beyond the wrench covariance: continuous-time white-noise densities
+/// covering model mismatch (near-hover simplification, unmodelled aerodynamics).
+template <typename Scalar> struct RseProcessNoise {
+  Scalar position{Scalar(0.0005)};  ///< m/sqrt(s)
+  /// m/s^2/sqrt(Hz) per earth axis (x, y horizontal; z vertical)
+  Vector3<Scalar> acceleration{Scalar(0.01), Scalar(0.01), Scalar(0.0015)};
+  Scalar attitude{Scalar(0.0002)};  ///< rad/sqrt(s)
+  /// rad/s^2/sqrt(Hz) per body axis (roll, pitch, yaw)
+  Vector3<Scalar> angularAcceleration{Scalar(0.005), Scalar(0.005), Scalar(0.0004)};
+};
+
+/// Discrete RSE process model (explicit Euler of eqs. 8 and 9, exact exponential for q):
+///   p+ = p + dt v;  v+ = v + dt ((R f + f_a(v))/m + g);  q+ = q Exp(dt Omega);
+///   Omega+ = Omega + dt I^-1 (tau - Omega x I Omega).
+/// Templated on Scalar so the Jacobian can be checked with automatic differentiation.
+template <typename Scalar> struct RseProcessModel {
+  using State = NavState<Scalar>;
+  using Input = RseInput<Scalar>;
+  using Matrix12 = Eigen::Matrix<Scalar, 12, 12>;
+
+  RigidBodyParams<Scalar> body{};
+  RseProcessNoise<Scalar> noise{};
+
+  bool inputFinite(const Input& in) const {
+    return in.u.force.allFinite() && in.u.torque.allFinite() && in.covariance.allFinite();
+  }
+
+  State propagate(const State& x, const Input& in, Scalar dt, Matrix12* F, Matrix12* Q) const {
+    const Matrix3<Scalar> R = x.q.toRotationMatrix();
+    const Vector3<Scalar> IOm = body.inertia * x.Omega;
+    const Vector3<Scalar> acc = (R * in.u.force + body.drag.force(x.v)) / body.mass + Vector3<Scalar>(0, 0, body.gravity);
+    const Vector3<Scalar> OmDot = body.inertiaInv * (in.u.torque - x.Omega.cross(IOm));
+    const Vector3<Scalar> phi = dt * x.Omega;
+    State y;
+    y.p = x.p + dt * x.v;
+    y.v = x.v + dt * acc;
+    y.q = (x.q * quatExp(phi)).normalized();
+    y.Omega = x.Omega + dt * OmDot;
+    if (F) {
+      const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
+      F->setIdentity();
+      F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
+      F->template block<3, 3>(State::kVel, State::kVel) += (dt / body.mass) * body.drag.jacobian(x.v);
+      F->template block<3, 3>(State::kVel, State::kAtt) = -(dt / body.mass) * R * skew(in.u.force);
+      F->template block<3, 3>(State::kAtt, State::kAtt) = quatExp(phi).toRotationMatrix().transpose();
+      F->template block<3, 3>(State::kAtt, State::kRate) = dt * rightJacobian(phi);
+      F->template block<3, 3>(State::kRate, State::kRate) += dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
+    }
+    if (Q) {
+      Q->setZero();
+      const Scalar sp = noise.position * noise.position * dt;
+      const Scalar st = noise.attitude * noise.attitude * dt;
+      Q->template block<3, 3>(State::kPos, State::kPos).diagonal().setConstant(sp);
+      Q->template block<3, 3>(State::kVel, State::kVel).diagonal() = dt * noise.acceleration.cwiseAbs2();
+      Q->template block<3, 3>(State::kAtt, State::kAtt).diagonal().setConstant(st);
+      Q->template block<3, 3>(State::kRate, State::kRate).diagonal() = dt * noise.angularAcceleration.cwiseAbs2();
+      // Wrench uncertainty enters through dv = dt R df / m and dOmega = dt I^-1 dtau.
+      Eigen::Matrix<Scalar, 6, 6> B = Eigen::Matrix<Scalar, 6, 6>::Zero();
+      B.template block<3, 3>(0, 0) = (dt / body.mass) * R;
+      B.template block<3, 3>(3, 3) = dt * body.inertiaInv;
+      const Eigen::Matrix<Scalar, 6, 6> Qu = B * in.covariance * B.transpose();
+      Q->template block<3, 3>(State::kVel, State::kVel) += Qu.template block<3, 3>(0, 0);
+      Q->template block<3, 3>(State::kVel, State::kRate) += Qu.template block<3, 3>(0, 3);
+      Q->template block<3, 3>(State::kRate, State::kVel) += Qu.template block<3, 3>(3, 0);
+      Q->template block<3, 3>(State::kRate, State::kRate) += Qu.template block<3, 3>(3, 3);
+    }
+    return y;
+  }
+};
+
+/// Measurement noise and timing limits shared by both estimators.
+template <typename Scalar> struct AidingParams {
+  Scalar positionSigma{Scalar(0.05)};   ///< m, per axis
+  Scalar velocitySigma{Scalar(0.05)};   ///< m/s, per axis
+  Scalar headingSigma{Scalar(0.02)};    ///< rad
+  Scalar positionVelocityGate{Scalar(0)};  ///< chi-square gate on the 6-dof NIS, 0 = off
+  Scalar headingGate{Scalar(0)};           ///< chi-square gate on the 1-dof NIS, 0 = off
+  Scalar maxDt{Scalar(0.1)};               ///< s, largest accepted prediction step
+  std::int64_t maxMeasurementAgeUs{250000};  ///< older measurements are Stale
+};
+
+/// Parameters of the resilient estimator.
+template <typename Scalar, int N> struct RseParams {
+  Airframe<Scalar, N> airframe{};
+  TorqueCompensation<Scalar> compensation{};  ///< eq. 4, zero by default
+  Scalar tachometerSigma{Scalar(2)};          ///< rad/s per rotor, propagated into the wrench covariance
+  RseProcessNoise<Scalar> processNoise{};
+  AidingParams<Scalar> aiding{};
+};
+
+/// Initial standard deviations for (re-)initialisation.
+template <typename Scalar> struct InitSigmas {
+  Scalar position{Scalar(0.1)};   ///< m
+  Scalar velocity{Scalar(0.1)};   ///< m/s
+  Scalar attitude{Scalar(0.1)};   ///< rad, roll/pitch/yaw (tangent)
+  Scalar rate{Scalar(0.1)};       ///< rad/s
+};
+
+namespace detail {
+/// Time bookkeeping of an estimator: state time and last accepted time per aiding sensor.
+struct EstimatorClock {
+  std::int64_t stateUs{0};
+  std::int64_t lastPosVelUs{INT64_MIN};
+  std::int64_t lastHeadingUs{INT64_MIN};
+
+  /// dt of a prediction to tUs, or a status.
+  template <typename Scalar> Status stepTo(std::int64_t tUs, Scalar maxDt, Scalar* dt) const {
+    if (tUs < stateUs) return Status::OutOfOrder;
+    *dt = Scalar(double(tUs - stateUs) * 1e-6);
+    if (!(*dt > Scalar(0)) || *dt > maxDt) return Status::BadTimeStep;
+    return Status::Ok;
+  }
+  /// Whether a measurement stamped tUs (last accepted: last) may be fused now.
+  Status admit(std::int64_t tUs, std::int64_t last, std::int64_t maxAgeUs) const {
+    if (tUs <= last) return Status::OutOfOrder;
+    if (stateUs - tUs > maxAgeUs) return Status::Stale;
+    return Status::Ok;
+  }
+};
+
+template <typename State, int N>
+Eigen::Matrix<typename State::Scalar, N, N> diagonalCovariance(const Eigen::Matrix<typename State::Scalar, N, 1>& sig) {
+  return sig.cwiseProduct(sig).asDiagonal();
+}
+}  // namespace detail
+
+/// The MARS resilient state estimator for an N-rotor airframe. All calls return a Status;
+/// anything but Ok leaves state, covariance and clock untouched. Time stamps in microseconds.
+template <typename Scalar, int N> class ResilientEstimator {
+ public:
+  using State = NavState<Scalar>;
+  using Filter = Ekf<State>;
+  using Covariance = typename Filter::Covariance;
+  using Params = RseParams<Scalar, N>;
+
+  explicit ResilientEstimator(const Params& params = Params{}) { setParams(params); }
+
+  /// Replaces the parameters (keeps the state).
+  void setParams(const Params& params) {
+    params_ = params;
+    model_.body = RigidBodyParams<Scalar>::fromAirframe(params.airframe);
+    model_.noise = params.processNoise;
+  }
+  const Params& params() const { return params_; }
+
+  /// Starts the filter at time tUs from a state and covariance.
+  Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) {
+    const Status s = ekf_.reset(x0, P0);
+    if (s != Status::Ok) return s;
+    clock_ = detail::EstimatorClock{};
+    clock_.stateUs = tUs;
+    hasHeld_ = false;
+    return Status::Ok;
+  }
+
+  /// Starts from an estimate (hand-over from the standard estimator, or any Estimate source).
+  Status initialize(const Estimate<Scalar>& e, const InitSigmas<Scalar>& s = InitSigmas<Scalar>{}) {
+    State x;
+    x.p = e.p;
+    x.v = e.v;
+    x.q = e.q.normalized();
+    x.Omega = e.Omega;
+    return initialize(e.timeUs, x, covarianceFrom(s));
+  }
+
+  /// Starts level and at rest on the ground (stationary initialisation) at position p, heading psi.
+  Status initializeStationary(std::int64_t tUs, const Vector3<Scalar>& p, Scalar psi,
+                              const InitSigmas<Scalar>& s = InitSigmas<Scalar>{}) {
+    Estimate<Scalar> e;
+    e.timeUs = tUs;
+    e.p = p;
+    e.q = quatFromEuler(Scalar(0), Scalar(0), psi);
+    return initialize(e, s);
+  }
+
+  /// Tachometer step at tUs with the rotor speeds measured then. Zero-order hold, as the
+  /// rotors really are driven: predicts to tUs with the wrench of the previous sample, then
+  /// forms the wrench for the next interval from omega: the near-hover model (eqs. 2-3) at the
+  /// heading-frame velocity estimate, the torque compensation (eq. 4), and the tachometer noise
+  /// propagated into its covariance. The first call after initialisation uses omega for both.
+  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
+    if (!ekf_.initialized()) return Status::NotInitialized;
+    if (!omega.allFinite()) return Status::NonFinite;
+    if (!hasHeld_) {
+      Scalar dt{};
+      const Status ts = clock_.stepTo(tUs, params_.aiding.maxDt, &dt);
+      if (ts != Status::Ok) return ts;
+      held_ = inputFrom(omega);
+    }
+    const Status s = predict(tUs, held_);
+    if (s != Status::Ok) return s;
+    held_ = inputFrom(omega);
+    hasHeld_ = true;
+    return Status::Ok;
+  }
+
+  /// The wrench input the rotor speeds omega give at the current estimate.
+  RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
+    const State& x = ekf_.state();
+    const Vector3<Scalar> vH = earthToHeading(x.v, yawOf(x.q));
+    RseInput<Scalar> in;
+    in.u = netWrenchNearHover(params_.airframe, omega, vH);
+    in.u.torque = params_.compensation.apply(in.u.torque, vH);
+    const Eigen::Matrix<Scalar, 6, N> G = nearHoverSpeedJacobian(params_.airframe, omega, vH);
+    in.covariance = (params_.tachometerSigma * params_.tachometerSigma) * (G * G.transpose());
+    return in;
+  }
+
+  /// Predicts to tUs with a wrench the caller computed (and its covariance).
+  Status predict(std::int64_t tUs, const RseInput<Scalar>& in) {
+    if (!ekf_.initialized()) return Status::NotInitialized;
+    if (!model_.inputFinite(in)) return Status::NonFinite;
+    Scalar dt{};
+    const Status ts = clock_.stepTo(tUs, params_.aiding.maxDt, &dt);
+    if (ts != Status::Ok) return ts;
+    const Status s = ekf_.predict(model_, in, dt, params_.aiding.maxDt);
+    if (s == Status::Ok) {
+      clock_.stateUs = tUs;
+      lastInput_ = in;
+    }
+    return s;
+  }
+
+  /// Fuses one position + velocity fix (earth frame) stamped tUs.
+  Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
+                                Innovation<Scalar, 6>* info = nullptr) {
+    const Status a = clock_.admit(tUs, clock_.lastPosVelUs, params_.aiding.maxMeasurementAgeUs);
+    if (a != Status::Ok) return a;
+    Eigen::Matrix<Scalar, 6, 1> z, sig;
+    z << p, v;
+    sig << Vector3<Scalar>::Constant(params_.aiding.positionSigma), Vector3<Scalar>::Constant(params_.aiding.velocitySigma);
+    const Status s = ekf_.update(PositionVelocityMeasurement<State>{}, z,
+                                 detail::diagonalCovariance<State, 6>(sig), info, params_.aiding.positionVelocityGate);
+    if (s == Status::Ok || s == Status::Rejected) clock_.lastPosVelUs = tUs;
+    return s;
+  }
+
+  /// Fuses one compass heading (rad) stamped tUs.
+  Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
+    const Status a = clock_.admit(tUs, clock_.lastHeadingUs, params_.aiding.maxMeasurementAgeUs);
+    if (a != Status::Ok) return a;
+    const Eigen::Matrix<Scalar, 1, 1> z(psi);
+    const Eigen::Matrix<Scalar, 1, 1> R(params_.aiding.headingSigma * params_.aiding.headingSigma);
+    const Status s = ekf_.update(HeadingMeasurement<State>{}, z, R, info, params_.aiding.headingGate);
+    if (s == Status::Ok || s == Status::Rejected) clock_.lastHeadingUs = tUs;
+    return s;
+  }
+
+  /// The current estimate (q, Omega, p, v) at the state time.
+  Estimate<Scalar> estimate() const {
+    Estimate<Scalar> e;
+    const State& x = ekf_.state();
+    e.timeUs = clock_.stateUs;
+    e.p = x.p;
+    e.v = x.v;
+    e.q = x.q;
+    e.Omega = x.Omega;
+    e.valid = ekf_.initialized();
+    return e;
+  }
+
+  const State& state() const { return ekf_.state(); }
+  const Covariance& covariance() const { return ekf_.covariance(); }
+  /// The wrench (and covariance) used by the last accepted prediction.
+  const RseInput<Scalar>& lastInput() const { return lastInput_; }
+  std::int64_t timeUs() const { return clock_.stateUs; }
+  bool initialized() const { return ekf_.initialized(); }
+
+  static Covariance covarianceFrom(const InitSigmas<Scalar>& s) {
+    Eigen::Matrix<Scalar, 12, 1> sig;
+    sig << Vector3<Scalar>::Constant(s.position), Vector3<Scalar>::Constant(s.velocity),
+        Vector3<Scalar>::Constant(s.attitude), Vector3<Scalar>::Constant(s.rate);
+    return detail::diagonalCovariance<State, 12>(sig);
+  }
+
+ private:
+  Params params_{};
+  RseProcessModel<Scalar> model_{};
+  Filter ekf_{};
+  detail::EstimatorClock clock_{};
+  RseInput<Scalar> lastInput_{};
+  RseInput<Scalar> held_{};
+  bool hasHeld_{false};
+};
+
+template <int N = 4> using ResilientEstimatord = ResilientEstimator<double, N>;
+template <int N = 4> using ResilientEstimatorf = ResilientEstimator<float, N>;
+
+}  // namespace mars

@@ -1,0 +1,61 @@
+// Monte Carlo consistency of the resilient estimator: 50 runs of 60 s near-hover flight.
+// At each GPS epoch the NEES and the GPS NIS are averaged over the runs; a consistent filter
+// keeps these averages inside the two-sided 95% band of chi^2(M n)/M, and its time-averaged
+// value near n.
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "../support/chi_square.hpp"
+#include "rse_harness.hpp"
+
+namespace {
+using namespace mars;
+
+constexpr int kRuns = 50;
+constexpr int kSeconds = 60;
+constexpr int kBurnInEpochs = 20 * 5;  // 5 s at 20 Hz
+
+TEST(RseConsistency, MonteCarloNeesAndNisInsideChiSquareBand) {
+  const int epochs = 20 * kSeconds;
+  std::vector<double> nees(epochs, 0.0), nis(epochs, 0.0);
+  for (int r = 0; r < kRuns; ++r) {
+    mars::test::RseRun<double> run(1000 + r);
+    ASSERT_EQ(run.start(), Status::Ok);
+    int epoch = 0;
+    for (int k = 0; k < 250 * kSeconds && epoch < epochs; ++k) {
+      double gpsNis = 0;
+      if (!run.step(&gpsNis)) continue;
+      NavState<double> truth;
+      truth.p = run.flight.truth().p;
+      truth.v = run.flight.truth().v;
+      truth.q = run.flight.truth().q;
+      truth.Omega = run.flight.truth().Omega;
+      const Eigen::Matrix<double, 12, 1> e = truth.minus(run.rse.state());
+      nees[epoch] += e.dot(run.rse.covariance().ldlt().solve(e)) / kRuns;
+      nis[epoch] += gpsNis / kRuns;
+      ++epoch;
+    }
+  }
+  auto check = [](const std::vector<double>& avg, int dof, const char* name) {
+    const double lo = mars::test::chiSquareQuantile(kRuns * dof, -1.959964) / kRuns;
+    const double hi = mars::test::chiSquareQuantile(kRuns * dof, 1.959964) / kRuns;
+    double mean = 0;
+    int inside = 0, n = 0;
+    for (std::size_t k = kBurnInEpochs; k < avg.size(); ++k, ++n) {
+      mean += avg[k];
+      inside += (avg[k] >= lo && avg[k] <= hi);
+    }
+    mean /= n;
+    const double fraction = double(inside) / n;
+    std::printf("%s: time-averaged %.2f (dof %d), band [%.2f, %.2f], %.1f%% of epochs inside\n", name, mean, dof, lo,
+                hi, 100.0 * fraction);
+    EXPECT_GT(mean, lo) << name;
+    EXPECT_LT(mean, hi) << name;
+    // Nominally 95%; neighbouring epochs are strongly correlated, so the fraction scatters.
+    EXPECT_GE(fraction, 0.80) << name;
+  };
+  check(nees, 12, "NEES");
+  check(nis, 6, "GPS NIS");
+}
+}  // namespace

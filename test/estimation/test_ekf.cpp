@@ -1,0 +1,123 @@
+// The generic EKF on a linear toy problem, where it must equal the textbook Kalman filter.
+#include <gtest/gtest.h>
+
+#include <mars/estimation/ekf.hpp>
+
+#include "../scalar_types.hpp"
+
+namespace {
+using namespace mars;
+
+/// 1-D constant-velocity state [position, velocity] on a flat manifold.
+template <typename S> struct Cv {
+  using Scalar = S;
+  static constexpr int DoF = 2;
+  Eigen::Matrix<S, 2, 1> x{Eigen::Matrix<S, 2, 1>::Zero()};
+  Cv plus(const Eigen::Matrix<S, 2, 1>& d) const { return Cv{x + d}; }
+  Eigen::Matrix<S, 2, 1> minus(const Cv& o) const { return x - o.x; }
+  bool allFinite() const { return x.allFinite(); }
+};
+
+template <typename S> struct CvProcess {
+  using Input = S;  // acceleration
+  S q = S(0.1);
+  bool inputFinite(const Input& a) const { return std::isfinite(a); }
+  Cv<S> propagate(const Cv<S>& s, const Input& a, S dt, Eigen::Matrix<S, 2, 2>* F, Eigen::Matrix<S, 2, 2>* Q) const {
+    Eigen::Matrix<S, 2, 2> A;
+    A << 1, dt, 0, 1;
+    if (F) *F = A;
+    if (Q) *Q << q * dt * dt * dt / 3, q * dt * dt / 2, q * dt * dt / 2, q * dt;
+    return Cv<S>{A * s.x + Eigen::Matrix<S, 2, 1>(S(0.5) * dt * dt * a, dt * a)};
+  }
+};
+
+template <typename S> struct PosMeas {
+  static constexpr int Dim = 1;
+  using Measurement = Eigen::Matrix<S, 1, 1>;
+  Measurement predict(const Cv<S>& s, Eigen::Matrix<S, 1, 2>* H) const {
+    if (H) *H << 1, 0;
+    return Measurement(s.x(0));
+  }
+  Measurement residual(const Measurement& z, const Measurement& zh) const { return z - zh; }
+  bool finite(const Measurement& z) const { return z.allFinite(); }
+};
+
+template <typename S> class GenericEkf : public ::testing::Test {};
+TYPED_TEST_SUITE(GenericEkf, mars::test::Scalars);
+
+TYPED_TEST(GenericEkf, EqualsTextbookKalmanFilter) {
+  using S = TypeParam;
+  using M2 = Eigen::Matrix<S, 2, 2>;
+  using V2 = Eigen::Matrix<S, 2, 1>;
+  Ekf<Cv<S>> ekf;
+  ASSERT_EQ(ekf.reset(Cv<S>{V2(1, 0)}, M2::Identity()), Status::Ok);
+  CvProcess<S> f;
+  V2 x(1, 0);
+  M2 P = M2::Identity();
+  const S R = S(0.04);
+  for (int k = 0; k < 50; ++k) {
+    const S dt = S(0.1), a = S(0.3);
+    ASSERT_EQ(ekf.predict(f, a, dt), Status::Ok);
+    M2 F, Q;
+    x = f.propagate(Cv<S>{x}, a, dt, &F, &Q).x;
+    P = F * P * F.transpose() + Q;
+    const S z = S(0.01) * S(k * k) + S(1);
+    Innovation<S, 1> info;
+    ASSERT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(z), Eigen::Matrix<S, 1, 1>(R), &info), Status::Ok);
+    const S s = P(0, 0) + R;
+    const V2 K = P.col(0) / s;
+    const S nu = z - x(0);
+    x += K * nu;
+    P = P - K * P.row(0);
+    EXPECT_NEAR(info.nu(0), nu, mars::test::tol<S>(1e-12, 1e-4));
+    EXPECT_NEAR(info.S(0, 0), s, mars::test::tol<S>(1e-12, 1e-5));
+    EXPECT_NEAR(info.nis, nu * nu / s, mars::test::tol<S>(1e-9, 1e-3));
+  }
+  EXPECT_LT((ekf.state().x - x).norm(), mars::test::tol<S>(1e-10, 1e-4));
+  EXPECT_LT((ekf.covariance() - P).norm(), mars::test::tol<S>(1e-10, 1e-5));
+  EXPECT_EQ(ekf.covariance(), ekf.covariance().transpose());  // symmetrised exactly
+}
+
+TYPED_TEST(GenericEkf, GateRejectsOutlierButReportsInnovation) {
+  using S = TypeParam;
+  using V2 = Eigen::Matrix<S, 2, 1>;
+  Ekf<Cv<S>> ekf;
+  ASSERT_EQ(ekf.reset(Cv<S>{V2(0, 0)}, Eigen::Matrix<S, 2, 2>::Identity() * S(0.01)), Status::Ok);
+  const auto before = ekf.state().x;
+  Innovation<S, 1> info;
+  const Eigen::Matrix<S, 1, 1> R(S(0.01));
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(5)), R, &info, S(9)), Status::Rejected);
+  EXPECT_TRUE(info.gated);
+  EXPECT_NEAR(info.nis, S(25) / S(0.02), S(1e-2));
+  EXPECT_EQ(ekf.state().x, before);
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(0.1)), R, &info, S(9)), Status::Ok);
+  EXPECT_FALSE(info.gated);
+}
+
+TYPED_TEST(GenericEkf, BadInputLeavesFilterUntouched) {
+  using S = TypeParam;
+  using V2 = Eigen::Matrix<S, 2, 1>;
+  using M2 = Eigen::Matrix<S, 2, 2>;
+  Ekf<Cv<S>> ekf;
+  CvProcess<S> f;
+  EXPECT_EQ(ekf.predict(f, S(0), S(0.1)), Status::NotInitialized);
+  EXPECT_EQ(ekf.reset(Cv<S>{V2(0, 0)}, -M2::Identity()), Status::Singular);
+  EXPECT_EQ(ekf.reset(Cv<S>{V2(NAN, 0)}, M2::Identity()), Status::NonFinite);
+  ASSERT_EQ(ekf.reset(Cv<S>{V2(1, 2)}, M2::Identity()), Status::Ok);
+  const auto x0 = ekf.state().x;
+  const M2 P0 = ekf.covariance();
+  const S inf = std::numeric_limits<S>::infinity();
+  EXPECT_EQ(ekf.predict(f, S(NAN), S(0.1)), Status::NonFinite);
+  EXPECT_EQ(ekf.predict(f, inf, S(0.1)), Status::NonFinite);
+  EXPECT_EQ(ekf.predict(f, S(0), S(NAN)), Status::NonFinite);
+  EXPECT_EQ(ekf.predict(f, S(0), S(0)), Status::BadTimeStep);
+  EXPECT_EQ(ekf.predict(f, S(0), S(-0.01)), Status::BadTimeStep);
+  EXPECT_EQ(ekf.predict(f, S(0), S(0.2)), Status::BadTimeStep);
+  const Eigen::Matrix<S, 1, 1> R(S(0.1));
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(NAN)), R), Status::NonFinite);
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1)), Eigen::Matrix<S, 1, 1>(inf)), Status::NonFinite);
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1)), Eigen::Matrix<S, 1, 1>(S(-5))), Status::Singular);
+  EXPECT_EQ(ekf.state().x, x0);
+  EXPECT_EQ(ekf.covariance(), P0);
+}
+}  // namespace
