@@ -26,10 +26,16 @@ target_include_directories(mars INTERFACE
 target_compile_features(mars INTERFACE cxx_std_17)
 target_link_libraries(mars INTERFACE Eigen3::Eigen)
 
+# The simulator (include/mars/sim): header-only, uses the core; not part of mars.hpp.
+add_library(mars_sim INTERFACE)
+add_library(mars::sim ALIAS mars_sim)
+set_target_properties(mars_sim PROPERTIES EXPORT_NAME sim)
+target_link_libraries(mars_sim INTERFACE mars)
+
 # ---- install and package config -------------------------------------------
 set(MARS_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/mars/cmake)
 install(DIRECTORY include/mars DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS mars EXPORT marsTargets)
+install(TARGETS mars mars_sim EXPORT marsTargets)
 install(EXPORT marsTargets NAMESPACE mars:: DESTINATION ${MARS_CMAKE_DIR})
 configure_package_config_file(cmake/marsConfig.cmake.in
   ${PROJECT_BINARY_DIR}/marsConfig.cmake INSTALL_DESTINATION ${MARS_CMAKE_DIR})

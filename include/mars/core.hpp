@@ -1,4 +1,5 @@
 #pragma once
 /// @file Umbrella header of mars/core: status codes and math helpers.
+#include "mars/core/cholesky.hpp"
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"

@@ -33,7 +33,7 @@ TYPED_TEST(Rse, NearHoverAccuracyWithX500Noise) {
 
 TYPED_TEST(Rse, ConvergesFrom20DegreeAttitudeError) {
   using S = TypeParam;
-  for (const Vector3<double> err : {Vector3<double>(0.349, 0, 0), Vector3<double>(0, -0.349, 0),
+  for (const Vector3<double>& err : {Vector3<double>(0.349, 0, 0), Vector3<double>(0, -0.349, 0),
                                     Vector3<double>(0.247, 0.247, 0)}) {
     RseRun<S> run(11);
     ASSERT_EQ(run.start(err, 0.35), Status::Ok);

@@ -16,6 +16,9 @@ template <typename Scalar> using Quaternion = Eigen::Quaternion<Scalar>;
 template <typename T> struct TypeIdentity { using type = T; };
 template <typename T> using NonDeduced = typename TypeIdentity<T>::type;
 
+/// pi in double precision (EIGEN_PI is long double).
+constexpr double kPi = 3.14159265358979323846;
+
 /// Standard gravity, m/s^2 (acts along +z of the NED earth frame).
 template <typename Scalar> inline const Scalar kGravity = Scalar(9.80665);
 

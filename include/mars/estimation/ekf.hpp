@@ -16,10 +16,12 @@
 ///   Eigen::Matrix<Scalar, m, 1> residual(const Measurement& z, const Eigen::Matrix<Scalar, m, 1>& zHat) const;
 ///   bool finite(const Measurement& z) const;
 /// Predict and update are separate calls, so each sensor is fused when it arrives.
+/// Products use Eigen's coefficient-based (lazy) kernels: no GEMM blocking code is instantiated,
+/// which keeps compile time and flash small on flight controllers.
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
+#include "mars/core/cholesky.hpp"
 #include "mars/core/status.hpp"
 
 namespace mars {
@@ -42,8 +44,9 @@ template <typename State> class Ekf {
   /// Sets the state and covariance. Rejects non-finite or non-positive-definite input.
   Status reset(const State& x0, const Covariance& P0) {
     if (!x0.allFinite() || !P0.allFinite()) return Status::NonFinite;
-    const Covariance Ps = symmetrised(P0);
-    if (Eigen::LLT<Covariance>(Ps).info() != Eigen::Success) return Status::Singular;
+    Covariance Ps = P0;
+    symmetrise(Ps);
+    if (!SmallCholesky<Scalar, N>().compute(Ps)) return Status::Singular;
     x_ = x0;
     P_ = Ps;
     initialized_ = true;
@@ -58,7 +61,11 @@ template <typename State> class Ekf {
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
     Covariance F, Q;
     const State x = model.propagate(x_, u, dt, &F, &Q);
-    const Covariance P = symmetrised(F * P_ * F.transpose() + Q);
+    Covariance FP;
+    FP.noalias() = F.lazyProduct(P_);
+    Covariance P = Q;
+    P.noalias() += FP.lazyProduct(F.transpose());
+    symmetrise(P);
     if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
     x_ = x;
     P_ = P;
@@ -76,11 +83,14 @@ template <typename State> class Ekf {
     Eigen::Matrix<Scalar, M, N> H;
     const Eigen::Matrix<Scalar, M, 1> zHat = model.predict(x_, &H);
     const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
-    const Eigen::Matrix<Scalar, N, M> PHt = P_ * H.transpose();
-    const Eigen::Matrix<Scalar, M, M> S = symmetrised(H * PHt + R);
-    const Eigen::LLT<Eigen::Matrix<Scalar, M, M>> llt(S);
-    if (llt.info() != Eigen::Success) return Status::Singular;
-    const Scalar nis = nu.dot(llt.solve(nu));
+    Eigen::Matrix<Scalar, N, M> PHt;
+    PHt.noalias() = P_.lazyProduct(H.transpose());
+    Eigen::Matrix<Scalar, M, M> S = R;
+    S.noalias() += H.lazyProduct(PHt);
+    symmetrise(S);
+    SmallCholesky<Scalar, M> chol;
+    if (!chol.compute(S)) return Status::Singular;
+    const Scalar nis = nu.dot(chol.solve(nu));
     if (info) {
       info->nu = nu;
       info->S = S;
@@ -92,10 +102,19 @@ template <typename State> class Ekf {
       if (info) info->gated = true;
       return Status::Rejected;
     }
-    const Eigen::Matrix<Scalar, N, M> K = llt.solve(PHt.transpose()).transpose();  // P H^T S^-1
-    const Covariance IKH = Covariance::Identity() - K * H;
-    const Covariance P = symmetrised(IKH * P_ * IKH.transpose() + K * R * K.transpose());
-    const State x = x_.plus(K * nu);
+    const Eigen::Matrix<Scalar, M, N> Kt = chol.solve(Eigen::Matrix<Scalar, M, N>(PHt.transpose()));  // S^-1 H P
+    const Eigen::Matrix<Scalar, N, M> K = Kt.transpose();
+    Covariance IKH = Covariance::Identity();
+    IKH.noalias() -= K.lazyProduct(H);
+    Covariance T;
+    T.noalias() = IKH.lazyProduct(P_);
+    Covariance P;
+    P.noalias() = T.lazyProduct(IKH.transpose());
+    Eigen::Matrix<Scalar, N, M> KR;
+    KR.noalias() = K.lazyProduct(R);
+    P.noalias() += KR.lazyProduct(Kt);
+    symmetrise(P);
+    const State x = x_.plus(K.lazyProduct(nu));
     if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
     x_ = x;
     P_ = P;
@@ -107,9 +126,10 @@ template <typename State> class Ekf {
   bool initialized() const { return initialized_; }
 
  private:
-  template <typename D> static typename D::PlainObject symmetrised(const Eigen::MatrixBase<D>& A) {
-    const typename D::PlainObject a = A;
-    return Scalar(0.5) * (a + a.transpose());
+  /// A <- (A + A^T) / 2, in place, element by element.
+  template <int M> static void symmetrise(Eigen::Matrix<Scalar, M, M>& A) {
+    for (int i = 0; i < M; ++i)
+      for (int j = i + 1; j < M; ++j) A(i, j) = A(j, i) = Scalar(0.5) * (A(i, j) + A(j, i));
   }
 
   State x_{};

@@ -251,8 +251,10 @@ template <typename Scalar, int N> class ResilientEstimator {
     const Status a = clock_.admit(tUs, clock_.lastPosVelUs, params_.aiding.maxMeasurementAgeUs);
     if (a != Status::Ok) return a;
     Eigen::Matrix<Scalar, 6, 1> z, sig;
-    z << p, v;
-    sig << Vector3<Scalar>::Constant(params_.aiding.positionSigma), Vector3<Scalar>::Constant(params_.aiding.velocitySigma);
+    z.template head<3>() = p;
+    z.template tail<3>() = v;
+    sig.template head<3>().setConstant(params_.aiding.positionSigma);
+    sig.template tail<3>().setConstant(params_.aiding.velocitySigma);
     const Status s = ekf_.update(PositionVelocityMeasurement<State>{}, z,
                                  detail::diagonalCovariance<State, 6>(sig), info, params_.aiding.positionVelocityGate);
     if (s == Status::Ok || s == Status::Rejected) clock_.lastPosVelUs = tUs;

@@ -1,0 +1,149 @@
+#pragma once
+/// @file Missions: hover, 10 m tracking along earth X, way-point visiting and square tracking,
+/// all as a way-point follower whose set-point moves along each leg at a cruise speed (PX4's
+/// mission "carrot"). A recovery policy can interrupt it (brake, hold) and resume it.
+
+#include <array>
+#include <cmath>
+
+#include "mars/core/math.hpp"
+#include "mars/sim/controller.hpp"
+
+namespace mars::sim {
+
+/// What a recovery policy asks of the mission.
+enum class MissionOverride : unsigned char {
+  None,   ///< fly the mission
+  Brake,  ///< stop: hold the position where the vehicle is, zero velocity
+  Hold    ///< keep hovering at the held point
+};
+
+class Mission {
+ public:
+  static constexpr int kMaxWaypoints = 16;
+
+  /// Hover at p for holdS seconds.
+  static Mission hover(const Vector3<double>& p, double holdS, double yaw = 0) {
+    Mission m;
+    m.add(p);
+    m.start_ = p;
+    m.finalHoldS_ = holdS;
+    m.yaw_ = yaw;
+    return m;
+  }
+  /// The paper's dynamic mission: lengthM along earth X at fixed altitude, starting at p0.
+  static Mission trackingX(const Vector3<double>& p0, double lengthM = 10.0, double cruise = 1.0, double hold = 2.0) {
+    Mission m;
+    m.start_ = p0;
+    m.add(p0 + Vector3<double>(lengthM, 0, 0));
+    m.cruise_ = cruise;
+    m.finalHoldS_ = hold;
+    return m;
+  }
+  /// A square of side sideM at the altitude of p0, visited clockwise seen from above.
+  static Mission square(const Vector3<double>& p0, double sideM = 5.0, double cruise = 1.0) {
+    Mission m;
+    m.start_ = p0;
+    m.add(p0 + Vector3<double>(sideM, 0, 0));
+    m.add(p0 + Vector3<double>(sideM, sideM, 0));
+    m.add(p0 + Vector3<double>(0, sideM, 0));
+    m.add(p0);
+    m.cruise_ = cruise;
+    return m;
+  }
+  /// Visit the given way-points (at most kMaxWaypoints) from p0.
+  template <int K>
+  static Mission waypoints(const Vector3<double>& p0, const std::array<Vector3<double>, K>& wps, double cruise = 1.0) {
+    static_assert(K <= kMaxWaypoints, "too many way-points");
+    Mission m;
+    m.start_ = p0;
+    for (const auto& w : wps) m.add(w);
+    m.cruise_ = cruise;
+    return m;
+  }
+
+  /// The set-point at time t for the vehicle at position p (estimate).
+  Setpoint setpoint(double t, const Vector3<double>& p) {
+    if (!started_) {
+      started_ = true;
+      legStart_ = start_;
+      carrot_ = start_;
+      lastT_ = t;
+    }
+    const double dt = std::max(0.0, t - lastT_);
+    lastT_ = t;
+    Setpoint sp;
+    sp.yaw = yaw_;
+    if (override_ != MissionOverride::None) {
+      sp.p = hold_;
+      return sp;
+    }
+    if (index_ >= count_) {
+      sp.p = wp_[count_ - 1];
+      return sp;
+    }
+    const Vector3<double> target = wp_[index_];
+    const Vector3<double> leg = target - legStart_;
+    const double len = leg.norm();
+    if (len < 1e-9 || (carrot_ - target).norm() < 1e-9) {
+      carrot_ = target;
+    } else {
+      const Vector3<double> dir = leg / len;
+      // advance the carrot, but never run more than 1 m ahead of the vehicle
+      if ((carrot_ - p).norm() < 1.0) carrot_ += dir * std::min(cruise_ * dt, (target - carrot_).norm());
+      sp.vFF = (carrot_ - target).norm() > 1e-6 ? Vector3<double>(dir * cruise_) : Vector3<double>::Zero();
+    }
+    sp.p = carrot_;
+    if ((p - target).norm() < acceptRadius_) {
+      holdTime_ += dt;
+      const bool last = index_ + 1 == count_;
+      if (!last || holdTime_ >= finalHoldS_) {
+        legStart_ = target;
+        carrot_ = target;
+        ++index_;
+        holdTime_ = 0;
+        if (index_ >= count_) completeT_ = t;
+      }
+    } else {
+      holdTime_ = 0;
+    }
+    return sp;
+  }
+
+  /// Interrupts (Brake/Hold at the current position p) or resumes (None) the mission.
+  void setOverride(MissionOverride o, const Vector3<double>& p) {
+    if (o != MissionOverride::None && override_ == MissionOverride::None) hold_ = p;
+    if (o == MissionOverride::None && override_ != MissionOverride::None) {
+      legStart_ = p;  // resume the current leg from where the vehicle is
+      carrot_ = p;
+    }
+    override_ = o;
+  }
+  MissionOverride override() const { return override_; }
+
+  bool complete() const { return index_ >= count_; }
+  /// Time the last way-point was reached and held (s), or -1.
+  double completionTime() const { return completeT_; }
+  int currentWaypoint() const { return index_; }
+  const Vector3<double>& waypoint(int i) const { return wp_[i]; }
+  int waypointCount() const { return count_; }
+  const Vector3<double>& start() const { return start_; }
+  double cruiseSpeed() const { return cruise_; }
+
+ private:
+  void add(const Vector3<double>& p) {
+    if (count_ < kMaxWaypoints) wp_[count_++] = p;
+  }
+
+  std::array<Vector3<double>, kMaxWaypoints> wp_{};
+  int count_{0};
+  int index_{0};
+  Vector3<double> start_{Vector3<double>::Zero()}, legStart_{Vector3<double>::Zero()};
+  Vector3<double> carrot_{Vector3<double>::Zero()}, hold_{Vector3<double>::Zero()};
+  double cruise_{1.0}, acceptRadius_{0.3}, finalHoldS_{0}, holdTime_{0}, yaw_{0};
+  double lastT_{0}, completeT_{-1};
+  bool started_{false};
+  MissionOverride override_{MissionOverride::None};
+};
+
+}  // namespace mars::sim

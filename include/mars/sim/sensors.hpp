@@ -1,0 +1,171 @@
+#pragma once
+/// @file Simulated sensors with realistic errors: IMU (white noise, bias random walk, full-scale
+/// range), tachometers (noise, quantisation), GPS position/velocity (noise, latency), compass.
+/// Rates are given as divisors of the plant's base rate so sampling is exact and deterministic.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+#include "mars/core/math.hpp"
+#include "mars/model/wrench.hpp"
+#include "mars/sim/random.hpp"
+
+namespace mars::sim {
+
+/// Sensor rates and error magnitudes.
+struct SensorProfile {
+  int baseHz{1000};          ///< plant integration rate
+  int imuHz{250};
+  int tachHz{250};
+  int gpsHz{20};
+  int compassHz{20};
+  // IMU
+  double gyroNoise{0.003};       ///< rad/s, per-sample standard deviation
+  double accelNoise{0.03};       ///< m/s^2, per sample
+  double gyroBiasWalk{2e-5};     ///< rad/s per sqrt(s)
+  double accelBiasWalk{2e-4};    ///< m/s^2 per sqrt(s)
+  double gyroRange{70.0};        ///< rad/s full scale (about 4000 deg/s)
+  double accelRange{300.0};      ///< m/s^2 full scale (about 32 g)
+  // tachometers
+  double tachNoise{2.0};         ///< rad/s
+  double tachQuantum{0.0};       ///< rad/s per count, 0 = none
+  // GPS / motion capture
+  double gpsPosNoise{0.05};      ///< m
+  double gpsVelNoise{0.05};      ///< m/s
+  int gpsLatencyUs{0};           ///< delivery delay, multiple of the base period
+  // compass
+  double compassNoise{0.02};     ///< rad
+
+  /// The paper's PX4 SITL rates (Table 5): IMU and tachometers 250 Hz, GPS and compass 20 Hz.
+  static SensorProfile sitl() { return SensorProfile{}; }
+  /// The paper's X500 hardware (Table 7): IMU 800 Hz, tachometers 200 Hz, motion capture 10 Hz.
+  static SensorProfile x500Hardware() {
+    SensorProfile p;
+    p.baseHz = 4000;
+    p.imuHz = 800;
+    p.tachHz = 200;
+    p.gpsHz = 10;
+    p.compassHz = 10;
+    p.gpsPosNoise = 0.005;
+    p.gpsVelNoise = 0.02;
+    p.compassNoise = 0.01;
+    p.tachQuantum = 2.0 * kPi / 60.0;  // 1 rpm counts
+    return p;
+  }
+  int divisor(int hz) const { return baseHz / hz; }
+  std::int64_t basePeriodUs() const { return 1000000 / baseHz; }
+};
+
+struct ImuReading {
+  std::int64_t timeUs{0};
+  std::int64_t index{0};  ///< sample counter (the attack formulas use it)
+  Vector3<double> gyro{Vector3<double>::Zero()};
+  Vector3<double> accel{Vector3<double>::Zero()};
+};
+
+/// IMU with white noise and bias random walk; saturation is applied after any attack (the ADC
+/// limits whatever reaches it), see saturate().
+class ImuSensor {
+ public:
+  ImuSensor(const SensorProfile& p, std::uint64_t seed) : p_(p), rng_(seed) {}
+  ImuReading sample(std::int64_t tUs, const Vector3<double>& trueRate, const Vector3<double>& specificForce) {
+    const double dt = 1.0 / p_.imuHz;
+    for (int i = 0; i < 3; ++i) {
+      bg_(i) += p_.gyroBiasWalk * std::sqrt(dt) * rng_.gauss();
+      ba_(i) += p_.accelBiasWalk * std::sqrt(dt) * rng_.gauss();
+    }
+    ImuReading r;
+    r.timeUs = tUs;
+    r.index = count_++;
+    for (int i = 0; i < 3; ++i) {
+      r.gyro(i) = trueRate(i) + bg_(i) + p_.gyroNoise * rng_.gauss();
+      r.accel(i) = specificForce(i) + ba_(i) + p_.accelNoise * rng_.gauss();
+    }
+    return r;
+  }
+  /// Clips to the full-scale range.
+  void saturate(ImuReading& r) const {
+    for (int i = 0; i < 3; ++i) {
+      r.gyro(i) = std::clamp(r.gyro(i), -p_.gyroRange, p_.gyroRange);
+      r.accel(i) = std::clamp(r.accel(i), -p_.accelRange, p_.accelRange);
+    }
+  }
+  const Vector3<double>& gyroBias() const { return bg_; }
+  const Vector3<double>& accelBias() const { return ba_; }
+
+ private:
+  SensorProfile p_;
+  Rng rng_;
+  Vector3<double> bg_{Vector3<double>::Zero()}, ba_{Vector3<double>::Zero()};
+  std::int64_t count_{0};
+};
+
+template <int N> class Tachometers {
+ public:
+  Tachometers(const SensorProfile& p, std::uint64_t seed) : p_(p), rng_(seed) {}
+  RotorSpeeds<double, N> sample(const RotorSpeeds<double, N>& w) {
+    RotorSpeeds<double, N> m;
+    for (int i = 0; i < N; ++i) {
+      double v = w(i) + p_.tachNoise * rng_.gauss();
+      if (p_.tachQuantum > 0) v = p_.tachQuantum * std::round(v / p_.tachQuantum);
+      m(i) = std::max(v, 0.0);
+    }
+    return m;
+  }
+
+ private:
+  SensorProfile p_;
+  Rng rng_;
+};
+
+struct GpsFix {
+  std::int64_t timeUs{0};  ///< time of validity (when it was measured)
+  Vector3<double> p{Vector3<double>::Zero()};
+  Vector3<double> v{Vector3<double>::Zero()};
+};
+
+/// GPS (or motion capture) with white noise and a fixed delivery latency.
+class Gps {
+ public:
+  static constexpr int kQueue = 64;
+  Gps(const SensorProfile& p, std::uint64_t seed) : p_(p), rng_(seed) {}
+  /// Measures at tUs; the fix becomes available latency later.
+  void measure(std::int64_t tUs, const Vector3<double>& p, const Vector3<double>& v) {
+    GpsFix f;
+    f.timeUs = tUs;
+    for (int i = 0; i < 3; ++i) {
+      f.p(i) = p(i) + p_.gpsPosNoise * rng_.gauss();
+      f.v(i) = v(i) + p_.gpsVelNoise * rng_.gauss();
+    }
+    queue_[head_++ % kQueue] = f;
+  }
+  /// Pops the oldest fix whose latency has elapsed by nowUs.
+  bool poll(std::int64_t nowUs, GpsFix* out) {
+    if (tail_ == head_) return false;
+    const GpsFix& f = queue_[tail_ % kQueue];
+    if (nowUs < f.timeUs + p_.gpsLatencyUs) return false;
+    *out = f;
+    ++tail_;
+    return true;
+  }
+
+ private:
+  SensorProfile p_;
+  Rng rng_;
+  std::array<GpsFix, kQueue> queue_{};
+  std::uint64_t head_{0}, tail_{0};
+};
+
+class Compass {
+ public:
+  Compass(const SensorProfile& p, std::uint64_t seed) : p_(p), rng_(seed) {}
+  double sample(const Quaternion<double>& q) { return wrapPi(yawOf(q) + p_.compassNoise * rng_.gauss()); }
+
+ private:
+  SensorProfile p_;
+  Rng rng_;
+};
+
+}  // namespace mars::sim

@@ -1,0 +1,123 @@
+// The simulated vehicle: motors, ground contact, crash rule, wind, sensors.
+#include <gtest/gtest.h>
+
+#include <mars/sim.hpp>
+
+namespace {
+using namespace mars;
+using namespace mars::sim;
+
+Plant<4> hovering(const WindConfig& w = {}) {
+  Plant<4> p(x500<double>(), w, 1);
+  RigidBodyState<double> x;
+  x.p = Vector3<double>(0, 0, -10);
+  p.reset(x, RotorSpeeds<double, 4>::Constant(x500<double>().hoverSpeed()));
+  return p;
+}
+
+TEST(Plant, HoverIsSteadyOnTheFullModel) {
+  Plant<4> p = hovering();
+  for (int i = 0; i < 5000; ++i) p.step(1000);
+  EXPECT_LT((p.state().p - Vector3<double>(0, 0, -10)).norm(), 1e-6);
+  EXPECT_FALSE(p.crashed());
+  EXPECT_NEAR(p.specificForce().z(), -kGravity<double>, 1e-9);
+}
+
+TEST(Plant, MotorsFollowFirstOrderWithSeparateTimeConstants) {
+  Plant<4> p = hovering();
+  const double w0 = x500<double>().hoverSpeed();
+  p.command(RotorSpeeds<double, 4>::Constant(w0 + 100));
+  for (int i = 0; i < 125; ++i) p.step(100);  // 12.5 ms = tau_up
+  EXPECT_NEAR(p.rotorSpeeds()(0), w0 + 100 * (1 - std::exp(-1.0)), 0.05);
+  p.reset(p.state(), RotorSpeeds<double, 4>::Constant(w0));
+  p.command(RotorSpeeds<double, 4>::Constant(w0 - 100));
+  for (int i = 0; i < 250; ++i) p.step(100);  // 25 ms = tau_down
+  EXPECT_NEAR(p.rotorSpeeds()(0), w0 - 100 * (1 - std::exp(-1.0)), 0.05);
+  p.command(RotorSpeeds<double, 4>::Constant(5000));
+  EXPECT_EQ(p.commandedSpeeds()(0), 1000.0);  // speed limit
+}
+
+TEST(Plant, GroundImpactFasterThanOneMeterPerSecondIsACrash) {
+  Plant<4> p(x500<double>(), {}, 1);
+  RigidBodyState<double> x;
+  x.p = Vector3<double>(0, 0, -0.5);  // free fall from 0.5 m hits at 3.1 m/s
+  p.reset(x, RotorSpeeds<double, 4>::Zero());
+  for (int i = 0; i < 1000 && !p.crashed(); ++i) p.step(1000);
+  EXPECT_TRUE(p.crashed());
+  EXPECT_EQ(p.crashCause(), CrashCause::GroundImpact);
+  EXPECT_NEAR(p.crashTimeUs() * 1e-6, std::sqrt(2 * 0.5 / kGravity<double>), 0.002);
+}
+
+TEST(Plant, GentleTouchdownRests) {
+  Plant<4> p(x500<double>(), {}, 1);
+  RigidBodyState<double> x;
+  x.p = Vector3<double>(0, 0, -0.2);
+  x.v = Vector3<double>(0, 0, 0.5);
+  const double w = x500<double>().hoverSpeed();
+  p.reset(x, RotorSpeeds<double, 4>::Constant(w));  // hover thrust: keeps descending at 0.5 m/s
+  for (int i = 0; i < 2000; ++i) p.step(1000);
+  EXPECT_FALSE(p.crashed());
+  EXPECT_TRUE(p.onGround());
+  EXPECT_EQ(p.state().p.z(), 0.0);
+}
+
+TEST(Plant, TiltAndBoxCrashes) {
+  Plant<4> p = hovering();
+  RigidBodyState<double> x = p.state();
+  x.q = quatFromEuler(1.7, 0.0, 0.0);  // beyond 90 deg
+  p.reset(x, p.rotorSpeeds());
+  p.step(1000);
+  EXPECT_EQ(p.crashCause(), CrashCause::Tilt);
+  x.q = Quaternion<double>::Identity();
+  x.p = Vector3<double>(49.99, 0, -10);
+  x.v = Vector3<double>(5, 0, 0);
+  p.reset(x, p.rotorSpeeds());
+  for (int i = 0; i < 100; ++i) p.step(1000);
+  EXPECT_EQ(p.crashCause(), CrashCause::OutOfBounds);
+}
+
+TEST(Plant, WindPushesThroughRotorDrag) {
+  WindConfig w;
+  w.mean = Vector3<double>(3, 0, 0);  // 3 m/s from the south, blowing north
+  Plant<4> p = hovering(w);
+  for (int i = 0; i < 500; ++i) p.step(1000);
+  EXPECT_GT(p.state().v.x(), 0.05);  // dragged downwind by the lambda1 term
+  WindConfig gusty = w;
+  gusty.windAt6m = 5;
+  Plant<4> g = hovering(gusty);
+  double spread = 0;
+  for (int i = 0; i < 2000; ++i) {
+    g.step(1000);
+    spread = std::max(spread, (g.wind() - w.mean).norm());
+  }
+  EXPECT_GT(spread, 0.1);
+  EXPECT_LT(spread, 10.0);
+}
+
+TEST(Sensors, ImuSaturatesAtFullScale) {
+  const SensorProfile sp = SensorProfile::sitl();
+  ImuSensor imu(sp, 2);
+  ImuReading r = imu.sample(0, Vector3<double>(100, -100, 0), Vector3<double>(500, -500, 0));
+  imu.saturate(r);
+  EXPECT_EQ(r.gyro.x(), 70.0);
+  EXPECT_EQ(r.gyro.y(), -70.0);
+  EXPECT_EQ(r.accel.x(), 300.0);
+  EXPECT_EQ(r.accel.y(), -300.0);
+}
+
+TEST(Sensors, GpsLatencyAndTachometerQuantisation) {
+  SensorProfile sp = SensorProfile::sitl();
+  sp.gpsLatencyUs = 100000;
+  Gps gps(sp, 3);
+  gps.measure(0, Vector3<double>::Zero(), Vector3<double>::Zero());
+  GpsFix f;
+  EXPECT_FALSE(gps.poll(99000, &f));
+  EXPECT_TRUE(gps.poll(100000, &f));
+  EXPECT_EQ(f.timeUs, 0);
+  sp.tachNoise = 0;
+  sp.tachQuantum = 10;
+  Tachometers<4> tach(sp, 4);
+  const RotorSpeeds<double, 4> m = tach.sample(RotorSpeeds<double, 4>::Constant(757.3));
+  EXPECT_EQ(m(0), 760.0);
+}
+}  // namespace
