@@ -5,3 +5,11 @@ target_compile_options(mars_hover_wrench PRIVATE -Wall -Wextra)
 add_executable(mars_sim_trial sim_trial.cpp)
 target_link_libraries(mars_sim_trial PRIVATE mars::sim)
 target_compile_options(mars_sim_trial PRIVATE -Wall -Wextra)
+
+add_executable(mars_autopilot_callbacks autopilot_callbacks.cpp)
+target_link_libraries(mars_autopilot_callbacks PRIVATE mars::sim)
+target_compile_options(mars_autopilot_callbacks PRIVATE -Wall -Wextra)
+
+add_executable(mars_attack_demo attack_demo.cpp)
+target_link_libraries(mars_attack_demo PRIVATE mars::sim)
+target_compile_options(mars_attack_demo PRIVATE -Wall -Wextra)

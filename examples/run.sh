@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The main job: installs missing Debian packages, builds the examples and runs the demo.
+# The main job: installs missing Debian packages, builds and runs the attack-and-recovery demo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -15,5 +15,5 @@ fi
 
 cmake -S . -B build/examples -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF \
   -DMARS_BUILD_BENCHMARKS=OFF -DMARS_BUILD_IDENTIFY=OFF >/dev/null
-cmake --build build/examples -j"$(nproc)" --target mars_hover_wrench
-./build/examples/examples/mars_hover_wrench
+cmake --build build/examples -j"$(nproc)" --target mars_attack_demo
+./build/examples/examples/mars_attack_demo

@@ -46,3 +46,7 @@ mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_con
 
 mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
 target_link_libraries(test_sim PRIVATE mars::sim)
+
+mars_add_gtest(test_detection detection/test_detectors.cpp recovery/test_policy.cpp)
+mars_add_gtest(test_pipeline pipeline/test_mars_closed_loop.cpp)
+target_link_libraries(test_pipeline PRIVATE mars::sim)

@@ -61,6 +61,35 @@ template <typename S> void exerciseEstimators() {
   EXPECT_TRUE(e.valid);
 }
 
+template <typename S> void exercisePipeline() {
+  MarsParams<S, 4> p;
+  p.resilient.airframe = x500<S>();
+  p.armDelayS = S(0);
+  Mars<S, 4> mars(p);
+  Estimate<S> e;
+  e.p = Vector3<S>(0, 0, -5);
+  ASSERT_EQ(mars.initialize(e), Status::Ok);
+  const RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.resilient.airframe.hoverSpeed());
+  int modes = 0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  for (int k = 1; k <= 500; ++k) {
+    const std::int64_t t = k * 4000;
+    // an attack-sized gyro oscillation from step 250 drives the detector and the policy
+    const Vector3<S> gyro = Vector3<S>::Constant(k > 250 ? S(10) * S(k % 2 ? 1 : -1) : S(0));
+    mars.onImu(t, gyro, Vector3<S>(0, 0, -kGravity<S>));
+    mars.onTachometers(t, w);
+    if (k % 12 == 0) {
+      mars.onPositionVelocity(t, Vector3<S>(0, 0, -5), Vector3<S>::Zero());
+      mars.onHeading(t, S(0));
+    }
+    modes += int(mars.step(t).policy.mode);
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_GT(modes, 0);  // the attack was detected and the policy left Nominal
+}
+
+TEST(NoMalloc, PipelineFloat) { exercisePipeline<float>(); }
+TEST(NoMalloc, PipelineDouble) { exercisePipeline<double>(); }
 TEST(NoMalloc, ModelFloat) { exerciseModel<float>(); }
 TEST(NoMalloc, ModelDouble) { exerciseModel<double>(); }
 TEST(NoMalloc, EstimatorsFloat) { exerciseEstimators<float>(); }

@@ -42,6 +42,25 @@ template <typename S> S exerciseEstimation() {
   acc += S(int(std_.updateHeading(100000, S(0))));
   return acc + rse.estimate().p.norm() + std_.estimate().p.norm();  // 0 when every call returned Ok
 }
+template <typename S> int exercisePipeline() {
+  using namespace mars;
+  MarsParams<S, 4> p;
+  p.resilient.airframe = x500<S>();
+  Mars<S, 4> m(p);
+  Mars<S, 4, ChiSquareDetector<S>, 100> chi(p, ChiSquareDetector<S>{});
+  Mars<S, 4, TwoSidedCusum<S>, 64> two(p, TwoSidedCusum<S>{});
+  Estimate<S> e;
+  int bad = int(m.initialize(e)) + int(chi.initialize(e)) + int(two.initialize(e));
+  const RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.resilient.airframe.hoverSpeed());
+  for (int k = 1; k <= 10; ++k) {
+    bad += int(m.onImu(k * 4000, Vector3<S>::Zero(), Vector3<S>(S(0), S(0), -kGravity<S>)));
+    bad += int(m.onTachometers(k * 4000, w));
+    bad += int(m.step(k * 4000).policy.mode);
+    chi.onTachometers(k * 4000, w);
+    two.onTachometers(k * 4000, w);
+  }
+  return bad;
+}
 }  // namespace
 
 int main() {
@@ -50,6 +69,9 @@ int main() {
   const double est = exerciseEstimation<double>() + double(exerciseEstimation<float>());
   std::printf("estimators exercised: status sum %g (0 expected)\n", est);
   if (est > 1e-3) return 1;
+  const int pipe = exercisePipeline<double>() + exercisePipeline<float>();
+  std::printf("pipeline exercised: %d non-ok statuses (0 expected)\n", pipe);
+  if (pipe != 0) return 1;
   std::printf("core exercised without exceptions/RTTI: %g\n", r);
   return r == r ? 0 : 1;  // NaN check without <cmath> exceptions
 }

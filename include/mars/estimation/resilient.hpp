@@ -289,6 +289,10 @@ template <typename Scalar, int N> class ResilientEstimator {
   const Covariance& covariance() const { return ekf_.covariance(); }
   /// The wrench (and covariance) used by the last accepted prediction.
   const RseInput<Scalar>& lastInput() const { return lastInput_; }
+  /// The wrench acting now: formed from the latest tachometer sample, held until the next.
+  const RseInput<Scalar>& currentInput() const { return held_; }
+  /// Whether a tachometer sample has arrived since initialisation (currentInput() is valid).
+  bool hasInput() const { return hasHeld_; }
   std::int64_t timeUs() const { return clock_.stateUs; }
   bool initialized() const { return ekf_.initialized(); }
 

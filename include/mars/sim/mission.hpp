@@ -7,16 +7,10 @@
 #include <cmath>
 
 #include "mars/core/math.hpp"
+#include "mars/recovery/policy.hpp"
 #include "mars/sim/controller.hpp"
 
 namespace mars::sim {
-
-/// What a recovery policy asks of the mission.
-enum class MissionOverride : unsigned char {
-  None,   ///< fly the mission
-  Brake,  ///< stop: hold the position where the vehicle is, zero velocity
-  Hold    ///< keep hovering at the held point
-};
 
 class Mission {
  public:
@@ -74,7 +68,12 @@ class Mission {
     lastT_ = t;
     Setpoint sp;
     sp.yaw = yaw_;
-    if (override_ != MissionOverride::None) {
+    if (override_ == MissionOverride::Brake) {  // pure velocity damping: the set-point rides along
+      hold_ = p;
+      sp.p = p;
+      return sp;
+    }
+    if (override_ == MissionOverride::Hold) {  // hover where braking ended
       sp.p = hold_;
       return sp;
     }

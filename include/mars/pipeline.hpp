@@ -1,0 +1,155 @@
+#pragma once
+/// @file The composed MARS pipeline (paper Fig. 2, Alg. 1): the resilient estimator (rotor
+/// wrench, no IMU) and the IMU-driven standard estimator run side by side; the IMU residual
+/// against the resilient estimate feeds a point detector and a sliding window; the recovery
+/// policy turns the system alarm into the estimate source, a mission override and the rate-loop
+/// frequency. One entry point per sensor plus step() per control tick. No heap, no exceptions.
+
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include "mars/detection/cusum.hpp"
+#include "mars/detection/residual.hpp"
+#include "mars/detection/window.hpp"
+#include "mars/estimation/resilient.hpp"
+#include "mars/estimation/standard.hpp"
+#include "mars/recovery/policy.hpp"
+
+namespace mars {
+
+template <typename Scalar, int N> struct MarsParams {
+  RseParams<Scalar, N> resilient{};
+  StandardParams<Scalar> standard{};
+  ResidualScale<Scalar> residualScale{};
+  typename Cusum<Scalar>::Params cusum{};
+  Scalar windowRate{Scalar(0.005)};  ///< p of the sliding window
+  PolicyParams<Scalar> policy{};
+  InitSigmas<Scalar> handOver{};     ///< covariance when one estimator is re-initialised from the other
+  Scalar armDelayS{Scalar(2.0)};     ///< detection starts this long after initialize(): the
+                                     ///< resilient estimate must converge before it is trusted
+};
+
+/// Everything the controller and the logs need after one control tick.
+template <typename Scalar> struct MarsOutput {
+  Estimate<Scalar> estimate{};  ///< what the controller must use now
+  PolicyOutput policy{};
+  bool alarm{false};            ///< system alarm alpha_s
+  bool pointAnomaly{false};     ///< last alpha_k
+  Scalar detectionRate{0};      ///< DR_k
+  Scalar score{0};              ///< last residual score r_k
+};
+
+/// MARS for an N-rotor vehicle; Point is any point detector (Cusum, TwoSidedCusum,
+/// ChiSquareDetector...) and L the sliding-window length in IMU samples.
+template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> class Mars {
+ public:
+  using Params = MarsParams<Scalar, N>;
+
+  /// With the paper's CUSUM the point detector takes p.cusum; other detectors their defaults.
+  explicit Mars(const Params& p = Params{}) : Mars(p, defaultPoint(p)) {}
+  Mars(const Params& p, const Point& point)
+      : p_(p), rse_(p.resilient), std_(p.standard),
+        residual_(p.resilient.airframe.mass, p.resilient.airframe.drag, p.residualScale),
+        detector_(point, p.windowRate), policy_(p.policy) {}
+
+  /// Starts both estimators from a known state (e.g. after take-off, or from an external EKF).
+  Status initialize(const Estimate<Scalar>& e) {
+    const Status a = rse_.initialize(e, p_.handOver);
+    if (a != Status::Ok) return a;
+    ImuNavState<Scalar> s;
+    s.p = e.p;
+    s.v = e.v;
+    s.q = e.q.normalized();
+    const Status b = std_.initialize(e.timeUs, s, std_.covarianceFrom(p_.handOver));
+    if (b != Status::Ok) return b;
+    detector_.reset();
+    policy_.reset();
+    armAtUs_ = e.timeUs + std::int64_t(double(p_.armDelayS) * 1e6);
+    return Status::Ok;
+  }
+
+  /// Whether the detector is running (initialize() plus armDelayS).
+  bool armed(std::int64_t tUs) const { return rse_.initialized() && tUs >= armAtUs_; }
+
+  /// IMU sample: standard-estimator prediction, then residual and detection (Alg. 1).
+  Status onImu(std::int64_t tUs, const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel) {
+    if (!rse_.initialized()) return Status::NotInitialized;
+    if (rse_.hasInput() && armed(tUs)) {  // h_r needs the wrench acting now
+      const ImuResidual<Scalar> r = residual_.compute(gyro, accel, rse_.estimate(), rse_.currentInput().u.force);
+      lastScore_ = r.score;
+      // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
+      detector_.update(gyro.allFinite() && accel.allFinite() ? r.score : std::numeric_limits<Scalar>::quiet_NaN());
+    }
+    return std_.predict(tUs, ImuSample<Scalar>{gyro, accel});
+  }
+  /// Tachometer sample (rad/s): resilient-estimator prediction.
+  Status onTachometers(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) { return rse_.propagate(tUs, omega); }
+  /// Position/velocity fix: both estimators.
+  Status onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
+    const Status a = rse_.updatePositionVelocity(tUs, p, v);
+    const Status b = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
+    return a != Status::Ok ? a : b;
+  }
+  /// Compass heading: both estimators.
+  Status onHeading(std::int64_t tUs, Scalar psi) {
+    const Status a = rse_.updateHeading(tUs, psi);
+    const Status b = std_.updateHeading(tUs, psi);
+    return a != Status::Ok ? a : b;
+  }
+
+  /// Control tick: the policy decides; returns the estimate for the controller.
+  MarsOutput<Scalar> step(std::int64_t tUs) {
+    const Estimate<Scalar> resilient = rse_.estimate();
+    const bool alarm = detector_.alarm();
+    const PolicyOutput po = policy_.update(tUs, alarm, resilient);
+    // Hand-over back: while the alarm is clear in a resilient mode, the standard estimator is
+    // restarted from the resilient estimate (it integrated corrupted IMU data), so it has
+    // converged on clean data by the time the policy returns to Nominal.
+    if ((po.events & kEventAlarmCleared) && po.mode != RecoveryMode::Nominal)
+      std_.initialize(resilient.timeUs, imuStateFrom(resilient), std_.covarianceFrom(p_.handOver));
+    MarsOutput<Scalar> out;
+    out.policy = po;
+    out.alarm = alarm;
+    out.pointAnomaly = detector_.lastPointAnomaly();
+    out.detectionRate = detector_.rate();
+    out.score = lastScore_;
+    out.estimate = po.source == EstimateSource::Resilient ? resilient : std_.estimate();
+    return out;
+  }
+
+  const ResilientEstimator<Scalar, N>& resilient() const { return rse_; }
+  const StandardEstimator<Scalar>& standard() const { return std_; }
+  const WindowedDetector<Point, Scalar, L>& detector() const { return detector_; }
+  const RecoveryPolicy<Scalar>& policy() const { return policy_; }
+  /// Innovation of the standard estimator's last position/velocity update (baseline detectors).
+  const Innovation<Scalar, 6>& standardInnovation() const { return stdInnovation_; }
+
+ private:
+  static Point defaultPoint(const Params& p) {
+    if constexpr (std::is_same_v<Point, Cusum<Scalar>>) return Point(p.cusum);
+    else return Point{};
+  }
+  static ImuNavState<Scalar> imuStateFrom(const Estimate<Scalar>& e) {
+    ImuNavState<Scalar> s;
+    s.p = e.p;
+    s.v = e.v;
+    s.q = e.q;
+    return s;
+  }
+
+  Params p_;
+  ResilientEstimator<Scalar, N> rse_;
+  StandardEstimator<Scalar> std_;
+  ResidualGenerator<Scalar> residual_;
+  WindowedDetector<Point, Scalar, L> detector_;
+  RecoveryPolicy<Scalar> policy_;
+  Innovation<Scalar, 6> stdInnovation_{};
+  Scalar lastScore_{0};
+  std::int64_t armAtUs_{0};
+};
+
+template <int N = 4> using Marsd = Mars<double, N>;
+template <int N = 4> using Marsf = Mars<float, N>;
+
+}  // namespace mars

@@ -1,0 +1,3 @@
+#pragma once
+/// @file Umbrella header of mars/recovery: the multi-stage recovery policy.
+#include "mars/recovery/policy.hpp"

@@ -1,0 +1,147 @@
+#pragma once
+/// @file The multi-stage recovery policy (paper Sec. III-C, Fig. 4) as a state machine:
+///   Nominal --alarm--> Braking --speed below brakeSpeed--> NearHoverRestore
+///   --speed and tilt under thresholds for dwellS--> RecoveredFlight
+///   --alarm clear for clearHoldS--> Nominal.
+/// It reads only the system alarm and the resilient estimate, and says which estimate feeds the
+/// controller, what the mission must do, and which events happened this step.
+
+#include <cmath>
+#include <cstdint>
+
+#include "mars/core/math.hpp"
+#include "mars/estimation/state.hpp"
+
+namespace mars {
+
+enum class RecoveryMode : unsigned char { Nominal = 0, Braking = 1, NearHoverRestore = 2, RecoveredFlight = 3 };
+
+inline const char* toString(RecoveryMode m) {
+  switch (m) {
+    case RecoveryMode::Nominal: return "nominal";
+    case RecoveryMode::Braking: return "braking";
+    case RecoveryMode::NearHoverRestore: return "near-hover restore";
+    case RecoveryMode::RecoveredFlight: return "recovered flight";
+  }
+  return "?";
+}
+
+/// Which estimate the controller must use.
+enum class EstimateSource : unsigned char { Standard, Resilient };
+
+/// What the mission must do (the high-level command of the paper's Fig. 4).
+enum class MissionOverride : unsigned char {
+  None,   ///< fly the mission
+  Brake,  ///< stop: hold the position where the vehicle is, zero velocity
+  Hold    ///< keep hovering at the held point
+};
+
+/// Events of one step (bit mask).
+enum RecoveryEvent : std::uint8_t {
+  kEventNone = 0,
+  kEventAlarmRaised = 1 << 0,     ///< alarm rose while Nominal: recovery starts
+  kEventBrakingDone = 1 << 1,     ///< Braking -> NearHoverRestore
+  kEventHoverRestored = 1 << 2,   ///< NearHoverRestore -> RecoveredFlight
+  kEventAlarmCleared = 1 << 3,    ///< alarm fell (any resilient mode)
+  kEventBackToNominal = 1 << 4,   ///< RecoveredFlight -> Nominal
+  kEventAlarmReasserted = 1 << 5  ///< alarm rose again during recovery
+};
+
+template <typename Scalar> struct PolicyParams {
+  Scalar brakeSpeed{Scalar(0.5)};     ///< m/s: braking is over below this speed
+  Scalar hoverSpeed{Scalar(0.3)};     ///< m/s: near-hover speed threshold
+  Scalar hoverTilt{Scalar(0.1)};      ///< rad: near-hover tilt threshold
+  Scalar dwellS{Scalar(1.0)};         ///< s the near-hover condition must hold
+  Scalar clearHoldS{Scalar(2.0)};     ///< s the alarm must stay clear before Nominal
+  int nominalRateHz{250};             ///< rate loop in standard mode
+  int resilientRateHz{200};           ///< rate loop in resilient modes (paper: 200 Hz)
+};
+
+struct PolicyOutput {
+  RecoveryMode mode{RecoveryMode::Nominal};
+  EstimateSource source{EstimateSource::Standard};
+  MissionOverride mission{MissionOverride::None};
+  int rateLoopHz{250};
+  std::uint8_t events{kEventNone};
+};
+
+template <typename Scalar> class RecoveryPolicy {
+ public:
+  explicit RecoveryPolicy(const PolicyParams<Scalar>& p = PolicyParams<Scalar>{}) : p_(p) {}
+
+  /// One step at time tUs with the system alarm and the resilient estimate.
+  PolicyOutput update(std::int64_t tUs, bool alarm, const Estimate<Scalar>& resilient) {
+    using std::acos;
+    std::uint8_t ev = kEventNone;
+    const Scalar speed = resilient.v.norm();
+    const Vector3<Scalar> zb = resilient.q * Vector3<Scalar>::UnitZ();
+    const Scalar c = zb.z() > Scalar(1) ? Scalar(1) : (zb.z() < Scalar(-1) ? Scalar(-1) : zb.z());
+    const Scalar tilt = acos(c);
+    if (alarm && !lastAlarm_ && mode_ != RecoveryMode::Nominal) ev |= kEventAlarmReasserted;
+    if (!alarm && lastAlarm_) {
+      ev |= kEventAlarmCleared;
+      clearSinceUs_ = tUs;
+    }
+    lastAlarm_ = alarm;
+    switch (mode_) {
+      case RecoveryMode::Nominal:
+        if (alarm) {
+          mode_ = RecoveryMode::Braking;
+          ev |= kEventAlarmRaised;
+        }
+        break;
+      case RecoveryMode::Braking:
+        if (speed < p_.brakeSpeed) {
+          mode_ = RecoveryMode::NearHoverRestore;
+          hoverSinceUs_ = -1;
+          ev |= kEventBrakingDone;
+        }
+        break;
+      case RecoveryMode::NearHoverRestore:
+        if (speed < p_.hoverSpeed && tilt < p_.hoverTilt) {
+          if (hoverSinceUs_ < 0) hoverSinceUs_ = tUs;
+          if (seconds(tUs - hoverSinceUs_) >= p_.dwellS) {
+            mode_ = RecoveryMode::RecoveredFlight;
+            ev |= kEventHoverRestored;
+          }
+        } else {
+          hoverSinceUs_ = -1;
+        }
+        break;
+      case RecoveryMode::RecoveredFlight:
+        if (!alarm && seconds(tUs - clearSinceUs_) >= p_.clearHoldS) {
+          mode_ = RecoveryMode::Nominal;
+          ev |= kEventBackToNominal;
+        }
+        break;
+    }
+    PolicyOutput out;
+    out.mode = mode_;
+    out.events = ev;
+    out.source = mode_ == RecoveryMode::Nominal ? EstimateSource::Standard : EstimateSource::Resilient;
+    out.mission = mode_ == RecoveryMode::Braking            ? MissionOverride::Brake
+                  : mode_ == RecoveryMode::NearHoverRestore ? MissionOverride::Hold
+                                                            : MissionOverride::None;
+    out.rateLoopHz = mode_ == RecoveryMode::Nominal ? p_.nominalRateHz : p_.resilientRateHz;
+    return out;
+  }
+
+  RecoveryMode mode() const { return mode_; }
+  void reset() {
+    mode_ = RecoveryMode::Nominal;
+    lastAlarm_ = false;
+    hoverSinceUs_ = -1;
+    clearSinceUs_ = 0;
+  }
+  const PolicyParams<Scalar>& params() const { return p_; }
+
+ private:
+  static Scalar seconds(std::int64_t us) { return Scalar(double(us) * 1e-6); }
+  PolicyParams<Scalar> p_;
+  RecoveryMode mode_{RecoveryMode::Nominal};
+  bool lastAlarm_{false};
+  std::int64_t hoverSinceUs_{-1};
+  std::int64_t clearSinceUs_{0};
+};
+
+}  // namespace mars

@@ -1,0 +1,104 @@
+// Point detectors, the sliding window and the residual generator.
+#include <gtest/gtest.h>
+
+#include <mars/mars.hpp>
+
+#include "../scalar_types.hpp"
+
+namespace {
+using namespace mars;
+
+template <typename S> class Detectors : public ::testing::Test {};
+TYPED_TEST_SUITE(Detectors, mars::test::Scalars);
+
+TYPED_TEST(Detectors, CusumFollowsThePaperRecursionAndResets) {
+  using S = TypeParam;
+  Cusum<S> c(typename Cusum<S>::Params{S(1), S(3)});
+  // S_k = max(0, S_{k-1} + r_{k-1} - b): the first residual only enters at the next step.
+  EXPECT_FALSE(c.update(S(4)));
+  EXPECT_EQ(c.statistic(), S(0));  // r_{-1} = 0
+  EXPECT_FALSE(c.update(S(2)));
+  EXPECT_EQ(c.statistic(), S(3));  // 0 + 4 - 1
+  EXPECT_TRUE(c.update(S(0)));     // 3 + 2 - 1 = 4 > 3: anomaly, reset
+  EXPECT_EQ(c.statistic(), S(0));
+  EXPECT_FALSE(c.update(S(0)));    // 0 + 0 - 1 -> clamped at 0
+  EXPECT_EQ(c.statistic(), S(0));
+  EXPECT_FALSE(c.update(S(NAN)));  // NaN is treated as a huge residual...
+  EXPECT_TRUE(c.update(S(0)));     // ...which trips the next step
+}
+
+TYPED_TEST(Detectors, TwoSidedCusumSeesBothSigns) {
+  using S = TypeParam;
+  TwoSidedCusum<S> c(typename TwoSidedCusum<S>::Params{S(0.5), S(2)});
+  int up = 0, down = 0;
+  for (int i = 0; i < 10; ++i) up += c.update(S(1.5));
+  c.reset();
+  for (int i = 0; i < 10; ++i) down += c.update(S(-1.5));
+  EXPECT_GE(up, 3);
+  EXPECT_EQ(up, down);
+  c.reset();
+  for (int i = 0; i < 100; ++i) EXPECT_FALSE(c.update(S(i % 2 ? 0.4 : -0.4)));
+}
+
+TYPED_TEST(Detectors, ChiSquareThreshold) {
+  using S = TypeParam;
+  ChiSquareDetector<S> d(typename ChiSquareDetector<S>::Params{S(22.46)});
+  EXPECT_FALSE(d.update(S(10)));
+  EXPECT_TRUE(d.update(S(30)));
+  EXPECT_TRUE(d.update(S(NAN)));
+}
+
+TYPED_TEST(Detectors, SlidingWindowRateAndAlarm) {
+  using S = TypeParam;
+  SlidingWindow<S, 200> w(S(0.005));  // alarm above 1 anomaly in 200
+  EXPECT_FALSE(w.push(true));          // DR = 0.005, not above p
+  EXPECT_TRUE(w.push(true));           // DR = 0.01
+  for (int i = 0; i < 198; ++i) w.push(false);
+  EXPECT_TRUE(w.alarm());       // 200 pushes: both anomalies still inside
+  EXPECT_FALSE(w.push(false));  // push 201: the first anomaly left the window
+  EXPECT_NEAR(w.rate(), S(0.005), S(1e-6));
+  EXPECT_FALSE(w.push(false));
+  EXPECT_EQ(w.count(), 0);
+}
+
+TYPED_TEST(Detectors, AnyPointDetectorComposesWithAWindow) {
+  using S = TypeParam;
+  WindowedDetector<Cusum<S>, S, 50> a(Cusum<S>(typename Cusum<S>::Params{S(1), S(2)}), S(0.02));
+  WindowedDetector<ChiSquareDetector<S>, S, 50> b(ChiSquareDetector<S>(typename ChiSquareDetector<S>::Params{S(9)}), S(0.02));
+  WindowedDetector<TwoSidedCusum<S>, S, 50> c(TwoSidedCusum<S>(typename TwoSidedCusum<S>::Params{S(1), S(2)}), S(0.02));
+  for (int i = 0; i < 50; ++i) {
+    EXPECT_FALSE(a.update(S(0.5)));
+    EXPECT_FALSE(b.update(S(1)));
+    EXPECT_FALSE(c.update(S(0.5)));
+  }
+  bool ra = false, rb = false, rc = false;
+  for (int i = 0; i < 10; ++i) {
+    ra = a.update(S(20));
+    rb = b.update(S(20));
+    rc = c.update(S(20));
+  }
+  EXPECT_TRUE(ra);
+  EXPECT_TRUE(rb);
+  EXPECT_TRUE(rc);
+  a.reset();
+  EXPECT_FALSE(a.alarm());
+}
+
+TYPED_TEST(Detectors, ResidualIsZeroWhenTheImuAgreesWithTheEstimate) {
+  using S = TypeParam;
+  const auto af = x500<S>();
+  ResidualGenerator<S> g(af.mass, af.drag, ResidualScale<S>{});
+  Estimate<S> e;
+  e.q = quatFromEuler(S(0.1), S(-0.05), S(0.7));
+  e.Omega = Vector3<S>(S(0.2), S(-0.1), S(0.05));
+  const Vector3<S> thrust(0, 0, -af.mass * kGravity<S>);
+  const Vector3<S> f = g.expectedSpecificForce(e, thrust);
+  EXPECT_NEAR(f.z(), -kGravity<S>, S(1e-5));
+  const ImuResidual<S> r0 = g.compute(e.Omega, f, e, thrust);
+  EXPECT_LT(r0.score, S(1e-5));
+  const ImuResidual<S> r1 = g.compute(Vector3<S>(e.Omega + Vector3<S>(S(0.3), 0, 0)), f, e, thrust);
+  EXPECT_NEAR(r1.gyro.x(), S(0.3), S(1e-6));
+  EXPECT_NEAR(r1.chiSquare, S(100), S(1e-2));  // 0.3 / 0.03 = 10 sigma
+  EXPECT_NEAR(r1.score, std::sqrt(S(100) / S(6)), S(1e-3));
+}
+}  // namespace
