@@ -5,6 +5,7 @@
 #include "mars/sim/baselines.hpp"
 #include "mars/sim/computer.hpp"
 #include "mars/sim/controller.hpp"
+#include "mars/sim/dae.hpp"
 #include "mars/sim/log.hpp"
 #include "mars/sim/mars_computer.hpp"
 #include "mars/sim/mission.hpp"
