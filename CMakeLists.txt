@@ -44,12 +44,12 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/marsConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/marsConfig.cmake ${PROJECT_BINARY_DIR}/marsConfigVersion.cmake
   DESTINATION ${MARS_CMAKE_DIR})
 
+if(MARS_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
 if(MARS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)
-endif()
-if(MARS_BUILD_EXAMPLES)
-  add_subdirectory(examples)
 endif()
 if(MARS_BUILD_BENCHMARKS)
   add_subdirectory(bench)

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# The main job: installs missing Debian packages, builds and runs the attack-and-recovery demo.
+# The main job: installs missing Debian packages, builds the evaluation campaign and runs its quick
+# protocol (attack detection, hovering and tracking under attack, baselines), writing report/
+# with report.md, summary.json, CSVs and PNG plots. Pass --full for the complete protocol.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-pkgs=(cmake make g++ libeigen3-dev)
+pkgs=(cmake make g++ libeigen3-dev python3-matplotlib)
 missing=()
 for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then
@@ -13,7 +15,12 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
 fi
 
+size=--quick
+[ "${1:-}" = "--full" ] && size=
 cmake -S . -B build/examples -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF \
   -DMARS_BUILD_BENCHMARKS=OFF -DMARS_BUILD_IDENTIFY=OFF >/dev/null
-cmake --build build/examples -j"$(nproc)" --target mars_attack_demo
+cmake --build build/examples -j"$(nproc)" --target mars_attack_demo mars_campaign
 ./build/examples/examples/mars_attack_demo
+echo
+MARS_PLOTS_SCRIPT=examples/campaign/plots.py ./build/examples/examples/mars_campaign $size --out report
+echo "open report/report.md (plots in report/figures/)"

@@ -50,3 +50,12 @@ target_link_libraries(test_sim PRIVATE mars::sim)
 mars_add_gtest(test_detection detection/test_detectors.cpp recovery/test_policy.cpp)
 mars_add_gtest(test_pipeline pipeline/test_mars_closed_loop.cpp pipeline/test_dae.cpp)
 target_link_libraries(test_pipeline PRIVATE mars::sim)
+
+# The evaluation campaign's quick protocol runs and its headline claims hold (summary.json).
+if(TARGET mars_campaign)
+add_test(NAME campaign_quick COMMAND mars_campaign --quick --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
+set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900 FIXTURES_SETUP campaign)
+add_test(NAME campaign_quick_claims COMMAND ${CMAKE_COMMAND}
+  -DSUMMARY=${CMAKE_CURRENT_BINARY_DIR}/campaign_quick/summary.json -P ${CMAKE_CURRENT_SOURCE_DIR}/campaign/check_summary.cmake)
+set_tests_properties(campaign_quick_claims PROPERTIES FIXTURES_REQUIRED campaign)
+endif()

@@ -26,6 +26,7 @@ template <typename Scalar, int N> struct MarsParams {
   Scalar windowRate{Scalar(0.005)};  ///< p of the sliding window
   PolicyParams<Scalar> policy{};
   InitSigmas<Scalar> handOver{};     ///< covariance when one estimator is re-initialised from the other
+  Scalar residualBiasTauS{Scalar(1.0)};  ///< offset tracking of the residual (0 = off)
   Scalar armDelayS{Scalar(2.0)};     ///< detection starts this long after initialize(): the
                                      ///< resilient estimate must converge before it is trusted
 };
@@ -51,7 +52,7 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
   Mars(const Params& p, const Point& point)
       : p_(p), rse_(p.resilient), std_(p.standard),
         residual_(p.resilient.airframe.mass, p.resilient.airframe.drag, p.residualScale),
-        detector_(point, p.windowRate), policy_(p.policy) {}
+        detector_(point, p.windowRate), policy_(p.policy), bias_(p.residualBiasTauS) {}
 
   /// Starts both estimators from a known state (e.g. after take-off, or from an external EKF).
   Status initialize(const Estimate<Scalar>& e) {
@@ -65,6 +66,8 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
     if (b != Status::Ok) return b;
     detector_.reset();
     policy_.reset();
+    bias_.reset();
+    lastImuUs_ = 0;
     armAtUs_ = e.timeUs + std::int64_t(double(p_.armDelayS) * 1e6);
     return Status::Ok;
   }
@@ -75,12 +78,16 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
   /// IMU sample: standard-estimator prediction, then residual and detection (Alg. 1).
   Status onImu(std::int64_t tUs, const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel) {
     if (!rse_.initialized()) return Status::NotInitialized;
-    if (rse_.hasInput() && armed(tUs)) {  // h_r needs the wrench acting now
-      const ImuResidual<Scalar> r = residual_.compute(gyro, accel, rse_.estimate(), rse_.currentInput().u.force);
+    if (rse_.hasInput()) {  // h_r needs the wrench acting now
+      ImuResidual<Scalar> r = residual_.compute(gyro, accel, rse_.estimate(), rse_.currentInput().u.force);
+      const Scalar dt = lastImuUs_ > 0 ? Scalar(double(tUs - lastImuUs_) * 1e-6) : Scalar(0);
+      bias_.apply(r, dt, detector_.alarm() || detector_.lastPointAnomaly());  // adapts while arming too
       lastScore_ = r.score;
       // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
-      detector_.update(gyro.allFinite() && accel.allFinite() ? r.score : std::numeric_limits<Scalar>::quiet_NaN());
+      if (armed(tUs))
+        detector_.update(gyro.allFinite() && accel.allFinite() ? r.score : std::numeric_limits<Scalar>::quiet_NaN());
     }
+    lastImuUs_ = tUs;
     return std_.predict(tUs, ImuSample<Scalar>{gyro, accel});
   }
   /// Tachometer sample (rad/s): resilient-estimator prediction.
@@ -124,6 +131,8 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
   const RecoveryPolicy<Scalar>& policy() const { return policy_; }
   /// Innovation of the standard estimator's last position/velocity update (baseline detectors).
   const Innovation<Scalar, 6>& standardInnovation() const { return stdInnovation_; }
+  /// The residual offset currently tracked out (normalised units, gyro xyz then accel xyz).
+  const Eigen::Matrix<Scalar, 6, 1>& residualBias() const { return bias_.bias(); }
 
  private:
   static Point defaultPoint(const Params& p) {
@@ -145,8 +154,10 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
   WindowedDetector<Point, Scalar, L> detector_;
   RecoveryPolicy<Scalar> policy_;
   Innovation<Scalar, 6> stdInnovation_{};
+  ResidualBiasTracker<Scalar> bias_;
   Scalar lastScore_{0};
   std::int64_t armAtUs_{0};
+  std::int64_t lastImuUs_{0};
 };
 
 template <int N = 4> using Marsd = Mars<double, N>;

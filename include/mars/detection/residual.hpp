@@ -62,4 +62,32 @@ template <typename Scalar> class ResidualGenerator {
   ResidualScale<Scalar> scale_{};
 };
 
+/// Tracks slowly varying residual offsets (wind acting through the rotor drag, model mismatch)
+/// with a first-order filter of time constant tauS, so they are not mistaken for an attack. It
+/// adapts only on residuals within `gate` sigma and while no alarm is raised, so an attack is
+/// never learned away.
+template <typename Scalar> class ResidualBiasTracker {
+ public:
+  explicit ResidualBiasTracker(Scalar tauS = Scalar(1), Scalar gate = Scalar(20)) : tau_(tauS), gate_(gate) {}
+
+  /// Removes the tracked offset from r (normalised units) and, if allowed, adapts it.
+  void apply(ImuResidual<Scalar>& r, Scalar dt, bool alarm) {
+    using std::sqrt;
+    const Eigen::Matrix<Scalar, 6, 1> raw = r.normalised;
+    r.normalised -= bias_;
+    r.chiSquare = r.normalised.squaredNorm();
+    r.score = sqrt(r.chiSquare / Scalar(6));
+    if (alarm || !(tau_ > Scalar(0)) || !(dt > Scalar(0)) || !raw.allFinite()) return;
+    if (r.normalised.cwiseAbs().maxCoeff() > gate_) return;
+    const Scalar a = dt / (tau_ + dt);
+    bias_ += a * (raw - bias_);
+  }
+  const Eigen::Matrix<Scalar, 6, 1>& bias() const { return bias_; }
+  void reset() { bias_.setZero(); }
+
+ private:
+  Scalar tau_, gate_;
+  Eigen::Matrix<Scalar, 6, 1> bias_{Eigen::Matrix<Scalar, 6, 1>::Zero()};
+};
+
 }  // namespace mars

@@ -19,9 +19,12 @@ template <int N> class FlightComputer {
   /// Called once before the first sample with the true initial state (the vehicle is hovering
   /// on its set-point, as after a normal take-off, so estimators start converged).
   virtual void start(std::int64_t tUs, const RigidBodyState<double>& x0) = 0;
-  /// Oracle channel: the true state before every rate-loop tick. Only reference computers (ground
-  /// truth) and evaluation wrappers may read it; a real flight computer must ignore it.
-  virtual void onTruth(const RigidBodyState<double>& x) { (void)x; }
+  /// Oracle channel: the true state and rotor speeds before every control tick. Only reference
+  /// computers (ground truth) and evaluation wrappers may read it; a flight computer must not.
+  virtual void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, N>& rotors) {
+    (void)x;
+    (void)rotors;
+  }
   /// IMU sample (after any attack); delivered is false when EMI dropped the packet.
   virtual void onImu(const ImuReading& r, bool delivered) { (void)r; (void)delivered; }
   virtual void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) { (void)tUs; (void)w; }
@@ -47,7 +50,7 @@ template <int N> class TruthComputer : public FlightComputer<N> {
     t_ = tUs;
     x_ = x0;
   }
-  void onTruth(const RigidBodyState<double>& x) override { x_ = x; }
+  void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, N>&) override { x_ = x; }
   void onImu(const ImuReading& r, bool) override { t_ = r.timeUs; }
   Estimate<double> estimate() const override {
     Estimate<double> e;

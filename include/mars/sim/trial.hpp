@@ -118,7 +118,7 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
       fc.onCompass(t, row.compass);
     }
     const int rateDiv = sp.divisor(fc.rateLoopHz());
-    if (k % posDiv == 0 || k % rateDiv == 0) fc.onTruth(plant.state());
+    if (k % posDiv == 0 || k % rateDiv == 0) fc.onTruth(plant.state(), plant.rotorSpeeds());
     if (k % posDiv == 0) {
       const Estimate<double> e = fc.estimate();
       mission.setOverride(fc.missionOverride(), e.p);

@@ -1,0 +1,55 @@
+#pragma once
+// Campaign jobs: each experiment is split into independent trials ("jobs") that return one
+// row of named numbers; aggregation only reads rows, so shards can run anywhere and be merged.
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <mars/mars.hpp>
+#include <mars/sim.hpp>
+
+namespace campaign {
+using namespace mars;
+using namespace mars::sim;
+
+struct Row {
+  std::string experiment, label;  // e.g. "hover", "MARS/AR-DoS"
+  std::map<std::string, double> v;
+};
+
+struct Job {
+  std::string experiment, label;
+  std::function<Row()> run;
+};
+
+struct Size {
+  bool quick{true};
+  int detectionSets{10}, hoverMissions{10}, trackingMissions{3};
+  double estimationSeconds{1000};
+  std::string outDir{"report"};
+};
+
+inline const AttackKind kMain[] = {AttackKind::AcousticDoS, AttackKind::AcousticSideSwing, AttackKind::AcousticSwitch,
+                                   AttackKind::EmiSaturation};
+
+inline MarsParams<double, 4> marsParams() {
+  MarsParams<double, 4> p;
+  p.resilient.airframe = x500<double>();
+  return p;
+}
+
+/// Threshold grids of the three detectors for the ROC sweep (log-spaced).
+inline std::vector<double> grid(double lo, double hi, int n) {
+  std::vector<double> g;
+  for (int i = 0; i < n; ++i) g.push_back(lo * std::pow(hi / lo, double(i) / (n - 1)));
+  return g;
+}
+inline const std::vector<double>& marsGrid() { static const auto g = grid(0.5, 5000.0, 40); return g; }
+inline const std::vector<double>& stdCusumGrid() { static const auto g = grid(0.5, 5000.0, 40); return g; }
+inline const std::vector<double>& chiGrid() { static const auto g = grid(5.0, 1e6, 40); return g; }
+
+}  // namespace campaign

@@ -1,0 +1,132 @@
+// mars-campaign: the paper's evaluation protocol on mars::sim.
+//   mars_campaign [--quick] [--out DIR] [--jobs N] [--shard K/N]    run (a shard of) the protocol
+//   mars_campaign --merge DIR1,DIR2,... [--quick] [--out DIR]         merge shard outputs, report
+// Writes DIR/trials.csv (one line per number), and unless sharding DIR/report.md,
+// DIR/summary.json and DIR/figures/*.csv (+ PNGs via /usr/bin/python3 and matplotlib).
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "report.hpp"
+
+namespace {
+using namespace campaign;
+
+void writeRows(const std::string& path, const std::vector<Row>& rows) {
+  std::ofstream f(path);
+  f.precision(12);
+  f << "experiment,label,key,value\n";
+  for (const Row& r : rows)
+    for (const auto& [k, v] : r.v) f << r.experiment << "," << r.label << "," << k << "," << v << "\n";
+}
+
+bool readRows(const std::string& path, std::vector<Row>* rows) {
+  std::ifstream f(path);
+  if (!f) return false;
+  std::string line;
+  std::getline(f, line);
+  Row cur;
+  std::string lastKey;
+  while (std::getline(f, line)) {
+    std::stringstream ss(line);
+    std::string e, l, k, v;
+    std::getline(ss, e, ',');
+    std::getline(ss, l, ',');
+    std::getline(ss, k, ',');
+    std::getline(ss, v, ',');
+    // a row ends when its keys wrap around (keys are written sorted within a row)
+    if (!cur.experiment.empty() && (e != cur.experiment || l != cur.label || k <= lastKey)) {
+      rows->push_back(cur);
+      cur = Row{};
+    }
+    cur.experiment = e;
+    cur.label = l;
+    cur.v[k] = std::atof(v.c_str());
+    lastKey = k;
+  }
+  if (!cur.experiment.empty()) rows->push_back(cur);
+  return true;
+}
+
+int usage() {
+  std::fprintf(stderr, "usage: mars_campaign [--quick] [--out DIR] [--jobs N] [--shard K/N] [--merge DIR1,DIR2,...]\n");
+  return 2;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  Size size;
+  size.quick = false;
+  int jobsN = int(std::max(1u, std::thread::hardware_concurrency()));
+  int shardK = 1, shardN = 1;
+  std::string merge;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const bool more = i + 1 < argc;
+    if (a == "--quick") size.quick = true;
+    else if (a == "--out" && more) size.outDir = argv[++i];
+    else if (a == "--jobs" && more) jobsN = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--shard" && more) {
+      if (std::sscanf(argv[++i], "%d/%d", &shardK, &shardN) != 2 || shardK < 1 || shardK > shardN) return usage();
+    } else if (a == "--merge" && more) merge = argv[++i];
+    else return usage();
+  }
+  if (size.quick) {
+    size.detectionSets = 3;
+    size.hoverMissions = 2;
+    size.trackingMissions = 1;
+    size.estimationSeconds = 100;
+  }
+  std::filesystem::create_directories(size.outDir + "/figures");
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<Row> rows;
+  if (!merge.empty()) {
+    std::stringstream ss(merge);
+    std::string dir;
+    while (std::getline(ss, dir, ','))
+      if (!readRows(dir + "/trials.csv", &rows)) {
+        std::fprintf(stderr, "cannot read %s/trials.csv\n", dir.c_str());
+        return 1;
+      }
+    for (const auto& dir : {merge}) (void)dir;
+  } else {
+    const std::vector<Job> all = allJobs(size);
+    std::vector<const Job*> mine;
+    for (std::size_t i = 0; i < all.size(); ++i)
+      if (int(i % std::size_t(shardN)) == shardK - 1) mine.push_back(&all[i]);
+    rows.resize(mine.size());
+    std::atomic<std::size_t> next{0}, done{0};
+    std::mutex io;
+    auto worker = [&] {
+      for (std::size_t i; (i = next++) < mine.size();) {
+        rows[i] = mine[i]->run();
+        const std::size_t d = ++done;
+        std::lock_guard<std::mutex> lock(io);
+        const int w = 40, filled = int(w * d / mine.size());
+        std::fprintf(stderr, "\r[%s%s] %zu/%zu %-10s", std::string(std::size_t(filled), '#').c_str(),
+                     std::string(std::size_t(w - filled), ' ').c_str(), d, mine.size(), mine[i]->experiment.c_str());
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 0; t < jobsN; ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+    std::fprintf(stderr, "\n");
+  }
+  writeRows(size.outDir + "/trials.csv", rows);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (shardN > 1 && merge.empty()) {
+    std::printf("shard %d/%d: %zu trials in %.1f s -> %s/trials.csv\n", shardK, shardN, rows.size(), wall, size.outDir.c_str());
+    return 0;
+  }
+  Report(rows, size, wall).write();
+  std::printf("%zu trials in %.1f s: %s/report.md, %s/summary.json\n", rows.size(), wall, size.outDir.c_str(), size.outDir.c_str());
+  const char* plots = std::getenv("MARS_PLOTS_SCRIPT");
+  if (plots && *plots) {
+    const std::string cmd = std::string("/usr/bin/python3 ") + plots + " " + size.outDir;
+    if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "plots failed (is python3-matplotlib installed?)\n");
+  }
+  return 0;
+}
