@@ -1,1 +1,10 @@
-# Google Benchmark microbenchmarks land here (issue: benchmarks and target CPUs).
+# Google Benchmark microbenchmarks of every per-step function (float and double) and a
+# dynamic-size reference RSE for the side-by-side speed-up.
+find_package(benchmark REQUIRED)
+add_executable(mars_bench bench_mars.cpp)
+target_link_libraries(mars_bench PRIVATE mars::mars benchmark::benchmark)
+target_compile_options(mars_bench PRIVATE -Wall -Wextra)
+if(MARS_BUILD_TESTS)
+  # keeps the benchmark binary from rotting: it must run (briefly) and exit cleanly
+  add_test(NAME bench_smoke COMMAND mars_bench --benchmark_min_time=0.01)
+endif()

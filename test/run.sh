@@ -19,7 +19,7 @@ export CTEST_OUTPUT_ON_FAILURE=1
 
 echo "== GCC, Release =="
 cmake -S . -B build/gcc-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ \
-  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
+  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
 cmake --build build/gcc-release -j"$jobs"
 ctest --test-dir build/gcc-release -j"$jobs" --timeout 900
 

@@ -135,6 +135,20 @@ class Report {
     }
     num("mars_worst_response_s", worstMarsRt);
     num("mars_worst_tdr_at_far001", worstMarsTdr);
+    {
+      const std::string dos = std::string(toString(kMain[0])) + "/full/" + std::to_string(1.0);
+      const double chiDos = atFar(rocOf(rows_, dos, "stdchi", chiGrid().size()), 0.01).first;
+      if (chiDos > 0.792 + 0.05)
+        md_ << "\nDiffers from the paper: our standard chi2 and CUSUM detect the full-power attacks almost as well as MARS "
+               "(AR-DoS chi2 " << chiDos << " against the paper's 0.792). Our standard EKF integrates the attacked IMU between "
+               "20 Hz GPS fixes without any IMU pre-filtering, so its position/velocity innovation explodes within one fix; "
+               "PX4's EKF2 filters and gates the IMU and reacts more slowly. The Step/Ramp rows below, where the attack is weak, "
+               "show the gap the paper reports.\n";
+      if (worstMarsRt < 0.02)
+        md_ << "\nMARS responds faster than in the paper (" << worstMarsRt << " s against 0.020-0.039 s): every IMU sample "
+               "feeds the residual at 250 Hz and two point anomalies fill the 250-sample window, i.e. two samples plus the "
+               "one-step CUSUM delay.\n";
+    }
     md_ << "\nModulated AR-DoS (Step and Ramp amplitude, scaling factor k), true-detection rate at FAR <= 0.01:\n\n"
         << "| modulation | k | standard chi2 | standard CUSUM | MARS CUSUM |\n|---|---|---|---|---|\n";
     for (const char* mod : {"step", "ramp"})

@@ -121,3 +121,45 @@ TEST(Sensors, GpsLatencyAndTachometerQuantisation) {
   EXPECT_EQ(m(0), 760.0);
 }
 }  // namespace
+
+namespace {
+TEST(Mixer, RespectsLimitsAndSacrificesYawFirst) {
+  const auto af = mars::x500<double>();
+  mars::sim::Mixer<double, 4> mix(af);
+  const double T = af.mass * mars::kGravity<double>;
+  // achievable demand: exact allocation
+  const auto w = mix.mix(T, mars::Vector3<double>(0.05, -0.03, 0.01));
+  const auto u = mars::netWrenchNearHover(af, w, mars::Vector3<double>::Zero());
+  EXPECT_NEAR(-u.force.z(), T, 1e-6);
+  EXPECT_NEAR(u.torque.x(), 0.05, 1e-6);
+  EXPECT_NEAR(u.torque.z(), 0.01, 1e-6);
+  // huge yaw demand: roll/pitch kept, yaw clipped, every rotor inside its limits
+  const auto s = mix.mix(T, mars::Vector3<double>(0.2, 0.0, 5.0));
+  const auto us = mars::netWrenchNearHover(af, s, mars::Vector3<double>::Zero());
+  EXPECT_NEAR(us.torque.x(), 0.2, 1e-6);
+  EXPECT_GT(us.torque.z(), 0.0);
+  EXPECT_LT(us.torque.z(), 5.0);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LE(s(i), af.motor.maxSpeed + 1e-9);
+    EXPECT_GE(s(i), 0.15 * af.motor.maxSpeed - 1e-9);
+  }
+}
+
+TEST(ClosedLoop, X500HardwareProfileHovers) {
+  using namespace mars::sim;
+  TrialConfig cfg;
+  cfg.sensors = SensorProfile::x500Hardware();  // IMU 800 Hz, tachometers 200 Hz, mocap 10 Hz
+  cfg.durationS = 20;
+  StandardComputer<4> standard;
+  mars::RseParams<double, 4> rp;
+  rp.airframe = mars::x500<double>();
+  ResilientComputer<4> resilient(rp);
+  for (FlightComputer<4>* fc : {static_cast<FlightComputer<4>*>(&standard), static_cast<FlightComputer<4>*>(&resilient)}) {
+    Mission m = Mission::hover(cfg.start, 1.0);
+    const TrialResult r = runTrial(mars::x500<double>(), cfg, m, *fc);
+    std::printf("x500 hardware profile: RMS %.3f m\n", r.positionRmse);
+    EXPECT_FALSE(r.crashed);
+    EXPECT_LT(r.positionRmse, 0.2);
+  }
+}
+}  // namespace

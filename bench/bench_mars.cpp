@@ -1,0 +1,162 @@
+// Per-step costs of every MARS component, in float and double, beside a dynamic-size reference.
+#include <benchmark/benchmark.h>
+
+#include <mars/mars.hpp>
+
+#include "reference_rse.hpp"
+
+namespace {
+using namespace mars;
+
+template <typename S> Quadrotor<S> af() { return x500<S>(); }
+template <typename S> RotorSpeeds<S, 4> hoverW() { return RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed()); }
+
+void rate(benchmark::State& st) { st.counters["steps_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate); }
+
+template <typename S> void BM_RotorWrenchNearHover(benchmark::State& st) {
+  const auto a = af<S>();
+  RotorSpeeds<S, 4> w = hoverW<S>();
+  Vector3<S> v(S(1), S(0.5), S(0));
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(w);
+    benchmark::DoNotOptimize(netWrenchNearHover(a, w, v));
+  }
+  rate(st);
+}
+template <typename S> void BM_RotorWrenchFull(benchmark::State& st) {
+  const auto a = af<S>();
+  RotorSpeeds<S, 4> w = hoverW<S>();
+  Vector3<S> v(S(1), S(0.5), S(0)), Om(S(0.1), S(0), S(0.2));
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(w);
+    benchmark::DoNotOptimize(netWrenchFull(a, w, v, Om));
+  }
+  rate(st);
+}
+
+template <typename S> ResilientEstimator<S, 4> rse() {
+  RseParams<S, 4> p;
+  p.airframe = af<S>();
+  ResilientEstimator<S, 4> r(p);
+  r.initializeStationary(0, Vector3<S>(0, 0, -5), S(0.1));
+  return r;
+}
+
+template <typename S> void BM_RsePredict(benchmark::State& st) {
+  auto r = rse<S>();
+  const RotorSpeeds<S, 4> w = hoverW<S>();
+  std::int64_t t = 0;
+  for (auto _ : st) {
+    t += 4000;
+    benchmark::DoNotOptimize(r.propagate(t, w));
+  }
+  rate(st);
+}
+template <typename S> void BM_RseGpsUpdate(benchmark::State& st) {
+  auto r = rse<S>();
+  const Vector3<S> p(0, 0, -5), v = Vector3<S>::Zero();
+  std::int64_t t = 0;
+  for (auto _ : st) {
+    ++t;  // distinct stamps; staleness never triggers since the state time stays at 0
+    benchmark::DoNotOptimize(r.updatePositionVelocity(t - 1, p, v));
+  }
+  rate(st);
+}
+template <typename S> void BM_RseCompassUpdate(benchmark::State& st) {
+  auto r = rse<S>();
+  std::int64_t t = 0;
+  for (auto _ : st) {
+    ++t;
+    benchmark::DoNotOptimize(r.updateHeading(t - 1, S(0.1)));
+  }
+  rate(st);
+}
+
+template <typename S> void BM_ResidualDetectorWindow(benchmark::State& st) {
+  const auto a = af<S>();
+  ResidualGenerator<S> g(a.mass, a.drag, ResidualScale<S>{});
+  WindowedDetector<Cusum<S>, S, 250> d(Cusum<S>{}, S(0.005));
+  Estimate<S> e;
+  Vector3<S> gyro(S(0.01), S(0), S(0)), acc(S(0), S(0), -kGravity<S>), f(S(0), S(0), -a.mass * kGravity<S>);
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(gyro);
+    const ImuResidual<S> r = g.compute(gyro, acc, e, f);
+    benchmark::DoNotOptimize(d.update(r.score));
+  }
+  rate(st);
+}
+template <typename S> void BM_Policy(benchmark::State& st) {
+  RecoveryPolicy<S> p;
+  Estimate<S> e;
+  std::int64_t t = 0;
+  bool alarm = false;
+  for (auto _ : st) {
+    t += 4000;
+    alarm = (t / 1000000) % 2;
+    benchmark::DoNotOptimize(p.update(t, alarm, e));
+  }
+  rate(st);
+}
+
+/// The whole control-rate step: IMU sample (standard prediction, residual, detector), tachometer
+/// sample (RSE prediction) and the policy step: what runs every 4 ms between GPS fixes.
+template <typename S> void BM_MarsControlStep(benchmark::State& st) {
+  MarsParams<S, 4> p;
+  p.resilient.airframe = af<S>();
+  p.armDelayS = S(0);
+  Mars<S, 4> m(p);
+  Estimate<S> e0;
+  e0.p = Vector3<S>(0, 0, -5);
+  m.initialize(e0);
+  const RotorSpeeds<S, 4> w = hoverW<S>();
+  const Vector3<S> gyro = Vector3<S>::Zero(), acc(S(0), S(0), -kGravity<S>);
+  std::int64_t t = 0;
+  for (auto _ : st) {
+    t += 4000;
+    m.onImu(t, gyro, acc);
+    m.onTachometers(t, w);
+    benchmark::DoNotOptimize(m.step(t));
+  }
+  rate(st);
+}
+
+void BM_ReferenceDynamicRsePredict(benchmark::State& st) {
+  bench::ReferenceRse r(x500<double>());
+  const RotorSpeeds<double, 4> w = hoverW<double>();
+  for (auto _ : st) {
+    r.predict(w, 0.004);
+    benchmark::DoNotOptimize(r.state().data());
+  }
+  rate(st);
+}
+void BM_ReferenceDynamicRseGpsUpdate(benchmark::State& st) {
+  bench::ReferenceRse r(x500<double>());
+  const Eigen::Vector3d p(0, 0, 0), v(0, 0, 0);
+  for (auto _ : st) {
+    r.updateGps(p, v);
+    benchmark::DoNotOptimize(r.state().data());
+  }
+  rate(st);
+}
+
+BENCHMARK_TEMPLATE(BM_RotorWrenchNearHover, float);
+BENCHMARK_TEMPLATE(BM_RotorWrenchNearHover, double);
+BENCHMARK_TEMPLATE(BM_RotorWrenchFull, float);
+BENCHMARK_TEMPLATE(BM_RotorWrenchFull, double);
+BENCHMARK_TEMPLATE(BM_RsePredict, float);
+BENCHMARK_TEMPLATE(BM_RsePredict, double);
+BENCHMARK(BM_ReferenceDynamicRsePredict);
+BENCHMARK_TEMPLATE(BM_RseGpsUpdate, float);
+BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double);
+BENCHMARK(BM_ReferenceDynamicRseGpsUpdate);
+BENCHMARK_TEMPLATE(BM_RseCompassUpdate, float);
+BENCHMARK_TEMPLATE(BM_RseCompassUpdate, double);
+BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, float);
+BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, double);
+BENCHMARK_TEMPLATE(BM_Policy, float);
+BENCHMARK_TEMPLATE(BM_Policy, double);
+BENCHMARK_TEMPLATE(BM_MarsControlStep, float);
+BENCHMARK_TEMPLATE(BM_MarsControlStep, double);
+}  // namespace
+
+BENCHMARK_MAIN();
