@@ -142,9 +142,9 @@ template <typename Base> class Tracked : public Base {
   double t_{0}, nextS_{0};
 };
 
-inline std::shared_ptr<const DenoisingAutoencoder<8, 24>> trainedDae(DenoisingAutoencoder<8, 24>::Report* rep = nullptr) {
-  static std::shared_ptr<DenoisingAutoencoder<8, 24>> dae;
-  static DenoisingAutoencoder<8, 24>::Report r;
+inline std::shared_ptr<const DenoisingAutoencoder<8, 48>> trainedDae(DenoisingAutoencoder<8, 48>::Report* rep = nullptr) {
+  static std::shared_ptr<DenoisingAutoencoder<8, 48>> dae;
+  static DenoisingAutoencoder<8, 48>::Report r;
   static std::once_flag once;
   std::call_once(once, [] {
     std::vector<DaeSample<8>> train, test;
@@ -152,8 +152,9 @@ inline std::shared_ptr<const DenoisingAutoencoder<8, 24>> trainedDae(DenoisingAu
       collectDaeData<8>(x500<double>(), kMain[i], 100 + i, 30.0, &train);
       collectDaeData<8>(x500<double>(), kMain[i], 200 + i, 12.0, &test);
     }
-    dae = std::make_shared<DenoisingAutoencoder<8, 24>>();
-    r = dae->train(train, test, 8);
+    for (int i = 0; i < 12; ++i) collectDaeData<8>(x500<double>(), AttackKind::None, 300 + i, 30.0, &train);
+    dae = std::make_shared<DenoisingAutoencoder<8, 48>>();
+    r = dae->train(train, test, 12);
   });
   if (rep) *rep = r;
   return dae;

@@ -225,7 +225,7 @@ class Report {
     }
     md_ << "\nemi_bursts: 0.5 s EMI-saturation bursts every 5 s for 30 s (the paper's switching back and forth); wind: 3 m/s "
            "mean with Dryden gusts, no attack (alarms there are false alarms); wind_dos: the same wind with AR-DoS for 20 s.\n\n";
-    DenoisingAutoencoder<8, 24>::Report rep;
+    DenoisingAutoencoder<8, 48>::Report rep;
     trainedDae(&rep);
     md_ << "## DAE baseline training\n\n" << rep.trainSamples << " training and " << rep.testSamples
         << " held-out windows from simulated attacked flights; train MSE " << rep.trainMse << ", test MSE " << rep.testMse

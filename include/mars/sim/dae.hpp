@@ -24,7 +24,7 @@ template <int W> struct DaeSample {
   std::array<double, 6> target{};
 };
 
-template <int W = 8, int H = 24> class DenoisingAutoencoder {
+template <int W = 8, int H = 48> class DenoisingAutoencoder {
  public:
   static constexpr int I = 6 * W;
   using In = Eigen::Matrix<double, I, 1>;
@@ -52,7 +52,7 @@ template <int W = 8, int H = 24> class DenoisingAutoencoder {
 
   Out forward(const In& x) const { return W2_ * (W1_ * x + b1_).array().tanh().matrix() + b2_; }
 
-  /// Normalises a raw channel value and clips it to +-kClip (saturated readings carry no more).
+  /// Normalises a raw channel value and clips it to +-kClip (full-scale readings carry no more).
   static double normalise(double v, int channel) { return std::clamp(v / scaleOf(channel), -kClip, kClip); }
   static constexpr double kClip = 50.0;
 
@@ -134,8 +134,10 @@ template <int W = 8, int H = 24> class DenoisingAutoencoder {
   Out b2_;
 };
 
-/// Simulated training data: the vehicle hovers under ground-truth control while the IMU is
-/// attacked (each main attack, and clean segments); pairs of attacked windows and clean samples.
+/// Simulated training data: the vehicle hovers (with random set-point jumps) under ground-truth
+/// control while the IMU is attacked in the middle third of the flight (kind None: a clean
+/// flight); pairs of attacked windows and clean samples. Training needs plenty of clean flights
+/// too, or the denoiser is not accurate enough to fly on without attack.
 template <int W>
 void collectDaeData(const Airframe<double, 4>& af, AttackKind kind, std::uint64_t seed, double seconds,
                     std::vector<DaeSample<W>>* out) {
@@ -184,7 +186,7 @@ void collectDaeData(const Airframe<double, 4>& af, AttackKind kind, std::uint64_
 
 /// DAE baseline: the denoised IMU feeds the standard estimator once MARS raises the alarm (or
 /// always when alwaysEngaged); the rest of the time the raw IMU does.
-template <int N, int W = 8, int H = 24> class DaeComputer : public MarsComputer<N> {
+template <int N, int W = 8, int H = 48> class DaeComputer : public MarsComputer<N> {
  public:
   DaeComputer(const typename MarsComputer<N>::Pipeline::Params& p, std::shared_ptr<const DenoisingAutoencoder<W, H>> dae,
               const StandardParams<double>& sp = {}, bool alwaysEngaged = false)
