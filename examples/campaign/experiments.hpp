@@ -18,12 +18,7 @@ class DetectionRecorder : public TruthComputer<4> {
   DetectionRecorder() : mars_(marsParams()) {}
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
     TruthComputer<4>::start(tUs, x0);
-    Estimate<double> e;
-    e.timeUs = tUs;
-    e.p = x0.p;
-    e.v = x0.v;
-    e.q = x0.q;
-    mars_.initialize(e);
+    mars_.initialize(estimateOf(tUs, x0));
   }
   void onImu(const ImuReading& r, bool delivered) override {
     TruthComputer<4>::onImu(r, delivered);

@@ -7,8 +7,7 @@
 
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
-#include "mars/estimation/ekf.hpp"
-#include "mars/estimation/measurements.hpp"
+#include "mars/estimation/aided_filter.hpp"
 #include "mars/estimation/state.hpp"
 #include "mars/model/airframe.hpp"
 #include "mars/model/dynamics.hpp"
@@ -92,17 +91,6 @@ template <typename Scalar> struct RseProcessModel {
   }
 };
 
-/// Measurement noise and timing limits shared by both estimators.
-template <typename Scalar> struct AidingParams {
-  Scalar positionSigma{Scalar(0.05)};   ///< m, per axis
-  Scalar velocitySigma{Scalar(0.05)};   ///< m/s, per axis
-  Scalar headingSigma{Scalar(0.02)};    ///< rad
-  Scalar positionVelocityGate{Scalar(0)};  ///< chi-square gate on the 6-dof NIS, 0 = off
-  Scalar headingGate{Scalar(0)};           ///< chi-square gate on the 1-dof NIS, 0 = off
-  Scalar maxDt{Scalar(0.1)};               ///< s, largest accepted prediction step
-  std::int64_t maxMeasurementAgeUs{250000};  ///< older measurements are Stale
-};
-
 /// Parameters of the resilient estimator.
 template <typename Scalar, int N> struct RseParams {
   Airframe<Scalar, N> airframe{};
@@ -112,49 +100,12 @@ template <typename Scalar, int N> struct RseParams {
   AidingParams<Scalar> aiding{};
 };
 
-/// Initial standard deviations for (re-)initialisation.
-template <typename Scalar> struct InitSigmas {
-  Scalar position{Scalar(0.1)};   ///< m
-  Scalar velocity{Scalar(0.1)};   ///< m/s
-  Scalar attitude{Scalar(0.1)};   ///< rad, roll/pitch/yaw (tangent)
-  Scalar rate{Scalar(0.1)};       ///< rad/s
-};
-
-namespace detail {
-/// Time bookkeeping of an estimator: state time and last accepted time per aiding sensor.
-struct EstimatorClock {
-  std::int64_t stateUs{0};
-  std::int64_t lastPosVelUs{INT64_MIN};
-  std::int64_t lastHeadingUs{INT64_MIN};
-
-  /// dt of a prediction to tUs, or a status.
-  template <typename Scalar> Status stepTo(std::int64_t tUs, Scalar maxDt, Scalar* dt) const {
-    if (tUs < stateUs) return Status::OutOfOrder;
-    *dt = Scalar(double(tUs - stateUs) * 1e-6);
-    if (!(*dt > Scalar(0)) || *dt > maxDt) return Status::BadTimeStep;
-    return Status::Ok;
-  }
-  /// Whether a measurement stamped tUs (last accepted: last) may be fused now.
-  Status admit(std::int64_t tUs, std::int64_t last, std::int64_t maxAgeUs) const {
-    if (tUs <= last) return Status::OutOfOrder;
-    if (stateUs - tUs > maxAgeUs) return Status::Stale;
-    return Status::Ok;
-  }
-};
-
-template <typename State, int N>
-Eigen::Matrix<typename State::Scalar, N, N> diagonalCovariance(const Eigen::Matrix<typename State::Scalar, N, 1>& sig) {
-  return sig.cwiseProduct(sig).asDiagonal();
-}
-}  // namespace detail
-
 /// The MARS resilient state estimator for an N-rotor airframe. All calls return a Status;
 /// anything but Ok leaves state, covariance and clock untouched. Time stamps in microseconds.
 template <typename Scalar, int N> class ResilientEstimator {
  public:
   using State = NavState<Scalar>;
-  using Filter = Ekf<State>;
-  using Covariance = typename Filter::Covariance;
+  using Covariance = typename AidedFilter<State>::Covariance;
   using Params = RseParams<Scalar, N>;
 
   explicit ResilientEstimator(const Params& params = Params{}) { setParams(params); }
@@ -169,12 +120,9 @@ template <typename Scalar, int N> class ResilientEstimator {
 
   /// Starts the filter at time tUs from a state and covariance.
   Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) {
-    const Status s = ekf_.reset(x0, P0);
-    if (s != Status::Ok) return s;
-    clock_ = detail::EstimatorClock{};
-    clock_.stateUs = tUs;
-    hasHeld_ = false;
-    return Status::Ok;
+    const Status s = filter_.initialize(tUs, x0, P0);
+    if (s == Status::Ok) hasHeld_ = false;
+    return s;
   }
 
   /// Starts from an estimate (hand-over from the standard estimator, or any Estimate source).
@@ -203,15 +151,9 @@ template <typename Scalar, int N> class ResilientEstimator {
   /// heading-frame velocity estimate, the torque compensation (eq. 4), and the tachometer noise
   /// propagated into its covariance. The first call after initialisation uses omega for both.
   Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
-    if (!ekf_.initialized()) return Status::NotInitialized;
+    if (!filter_.initialized()) return Status::NotInitialized;
     if (!omega.allFinite()) return Status::NonFinite;
-    if (!hasHeld_) {
-      Scalar dt{};
-      const Status ts = clock_.stepTo(tUs, params_.aiding.maxDt, &dt);
-      if (ts != Status::Ok) return ts;
-      held_ = inputFrom(omega);
-    }
-    const Status s = predict(tUs, held_);
+    const Status s = predict(tUs, hasHeld_ ? held_ : inputFrom(omega));
     if (s != Status::Ok) return s;
     held_ = inputFrom(omega);
     hasHeld_ = true;
@@ -220,7 +162,7 @@ template <typename Scalar, int N> class ResilientEstimator {
 
   /// The wrench input the rotor speeds omega give at the current estimate.
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
-    const State& x = ekf_.state();
+    const State& x = filter_.state();
     const Vector3<Scalar> vH = earthToHeading(x.v, yawOf(x.q));
     RseInput<Scalar> in;
     in.u = netWrenchNearHover(params_.airframe, omega, vH);
@@ -232,69 +174,45 @@ template <typename Scalar, int N> class ResilientEstimator {
 
   /// Predicts to tUs with a wrench the caller computed (and its covariance).
   Status predict(std::int64_t tUs, const RseInput<Scalar>& in) {
-    if (!ekf_.initialized()) return Status::NotInitialized;
-    if (!model_.inputFinite(in)) return Status::NonFinite;
-    Scalar dt{};
-    const Status ts = clock_.stepTo(tUs, params_.aiding.maxDt, &dt);
-    if (ts != Status::Ok) return ts;
-    const Status s = ekf_.predict(model_, in, dt, params_.aiding.maxDt);
-    if (s == Status::Ok) {
-      clock_.stateUs = tUs;
-      lastInput_ = in;
-    }
+    const Status s = filter_.predict(model_, in, tUs, params_.aiding);
+    if (s == Status::Ok) lastInput_ = in;
     return s;
   }
 
   /// Fuses one position + velocity fix (earth frame) stamped tUs.
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
-    const Status a = clock_.admit(tUs, clock_.lastPosVelUs, params_.aiding.maxMeasurementAgeUs);
-    if (a != Status::Ok) return a;
-    Eigen::Matrix<Scalar, 6, 1> z, sig;
-    z.template head<3>() = p;
-    z.template tail<3>() = v;
-    sig.template head<3>().setConstant(params_.aiding.positionSigma);
-    sig.template tail<3>().setConstant(params_.aiding.velocitySigma);
-    const Status s = ekf_.update(PositionVelocityMeasurement<State>{}, z,
-                                 detail::diagonalCovariance<State, 6>(sig), info, params_.aiding.positionVelocityGate);
-    if (s == Status::Ok || s == Status::Rejected) clock_.lastPosVelUs = tUs;
-    return s;
+    return filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
   }
 
   /// Fuses one compass heading (rad) stamped tUs.
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
-    const Status a = clock_.admit(tUs, clock_.lastHeadingUs, params_.aiding.maxMeasurementAgeUs);
-    if (a != Status::Ok) return a;
-    const Eigen::Matrix<Scalar, 1, 1> z(psi);
-    const Eigen::Matrix<Scalar, 1, 1> R(params_.aiding.headingSigma * params_.aiding.headingSigma);
-    const Status s = ekf_.update(HeadingMeasurement<State>{}, z, R, info, params_.aiding.headingGate);
-    if (s == Status::Ok || s == Status::Rejected) clock_.lastHeadingUs = tUs;
-    return s;
+    return filter_.updateHeading(tUs, psi, params_.aiding, info);
   }
 
   /// The current estimate (q, Omega, p, v) at the state time.
   Estimate<Scalar> estimate() const {
     Estimate<Scalar> e;
-    const State& x = ekf_.state();
-    e.timeUs = clock_.stateUs;
+    const State& x = filter_.state();
+    e.timeUs = filter_.timeUs();
     e.p = x.p;
     e.v = x.v;
     e.q = x.q;
     e.Omega = x.Omega;
-    e.valid = ekf_.initialized();
+    e.valid = filter_.initialized();
     return e;
   }
 
-  const State& state() const { return ekf_.state(); }
-  const Covariance& covariance() const { return ekf_.covariance(); }
+  const State& state() const { return filter_.state(); }
+  const Covariance& covariance() const { return filter_.covariance(); }
   /// The wrench (and covariance) used by the last accepted prediction.
   const RseInput<Scalar>& lastInput() const { return lastInput_; }
   /// The wrench acting now: formed from the latest tachometer sample, held until the next.
   const RseInput<Scalar>& currentInput() const { return held_; }
   /// Whether a tachometer sample has arrived since initialisation (currentInput() is valid).
   bool hasInput() const { return hasHeld_; }
-  std::int64_t timeUs() const { return clock_.stateUs; }
-  bool initialized() const { return ekf_.initialized(); }
+  std::int64_t timeUs() const { return filter_.timeUs(); }
+  bool initialized() const { return filter_.initialized(); }
 
   static Covariance covarianceFrom(const InitSigmas<Scalar>& s) {
     Eigen::Matrix<Scalar, 12, 1> sig;
@@ -306,8 +224,7 @@ template <typename Scalar, int N> class ResilientEstimator {
  private:
   Params params_{};
   RseProcessModel<Scalar> model_{};
-  Filter ekf_{};
-  detail::EstimatorClock clock_{};
+  AidedFilter<State> filter_{};
   RseInput<Scalar> lastInput_{};
   RseInput<Scalar> held_{};
   bool hasHeld_{false};

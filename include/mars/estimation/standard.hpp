@@ -7,9 +7,7 @@
 
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
-#include "mars/estimation/ekf.hpp"
-#include "mars/estimation/measurements.hpp"
-#include "mars/estimation/resilient.hpp"
+#include "mars/estimation/aided_filter.hpp"
 #include "mars/estimation/state.hpp"
 
 namespace mars {
@@ -110,8 +108,7 @@ template <typename Scalar> class StationaryInitializer {
 template <typename Scalar> class StandardEstimator {
  public:
   using State = ImuNavState<Scalar>;
-  using Filter = Ekf<State>;
-  using Covariance = typename Filter::Covariance;
+  using Covariance = typename AidedFilter<State>::Covariance;
   using Params = StandardParams<Scalar>;
 
   explicit StandardEstimator(const Params& params = Params{}) { setParams(params); }
@@ -121,13 +118,7 @@ template <typename Scalar> class StandardEstimator {
   }
   const Params& params() const { return params_; }
 
-  Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) {
-    const Status s = ekf_.reset(x0, P0);
-    if (s != Status::Ok) return s;
-    clock_ = detail::EstimatorClock{};
-    clock_.stateUs = tUs;
-    return Status::Ok;
-  }
+  Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) { return filter_.initialize(tUs, x0, P0); }
 
   /// Stationary initialisation: attitude and gyro bias from an averaged IMU period.
   Status initializeStationary(std::int64_t tUs, const StationaryInitializer<Scalar>& init, const Vector3<Scalar>& p,
@@ -142,61 +133,37 @@ template <typename Scalar> class StandardEstimator {
 
   /// Predicts to tUs with one IMU sample.
   Status predict(std::int64_t tUs, const ImuSample<Scalar>& imu) {
-    if (!ekf_.initialized()) return Status::NotInitialized;
-    if (!model_.inputFinite(imu)) return Status::NonFinite;
-    Scalar dt{};
-    const Status ts = clock_.stepTo(tUs, params_.aiding.maxDt, &dt);
-    if (ts != Status::Ok) return ts;
-    const Status s = ekf_.predict(model_, imu, dt, params_.aiding.maxDt);
-    if (s == Status::Ok) {
-      clock_.stateUs = tUs;
-      lastImu_ = imu;
-    }
+    const Status s = filter_.predict(model_, imu, tUs, params_.aiding);
+    if (s == Status::Ok) lastImu_ = imu;
     return s;
   }
 
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
-    const Status a = clock_.admit(tUs, clock_.lastPosVelUs, params_.aiding.maxMeasurementAgeUs);
-    if (a != Status::Ok) return a;
-    Eigen::Matrix<Scalar, 6, 1> z, sig;
-    z.template head<3>() = p;
-    z.template tail<3>() = v;
-    sig.template head<3>().setConstant(params_.aiding.positionSigma);
-    sig.template tail<3>().setConstant(params_.aiding.velocitySigma);
-    const Status s = ekf_.update(PositionVelocityMeasurement<State>{}, z,
-                                 detail::diagonalCovariance<State, 6>(sig), info, params_.aiding.positionVelocityGate);
-    if (s == Status::Ok || s == Status::Rejected) clock_.lastPosVelUs = tUs;
-    return s;
+    return filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
   }
 
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
-    const Status a = clock_.admit(tUs, clock_.lastHeadingUs, params_.aiding.maxMeasurementAgeUs);
-    if (a != Status::Ok) return a;
-    const Eigen::Matrix<Scalar, 1, 1> z(psi);
-    const Eigen::Matrix<Scalar, 1, 1> R(params_.aiding.headingSigma * params_.aiding.headingSigma);
-    const Status s = ekf_.update(HeadingMeasurement<State>{}, z, R, info, params_.aiding.headingGate);
-    if (s == Status::Ok || s == Status::Rejected) clock_.lastHeadingUs = tUs;
-    return s;
+    return filter_.updateHeading(tUs, psi, params_.aiding, info);
   }
 
   /// Current estimate; Omega is the last gyro sample minus the estimated bias.
   Estimate<Scalar> estimate() const {
     Estimate<Scalar> e;
-    const State& x = ekf_.state();
-    e.timeUs = clock_.stateUs;
+    const State& x = filter_.state();
+    e.timeUs = filter_.timeUs();
     e.p = x.p;
     e.v = x.v;
     e.q = x.q;
     e.Omega = lastImu_.gyro - x.bg;
-    e.valid = ekf_.initialized();
+    e.valid = filter_.initialized();
     return e;
   }
 
-  const State& state() const { return ekf_.state(); }
-  const Covariance& covariance() const { return ekf_.covariance(); }
-  std::int64_t timeUs() const { return clock_.stateUs; }
-  bool initialized() const { return ekf_.initialized(); }
+  const State& state() const { return filter_.state(); }
+  const Covariance& covariance() const { return filter_.covariance(); }
+  std::int64_t timeUs() const { return filter_.timeUs(); }
+  bool initialized() const { return filter_.initialized(); }
 
   Covariance covarianceFrom(const InitSigmas<Scalar>& s) const {
     Eigen::Matrix<Scalar, 15, 1> sig;
@@ -209,8 +176,7 @@ template <typename Scalar> class StandardEstimator {
  private:
   Params params_{};
   ImuProcessModel<Scalar> model_{};
-  Filter ekf_{};
-  detail::EstimatorClock clock_{};
+  AidedFilter<State> filter_{};
   ImuSample<Scalar> lastImu_{};
 };
 

@@ -117,13 +117,8 @@ template <int N> class CafComputer : public MarsComputer<N> {
       : MarsComputer<N>(p), always_(alwaysEngaged) {}
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
     MarsComputer<N>::start(tUs, x0);
-    Estimate<double> e;
-    e.timeUs = tUs;
-    e.p = x0.p;
-    e.v = x0.v;
-    e.q = x0.q;
     caf_.onCompass(yawOf(x0.q));
-    caf_.reset(e);
+    caf_.reset(estimateOf(tUs, x0));
   }
   void onGps(const GpsFix& f) override {
     MarsComputer<N>::onGps(f);

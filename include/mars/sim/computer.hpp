@@ -13,6 +13,18 @@
 
 namespace mars::sim {
 
+/// The true state as an Estimate (for starting estimators on a known state).
+inline Estimate<double> estimateOf(std::int64_t tUs, const RigidBodyState<double>& x) {
+  Estimate<double> e;
+  e.timeUs = tUs;
+  e.p = x.p;
+  e.v = x.v;
+  e.q = x.q;
+  e.Omega = x.Omega;
+  e.valid = true;
+  return e;
+}
+
 template <int N> class FlightComputer {
  public:
   virtual ~FlightComputer() = default;
@@ -100,16 +112,10 @@ template <int N> class ResilientComputer : public FlightComputer<N> {
  public:
   explicit ResilientComputer(const RseParams<double, N>& p, int rateHz = 200) : rse_(p), rateHz_(rateHz) {}
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
-    Estimate<double> e;
-    e.timeUs = tUs;
-    e.p = x0.p;
-    e.v = x0.v;
-    e.q = x0.q;
-    e.Omega = x0.Omega;
     InitSigmas<double> sig;
     sig.attitude = 0.02;
     sig.rate = 0.05;
-    rse_.initialize(e, sig);
+    rse_.initialize(estimateOf(tUs, x0), sig);
   }
   void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) override { rse_.propagate(tUs, w); }
   void onGps(const GpsFix& f) override { rse_.updatePositionVelocity(f.timeUs, f.p, f.v); }

@@ -13,14 +13,7 @@ template <int N, typename Point = Cusum<double>, int L = 250> class MarsComputer
   MarsComputer(const typename Pipeline::Params& p, const Point& point) : mars_(p, point) {}
 
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
-    Estimate<double> e;
-    e.timeUs = tUs;
-    e.p = x0.p;
-    e.v = x0.v;
-    e.q = x0.q;
-    e.Omega = x0.Omega;
-    e.valid = true;
-    mars_.initialize(e);
+    mars_.initialize(estimateOf(tUs, x0));
     out_ = mars_.step(tUs);
   }
   void onImu(const ImuReading& r, bool delivered) override {
