@@ -16,8 +16,8 @@
 ///   Eigen::Matrix<Scalar, m, 1> residual(const Measurement& z, const Eigen::Matrix<Scalar, m, 1>& zHat) const;
 ///   bool finite(const Measurement& z) const;
 /// Predict and update are separate calls, so each sensor is fused when it arrives.
-/// Products use Eigen's coefficient-based (lazy) kernels: no GEMM blocking code is instantiated,
-/// which keeps compile time and flash small on flight controllers.
+/// Products use Eigen's coefficient-based (lazy) kernels or sparse-aware loops: no GEMM
+/// blocking code is instantiated, which keeps compile time and flash small on flight controllers.
 
 #include <Eigen/Core>
 
@@ -61,11 +61,8 @@ template <typename State> class Ekf {
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
     Covariance F, Q;
     const State x = model.propagate(x_, u, dt, &F, &Q);
-    Covariance FP;
-    FP.noalias() = F.lazyProduct(P_);
-    Covariance P = Q;
-    P.noalias() += FP.lazyProduct(F.transpose());
-    symmetrise(P);
+    Covariance P = sandwich(F, P_);
+    P += Q;
     if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
     x_ = x;
     P_ = P;
@@ -106,14 +103,16 @@ template <typename State> class Ekf {
     const Eigen::Matrix<Scalar, N, M> K = Kt.transpose();
     Covariance IKH = Covariance::Identity();
     IKH.noalias() -= K.lazyProduct(H);
-    Covariance T;
-    T.noalias() = IKH.lazyProduct(P_);
-    Covariance P;
-    P.noalias() = T.lazyProduct(IKH.transpose());
+    Covariance P = sandwich(IKH, P_);  // Joseph form: (I-KH) P (I-KH)^T + K R K^T
     Eigen::Matrix<Scalar, N, M> KR;
     KR.noalias() = K.lazyProduct(R);
-    P.noalias() += KR.lazyProduct(Kt);
-    symmetrise(P);
+    for (int i = 0; i < N; ++i)
+      for (int j = i; j < N; ++j) {
+        Scalar acc = Scalar(0);
+        for (int m = 0; m < M; ++m) acc += KR(i, m) * K(j, m);
+        P(i, j) += acc;
+        if (j != i) P(j, i) = P(i, j);
+      }
     const State x = x_.plus(K.lazyProduct(nu));
     if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
     x_ = x;
@@ -126,6 +125,35 @@ template <typename State> class Ekf {
   bool initialized() const { return initialized_; }
 
  private:
+  /// A P A^T for a symmetric P, exactly symmetric, skipping the zeros of A: the Jacobians here
+  /// are identity plus a few blocks (F) or identity plus a few dense columns (I - K H), so their
+  /// rows hold a handful of non-zeros and this costs a fraction of two dense products.
+  static Covariance sandwich(const Covariance& A, const Covariance& P) {
+    int nnz[N];
+    int col[N][N];
+    for (int i = 0; i < N; ++i) {
+      nnz[i] = 0;
+      for (int k = 0; k < N; ++k)
+        if (A(i, k) != Scalar(0)) col[i][nnz[i]++] = k;
+    }
+    Covariance AP;
+    for (int i = 0; i < N; ++i)
+      for (int j = 0; j < N; ++j) {
+        Scalar acc = Scalar(0);
+        for (int t = 0; t < nnz[i]; ++t) acc += A(i, col[i][t]) * P(col[i][t], j);
+        AP(i, j) = acc;
+      }
+    Covariance out;
+    for (int i = 0; i < N; ++i)
+      for (int j = i; j < N; ++j) {
+        Scalar acc = Scalar(0);
+        for (int t = 0; t < nnz[j]; ++t) acc += AP(i, col[j][t]) * A(j, col[j][t]);
+        out(i, j) = acc;
+        out(j, i) = acc;
+      }
+    return out;
+  }
+
   /// A <- (A + A^T) / 2, in place, element by element.
   template <int M> static void symmetrise(Eigen::Matrix<Scalar, M, M>& A) {
     for (int i = 0; i < M; ++i)
