@@ -59,3 +59,14 @@ add_test(NAME campaign_quick_claims COMMAND ${CMAKE_COMMAND}
   -DSUMMARY=${CMAKE_CURRENT_BINARY_DIR}/campaign_quick/summary.json -P ${CMAKE_CURRENT_SOURCE_DIR}/campaign/check_summary.cmake)
 set_tests_properties(campaign_quick_claims PROPERTIES FIXTURES_REQUIRED campaign)
 endif()
+
+# Sharding: two shards merged give the same summary.json as one run.
+if(TARGET mars_campaign)
+  set(_c ${CMAKE_CURRENT_BINARY_DIR})
+  add_test(NAME campaign_shards COMMAND sh -c
+    "$<TARGET_FILE:mars_campaign> --quick --shard 1/2 --out ${_c}/shard1 && \
+     $<TARGET_FILE:mars_campaign> --quick --shard 2/2 --out ${_c}/shard2 && \
+     $<TARGET_FILE:mars_campaign> --quick --merge ${_c}/shard1,${_c}/shard2 --out ${_c}/merged && \
+     ${CMAKE_COMMAND} -E compare_files ${_c}/merged/summary.json ${_c}/campaign_quick/summary.json")
+  set_tests_properties(campaign_shards PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED campaign)
+endif()

@@ -91,7 +91,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "cannot read %s/trials.csv\n", dir.c_str());
         return 1;
       }
-    for (const auto& dir : {merge}) (void)dir;
+    // the figure series the shards wrote (the ROC is recomputed from the rows)
+    std::stringstream dirs(merge);
+    while (std::getline(dirs, dir, ','))
+      for (const auto& f : std::filesystem::directory_iterator(dir + "/figures"))
+        if (f.path().extension() == ".csv" && f.path().filename() != "roc.csv")
+          std::filesystem::copy_file(f.path(), size.outDir + "/figures/" + f.path().filename().string(),
+                                     std::filesystem::copy_options::overwrite_existing);
   } else {
     const std::vector<Job> all = allJobs(size);
     std::vector<const Job*> mine;

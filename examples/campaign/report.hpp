@@ -189,6 +189,22 @@ class Report {
     md_ << "\nPaper (SITL, same order): ";
     for (const char* p : paper) md_ << p << "; ";
     md_ << "\n\n![altitude](figures/altitude.png)\n\n";
+    {
+      double base = 0;
+      int n = 0;
+      for (const char* method : {"LPF", "DAE", "CAF"})
+        for (AttackKind k : kMain) {
+          const double v = meanOf(rows_, "hover", std::string(method) + "/" + toString(k), "survival_s");
+          if (v < 20.0) {
+            base += v;
+            ++n;
+          }
+        }
+      if (n)
+        md_ << "Where the baselines crash, they do so after " << base / n << " s on average (paper: 1.1-2.8 s). Our "
+               "crash rule ends a trial the moment the tilt passes 90 deg (the paper counts time to ground impact), which "
+               "shortens the fastest failures (Switch, EMI) most; we have not isolated other causes.\n\n";
+    }
     const double lpfDos = meanOf(rows_, "hover", "LPF/AR-DoS", "survival_s");
     if (lpfDos >= 20.0)
       md_ << "Differs from the paper: LPF survives AR-DoS here. Our aliased 100 Hz line at 250 Hz sampling is attenuated about "
