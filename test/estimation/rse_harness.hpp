@@ -1,8 +1,8 @@
 #pragma once
-// Runs the resilient estimator (Scalar = float or double) beside a SyntheticFlight.
+// Runs the resilient estimator (Scalar = float or double) beside a simulated flight.
 #include <mars/mars.hpp>
 
-#include "../support/synthetic_flight.hpp"
+#include "../support/sim_flight.hpp"
 
 namespace mars::test {
 
@@ -21,7 +21,7 @@ struct RseRunStats {
 };
 
 template <typename S> struct RseRun {
-  SyntheticFlight flight;
+  SimFlight flight;
   ResilientEstimator<S, 4> rse;
 
   RseRun(unsigned seed, const RseParams<S, 4>& params = x500RseParams<S>()) : flight(seed), rse(params) {}

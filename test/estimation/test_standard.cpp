@@ -10,9 +10,9 @@ using namespace mars;
 template <typename S> class Standard : public ::testing::Test {};
 TYPED_TEST_SUITE(Standard, mars::test::Scalars);
 
-/// Runs the standard estimator beside a SyntheticFlight.
+/// Runs the standard estimator beside a simulated flight.
 template <typename S> struct StandardRun {
-  mars::test::SyntheticFlight flight;
+  mars::test::SimFlight flight;
   StandardEstimator<S> est;
   explicit StandardRun(unsigned seed) : flight(seed) {
     StationaryInitializer<S> init;
