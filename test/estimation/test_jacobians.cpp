@@ -136,6 +136,14 @@ TEST(Jacobians, MeasurementModelsMatchAutoDiff) {
     const auto zh = HeadingMeasurement<NavState<AD<12>>>{}.predict(xAD, nullptr);
     EXPECT_LT((Hh - jacobianOf<decltype(zh), 1, 12>(zh)).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial;
 
+    Eigen::Matrix<double, 3, 12> Hp, Hv;
+    EXPECT_EQ(PositionMeasurement<NavState<double>>{}.predict(x, &Hp), x.p);
+    EXPECT_EQ(VelocityMeasurement<NavState<double>>{}.predict(x, &Hv), x.v);
+    const auto zp = PositionMeasurement<NavState<AD<12>>>{}.predict(xAD, nullptr);
+    const auto zv = VelocityMeasurement<NavState<AD<12>>>{}.predict(xAD, nullptr);
+    EXPECT_LT((Hp - jacobianOf<decltype(zp), 3, 12>(zp)).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_LT((Hv - jacobianOf<decltype(zv), 3, 12>(zv)).cwiseAbs().maxCoeff(), 1e-9);
+
     Eigen::Matrix<double, 6, 12> Hg;
     PositionVelocityMeasurement<NavState<double>>{}.predict(x, &Hg);
     const auto zg = PositionVelocityMeasurement<NavState<AD<12>>>{}.predict(xAD, nullptr);

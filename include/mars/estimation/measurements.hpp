@@ -7,37 +7,26 @@
 
 namespace mars {
 
-/// Earth-frame position, m (GPS or motion capture).
-template <typename State> struct PositionMeasurement {
+/// One earth-frame 3-vector of the state observed directly: position (Offset = kPos, m, GPS or
+/// motion capture) or velocity (Offset = kVel, m/s).
+template <typename State, int Offset> struct Vector3Measurement {
+  static_assert(Offset == State::kPos || Offset == State::kVel, "observes position or velocity");
   using Scalar = typename State::Scalar;
   static constexpr int Dim = 3;
   using Measurement = Vector3<Scalar>;
   Vector3<Scalar> predict(const State& x, Eigen::Matrix<Scalar, 3, State::DoF>* H) const {
     if (H) {
       H->setZero();
-      H->template block<3, 3>(0, State::kPos).setIdentity();
+      H->template block<3, 3>(0, Offset).setIdentity();
     }
-    return x.p;
+    return Offset == State::kPos ? x.p : x.v;
   }
   Vector3<Scalar> residual(const Measurement& z, const Vector3<Scalar>& zHat) const { return z - zHat; }
   bool finite(const Measurement& z) const { return z.allFinite(); }
 };
 
-/// Earth-frame velocity, m/s.
-template <typename State> struct VelocityMeasurement {
-  using Scalar = typename State::Scalar;
-  static constexpr int Dim = 3;
-  using Measurement = Vector3<Scalar>;
-  Vector3<Scalar> predict(const State& x, Eigen::Matrix<Scalar, 3, State::DoF>* H) const {
-    if (H) {
-      H->setZero();
-      H->template block<3, 3>(0, State::kVel).setIdentity();
-    }
-    return x.v;
-  }
-  Vector3<Scalar> residual(const Measurement& z, const Vector3<Scalar>& zHat) const { return z - zHat; }
-  bool finite(const Measurement& z) const { return z.allFinite(); }
-};
+template <typename State> using PositionMeasurement = Vector3Measurement<State, State::kPos>;
+template <typename State> using VelocityMeasurement = Vector3Measurement<State, State::kVel>;
 
 /// Position and velocity together, [p; v] (one GPS fix).
 template <typename State> struct PositionVelocityMeasurement {

@@ -25,6 +25,17 @@ inline Estimate<double> estimateOf(std::int64_t tUs, const RigidBodyState<double
   return e;
 }
 
+/// Starts a standard estimator on the true state (attitude sigma 0.02 rad).
+inline void startOnTruth(StandardEstimator<double>& est, std::int64_t tUs, const RigidBodyState<double>& x0) {
+  ImuNavState<double> s;
+  s.p = x0.p;
+  s.v = x0.v;
+  s.q = x0.q;
+  InitSigmas<double> sig;
+  sig.attitude = 0.02;
+  est.initialize(tUs, s, est.covarianceFrom(sig));
+}
+
 template <int N> class FlightComputer {
  public:
   virtual ~FlightComputer() = default;
@@ -85,13 +96,7 @@ template <int N> class StandardComputer : public FlightComputer<N> {
  public:
   explicit StandardComputer(const StandardParams<double>& p = {}) : est_(p) {}
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
-    ImuNavState<double> s;
-    s.p = x0.p;
-    s.v = x0.v;
-    s.q = x0.q;
-    InitSigmas<double> sig;
-    sig.attitude = 0.02;
-    est_.initialize(tUs, s, est_.covarianceFrom(sig));
+    startOnTruth(est_, tUs, x0);
   }
   void onImu(const ImuReading& r, bool delivered) override {
     if (delivered) est_.predict(r.timeUs, ImuSample<double>{r.gyro, r.accel});

@@ -193,13 +193,7 @@ template <int N, int W = 8, int H = 48> class DaeComputer : public MarsComputer<
       : MarsComputer<N>(p), dae_(std::move(dae)), est_(sp), always_(alwaysEngaged) {}
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
     MarsComputer<N>::start(tUs, x0);
-    ImuNavState<double> s;
-    s.p = x0.p;
-    s.v = x0.v;
-    s.q = x0.q;
-    InitSigmas<double> sig;
-    sig.attitude = 0.02;
-    est_.initialize(tUs, s, est_.covarianceFrom(sig));
+    startOnTruth(est_, tUs, x0);
     window_.setZero();
   }
   void onImu(const ImuReading& r, bool delivered) override {
