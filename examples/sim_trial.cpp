@@ -1,6 +1,6 @@
 // Runs one closed-loop trial on the simulator and reports its outcome and speed.
 //   mars_sim_trial [--computer truth|standard|resilient] [--attack none|dos|sideswing|switch|emi]
-//                  [--mission hover|track|square] [--seconds S] [--seed N] [--log out.csv]
+//                  [--mission hover|track|square|ident] [--cruise M/S] [--seconds S] [--seed N] [--log out.csv]
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   using namespace mars;
   using namespace mars::sim;
   std::string computer = "standard", attack = "none", mission = "hover", logPath;
+  double cruise = 3.0;  // identification flight only
   TrialConfig cfg;
   cfg.durationS = 60;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
     if (k == "--computer") computer = v;
     else if (k == "--attack") attack = v;
     else if (k == "--mission") mission = v;
+    else if (k == "--cruise") cruise = std::atof(v.c_str());
     else if (k == "--seconds") cfg.durationS = std::atof(v.c_str());
     else if (k == "--seed") cfg.seed = std::strtoull(v.c_str(), nullptr, 10);
     else if (k == "--log") logPath = v;
@@ -42,7 +44,8 @@ int main(int argc, char** argv) {
   if (computer == "truth") fc = std::make_unique<TruthComputer<4>>();
   else if (computer == "resilient") fc = std::make_unique<ResilientComputer<4>>(rp);
   else fc = std::make_unique<StandardComputer<4>>();
-  Mission m = mission == "track"    ? Mission::trackingX(cfg.start)
+  Mission m = mission == "ident"    ? Mission::identification(cfg.start, cruise)
+              : mission == "track"  ? Mission::trackingX(cfg.start)
               : mission == "square" ? Mission::square(cfg.start)
                                     : Mission::hover(cfg.start, 1.0);
   CsvLog<4> log;

@@ -1,1 +1,38 @@
-# mars-identify (Ceres) lands here (issue: identify).
+# mars-identify: log readers (ULog, mapped CSV, simulation CSV), Ceres fit, report.
+find_package(Ceres REQUIRED)
+include(GNUInstallDirs)
+
+# Readers and JSON need no Ceres: a separate library so that fuzzers and reader tests stay light.
+add_library(mars_identify_io STATIC csv_reader.cpp ulog.cpp)
+target_include_directories(mars_identify_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mars_identify_io PUBLIC mars::mars)
+target_compile_options(mars_identify_io PRIVATE -Wall -Wextra)
+
+add_library(mars_identify_fit STATIC preprocess.cpp fit.cpp report.cpp)
+target_link_libraries(mars_identify_fit PUBLIC mars_identify_io Ceres::ceres)
+target_compile_options(mars_identify_fit PRIVATE -Wall -Wextra)
+
+add_executable(mars-identify main.cpp)
+target_link_libraries(mars-identify PRIVATE mars_identify_fit)
+target_compile_definitions(mars-identify PRIVATE
+  MARS_IDENTIFY_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  MARS_IDENTIFY_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mars")
+target_compile_options(mars-identify PRIVATE -Wall -Wextra)
+
+install(TARGETS mars-identify RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES plot_fit.py DESTINATION ${CMAKE_INSTALL_DATADIR}/mars)
+install(DIRECTORY mappings/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mars/mappings)
+
+# Fuzz targets (libFuzzer): built with Clang when MARS_BUILD_FUZZERS is on; every build also
+# compiles them against a replay driver that runs a generated corpus (test/identify).
+option(MARS_BUILD_FUZZERS "Build libFuzzer targets for the log readers (Clang)" OFF)
+foreach(target ulog csv json)
+  add_executable(mars_fuzz_replay_${target} fuzz/fuzz_${target}.cpp fuzz/replay_main.cpp)
+  target_link_libraries(mars_fuzz_replay_${target} PRIVATE mars_identify_io)
+  if(MARS_BUILD_FUZZERS)
+    add_executable(mars_fuzz_${target} fuzz/fuzz_${target}.cpp)
+    target_link_libraries(mars_fuzz_${target} PRIVATE mars_identify_io)
+    target_compile_options(mars_fuzz_${target} PRIVATE -fsanitize=fuzzer)
+    target_link_options(mars_fuzz_${target} PRIVATE -fsanitize=fuzzer)
+  endif()
+endforeach()

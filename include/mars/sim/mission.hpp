@@ -3,6 +3,7 @@
 /// all as a way-point follower whose set-point moves along each leg at a cruise speed (PX4's
 /// mission "carrot"). A recovery policy can interrupt it (brake, hold) and resume it.
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -56,6 +57,28 @@ class Mission {
     return m;
   }
 
+  /// A system-identification flight: legs in eight directions at the given cruise speed, with
+  /// a climb and a descent, and a new yaw (+-90 deg steps) at every way-point, so that speed,
+  /// body rates and yaw torque all vary (what mars-identify needs to separate the coefficients).
+  static Mission identification(const Vector3<double>& p0, double cruise = 3.0, double legM = 12.0) {
+    Mission m;
+    m.start_ = p0;
+    const double d = legM, h = legM / std::sqrt(2.0);
+    const Vector3<double> legs[] = {{d, 0, 0},  {0, d, 0},   {-h, -h, -2}, {0, 0, 0},  {-d, 0, 0},
+                                    {0, -d, 0}, {h, h, 2},   {h, -h, 0},   {-h, h, 0}, {d, 0, 0}};
+    const double yaws[] = {0.0, 1.5708, 3.1416, -1.5708, 0.0, 1.5708, -1.5708, 0.7854, -0.7854, 0.0};
+    Vector3<double> p = p0;
+    for (int i = 0; i < 10; ++i) {
+      p += legs[i];
+      m.add(p);
+      m.wpYaw_[std::size_t(m.count_ - 1)] = yaws[i];
+    }
+    m.perWaypointYaw_ = true;
+    m.cruise_ = cruise;
+    m.acceptRadius_ = 0.5;
+    return m;
+  }
+
   /// The set-point at time t for the vehicle at position p (estimate).
   Setpoint setpoint(double t, const Vector3<double>& p) {
     if (!started_) {
@@ -67,7 +90,7 @@ class Mission {
     const double dt = std::max(0.0, t - lastT_);
     lastT_ = t;
     Setpoint sp;
-    sp.yaw = yaw_;
+    sp.yaw = perWaypointYaw_ ? wpYaw_[std::size_t(std::min(index_, count_ - 1))] : yaw_;
     if (override_ == MissionOverride::Brake) {  // pure velocity damping: the set-point rides along
       hold_ = p;
       sp.p = p;
@@ -142,6 +165,8 @@ class Mission {
   double cruise_{1.0}, acceptRadius_{0.3}, finalHoldS_{0}, holdTime_{0}, yaw_{0};
   double lastT_{0}, completeT_{-1};
   bool started_{false};
+  std::array<double, kMaxWaypoints> wpYaw_{};
+  bool perWaypointYaw_{false};
   MissionOverride override_{MissionOverride::None};
 };
 

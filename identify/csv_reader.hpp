@@ -1,0 +1,73 @@
+#pragma once
+/// @file Generic CSV flight logs with a mapping file (column names, unit scales, frames, motor
+/// order and spin), and the simulation's own CSV schema (include/mars/sim/log.hpp).
+///
+/// Mapping file (JSON, format "mars-csv-mapping", version 1):
+///   { "format": "mars-csv-mapping", "version": 1,
+///     "time":        { "column": "t_s", "unit": "s" },
+///     "rotor_speed": { "columns": ["m1", "m2", "m3", "m4"], "unit": "rpm" },   // vehicle order
+///     "gyro":        { "columns": [...], "unit": "rad/s" },
+///     "accel":       { "columns": [...], "unit": "m/s^2" },     // optional
+///     "velocity":    { "columns": [...], "unit": "m/s" },
+///     "attitude":    { "columns": [w, x, y, z] },               // or "order": "xyzw"
+///     "body_frame": "FRD" | "FLU", "earth_frame": "NED" | "ENU",
+///     "vehicle": { see parseVehicle() } }                     // optional
+/// Units: "scale" (a number multiplying the column) or "unit", one of s, ms, us, rad/s, rpm, deg/s,
+/// m/s^2, g, m/s, cm/s, mm/s.
+
+#include <string>
+#include <string_view>
+
+#include <mars/io/json.hpp>
+
+#include "flight_log.hpp"
+
+namespace mars::identify {
+
+struct ColumnGroup {
+  std::vector<std::string> columns;
+  double scale{1};
+};
+
+struct CsvMapping {
+  ColumnGroup time, rotorSpeed, gyro, accel, velocity, attitude;
+  bool attitudeXyzw{false};
+  bool bodyFlu{false};   ///< body axes forward-left-up (ROS) instead of FRD
+  bool earthEnu{false};  ///< earth axes east-north-up instead of NED
+  bool hasVehicle{false};
+  VehicleModel vehicle;
+};
+
+struct ReadOptions {
+  bool dropNonFinite{false};  ///< drop rows holding NaN/Inf (counted in warnings) instead of failing
+};
+
+/// Parses a mapping file's text.
+Error parseMapping(std::string_view json, CsvMapping& out);
+
+/// Vehicle description: { "name": "…", "mass_kg": 0.6 | null (unknown: per unit mass),
+///   "inertia_kg_m2": [Ixx, Iyy, Izz] (per kg when the mass is unknown),
+///   "rotors": [ { "position": [x, y, z], "spin": "cw" | "ccw", "normal": [0, 0, 1] }, … ] }
+/// in body FRD, m; spin seen from above. Alternatively { "preset": "x500" | "iris" }.
+Error parseVehicle(const io::JsonValue& v, VehicleModel& out);
+
+/// Built-in vehicles: x500, iris, hexa-x, octo-x.
+bool vehiclePreset(std::string_view name, VehicleModel& out);
+
+/// The mapping for the simulator's CSV log with the given rotor count (tachometers, IMU, the
+/// flight computer's velocity and attitude estimates).
+CsvMapping simulationMapping(int rotors);
+
+/// True when a CSV header is the simulator's schema; sets the rotor count.
+bool isSimulationHeader(std::string_view headerLine, int* rotors);
+
+/// Reads CSV text through a mapping into a log (streams in SI, NED/FRD).
+Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog& out, const ReadOptions& opt = {});
+
+/// Reads a file; the mapping may be null for a simulation log (detected from its header).
+Error readCsvFile(const std::string& path, const CsvMapping* map, FlightLog& out, const ReadOptions& opt = {});
+
+/// Whole file into a string.
+Error readFileText(const std::string& path, std::string& out);
+
+}  // namespace mars::identify

@@ -1,0 +1,530 @@
+#include "fit.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <Eigen/Dense>
+#include <ceres/ceres.h>
+
+#include <mars/model/rotor.hpp>
+
+namespace mars::identify {
+
+namespace {
+
+/// Which entry of the stage-1 parameter vector holds which coefficient (-1: not fitted).
+struct Layout {
+  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, sx{-1}, sy{-1}, ba{-1};
+  int size{0};
+  std::vector<std::string> names, units;
+  void add(int& slot, const char* name, const char* unit) {
+    slot = size++;
+    names.emplace_back(name);
+    units.emplace_back(unit);
+  }
+};
+
+Layout makeLayout(const FitOptions& o) {
+  Layout L;
+  L.add(L.a, "a", "N/(rad/s)^2");
+  L.add(L.l1, "lambda1", "N s/m/(rad/s)");
+  L.add(L.l3, "lambda3", "N s/m/(rad/s)");
+  if (o.fullModel) {
+    L.add(L.l2, "lambda2", "N s/(rad/s)");
+    L.add(L.l4, "lambda4", "N s/(rad/s)");
+  }
+  L.add(L.b, "b", "N m/(rad/s)^2");
+  L.add(L.m1, "mu1", "N s/(rad/s)");
+  L.add(L.m3, "mu3", "N s/(rad/s)");
+  if (o.fullModel) {
+    L.add(L.m2, "mu2", "N m s/(rad/s)");
+    L.add(L.m4, "mu4", "N m s/(rad/s)");
+  }
+  if (o.fitInertia) {
+    L.add(L.sx, "inertia_scale_x", "1");
+    L.add(L.sy, "inertia_scale_y", "1");
+  }
+  if (o.accelBias) {
+    // x and y only: a z bias trades against a (thrust varies little around hover), and rotor-speed
+    // noise and lag would pull the slope a down in exchange for an offset. Its uncertainty is
+    // added to a's standard error instead (see fitCoefficients).
+    int y = 0;
+    L.add(L.ba, "accel_bias_x", "m/s^2");
+    L.add(y, "accel_bias_y", "m/s^2");
+  }
+  return L;
+}
+
+template <typename T> T pick(const T* th, int i) { return i >= 0 ? th[i] : T(0); }
+
+template <typename T> RotorCoefficients<T> coefficientsOf(const Layout& L, const T* th) {
+  RotorCoefficients<T> c;
+  c.a = pick(th, L.a);
+  c.lambda1 = pick(th, L.l1);
+  c.lambda2 = pick(th, L.l2);
+  c.lambda3 = pick(th, L.l3);
+  c.lambda4 = pick(th, L.l4);
+  c.b = pick(th, L.b);
+  c.mu1 = pick(th, L.m1);
+  c.mu2 = pick(th, L.m2);
+  c.mu3 = pick(th, L.m3);
+  c.mu4 = pick(th, L.m4);
+  return c;
+}
+
+/// Net wrench of the model for one sample, eq. (3), with eq. (1) or eq. (2) per rotor.
+template <typename T>
+void netWrench(const RotorCoefficients<T>& c, const VehicleModel& veh, const double* omega, const Vector3<double>& v,
+               const Vector3<double>& Omega, bool full, Vector3<T>& F, Vector3<T>& M) {
+  F.setZero();
+  M.setZero();
+  const Vector3<T> vT = v.cast<T>(), wT = Omega.cast<T>();
+  for (std::size_t i = 0; i < veh.rotors.size(); ++i) {
+    const RotorGeometry<T> g = veh.rotors[i].cast<T>();
+    const Wrench<T> w = full ? rotorFull(c, g, T(omega[i]), Vector3<T>(vT + wT.cross(g.position)), wT)
+                             : rotorNearHover(c, g, T(omega[i]), vT);
+    F += w.force;
+    M += g.position.cross(w.force) + w.torque;
+  }
+}
+
+/// I Omega_dot + Omega x I Omega with roll/pitch inertia scales.
+template <typename T>
+Vector3<T> measuredTorque(const Matrix3<double>& I0, const Vector3<double>& w, const Vector3<double>& wd, T sx, T sy) {
+  Matrix3<T> I = I0.cast<T>();
+  I.row(0) *= sx;
+  I.row(1) *= sy;
+  const Vector3<T> wT = w.cast<T>();
+  return I * wd.cast<T>() + wT.cross(I * wT);
+}
+
+/// Stage-1 residual of one sample: force (3) or torque (3), normalised by the robust scales.
+struct WrenchResidual {
+  const Layout* L;
+  const VehicleModel* veh;
+  const Samples* s;
+  std::size_t i;
+  bool full, torque;
+  Vector3<double> sigma;
+  const double* scale;  ///< physical value = p * scale
+
+  template <typename T> bool operator()(const T* p, T* r) const {
+    T th[32];
+    for (int k = 0; k < L->size; ++k) th[k] = p[k] * T(scale[k]);
+    Vector3<T> F, M;
+    netWrench(coefficientsOf(*L, th), *veh, &s->omega[i * std::size_t(s->rotors)], s->vBody[i], s->gyro[i], full, F, M);
+    if (!torque) {
+      for (int k = 0; k < 3; ++k) {
+        const T fk = (T(s->specificForce[i](k)) - (L->ba >= 0 && k < 2 ? th[L->ba + k] : T(0))) * T(veh->massKg);
+        r[k] = (fk - F(k)) / T(sigma(k));
+      }
+    } else {
+      const T one(1);
+      const Vector3<T> tm = measuredTorque(veh->inertia, s->gyro[i], s->gyroDot[i], L->sx >= 0 ? th[L->sx] : one,
+                                           L->sy >= 0 ? th[L->sy] : one);
+      for (int k = 0; k < 3; ++k) r[k] = (tm(k) - M(k)) / T(sigma(k));
+    }
+    return true;
+  }
+};
+
+/// Gaussian prior on the accelerometer bias: r = b_acc / sigma.
+struct BiasPrior {
+  int first;
+  const double* scale;
+  double sigma;
+  template <typename T> bool operator()(T const* const* p, T* r) const {
+    for (int k = 0; k < 2; ++k) r[k] = p[0][first + k] * T(scale[first + k] / sigma);
+    return true;
+  }
+};
+
+/// The same for Ceres' dynamic-size automatic differentiation (parameter count set at run time).
+struct DynamicWrenchResidual {
+  WrenchResidual f;
+  template <typename T> bool operator()(T const* const* p, T* r) const { return f(p[0], r); }
+};
+
+/// Stage-2 residual: unexplained torque = K v_H + tau_b (normalised).
+struct CompensationResidual {
+  Vector3<double> tauRes, vH, sigma;
+  bool diagonal;
+  template <typename T> bool operator()(const T* K, const T* tb, T* r) const {
+    for (int k = 0; k < 3; ++k) {
+      T m = tb[k];
+      if (diagonal) m += K[k] * T(vH(k));
+      else
+        for (int j = 0; j < 3; ++j) m += K[3 * k + j] * T(vH(j));
+      r[k] = (T(tauRes(k)) - m) / T(sigma(k));
+    }
+    return true;
+  }
+};
+
+double robustScale(std::vector<double> r) {
+  if (r.empty()) return 1;
+  for (double& x : r) x = std::fabs(x);
+  std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
+  const double mad = 1.4826 * r[r.size() / 2];
+  return mad > 0 ? mad : 1e-12;
+}
+
+/// Integrated autocorrelation time of a residual sequence (sum of rho_k while rho_k > 0.05).
+double integratedAutocorrelation(const std::vector<double>& r) {
+  const std::size_t n = r.size();
+  if (n < 20) return 1;
+  double mean = 0;
+  for (double x : r) mean += x;
+  mean /= double(n);
+  double c0 = 0;
+  for (double x : r) c0 += (x - mean) * (x - mean);
+  if (!(c0 > 0)) return 1;
+  double tau = 1;
+  for (std::size_t k = 1; k < std::min<std::size_t>(n / 4, 100); ++k) {
+    double ck = 0;
+    for (std::size_t i = k; i < n; ++i) ck += (r[i] - mean) * (r[i - k] - mean);
+    const double rho = ck / c0;
+    if (rho < 0.05) break;
+    tau += 2 * rho;
+  }
+  return tau;
+}
+
+struct Stats {
+  double rms{0}, r2{0}, sd{0};
+};
+Stats stats(const std::vector<double>& meas, const std::vector<double>& fit) {
+  Stats s;
+  if (meas.empty()) return s;
+  double mean = 0;
+  for (double m : meas) mean += m;
+  mean /= double(meas.size());
+  double ssr = 0, sst = 0;
+  for (std::size_t i = 0; i < meas.size(); ++i) {
+    ssr += (meas[i] - fit[i]) * (meas[i] - fit[i]);
+    sst += (meas[i] - mean) * (meas[i] - mean);
+  }
+  s.rms = std::sqrt(ssr / double(meas.size()));
+  s.sd = std::sqrt(sst / double(meas.size()));
+  s.r2 = sst > 0 ? 1 - ssr / sst : 0;
+  return s;
+}
+
+}  // namespace
+
+Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOptions& opt, FitResult& out) {
+  if (int(veh.rotors.size()) != s.rotors)
+    return {"the vehicle has " + std::to_string(veh.rotors.size()) + " rotors, the log " + std::to_string(s.rotors)};
+  const Layout L = makeLayout(opt);
+  const std::size_t n = s.size();
+  const std::size_t nTrain = std::size_t(double(n) * (1 - std::clamp(opt.holdOut, 0.0, 0.5)));
+  if (nTrain < std::size_t(4 * L.size) || nTrain < 40)
+    return {"too few samples for the fit (" + std::to_string(nTrain) + " training samples)"};
+  FitResult res;
+  res.trainSamples = nTrain;
+  res.testSamples = n - nTrain;
+
+  // -- initial linear least squares (the model is linear in its coefficients) --
+  std::vector<double> unitScale(std::size_t(L.size), 1.0);
+  auto residualAt = [&](std::size_t i, const double* p, bool torque, const Vector3<double>& sig, double* r) {
+    WrenchResidual w{&L, &veh, &s, i, opt.fullModel, torque, sig, unitScale.data()};
+    w(p, r);
+  };
+  const Vector3<double> ones = Vector3<double>::Ones();
+  Eigen::MatrixXd J(6 * nTrain, L.size);
+  Eigen::VectorXd r0(6 * nTrain);
+  {
+    std::vector<double> zero(std::size_t(L.size), 0.0), e(std::size_t(L.size), 0.0);
+    for (std::size_t i = 0; i < nTrain; ++i) {
+      double base[6], col[6];
+      residualAt(i, zero.data(), false, ones, base);
+      residualAt(i, zero.data(), true, ones, base + 3);
+      for (int k = 0; k < 6; ++k) r0(long(6 * i) + k) = base[k];
+      for (int c = 0; c < L.size; ++c) {
+        std::fill(e.begin(), e.end(), 0.0);
+        e[std::size_t(c)] = 1;
+        residualAt(i, e.data(), false, ones, col);
+        residualAt(i, e.data(), true, ones, col + 3);
+        for (int k = 0; k < 6; ++k) J(long(6 * i) + k, c) = col[k] - base[k];
+      }
+    }
+  }
+  // channel weights from the scatter of the measured signals, then from the first fit's residuals
+  Vector3<double> sigF = ones, sigT = ones;
+  Eigen::VectorXd theta = Eigen::VectorXd::Zero(L.size);
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::VectorXd wts(6 * nTrain);
+    for (std::size_t i = 0; i < nTrain; ++i)
+      for (int k = 0; k < 6; ++k) wts(long(6 * i) + k) = 1.0 / (k < 3 ? sigF(k) : sigT(k - 3));
+    const long nb = L.ba >= 0 ? 2 : 0;  // prior rows: bias / sigma_bias
+    Eigen::MatrixXd Jw = Eigen::MatrixXd::Zero(J.rows() + nb, L.size);
+    Eigen::VectorXd rw = Eigen::VectorXd::Zero(J.rows() + nb);
+    Jw.topRows(J.rows()) = wts.asDiagonal() * J;
+    rw.head(J.rows()) = wts.asDiagonal() * r0;
+    for (long k = 0; k < nb; ++k) Jw(J.rows() + k, L.ba + k) = 1.0 / opt.accelBiasSigma;
+    Eigen::VectorXd colNorm = Jw.colwise().norm().transpose();
+    for (int c = 0; c < L.size; ++c)
+      if (!(colNorm(c) > 0)) return {"too little excitation: parameter " + L.names[std::size_t(c)] + " has no effect on the data"};
+    const Eigen::MatrixXd Jn = Jw * colNorm.cwiseInverse().asDiagonal();
+    theta = -(colNorm.cwiseInverse().asDiagonal() * Jn.colPivHouseholderQr().solve(rw));
+    const Eigen::VectorXd r = r0 + J * theta;
+    for (int k = 0; k < 6; ++k) {
+      std::vector<double> ch;
+      for (std::size_t i = 0; i < nTrain; ++i) ch.push_back(r(long(6 * i) + k));
+      (k < 3 ? sigF(k) : sigT(k - 3)) = robustScale(ch);
+    }
+  }
+  if (!(theta(L.a) > 0)) return {"the fit finds no positive thrust coefficient: check rotor speed units and the motor order"};
+
+  // parameter scales: the larger of the value and its linear-fit standard error
+  std::vector<double> scale(std::size_t(L.size));
+  {
+    Eigen::VectorXd wts(6 * nTrain);
+    for (std::size_t i = 0; i < nTrain; ++i)
+      for (int k = 0; k < 6; ++k) wts(long(6 * i) + k) = 1.0 / (k < 3 ? sigF(k) : sigT(k - 3));
+    Eigen::VectorXd colNorm = (wts.asDiagonal() * J).colwise().norm().transpose();
+    if (L.ba >= 0)
+      for (int k = 0; k < 2; ++k) colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
+    for (int c = 0; c < L.size; ++c) scale[std::size_t(c)] = std::max(std::fabs(theta(c)), 1.0 / colNorm(c));
+  }
+
+  // -- stage 1 in Ceres: Huber loss, bounds --
+  std::vector<double> p(std::size_t(L.size));
+  for (int c = 0; c < L.size; ++c) p[std::size_t(c)] = theta(c) / scale[std::size_t(c)];
+  ceres::Problem::Options po;
+  ceres::Problem problem(po);
+  for (std::size_t i = 0; i < nTrain; ++i)
+    for (bool torque : {false, true}) {
+      auto* cost = new ceres::DynamicAutoDiffCostFunction<DynamicWrenchResidual, 4>(new DynamicWrenchResidual{
+          WrenchResidual{&L, &veh, &s, i, opt.fullModel, torque, torque ? sigT : sigF, scale.data()}});
+      cost->AddParameterBlock(L.size);
+      cost->SetNumResiduals(3);
+      problem.AddResidualBlock(cost, new ceres::HuberLoss(opt.huberDelta), p.data());
+    }
+  if (L.ba >= 0) {
+    auto* prior = new ceres::DynamicAutoDiffCostFunction<BiasPrior, 4>(new BiasPrior{L.ba, scale.data(), opt.accelBiasSigma});
+    prior->AddParameterBlock(L.size);
+    prior->SetNumResiduals(2);
+    problem.AddResidualBlock(prior, nullptr, p.data());
+  }
+  problem.SetParameterLowerBound(p.data(), L.a, 0.0);
+  problem.SetParameterLowerBound(p.data(), L.b, 0.0);
+  problem.SetParameterLowerBound(p.data(), L.l1, 0.0);
+  for (int k : {L.sx, L.sy})
+    if (k >= 0) {
+      problem.SetParameterLowerBound(p.data(), k, 0.1 / scale[std::size_t(k)]);
+      problem.SetParameterUpperBound(p.data(), k, 10.0 / scale[std::size_t(k)]);
+    }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 100;
+  so.function_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-12;
+  so.num_threads = 1;
+  ceres::Solver::Summary sum;
+  ceres::Solve(so, &problem, &sum);
+  res.solverReport = "stage 1 (rotor model): " + sum.BriefReport() + "\n";
+  if (!sum.IsSolutionUsable()) return {"the solver failed: " + sum.BriefReport()};
+
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.min_reciprocal_condition_number = 1e-12;
+  co.null_space_rank = 0;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
+  if (!cov.Compute(blocks, &problem))
+    return {"too little excitation for a well-conditioned fit: the information matrix of the rotor coefficients is "
+            "rank deficient (fly forward and sideways, climb and yaw; or fit fewer coefficients)"};
+  std::vector<double> C(std::size_t(L.size * L.size));
+  cov.GetCovarianceBlock(p.data(), p.data(), C.data());
+
+  // residual autocorrelation -> covariance inflation
+  std::vector<double> thetaHat(std::size_t(L.size));
+  for (int c = 0; c < L.size; ++c) thetaHat[std::size_t(c)] = p[std::size_t(c)] * scale[std::size_t(c)];
+  double inflation = 1;
+  {
+    std::vector<std::vector<double>> ch(6);
+    for (std::size_t i = 0; i < nTrain; ++i) {
+      double r[6];
+      residualAt(i, thetaHat.data(), false, sigF, r);
+      residualAt(i, thetaHat.data(), true, sigT, r + 3);
+      for (int k = 0; k < 6; ++k) ch[std::size_t(k)].push_back(r[k]);
+    }
+    for (const auto& c : ch) inflation = std::max(inflation, integratedAutocorrelation(c));
+  }
+  res.inflation = inflation;
+
+  const RotorCoefficients<double> rc = coefficientsOf(L, thetaHat.data());
+  const Vector3<double> accelBias =
+      L.ba >= 0 ? Vector3<double>(thetaHat[std::size_t(L.ba)], thetaHat[std::size_t(L.ba + 1)], 0) : Vector3<double>::Zero();
+  const double sxHat = L.sx >= 0 ? thetaHat[std::size_t(L.sx)] : 1.0, syHat = L.sy >= 0 ? thetaHat[std::size_t(L.sy)] : 1.0;
+  for (int c = 0; c < L.size; ++c) {
+    FitParameter fp;
+    fp.name = L.names[std::size_t(c)];
+    fp.unit = L.units[std::size_t(c)];
+    fp.value = thetaHat[std::size_t(c)];
+    fp.stdError = std::sqrt(std::max(0.0, C[std::size_t(c * L.size + c)] * inflation)) * scale[std::size_t(c)];
+    if (veh.perUnitMass && fp.unit != "1" && fp.unit != "m/s^2") fp.unit += " per kg";
+    if (c == L.a && opt.accelBias) {  // an unknown accelerometer z bias of accelBiasSigma scales a
+      double fz = 0;
+      for (std::size_t i = 0; i < nTrain; ++i) fz += s.specificForce[i].z();
+      fz = std::fabs(fz / double(nTrain));
+      if (fz > 0) fp.stdError = std::hypot(fp.stdError, fp.value * opt.accelBiasSigma / fz);
+    }
+    res.parameters.push_back(fp);
+  }
+
+  // -- stage 2: compensation of the torque the near-hover model leaves unexplained --
+  RotorCoefficients<double> nh = rc;
+  nh.lambda2 = nh.lambda4 = nh.mu2 = nh.mu4 = 0;
+  Matrix3<double> Ihat = veh.inertia;
+  Ihat.row(0) *= sxHat;
+  Ihat.row(1) *= syHat;
+  auto tauMeas = [&](std::size_t i) {
+    return measuredTorque<double>(veh.inertia, s.gyro[i], s.gyroDot[i], sxHat, syHat);
+  };
+  auto tauNh = [&](std::size_t i) {
+    Vector3<double> F, M;
+    netWrench(nh, veh, &s.omega[i * std::size_t(s.rotors)], s.vHeading[i], s.gyro[i], false, F, M);
+    return M;
+  };
+  Vector3<double> sigC;
+  {
+    std::vector<std::vector<double>> ch(3);
+    for (std::size_t i = 0; i < nTrain; ++i) {
+      const Vector3<double> d = tauMeas(i) - tauNh(i);
+      for (int k = 0; k < 3; ++k) ch[std::size_t(k)].push_back(d(k));
+    }
+    for (int k = 0; k < 3; ++k) sigC(k) = robustScale(ch[std::size_t(k)]);
+  }
+  const int nK = opt.diagonalKcp ? 3 : 9;
+  std::vector<double> K(std::size_t(nK), 0.0), tb(3, 0.0);
+  ceres::Problem problem2(po);
+  for (std::size_t i = 0; i < nTrain; ++i) {
+    CompensationResidual* f = new CompensationResidual{tauMeas(i) - tauNh(i), s.vHeading[i], sigC, opt.diagonalKcp};
+    ceres::CostFunction* cost = opt.diagonalKcp
+                                    ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 3, 3>(f))
+                                    : static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 9, 3>(f));
+    problem2.AddResidualBlock(cost, new ceres::HuberLoss(opt.huberDelta), K.data(), tb.data());
+  }
+  ceres::Solver::Summary sum2;
+  ceres::Solve(so, &problem2, &sum2);
+  res.solverReport += "stage 2 (compensation): " + sum2.BriefReport() + "\n";
+  ceres::Covariance cov2(co);
+  std::vector<std::pair<const double*, const double*>> b2 = {{K.data(), K.data()}, {tb.data(), tb.data()}};
+  std::vector<double> CK(std::size_t(nK * nK), 0.0), CT(9, 0.0);
+  double inflation2 = 1;
+  if (cov2.Compute(b2, &problem2)) {
+    cov2.GetCovarianceBlock(K.data(), K.data(), CK.data());
+    cov2.GetCovarianceBlock(tb.data(), tb.data(), CT.data());
+    std::vector<std::vector<double>> ch(3);
+    for (std::size_t i = 0; i < nTrain; ++i) {
+      double r[3];
+      CompensationResidual{tauMeas(i) - tauNh(i), s.vHeading[i], sigC, opt.diagonalKcp}(K.data(), tb.data(), r);
+      for (int k = 0; k < 3; ++k) ch[std::size_t(k)].push_back(r[k]);
+    }
+    for (const auto& c : ch) inflation2 = std::max(inflation2, integratedAutocorrelation(c));
+  } else {
+    res.warnings.push_back("compensation: velocity range too small for K_cp standard errors (rank deficient)");
+  }
+  TorqueCompensation<double> comp;
+  if (opt.diagonalKcp) comp.Kcp = Vector3<double>(K[0], K[1], K[2]).asDiagonal();
+  else
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) comp.Kcp(r, c) = K[std::size_t(3 * r + c)];
+  comp.tauB = Vector3<double>(tb[0], tb[1], tb[2]);
+  const char* ax = "xyz";
+  for (int k = 0; k < nK; ++k) {
+    FitParameter fp;
+    fp.name = opt.diagonalKcp ? std::string("Kcp_") + ax[k] : std::string("Kcp_") + ax[k / 3] + ax[k % 3];
+    fp.unit = veh.perUnitMass ? "N m/(m/s) per kg" : "N m/(m/s)";
+    fp.value = K[std::size_t(k)];
+    fp.stdError = std::sqrt(std::max(0.0, CK[std::size_t(k * nK + k)] * inflation2));
+    res.parameters.push_back(fp);
+  }
+  for (int k = 0; k < 3; ++k) {
+    FitParameter fp;
+    fp.name = std::string("tau_b_") + ax[k];
+    fp.unit = veh.perUnitMass ? "N m per kg" : "N m";
+    fp.value = tb[std::size_t(k)];
+    fp.stdError = std::sqrt(std::max(0.0, CT[std::size_t(4 * k)] * inflation2));
+    res.parameters.push_back(fp);
+  }
+
+  // -- held-out evaluation and the plotted series --
+  std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9);
+  for (std::size_t i = 0; i < n; ++i) {
+    Vector3<double> F, M;
+    netWrench(rc, veh, &s.omega[i * std::size_t(s.rotors)], s.vBody[i], s.gyro[i], opt.fullModel, F, M);
+    const Vector3<double> fm = (s.specificForce[i] - accelBias) * veh.massKg, tm = tauMeas(i);
+    const Vector3<double> tc = comp.apply(tauNh(i), s.vHeading[i]);
+    const bool test = i >= nTrain;
+    auto& mv = test ? measTe : measTr;
+    auto& fv = test ? fitTe : fitTr;
+    for (int k = 0; k < 3; ++k) {
+      mv[std::size_t(k)].push_back(fm(k));
+      fv[std::size_t(k)].push_back(F(k));
+      mv[std::size_t(3 + k)].push_back(tm(k));
+      fv[std::size_t(3 + k)].push_back(M(k));
+      mv[std::size_t(6 + k)].push_back(tm(k));
+      fv[std::size_t(6 + k)].push_back(tc(k));
+    }
+    FitSeriesRow row;
+    row.t = s.t[i];
+    row.test = test;
+    row.thrustMeas = -fm.z();
+    row.thrustFit = -F.z();
+    row.torqueMeas = tm;
+    row.torqueFit = M;
+    row.torqueComp = tc;
+    res.series.push_back(row);
+  }
+  const char* names[9] = {"force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z",
+                          "torque_x+comp", "torque_y+comp", "torque_z+comp"};
+  for (int k = 0; k < 9; ++k) {
+    ChannelFit cf;
+    cf.name = names[k];
+    cf.unit = k < 3 ? "N" : "N m";
+    if (veh.perUnitMass) cf.unit += " per kg";
+    cf.rmsTrain = stats(measTr[std::size_t(k)], fitTr[std::size_t(k)]).rms;
+    const Stats st = stats(measTe[std::size_t(k)], fitTe[std::size_t(k)]);
+    cf.rmsTest = st.rms;
+    cf.r2Test = st.r2;
+    cf.stdTest = st.sd;
+    res.channels.push_back(cf);
+  }
+
+  // -- excitation: key parameters must be determined --
+  struct Limit {
+    const char* name;
+    double maxRel;
+  };
+  for (const Limit& lim : {Limit{"a", 0.05}, Limit{"b", 0.25}, Limit{"lambda1", 0.5}, Limit{"inertia_scale_x", 0.2},
+                           Limit{"inertia_scale_y", 0.2}}) {
+    const FitParameter* fp = res.find(lim.name);
+    if (!fp) continue;
+    const double rel = fp->stdError / std::max(std::fabs(fp->value), 1e-300);
+    if (rel > lim.maxRel) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "too little excitation: %s = %.4g has a relative standard error of %.0f%% (limit %.0f%%); fly a "
+                    "richer manoeuvre (forward/sideways speed for lambda1, yaw changes for b, rolls for the inertia)",
+                    lim.name, fp->value, 100 * rel, 100 * lim.maxRel);
+      if (!opt.allowWeak) return {buf};
+      res.warnings.push_back(buf);
+    }
+  }
+
+  io::CoefficientSet& cs = res.coefficients;
+  cs.model = opt.fullModel ? "full" : "near-hover";
+  cs.perUnitMass = veh.perUnitMass;
+  cs.massKg = veh.massKg;
+  cs.inertia = Ihat;
+  cs.rotor = rc;
+  cs.compensation = comp;
+  out = std::move(res);
+  return {};
+}
+
+}  // namespace mars::identify

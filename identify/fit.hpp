@@ -1,0 +1,80 @@
+#pragma once
+/// @file Nonlinear least-squares fit of the rotor model (paper eq. 1 or 2 through eq. 3) and the
+/// torque compensation (eq. 4) in Ceres, with automatic differentiation, a Huber loss and bounds.
+///
+/// Stage 1 fits, on the training part of the in-air samples,
+///   m (f_meas - b_acc) = sum_i F_i(a, lambda)                   (force, body FRD)
+///   I Omega_dot + Omega x I Omega = sum_i CA_i x F_i + M_i(b, mu)  (torque)
+/// with I = diag(s_x, s_y, 1) I_0 when inertia scales are fitted and b_acc a constant
+/// x/y accelerometer bias with a Gaussian prior. A z bias is not fitted (it trades against a);
+/// its prior width is added to a's standard error. The full model (default) is used whenever body rates are logged (they
+/// always are: the torque needs them): eq. 2 neglects the hub velocities Omega x CA_i, whose
+/// rotor drag damps yaw and biases b by a few percent on an x500. Stage 2 fits the torque the
+/// near-hover model leaves unexplained, evaluated the way the resilient estimator uses it
+/// (heading-frame velocity v_H), as K_cp v_H + tau_b. Residuals are weighted by robust per-axis
+/// scales; standard errors come from ceres::Covariance, inflated by the residuals' integrated
+/// autocorrelation time (the samples are not independent). The last part of the log is held out.
+
+#include <string>
+#include <vector>
+
+#include <mars/io/coefficients.hpp>
+
+#include "preprocess.hpp"
+
+namespace mars::identify {
+
+struct FitOptions {
+  bool fullModel{true};       ///< eq. 1 (hub velocities V_C + Omega x CA_i, lambda2/4, mu2/4); false: eq. 2
+  bool accelBias{true};       ///< fit a constant x/y accelerometer bias (nuisance) under a Gaussian prior
+  double accelBiasSigma{0.02};  ///< prior standard deviation of the bias, m/s^2; for z (not fitted) it enters a's error
+  bool fitInertia{false};     ///< fit roll and pitch inertia scale factors s_x, s_y
+  bool diagonalKcp{false};    ///< the paper's per-axis K_cp instead of a full 3x3
+  double holdOut{0.2};        ///< fraction of the samples (at the end) kept for validation
+  double huberDelta{3.0};     ///< Huber threshold, in units of the robust residual scale
+  bool allowWeak{false};      ///< write results even when a key parameter is poorly determined
+};
+
+/// One fitted (or held) parameter.
+struct FitParameter {
+  std::string name, unit;
+  double value{0}, stdError{0};
+  bool fitted{true};
+};
+
+/// Held-out quality of one channel.
+struct ChannelFit {
+  std::string name, unit;
+  double rmsTrain{0}, rmsTest{0}, r2Test{0}, stdTest{0};
+};
+
+/// One sample of the fitted-against-measured series (for the plot).
+struct FitSeriesRow {
+  double t{0};
+  bool test{false};
+  double thrustMeas{0}, thrustFit{0};
+  Vector3<double> torqueMeas{Vector3<double>::Zero()}, torqueFit{Vector3<double>::Zero()},
+      torqueComp{Vector3<double>::Zero()};
+};
+
+struct FitResult {
+  io::CoefficientSet coefficients;
+  std::vector<FitParameter> parameters;  ///< rotor, inertia scales, compensation
+  std::vector<ChannelFit> channels;      ///< fx, fy, fz, tau_x, tau_y, tau_z (rotor model), tau_* compensated
+  std::vector<FitSeriesRow> series;
+  std::size_t trainSamples{0}, testSamples{0};
+  double inflation{1};                   ///< covariance inflation (integrated autocorrelation time)
+  std::string solverReport;              ///< Ceres' brief reports of both stages
+  std::vector<std::string> warnings;
+  const FitParameter* find(const std::string& name) const {
+    for (const auto& p : parameters)
+      if (p.name == name) return &p;
+    return nullptr;
+  }
+};
+
+/// Runs both stages. Errors: too few samples, rank-deficient information (too little
+/// excitation), a key parameter (a, b, lambda1, inertia scales) too poorly determined.
+Error fitCoefficients(const Samples& s, const VehicleModel& vehicle, const FitOptions& opt, FitResult& out);
+
+}  // namespace mars::identify

@@ -1,0 +1,44 @@
+// Fuzz target: the JSON parser, the mapping and vehicle parsers, and the coefficient loader.
+#include <mars/io/coefficients.hpp>
+#include <string_view>
+
+#include "csv_reader.hpp"
+#include "fuzz_common.hpp"
+
+using namespace mars::identify;
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  CsvMapping m;
+  (void)parseMapping(text, m);
+  mars::io::CoefficientSet c;
+  if (mars::io::parseCoefficients(text, c)) {
+    auto af = mars::x500<double>();
+    (void)mars::io::applyCoefficients(c, af);
+  }
+  mars::io::JsonValue v;
+  if (mars::io::JsonParser::parse(text, v)) {
+    std::string out;
+    mars::io::writeJson(v, out);
+    mars::io::JsonValue again;
+    if (!mars::io::JsonParser::parse(out, again)) __builtin_trap();  // what we write, we read
+    VehicleModel veh;
+    (void)parseVehicle(v, veh);
+  }
+  return 0;
+}
+
+std::vector<std::string> marsFuzzSeeds() {
+  std::string coeff;
+  mars::io::CoefficientSet c;
+  c.rotor.a = 1e-5;
+  mars::io::writeJson(mars::io::coefficientsJson(c), coeff);
+  return {coeff,
+          R"({"format":"mars-csv-mapping","version":1,"time":{"column":"t","unit":"ms"},
+              "rotor_speed":{"columns":["a","b"],"unit":"rpm"},"gyro":{"columns":["p","q","r"]},
+              "velocity":{"columns":["u","v","w"]},"attitude":{"columns":["x","y","z","w"],"order":"xyzw"},
+              "body_frame":"FLU","earth_frame":"ENU",
+              "vehicle":{"mass_kg":null,"inertia_kg_m2":[1,1,2],"rotors":[{"position":[1,0,0],"spin":"cw"},
+              {"position":[-1,0,0],"spin":"ccw","normal":[0,0,1]}]}})",
+          "[1, -2.5e-3, true, false, null, \"a\\u0041\\n\", {\"k\": [[]]}]"};
+}

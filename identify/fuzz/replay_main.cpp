@@ -1,0 +1,66 @@
+// Replay driver for a fuzz target without libFuzzer: runs the files named on the command line,
+// or (no arguments) the target's seeds and a fixed number of deterministic mutations of them
+// (bit flips, byte changes, truncation, insertion, duplication of a chunk). Any crash or
+// sanitizer report fails the test.
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "fuzz_common.hpp"
+
+namespace {
+std::uint64_t next(std::uint64_t& s) {
+  s ^= s << 13;
+  s ^= s >> 7;
+  s ^= s << 17;
+  return s;
+}
+void run(const std::string& in) { LLVMFuzzerTestOneInput(reinterpret_cast<const std::uint8_t*>(in.data()), in.size()); }
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) != "--mutations") {
+    for (int i = 1; i < argc; ++i) {
+      std::FILE* f = std::fopen(argv[i], "rb");
+      if (!f) return std::fprintf(stderr, "cannot open %s\n", argv[i]), 1;
+      std::string s;
+      char buf[4096];
+      std::size_t n;
+      while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) s.append(buf, n);
+      std::fclose(f);
+      run(s);
+    }
+    return 0;
+  }
+  const long mutations = argc > 2 ? std::atol(argv[2]) : 3000;
+  const std::vector<std::string> seeds = marsFuzzSeeds();
+  std::uint64_t rng = 0x9e3779b97f4a7c15ull;
+  long runs = 0;
+  for (const auto& s : seeds) {
+    run(s);
+    ++runs;
+    for (std::size_t cut = 0; cut < s.size(); cut += 1 + s.size() / 64) run(s.substr(0, cut)), ++runs;
+  }
+  for (long m = 0; m < mutations; ++m) {
+    std::string s = seeds[std::size_t(next(rng) % seeds.size())];
+    const int edits = 1 + int(next(rng) % 4);
+    for (int e = 0; e < edits && !s.empty(); ++e) {
+      const std::size_t pos = std::size_t(next(rng) % s.size());
+      switch (next(rng) % 5) {
+        case 0: s[pos] = char(s[pos] ^ char(1u << (next(rng) % 8))); break;
+        case 1: s[pos] = char(next(rng)); break;
+        case 2: s.resize(pos); break;
+        case 3: s.insert(pos, 1 + next(rng) % 8, char(next(rng))); break;
+        default: {
+          const std::size_t len = std::min<std::size_t>(s.size() - pos, 1 + next(rng) % 32);
+          s.insert(pos, s.substr(pos, len));
+        }
+      }
+    }
+    run(s);
+    ++runs;
+  }
+  std::printf("%ld inputs ran without a crash\n", runs);
+  return 0;
+}

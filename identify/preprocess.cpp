@@ -1,0 +1,195 @@
+#include "preprocess.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <Eigen/Dense>
+
+namespace mars::identify {
+
+void savitzkyGolay(int h, std::vector<double>& smooth, std::vector<double>& derivative) {
+  const int n = 2 * h + 1;
+  Eigen::MatrixXd A(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const double k = i - h;
+    A(i, 0) = 1;
+    A(i, 1) = k;
+    A(i, 2) = k * k;
+  }
+  const Eigen::MatrixXd P = (A.transpose() * A).inverse() * A.transpose();  // 3 x n
+  smooth.assign(std::size_t(n), 0);
+  derivative.assign(std::size_t(n), 0);
+  for (int i = 0; i < n; ++i) {
+    smooth[std::size_t(i)] = P(0, i);
+    derivative[std::size_t(i)] = P(1, i);
+  }
+}
+
+namespace {
+
+/// Linear interpolation of stream s at times tg (all inside s's span).
+std::vector<double> resample(const Stream& s, const std::vector<double>& tg) {
+  std::vector<double> out(tg.size() * std::size_t(s.dim));
+  std::size_t j = 0;
+  for (std::size_t i = 0; i < tg.size(); ++i) {
+    while (j + 2 < s.size() && s.t[j + 1] < tg[i]) ++j;
+    const double span = s.t[j + 1] - s.t[j];
+    const double u = std::clamp((tg[i] - s.t[j]) / span, 0.0, 1.0);
+    for (int c = 0; c < s.dim; ++c)
+      out[i * std::size_t(s.dim) + std::size_t(c)] = (1 - u) * s.at(j, c) + u * s.at(j + 1, c);
+  }
+  return out;
+}
+
+/// Quaternions: sign made continuous first, then linear interpolation and normalisation.
+std::vector<Quaternion<double>> resampleQuat(const Stream& s, const std::vector<double>& tg) {
+  Stream c = s;
+  for (std::size_t i = 1; i < c.size(); ++i) {
+    double dot = 0;
+    for (int k = 0; k < 4; ++k) dot += c.v[4 * i + std::size_t(k)] * c.v[4 * (i - 1) + std::size_t(k)];
+    if (dot < 0)
+      for (int k = 0; k < 4; ++k) c.v[4 * i + std::size_t(k)] = -c.v[4 * i + std::size_t(k)];
+  }
+  const std::vector<double> r = resample(c, tg);
+  std::vector<Quaternion<double>> q(tg.size());
+  for (std::size_t i = 0; i < tg.size(); ++i) {
+    q[i] = Quaternion<double>(r[4 * i], r[4 * i + 1], r[4 * i + 2], r[4 * i + 3]);
+    q[i].normalize();
+  }
+  return q;
+}
+
+/// Applies FIR weights w (centred) to column c of a row-major signal; edges are left as is.
+std::vector<double> filter(const std::vector<double>& x, int dim, const std::vector<double>& w, double gain) {
+  const std::size_t n = x.size() / std::size_t(dim);
+  const int h = int(w.size() / 2);
+  std::vector<double> y(x.size(), 0.0);
+  for (std::size_t i = std::size_t(h); i + std::size_t(h) < n; ++i)
+    for (int c = 0; c < dim; ++c) {
+      double acc = 0;
+      for (int k = -h; k <= h; ++k) acc += w[std::size_t(k + h)] * x[(i + std::size_t(k)) * std::size_t(dim) + std::size_t(c)];
+      y[i * std::size_t(dim) + std::size_t(c)] = acc * gain;
+    }
+  return y;
+}
+
+}  // namespace
+
+Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& out) {
+  struct Named {
+    const Stream* s;
+    const char* name;
+  };
+  std::vector<Named> required = {{&log.rotorSpeed, "rotor speed"}, {&log.gyro, "gyro"},
+                                 {&log.velocity, "velocity"}, {&log.attitude, "attitude"}};
+  for (const auto& r : required) {
+    if (r.s->size() < 2) return {std::string("the log has no ") + r.name + " samples"};
+    if (Error e = validateStream(*r.s, r.name)) return e;
+  }
+  const bool haveAccel = log.accel.size() >= 2;
+  if (haveAccel)
+    if (Error e = validateStream(log.accel, "accelerometer")) return e;
+  double t0 = std::max({log.rotorSpeed.t.front(), log.gyro.t.front(), log.velocity.t.front(), log.attitude.t.front()});
+  double t1 = std::min({log.rotorSpeed.t.back(), log.gyro.t.back(), log.velocity.t.back(), log.attitude.t.back()});
+  if (haveAccel) {
+    t0 = std::max(t0, log.accel.t.front());
+    t1 = std::min(t1, log.accel.t.back());
+  }
+  if (!(t1 > t0)) return {"the streams do not overlap in time"};
+  double rate = opt.rateHz;
+  if (rate <= 0) {
+    std::vector<double> dts;
+    for (std::size_t i = 1; i < log.rotorSpeed.size(); ++i) dts.push_back(log.rotorSpeed.t[i] - log.rotorSpeed.t[i - 1]);
+    std::nth_element(dts.begin(), dts.begin() + long(dts.size() / 2), dts.end());
+    rate = std::clamp(1.0 / dts[dts.size() / 2], 50.0, 1000.0);
+  }
+  const std::size_t n = std::size_t(std::floor((t1 - t0) * rate)) + 1;
+  if (n < 50) return {"the log is too short: fewer than 50 aligned samples"};
+  std::vector<double> tg(n);
+  for (std::size_t i = 0; i < n; ++i) tg[i] = t0 + double(i) / rate;
+  const int N = log.rotorSpeed.dim;
+  const double dt = 1.0 / rate;
+
+  const std::vector<double> omega = resample(log.rotorSpeed, tg), gyro = resample(log.gyro, tg),
+                            vel = resample(log.velocity, tg);
+  const std::vector<Quaternion<double>> q = resampleQuat(log.attitude, tg);
+  const int h = std::max(2, int(std::lround(opt.windowS * rate / 2)));
+  if (n < std::size_t(4 * h + 2)) return {"the log is shorter than two smoothing windows"};
+  std::vector<double> ws, wd;
+  savitzkyGolay(h, ws, wd);
+  const std::vector<double> omegaS = filter(omega, N, ws, 1.0), gyroS = filter(gyro, 3, ws, 1.0),
+                            gyroD = filter(gyro, 3, wd, 1.0 / dt), velS = filter(vel, 3, ws, 1.0);
+  std::vector<double> force(3 * n);
+  if (haveAccel) {
+    force = filter(resample(log.accel, tg), 3, ws, 1.0);
+  } else {  // specific force f = R^T (dv/dt - g e_z)
+    const std::vector<double> velD = filter(vel, 3, wd, 1.0 / dt);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vector3<double> a(velD[3 * i], velD[3 * i + 1], velD[3 * i + 2] - kGravity<double>);
+      const Vector3<double> f = q[i].conjugate() * a;
+      for (int c = 0; c < 3; ++c) force[3 * i + std::size_t(c)] = f(c);
+    }
+  }
+
+  // in-air selection on the mean rotor speed
+  std::vector<double> mean(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int r = 0; r < N; ++r) mean[i] += omega[i * std::size_t(N) + std::size_t(r)];
+    mean[i] /= N;
+  }
+  std::vector<double> sorted = mean;
+  std::sort(sorted.begin(), sorted.end());
+  const double p95 = sorted[std::min(n - 1, std::size_t(0.95 * double(n)))];
+  if (!(p95 > 1.0)) return {"the rotors never turn: no in-air segment"};
+  std::vector<char> air(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    air[i] = mean[i] > opt.inAirFraction * p95 && tg[i] >= opt.t0 && tg[i] <= opt.t1 && i >= std::size_t(h) &&
+             i + std::size_t(h) < n;
+  // erode by trimS on both sides of every segment
+  const long trim = long(std::lround(opt.trimS * rate));
+  std::vector<char> kept(n, 0);
+  long runStart = -1;
+  for (long i = 0; i <= long(n); ++i) {
+    const bool a = i < long(n) && air[std::size_t(i)];
+    if (a && runStart < 0) runStart = i;
+    if (!a && runStart >= 0) {
+      for (long k = runStart + trim; k < i - trim; ++k) kept[std::size_t(k)] = 1;
+      runStart = -1;
+    }
+  }
+  long airCount = 0;
+  for (char k : kept) airCount += k;
+  const double airS = double(airCount) / rate;
+  if (airS < opt.minAirS) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "too little flight: %.1f s in the air after trimming (%.1f s needed); check --t0/--t1 or the in-air "
+                  "threshold",
+                  airS, opt.minAirS);
+    return {buf};
+  }
+
+  Samples s;
+  s.rotors = N;
+  s.gridHz = rate;
+  s.decimation = h;
+  s.airSeconds = airS;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!kept[i] || (i % std::size_t(h)) != 0) continue;
+    s.t.push_back(tg[i]);
+    for (int r = 0; r < N; ++r) s.omega.push_back(omegaS[i * std::size_t(N) + std::size_t(r)]);
+    s.gyro.emplace_back(gyroS[3 * i], gyroS[3 * i + 1], gyroS[3 * i + 2]);
+    s.gyroDot.emplace_back(gyroD[3 * i], gyroD[3 * i + 1], gyroD[3 * i + 2]);
+    s.specificForce.emplace_back(force[3 * i], force[3 * i + 1], force[3 * i + 2]);
+    const Vector3<double> ve(velS[3 * i], velS[3 * i + 1], velS[3 * i + 2]);
+    s.vEarth.push_back(ve);
+    s.vBody.push_back(q[i].conjugate() * ve);
+    s.vHeading.push_back(earthToHeading(ve, yawOf(q[i])));
+    s.q.push_back(q[i]);
+  }
+  out = std::move(s);
+  return {};
+}
+
+}  // namespace mars::identify

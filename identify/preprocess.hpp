@@ -1,0 +1,47 @@
+#pragma once
+/// @file From a log's streams to fit samples: one uniform time grid (linear interpolation,
+/// normalised quaternion interpolation), zero-phase Savitzky-Golay smoothing and
+/// differentiation (the same window for every signal, so no signal lags another), in-air
+/// segment selection, decimation to about one sample per smoothing window.
+
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "flight_log.hpp"
+
+namespace mars::identify {
+
+struct PrepareOptions {
+  double rateHz{0};           ///< grid rate; 0: the rotor-speed stream's median rate (50..1000 Hz)
+  double windowS{0.04};       ///< Savitzky-Golay window (quadratic), s
+  double t0{-std::numeric_limits<double>::infinity()};  ///< keep samples at or after t0 (log time, s)
+  double t1{std::numeric_limits<double>::infinity()};   ///< keep samples at or before t1
+  double inAirFraction{0.5};  ///< in air: mean rotor speed above this fraction of its 95th percentile
+  double trimS{0.5};          ///< drop this long at both ends of every in-air segment
+  double minAirS{3.0};        ///< fewer in-air seconds than this is an error
+};
+
+/// Fit samples (decimated): everything body FRD except vEarth.
+struct Samples {
+  int rotors{0};
+  double gridHz{0};
+  int decimation{1};
+  std::vector<double> t;
+  std::vector<double> omega;                      ///< t.size() x rotors, rad/s
+  std::vector<Vector3<double>> gyro, gyroDot;     ///< rad/s, rad/s^2
+  std::vector<Vector3<double>> specificForce;     ///< m/s^2
+  std::vector<Vector3<double>> vBody, vHeading, vEarth;  ///< m/s
+  std::vector<Quaternion<double>> q;
+  double airSeconds{0};
+  std::size_t size() const { return t.size(); }
+};
+
+/// Aligns, smooths, selects and decimates. Errors name the problem (too short, no flight, …).
+Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& out);
+
+/// Savitzky-Golay weights (quadratic fit over 2h+1 points): row 0 smooths, row 1 differentiates
+/// (per sample; divide by dt).
+void savitzkyGolay(int h, std::vector<double>& smooth, std::vector<double>& derivative);
+
+}  // namespace mars::identify

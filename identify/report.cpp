@@ -1,0 +1,110 @@
+#include "report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <unistd.h>
+
+namespace mars::identify {
+
+Error writeAtomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp." + std::to_string(long(getpid()));
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) return {"cannot create " + tmp};
+  bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+  ok = std::fflush(f) == 0 && ok;
+  ok = fsync(fileno(f)) == 0 && ok;
+  ok = std::fclose(f) == 0 && ok;
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    return {"cannot write " + path};
+  }
+  return {};
+}
+
+std::string coefficientJson(const FitResult& r, const std::string& source, const VehicleModel& veh) {
+  io::JsonValue root = io::coefficientsJson(r.coefficients);
+  io::JsonValue se = io::JsonValue::object();
+  for (const auto& p : r.parameters) se.set(p.name, io::JsonValue::number(p.stdError));
+  root.set("std_error", std::move(se));
+  io::JsonValue fit = io::JsonValue::object();
+  fit.set("tool", io::JsonValue::string("mars-identify"));
+  fit.set("log", io::JsonValue::string(source));
+  fit.set("vehicle", io::JsonValue::string(veh.name));
+  fit.set("train_samples", io::JsonValue::number(double(r.trainSamples)));
+  fit.set("test_samples", io::JsonValue::number(double(r.testSamples)));
+  fit.set("covariance_inflation", io::JsonValue::number(r.inflation));
+  io::JsonValue r2 = io::JsonValue::object();
+  for (const auto& c : r.channels) r2.set(c.name, io::JsonValue::number(c.r2Test));
+  fit.set("r2_test", std::move(r2));
+  root.set("fit", std::move(fit));
+  std::string out;
+  io::writeJson(root, out);
+  out += '\n';
+  return out;
+}
+
+std::string fitReport(const FitResult& r, const Samples& s, const std::string& source, const VehicleModel& veh,
+                      const FitOptions& opt) {
+  std::string o;
+  char buf[512];
+  o += "# mars-identify fit report\n\n";
+  o += "Log: `" + source + "`  \nVehicle: " + veh.name + " (" + std::to_string(veh.rotors.size()) + " rotors, ";
+  if (veh.perUnitMass) o += "mass unknown: every force and moment coefficient is per kg";
+  else {
+    std::snprintf(buf, sizeof buf, "mass %.4g kg", veh.massKg);
+    o += buf;
+  }
+  std::snprintf(buf, sizeof buf, ", inertia diag %.4g %.4g %.4g kg m^2%s)\n\n", veh.inertia(0, 0), veh.inertia(1, 1),
+                veh.inertia(2, 2), veh.perUnitMass ? " per kg" : "");
+  o += buf;
+  std::snprintf(buf, sizeof buf,
+                "Model: %s rotor model; K_cp %s. Grid %.0f Hz, Savitzky-Golay window %d samples, one fit sample every "
+                "%d grid samples; %.1f s in the air; %zu training samples, %zu held out (last %.0f%% of the flight).\n\n",
+                opt.fullModel ? "full (eq. 1)" : "near-hover (eq. 2)", opt.diagonalKcp ? "per axis (paper)" : "full 3x3",
+                s.gridHz, 2 * s.decimation + 1, s.decimation, s.airSeconds, r.trainSamples, r.testSamples,
+                100 * opt.holdOut);
+  o += buf;
+  o += "## Parameters\n\n| parameter | value | standard error | relative | unit |\n|---|---|---|---|---|\n";
+  for (const auto& p : r.parameters) {
+    const double rel = std::fabs(p.value) > 0 ? p.stdError / std::fabs(p.value) : 0;
+    std::snprintf(buf, sizeof buf, "| %s | %.6g | %.3g | %.1f%% | %s |\n", p.name.c_str(), p.value, p.stdError, 100 * rel,
+                  p.unit.c_str());
+    o += buf;
+  }
+  std::snprintf(buf, sizeof buf,
+                "\nStandard errors: ceres::Covariance of the weighted, Huber-robust problem, multiplied by %.2f (the "
+                "largest integrated autocorrelation time of the residuals, because neighbouring samples are not "
+                "independent).\n\n",
+                r.inflation);
+  o += buf;
+  o += "## Residuals\n\nRotor-model wrench against the wrench inferred from the motion (m * specific force; "
+       "I dOmega/dt + Omega x I Omega). '+comp' is the near-hover torque with the fitted compensation, evaluated as "
+       "the resilient estimator uses it (heading-frame velocity).\n\n";
+  o += "| channel | RMS train | RMS held-out | std of held-out signal | R^2 held-out | unit |\n|---|---|---|---|---|---|\n";
+  for (const auto& c : r.channels) {
+    std::snprintf(buf, sizeof buf, "| %s | %.4g | %.4g | %.4g | %.3f | %s |\n", c.name.c_str(), c.rmsTrain, c.rmsTest,
+                  c.stdTest, c.r2Test, c.unit.c_str());
+    o += buf;
+  }
+  if (!r.warnings.empty()) {
+    o += "\n## Warnings\n\n";
+    for (const auto& w : r.warnings) o += "- " + w + "\n";
+  }
+  o += "\n## Solver\n\n```\n" + r.solverReport + "```\n\nPlot: `fit.png` (from `fit_series.csv`).\n";
+  return o;
+}
+
+std::string seriesCsv(const FitResult& r) {
+  std::string o = "t_s,test,thrust_meas,thrust_fit,tau_x_meas,tau_y_meas,tau_z_meas,tau_x_fit,tau_y_fit,tau_z_fit,"
+                  "tau_x_comp,tau_y_comp,tau_z_comp\n";
+  char buf[400];
+  for (const auto& s : r.series) {
+    std::snprintf(buf, sizeof buf, "%.6f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", s.t, int(s.test),
+                  s.thrustMeas, s.thrustFit, s.torqueMeas.x(), s.torqueMeas.y(), s.torqueMeas.z(), s.torqueFit.x(),
+                  s.torqueFit.y(), s.torqueFit.z(), s.torqueComp.x(), s.torqueComp.y(), s.torqueComp.z());
+    o += buf;
+  }
+  return o;
+}
+
+}  // namespace mars::identify
