@@ -26,6 +26,7 @@ install(DIRECTORY mappings/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mars/mappings)
 # Fuzz targets (libFuzzer): built with Clang when MARS_BUILD_FUZZERS is on; every build also
 # compiles them against a replay driver that runs a generated corpus (test/identify).
 option(MARS_BUILD_FUZZERS "Build libFuzzer targets for the log readers (Clang)" OFF)
+set(MARS_FUZZ_SECONDS 20 CACHE STRING "How long each libFuzzer CTest run lasts, s")
 foreach(target ulog csv json)
   add_executable(mars_fuzz_replay_${target} fuzz/fuzz_${target}.cpp fuzz/replay_main.cpp)
   target_link_libraries(mars_fuzz_replay_${target} PRIVATE mars_identify_io)
@@ -34,5 +35,12 @@ foreach(target ulog csv json)
     target_link_libraries(mars_fuzz_${target} PRIVATE mars_identify_io)
     target_compile_options(mars_fuzz_${target} PRIVATE -fsanitize=fuzzer)
     target_link_options(mars_fuzz_${target} PRIVATE -fsanitize=fuzzer)
+    if(MARS_BUILD_TESTS)
+      set(_corpus ${CMAKE_CURRENT_BINARY_DIR}/corpus_${target})
+      add_test(NAME fuzz_${target} COMMAND sh -c
+        "rm -rf ${_corpus} && mkdir -p ${_corpus} && \
+         $<TARGET_FILE:mars_fuzz_replay_${target}> --write-seeds ${_corpus} && \
+         $<TARGET_FILE:mars_fuzz_${target}> -max_total_time=${MARS_FUZZ_SECONDS} -seed=1 -max_len=8192 ${_corpus}")
+    endif()
   endif()
 endforeach()

@@ -15,7 +15,7 @@ namespace {
 
 /// Which entry of the stage-1 parameter vector holds which coefficient (-1: not fitted).
 struct Layout {
-  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, sx{-1}, sy{-1}, ba{-1};
+  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, sx{-1}, sy{-1}, ba{-1}, cg{-1};
   int size{0};
   std::vector<std::string> names, units;
   void add(int& slot, const char* name, const char* unit) {
@@ -53,6 +53,11 @@ Layout makeLayout(const FitOptions& o) {
     L.add(L.ba, "accel_bias_x", "m/s^2");
     L.add(y, "accel_bias_y", "m/s^2");
   }
+  if (o.fitCenterOfMass) {
+    int y = 0;
+    L.add(L.cg, "com_offset_x", "m");
+    L.add(y, "com_offset_y", "m");
+  }
   return L;
 }
 
@@ -76,12 +81,14 @@ template <typename T> RotorCoefficients<T> coefficientsOf(const Layout& L, const
 /// Net wrench of the model for one sample, eq. (3), with eq. (1) or eq. (2) per rotor.
 template <typename T>
 void netWrench(const RotorCoefficients<T>& c, const VehicleModel& veh, const double* omega, const Vector3<double>& v,
-               const Vector3<double>& Omega, bool full, Vector3<T>& F, Vector3<T>& M) {
+               const Vector3<double>& Omega, bool full, Vector3<T>& F, Vector3<T>& M,
+               const Vector3<T>& com = Vector3<T>::Zero()) {
   F.setZero();
   M.setZero();
   const Vector3<T> vT = v.cast<T>(), wT = Omega.cast<T>();
   for (std::size_t i = 0; i < veh.rotors.size(); ++i) {
-    const RotorGeometry<T> g = veh.rotors[i].cast<T>();
+    RotorGeometry<T> g = veh.rotors[i].cast<T>();
+    g.position -= com;  // CA_i measured from the fitted centre of mass
     const Wrench<T> w = full ? rotorFull(c, g, T(omega[i]), Vector3<T>(vT + wT.cross(g.position)), wT)
                              : rotorNearHover(c, g, T(omega[i]), vT);
     F += w.force;
@@ -113,7 +120,8 @@ struct WrenchResidual {
     T th[32];
     for (int k = 0; k < L->size; ++k) th[k] = p[k] * T(scale[k]);
     Vector3<T> F, M;
-    netWrench(coefficientsOf(*L, th), *veh, &s->omega[i * std::size_t(s->rotors)], s->vBody[i], s->gyro[i], full, F, M);
+    const Vector3<T> com = L->cg >= 0 ? Vector3<T>(th[L->cg], th[L->cg + 1], T(0)) : Vector3<T>::Zero();
+    netWrench(coefficientsOf(*L, th), *veh, &s->omega[i * std::size_t(s->rotors)], s->vBody[i], s->gyro[i], full, F, M, com);
     if (!torque) {
       for (int k = 0; k < 3; ++k) {
         const T fk = (T(s->specificForce[i](k)) - (L->ba >= 0 && k < 2 ? th[L->ba + k] : T(0))) * T(veh->massKg);
@@ -242,6 +250,10 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       residualAt(i, zero.data(), true, ones, base + 3);
       for (int k = 0; k < 6; ++k) r0(long(6 * i) + k) = base[k];
       for (int c = 0; c < L.size; ++c) {
+        if (L.cg >= 0 && (c == L.cg || c == L.cg + 1)) {  // bilinear (offset x force): 0 here, Ceres refines
+          for (int k = 0; k < 6; ++k) J(long(6 * i) + k, c) = 0;
+          continue;
+        }
         std::fill(e.begin(), e.end(), 0.0);
         e[std::size_t(c)] = 1;
         residualAt(i, e.data(), false, ones, col);
@@ -264,6 +276,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     rw.head(J.rows()) = wts.asDiagonal() * r0;
     for (long k = 0; k < nb; ++k) Jw(J.rows() + k, L.ba + k) = 1.0 / opt.accelBiasSigma;
     Eigen::VectorXd colNorm = Jw.colwise().norm().transpose();
+    for (int k = 0; k < 2 && L.cg >= 0; ++k) colNorm(L.cg + k) = 1;  // zero columns: offsets start at 0
     for (int c = 0; c < L.size; ++c)
       if (!(colNorm(c) > 0)) return {"too little excitation: parameter " + L.names[std::size_t(c)] + " has no effect on the data"};
     const Eigen::MatrixXd Jn = Jw * colNorm.cwiseInverse().asDiagonal();
@@ -287,6 +300,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     if (L.ba >= 0)
       for (int k = 0; k < 2; ++k) colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
     for (int c = 0; c < L.size; ++c) scale[std::size_t(c)] = std::max(std::fabs(theta(c)), 1.0 / colNorm(c));
+    for (int k = 0; k < 2 && L.cg >= 0; ++k) scale[std::size_t(L.cg + k)] = 0.01;  // m
   }
 
   // -- stage 1 in Ceres: Huber loss, bounds --
@@ -365,7 +379,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     fp.unit = L.units[std::size_t(c)];
     fp.value = thetaHat[std::size_t(c)];
     fp.stdError = std::sqrt(std::max(0.0, C[std::size_t(c * L.size + c)] * inflation)) * scale[std::size_t(c)];
-    if (veh.perUnitMass && fp.unit != "1" && fp.unit != "m/s^2") fp.unit += " per kg";
+    if (veh.perUnitMass && fp.unit != "1" && fp.unit != "m/s^2" && fp.unit != "m") fp.unit += " per kg";
     if (c == L.a && opt.accelBias) {  // an unknown accelerometer z bias of accelBiasSigma scales a
       double fz = 0;
       for (std::size_t i = 0; i < nTrain; ++i) fz += s.specificForce[i].z();

@@ -5,6 +5,7 @@
 /// Stage 1 fits, on the training part of the in-air samples,
 ///   m (f_meas - b_acc) = sum_i F_i(a, lambda)                   (force, body FRD)
 ///   I Omega_dot + Omega x I Omega = sum_i CA_i x F_i + M_i(b, mu)  (torque)
+/// (CA_i measured from a fitted x/y centre-of-mass offset: bilinear, hence nonlinear least squares)
 /// with I = diag(s_x, s_y, 1) I_0 when inertia scales are fitted and b_acc a constant
 /// x/y accelerometer bias with a Gaussian prior. A z bias is not fitted (it trades against a);
 /// its prior width is added to a's standard error. The full model (default) is used whenever body rates are logged (they
@@ -29,6 +30,7 @@ struct FitOptions {
   bool accelBias{true};       ///< fit a constant x/y accelerometer bias (nuisance) under a Gaussian prior
   double accelBiasSigma{0.02};  ///< prior standard deviation of the bias, m/s^2; for z (not fitted) it enters a's error
   bool fitInertia{false};     ///< fit roll and pitch inertia scale factors s_x, s_y
+  bool fitCenterOfMass{true}; ///< fit the centre of mass's x/y offset from the geometry's origin (m)
   bool diagonalKcp{false};    ///< the paper's per-axis K_cp instead of a full 3x3
   double holdOut{0.2};        ///< fraction of the samples (at the end) kept for validation
   double huberDelta{3.0};     ///< Huber threshold, in units of the robust residual scale

@@ -29,12 +29,14 @@ const char* kUsage =
     "  --vehicle NAME|FILE     x500 (default), iris, hexa-x, octo-x, or a vehicle JSON; the mapping's vehicle wins\n"
     "  --model full|near-hover full: eq. 1, hub velocities and lambda2/4, mu2/4 (default); near-hover: eq. 2\n"
     "  --no-accel-bias         do not fit a constant accelerometer bias\n"
+    "  --no-com                do not fit the centre of mass's x/y offset\n"
     "  --accel-bias-prior S    prior standard deviation of that bias (default 0.02 m/s^2)\n"
     "  --fit-inertia           also fit roll and pitch inertia scale factors\n"
     "  --kcp full|diagonal     K_cp as a 3x3 matrix (default) or per axis as in the paper\n"
     "  --t0 S --t1 S           restrict the fit to this time range (log time, s)\n"
     "  --holdout F             fraction held out at the end for validation (default 0.2)\n"
     "  --window S              smoothing/differentiation window (default 0.04 s)\n"
+    "  --rotor-delay S         rotor speeds lag the motion by S seconds (telemetry/filter delay)\n"
     "  --drop-nonfinite        drop CSV rows with NaN/Inf instead of failing\n"
     "  --allow-weak            write results even when a key parameter is poorly determined\n"
     "  --out FILE.json         coefficient file (default mars_coefficients.json)\n"
@@ -113,6 +115,7 @@ int main(int argc, char** argv) {
       fit.fullModel = m == "full";
     } else if (k == "--fit-inertia") fit.fitInertia = true;
     else if (k == "--no-accel-bias") fit.accelBias = false;
+    else if (k == "--no-com") fit.fitCenterOfMass = false;
     else if (k == "--accel-bias-prior") fit.accelBiasSigma = number("m/s^2");
     else if (k == "--kcp") {
       const std::string m = value("full or diagonal");
@@ -122,6 +125,7 @@ int main(int argc, char** argv) {
     else if (k == "--t1") prep.t1 = number("seconds");
     else if (k == "--holdout") fit.holdOut = number("a fraction");
     else if (k == "--window") prep.windowS = number("seconds");
+    else if (k == "--rotor-delay") prep.rotorDelayS = number("seconds");
     else if (k == "--drop-nonfinite") read.dropNonFinite = true;
     else if (k == "--allow-weak") fit.allowWeak = true;
     else if (k == "--out") outPath = value("a file");

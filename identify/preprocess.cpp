@@ -90,8 +90,10 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   const bool haveAccel = log.accel.size() >= 2;
   if (haveAccel)
     if (Error e = validateStream(log.accel, "accelerometer")) return e;
-  double t0 = std::max({log.rotorSpeed.t.front(), log.gyro.t.front(), log.velocity.t.front(), log.attitude.t.front()});
-  double t1 = std::min({log.rotorSpeed.t.back(), log.gyro.t.back(), log.velocity.t.back(), log.attitude.t.back()});
+  Stream rotor = log.rotorSpeed;
+  for (double& t : rotor.t) t -= opt.rotorDelayS;
+  double t0 = std::max({rotor.t.front(), log.gyro.t.front(), log.velocity.t.front(), log.attitude.t.front()});
+  double t1 = std::min({rotor.t.back(), log.gyro.t.back(), log.velocity.t.back(), log.attitude.t.back()});
   if (haveAccel) {
     t0 = std::max(t0, log.accel.t.front());
     t1 = std::min(t1, log.accel.t.back());
@@ -111,7 +113,7 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   const int N = log.rotorSpeed.dim;
   const double dt = 1.0 / rate;
 
-  const std::vector<double> omega = resample(log.rotorSpeed, tg), gyro = resample(log.gyro, tg),
+  const std::vector<double> omega = resample(rotor, tg), gyro = resample(log.gyro, tg),
                             vel = resample(log.velocity, tg);
   const std::vector<Quaternion<double>> q = resampleQuat(log.attitude, tg);
   const int h = std::max(2, int(std::lround(opt.windowS * rate / 2)));

@@ -17,9 +17,11 @@ struct PrepareOptions {
   double windowS{0.04};       ///< Savitzky-Golay window (quadratic), s
   double t0{-std::numeric_limits<double>::infinity()};  ///< keep samples at or after t0 (log time, s)
   double t1{std::numeric_limits<double>::infinity()};   ///< keep samples at or before t1
-  double inAirFraction{0.5};  ///< in air: mean rotor speed above this fraction of its 95th percentile
+  double inAirFraction{0.3};  ///< in air: mean rotor speed above this fraction of its 95th percentile
   double trimS{0.5};          ///< drop this long at both ends of every in-air segment
   double minAirS{3.0};        ///< fewer in-air seconds than this is an error
+  double rotorDelayS{0};      ///< the rotor-speed stream lags the motion streams by this much (s): its
+                              ///< time stamps are moved back by it (telemetry and filter delays)
 };
 
 /// Fit samples (decimated): everything body FRD except vEarth.

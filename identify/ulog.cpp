@@ -48,6 +48,8 @@ std::string parseFormat(std::string_view text, ULogFormat& f) {
     ULogField fld;
     std::string_view type = item.substr(0, sp);
     fld.name = std::string(item.substr(sp + 1));
+    if (fld.name.find_first_of("[] ") != std::string::npos)
+      return "format " + f.name + ": field name \"" + fld.name + "\" is not an identifier (arrays are \"type[n] name\")";
     const std::size_t br = type.find('[');
     if (br != std::string_view::npos) {
       const std::size_t close = type.find(']', br);

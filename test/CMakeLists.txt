@@ -71,3 +71,39 @@ if(TARGET mars_campaign)
      ${CMAKE_COMMAND} -E compare_files ${_c}/merged/summary.json ${_c}/campaign_quick/summary.json")
   set_tests_properties(campaign_shards PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED campaign)
 endif()
+
+# mars-identify: readers (no Ceres), fit, command line, fuzz replays.
+if(TARGET mars_identify_fit)
+  get_filename_component(MARS_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+  mars_add_gtest(test_identify_readers identify/test_readers.cpp)
+  target_link_libraries(test_identify_readers PRIVATE mars_identify_io)
+  mars_add_gtest(test_identify_fit identify/test_fit.cpp)
+  target_link_libraries(test_identify_fit PRIVATE mars_identify_fit mars::sim)
+  foreach(t test_identify_readers test_identify_fit)
+    target_compile_definitions(${t} PRIVATE MARS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MARS_SHARED_DIR="${MARS_SHARED_DIR}")
+  endforeach()
+
+  foreach(target ulog csv json)
+    add_test(NAME fuzz_replay_${target} COMMAND mars_fuzz_replay_${target} --mutations 4000)
+  endforeach()
+
+  if(TARGET mars_sim_trial)
+    set(_d ${CMAKE_CURRENT_BINARY_DIR}/identify_cli)
+    # the whole tool: simulate an identification flight, fit it, files in place
+    add_test(NAME identify_cli_sim COMMAND sh -c
+      "rm -rf ${_d} && mkdir -p ${_d} && \
+       $<TARGET_FILE:mars_sim_trial> --mission ident --seconds 90 --log ${_d}/ident.csv > /dev/null && \
+       $<TARGET_FILE:mars-identify> ${_d}/ident.csv --out ${_d}/x500.json --no-plot > ${_d}/stdout.txt && \
+       test -s ${_d}/x500.json && test -s ${_d}/x500_report/report.md && test -s ${_d}/x500_report/fit_series.csv")
+    # bad input: exit status 1, a message naming the problem, no output file
+    add_test(NAME identify_cli_bad_input COMMAND sh -c
+      "mkdir -p ${_d} && printf 'ULog\\001\\022\\065\\001' > ${_d}/bad.ulg && \
+       rm -f ${_d}/bad.json && \
+       { $<TARGET_FILE:mars-identify> ${_d}/bad.ulg --out ${_d}/bad.json 2> ${_d}/bad.err; test $? -eq 1; } && \
+       grep -q 'too short' ${_d}/bad.err && test ! -e ${_d}/bad.json && \
+       { $<TARGET_FILE:mars-identify> ${_d}/missing.csv --out ${_d}/bad.json 2> ${_d}/bad.err; test $? -eq 1; } && \
+       grep -q 'cannot open' ${_d}/bad.err && test ! -e ${_d}/bad.json && \
+       { $<TARGET_FILE:mars-identify> ${_d}/x.csv --model bogus; test $? -eq 2; }")
+    set_tests_properties(identify_cli_bad_input PROPERTIES DEPENDS identify_cli_sim)
+  endif()
+endif()

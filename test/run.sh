@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-pkgs=(cmake make g++ clang libclang-rt-14-dev libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev)
+pkgs=(cmake make g++ clang libclang-rt-14-dev libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev)
 missing=()
 for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
 if [ ${#missing[@]} -gt 0 ]; then
@@ -19,7 +19,7 @@ export CTEST_OUTPUT_ON_FAILURE=1
 
 echo "== GCC, Release =="
 cmake -S . -B build/gcc-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ \
-  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
+  -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_BENCHMARKS=ON >/dev/null
 cmake --build build/gcc-release -j"$jobs"
 ctest --test-dir build/gcc-release -j"$jobs" --timeout 900
 
@@ -27,7 +27,7 @@ echo "== Clang, ASan + UBSan =="
 san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_CXX_FLAGS="$san" -DCMAKE_EXE_LINKER_FLAGS="$san" \
-  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
+  -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_FUZZERS=ON -DMARS_FUZZ_SECONDS=15 -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build/clang-asan -j"$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/clang-asan -j"$jobs" --timeout 900

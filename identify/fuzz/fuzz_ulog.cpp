@@ -19,8 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
 std::vector<std::string> marsFuzzSeeds() {
   ULogWriter w(1000);
-  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;float esc_voltage;uint8_t _padding0[4]");
-  w.format("esc_status", "uint64_t timestamp;uint8_t esc_count;uint8_t _padding0[7];esc_report[4] esc");
+  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;float esc_voltage;uint8_t[4] _padding0");
+  w.format("esc_status", "uint64_t timestamp;uint8_t esc_count;uint8_t[7] _padding0;esc_report[4] esc");
   w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
   w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
   w.format("vehicle_angular_velocity", "uint64_t timestamp;float[3] xyz");

@@ -1,5 +1,5 @@
 // Replay driver for a fuzz target without libFuzzer: runs the files named on the command line,
-// or (no arguments) the target's seeds and a fixed number of deterministic mutations of them
+// writes the seeds as a libFuzzer corpus (--write-seeds DIR), or (--mutations N) the target's seeds and a fixed number of deterministic mutations of them
 // (bit flips, byte changes, truncation, insertion, duplication of a chunk). Any crash or
 // sanitizer report fails the test.
 #include <cstdio>
@@ -20,6 +20,16 @@ void run(const std::string& in) { LLVMFuzzerTestOneInput(reinterpret_cast<const 
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 2 && std::string(argv[1]) == "--write-seeds") {  // corpus for libFuzzer
+    int i = 0;
+    for (const auto& s : marsFuzzSeeds()) {
+      const std::string path = std::string(argv[2]) + "/seed_" + std::to_string(i++);
+      std::FILE* f = std::fopen(path.c_str(), "wb");
+      if (!f || std::fwrite(s.data(), 1, s.size(), f) != s.size()) return std::fprintf(stderr, "cannot write %s\n", path.c_str()), 1;
+      std::fclose(f);
+    }
+    return 0;
+  }
   if (argc > 1 && std::string(argv[1]) != "--mutations") {
     for (int i = 1; i < argc; ++i) {
       std::FILE* f = std::fopen(argv[i], "rb");

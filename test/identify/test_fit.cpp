@@ -1,0 +1,249 @@
+// mars-identify's fit on simulation logs with known x500 coefficients (full rotor model in the
+// plant, SITL sensor noise, bias walk, tachometer noise), through the CSV and the ULog paths;
+// bad-excitation errors; the real indiflight flight (skipped when ../shared is absent).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include <mars/io.hpp>
+#include <mars/sim.hpp>
+
+#include "csv_reader.hpp"
+#include "fit.hpp"
+#include "report.hpp"
+#include "ulog.hpp"
+
+using namespace mars;
+using namespace mars::identify;
+
+namespace {
+
+/// Runs a closed-loop simulated flight and returns its CSV log text.
+std::string simulatedLog(bool identification, double seconds, std::uint64_t seed = 7) {
+  sim::TrialConfig cfg;
+  cfg.durationS = seconds;
+  cfg.seed = seed;
+  sim::StandardComputer<4> fc;
+  sim::Mission m = identification ? sim::Mission::identification(cfg.start, 3.0) : sim::Mission::hover(cfg.start, seconds);
+  sim::CsvLog<4> log;
+  const sim::TrialResult r = sim::runTrial(x500<double>(), cfg, m, fc, &log);
+  EXPECT_FALSE(r.crashed);
+  return log.text();
+}
+
+struct Fitted {
+  Samples samples;
+  FitResult result;
+  Error error;
+};
+
+Fitted fitText(const std::string& csv, const FitOptions& opt) {
+  Fitted f;
+  FlightLog log;
+  int rotors = 0;
+  EXPECT_TRUE(isSimulationHeader(csv.substr(0, csv.find('\n')), &rotors));
+  f.error = readMappedCsvText(csv, simulationMapping(rotors), log);
+  if (f.error) return f;
+  VehicleModel veh;
+  vehiclePreset("x500", veh);
+  if ((f.error = prepareSamples(log, PrepareOptions{}, f.samples))) return f;
+  f.error = fitCoefficients(f.samples, veh, opt, f.result);
+  return f;
+}
+
+const std::string& identificationLog() {
+  static const std::string text = simulatedLog(true, 90);
+  return text;
+}
+
+double rel(double est, double truth) { return std::fabs(est - truth) / std::fabs(truth); }
+
+void expectCovered(const FitResult& r, const char* name, double truth, double sigmas = 3.0) {
+  const FitParameter* p = r.find(name);
+  ASSERT_NE(p, nullptr) << name;
+  EXPECT_LE(std::fabs(p->value - truth), sigmas * p->stdError)
+      << name << " = " << p->value << " +- " << p->stdError << ", truth " << truth;
+}
+
+TEST(IdentifySim, FullModelRecoversTheX500Coefficients) {
+  const Fitted f = fitText(identificationLog(), FitOptions{});
+  ASSERT_FALSE(f.error) << f.error.message;
+  const RotorCoefficients<double> truth = x500<double>().rotor;
+  const RotorCoefficients<double>& c = f.result.coefficients.rotor;
+  EXPECT_LT(rel(c.a, truth.a), 0.02);
+  EXPECT_LT(rel(c.b, truth.b), 0.02);
+  EXPECT_LT(rel(c.lambda1, truth.lambda1), 0.15);
+  EXPECT_LT(rel(c.mu1, truth.mu1), 0.30);
+  // the reported standard errors cover the truth (3 sigma), for every rotor coefficient
+  expectCovered(f.result, "a", truth.a);
+  expectCovered(f.result, "b", truth.b);
+  expectCovered(f.result, "lambda1", truth.lambda1);
+  expectCovered(f.result, "mu1", truth.mu1);
+  for (const char* zero : {"lambda2", "lambda3", "lambda4", "mu2", "mu3", "mu4", "com_offset_x", "com_offset_y"})
+    expectCovered(f.result, zero, 0.0);
+  // the standard errors are informative, not inflated to cover anything
+  EXPECT_LT(f.result.find("a")->stdError / truth.a, 0.01);
+  EXPECT_LT(f.result.find("b")->stdError / truth.b, 0.01);
+  // held-out fit quality: thrust and roll/pitch torque explained
+  for (const auto& ch : f.result.channels) {
+    if (ch.name == "force_z") { EXPECT_GT(ch.r2Test, 0.9); }
+    if (ch.name == "torque_x" || ch.name == "torque_y") { EXPECT_GT(ch.r2Test, 0.8); }
+  }
+}
+
+TEST(IdentifySim, NearHoverModelMeetsTheAccuracyTargets) {
+  FitOptions opt;
+  opt.fullModel = false;
+  const Fitted f = fitText(identificationLog(), opt);
+  ASSERT_FALSE(f.error) << f.error.message;
+  const RotorCoefficients<double> truth = x500<double>().rotor;
+  const RotorCoefficients<double>& c = f.result.coefficients.rotor;
+  EXPECT_LT(rel(c.a, truth.a), 0.02);
+  EXPECT_LT(rel(c.lambda1, truth.lambda1), 0.15);
+  EXPECT_LT(rel(c.mu1, truth.mu1), 0.30);
+  // eq. 2 ignores the hub velocities Omega x CA_i, whose rotor drag damps yaw: b comes out a few
+  // percent low on an x500 (this is why the full model is the default)
+  EXPECT_LT(rel(c.b, truth.b), 0.05);
+  EXPECT_LT(c.b, truth.b);
+  expectCovered(f.result, "a", truth.a);
+  expectCovered(f.result, "lambda1", truth.lambda1);
+  expectCovered(f.result, "mu1", truth.mu1);
+}
+
+TEST(IdentifySim, CoefficientFileRoundTripsIntoTheEstimatorTypes) {
+  const Fitted f = fitText(identificationLog(), FitOptions{});
+  ASSERT_FALSE(f.error);
+  VehicleModel veh;
+  vehiclePreset("x500", veh);
+  const std::string json = coefficientJson(f.result, "sim", veh);
+  io::CoefficientSet back;
+  std::string err;
+  ASSERT_TRUE(io::parseCoefficients(json, back, &err)) << err;
+  EXPECT_EQ(back.rotor.a, f.result.coefficients.rotor.a);
+  EXPECT_EQ(back.model, "full");
+  auto af = x500<float>();
+  const TorqueCompensation<float> comp = io::applyCoefficients(back, af);
+  EXPECT_NEAR(af.rotor.b, float(x500<double>().rotor.b), 0.02f * float(x500<double>().rotor.b));
+  EXPECT_TRUE(comp.Kcp.allFinite());
+  const std::string report = fitReport(f.result, f.samples, "sim", veh, FitOptions{});
+  EXPECT_NE(report.find("| a |"), std::string::npos);
+  EXPECT_NE(report.find("R^2 held-out"), std::string::npos);
+  const std::string series = seriesCsv(f.result);
+  EXPECT_EQ(std::count(series.begin(), series.end(), '\n'), long(f.samples.size()) + 1);
+}
+
+/// The same flight written as a PX4 ULog (esc_status rpm as int32, floats) fits the same.
+TEST(IdentifySim, UlogPathMatchesTheCsvPath) {
+  FlightLog csv;
+  ASSERT_FALSE(readMappedCsvText(identificationLog(), simulationMapping(4), csv));
+  ULogWriter w;
+  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;float esc_voltage");
+  w.format("esc_status", "uint64_t timestamp;uint8_t esc_count;uint8_t[7] _padding0;esc_report[8] esc");
+  w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
+  w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
+  w.format("vehicle_angular_velocity", "uint64_t timestamp;float[3] xyz");
+  w.format("vehicle_acceleration", "uint64_t timestamp;float[3] xyz");
+  const auto esc = w.subscribe("esc_status"), lp = w.subscribe("vehicle_local_position"),
+             att = w.subscribe("vehicle_attitude"), av = w.subscribe("vehicle_angular_velocity"),
+             va = w.subscribe("vehicle_acceleration");
+  for (std::size_t i = 0; i < csv.rotorSpeed.size(); ++i) {
+    const std::uint64_t t = std::uint64_t(std::llround(csv.rotorSpeed.t[i] * 1e6)) + 1000000;
+    ULogPayload e;
+    e.put(t).put(std::uint8_t(4)).pad(7);
+    for (int k = 0; k < 8; ++k)
+      e.put(t).put(std::int32_t(k < 4 ? std::lround(csv.rotorSpeed.at(i, k) * 60 / (2 * kPi)) : 0)).put(16.0f);
+    w.data(esc, e.bytes());
+    auto vec3 = [&](const Stream& s) {
+      return ULogPayload().put(t).put(float(s.at(i, 0))).put(float(s.at(i, 1))).put(float(s.at(i, 2))).bytes();
+    };
+    w.data(lp, vec3(csv.velocity));
+    w.data(av, vec3(csv.gyro));
+    w.data(va, vec3(csv.accel));
+    ULogPayload q;
+    q.put(t);
+    for (int k = 0; k < 4; ++k) q.put(float(csv.attitude.at(i, k)));
+    w.data(att, q.bytes());
+  }
+  ULogFile u;
+  ASSERT_FALSE(u.parse(w.bytes().data(), w.bytes().size()));
+  FlightLog ul;
+  ASSERT_FALSE(flightLogFromULog(u, 4, ul));
+  VehicleModel veh;
+  vehiclePreset("x500", veh);
+  Samples sc, su;
+  ASSERT_FALSE(prepareSamples(csv, PrepareOptions{}, sc));
+  ASSERT_FALSE(prepareSamples(ul, PrepareOptions{}, su));
+  FitResult rc, ru;
+  ASSERT_FALSE(fitCoefficients(sc, veh, FitOptions{}, rc));
+  ASSERT_FALSE(fitCoefficients(su, veh, FitOptions{}, ru));
+  EXPECT_LT(rel(ru.coefficients.rotor.a, rc.coefficients.rotor.a), 1e-3);
+  EXPECT_LT(rel(ru.coefficients.rotor.b, rc.coefficients.rotor.b), 1e-2);
+  EXPECT_LT(rel(ru.coefficients.rotor.lambda1, rc.coefficients.rotor.lambda1), 0.05);
+}
+
+TEST(IdentifySim, HoverOnlyIsTooLittleExcitation) {
+  const Fitted f = fitText(simulatedLog(false, 30), FitOptions{});
+  ASSERT_TRUE(f.error);
+  EXPECT_NE(f.error.message.find("too little excitation"), std::string::npos) << f.error.message;
+}
+
+TEST(IdentifySim, NoFlightAndShortLogsAreErrors) {
+  FlightLog log;
+  ASSERT_FALSE(readMappedCsvText(identificationLog(), simulationMapping(4), log));
+  Samples s;
+  PrepareOptions window;
+  window.t0 = 10;
+  window.t1 = 11.5;  // 1.5 s of flight
+  EXPECT_NE(prepareSamples(log, window, s).message.find("too little flight"), std::string::npos);
+  for (double& w : log.rotorSpeed.v) w = 0;
+  EXPECT_NE(prepareSamples(log, PrepareOptions{}, s).message.find("never turn"), std::string::npos);
+}
+
+TEST(IdentifySim, SavitzkyGolayIsExactOnQuadratics) {
+  std::vector<double> ws, wd;
+  savitzkyGolay(5, ws, wd);
+  double s = 0, d = 0;
+  for (int k = -5; k <= 5; ++k) {
+    const double x = 2.0 + 0.5 * k - 0.1 * k * k;
+    s += ws[std::size_t(k + 5)] * x;
+    d += wd[std::size_t(k + 5)] * x;
+  }
+  EXPECT_NEAR(s, 2.0, 1e-12);
+  EXPECT_NEAR(d, 0.5, 1e-12);
+}
+
+/// The real 5-inch flight (../shared/data/indiflight-okt24, not part of this repository).
+TEST(IdentifyRealFlight, IndiflightThroughTheGenericCsvPath) {
+  const std::string path = MARS_SHARED_DIR "/data/indiflight-okt24/flight.csv";
+  if (std::FILE* f = std::fopen(path.c_str(), "rb")) std::fclose(f);
+  else GTEST_SKIP() << "absent: " << path;
+  std::string mapText;
+  ASSERT_FALSE(readFileText(MARS_SOURCE_DIR "/identify/mappings/indiflight.json", mapText));
+  CsvMapping map;
+  ASSERT_FALSE(parseMapping(mapText, map));
+  FlightLog log;
+  const Error re = readCsvFile(path, &map, log);
+  ASSERT_FALSE(re) << re.message;
+  PrepareOptions prep;
+  prep.t0 = 6.0;            // after the take-off punch from the ground
+  prep.rotorDelayS = 0.02;  // DShot telemetry lags the gyro (best held-out torque fit)
+  Samples s;
+  ASSERT_FALSE(prepareSamples(log, prep, s));
+  FitOptions opt;
+  opt.fitInertia = true;
+  opt.allowWeak = true;  // 7 s of flight do not pin b (yaw) down: reported as a warning
+  FitResult r;
+  const Error fe = fitCoefficients(s, map.vehicle, opt, r);
+  ASSERT_FALSE(fe) << fe.message;
+  // SOURCE.md: acc_z = -k sum(omega^2) with k about 1.96e-6 -> a per kg
+  EXPECT_NEAR(r.coefficients.rotor.a, 1.96e-6, 0.1e-6);
+  EXPECT_TRUE(r.coefficients.perUnitMass);
+  for (const auto& ch : r.channels) {
+    if (ch.name == "force_z") { EXPECT_GT(ch.r2Test, 0.4); }
+    if (ch.name == "torque_x") { EXPECT_GT(ch.r2Test, 0.8); }
+  }
+  EXPECT_FALSE(r.warnings.empty());
+}
+
+}  // namespace

@@ -1,0 +1,402 @@
+// Readers of mars-identify: JSON, coefficient files, ULog (writer round trip and every kind of
+// malformed file), mapped CSV (units, frames, bad rows).
+#include <gtest/gtest.h>
+
+#include <mars/io.hpp>
+
+#include "csv_reader.hpp"
+#include "ulog.hpp"
+
+using namespace mars;
+using namespace mars::identify;
+
+namespace {
+
+bool contains(const std::string& s, const char* what) { return s.find(what) != std::string::npos; }
+
+// --- JSON -------------------------------------------------------------------------------------
+
+TEST(Json, ParsesAndRoundTrips) {
+  io::JsonValue v;
+  ASSERT_TRUE(io::JsonParser::parse(R"({"a": [1, -2.5e-3, true, null], "s": "x\"\n", "o": {}})", v));
+  ASSERT_TRUE(v.isObject());
+  EXPECT_DOUBLE_EQ(v.find("a")->items()[1].asNumber(), -2.5e-3);
+  EXPECT_EQ(v.find("s")->asString(), "x\"\n");
+  std::string out;
+  io::writeJson(v, out);
+  io::JsonValue w;
+  ASSERT_TRUE(io::JsonParser::parse(out, w));
+  std::string again;
+  io::writeJson(w, again);
+  EXPECT_EQ(out, again);
+}
+
+TEST(Json, ErrorsNameLineAndColumn) {
+  io::JsonValue v;
+  io::JsonError e;
+  EXPECT_FALSE(io::JsonParser::parse("{\n  \"a\": 1,\n  \"b\": tru\n}", v, &e));
+  EXPECT_EQ(e.line, 3u);
+  EXPECT_FALSE(e.message.empty());
+  EXPECT_FALSE(io::JsonParser::parse("[1, 2", v, &e));
+  EXPECT_FALSE(io::JsonParser::parse("{\"a\": 1, \"a\": 2}", v, &e));
+  EXPECT_TRUE(contains(e.message, "duplicate"));
+  EXPECT_FALSE(io::JsonParser::parse("01", v, &e));
+  EXPECT_FALSE(io::JsonParser::parse("1e999", v, &e));
+  EXPECT_FALSE(io::JsonParser::parse(std::string(200, '['), v, &e));
+  EXPECT_TRUE(contains(e.message, "deep"));
+}
+
+// --- coefficient files ------------------------------------------------------------------------
+
+TEST(CoefficientFile, RoundTripsIntoTheAirframe) {
+  io::CoefficientSet c;
+  c.rotor = x500<double>().rotor;
+  c.rotor.lambda3 = 1e-6;
+  c.compensation.Kcp(1, 0) = -0.05;
+  c.compensation.tauB = Vector3<double>(0.01, -0.02, 0.003);
+  c.massKg = 2.0;
+  c.inertia = Vector3<double>(0.02, 0.03, 0.04).asDiagonal();
+  std::string text;
+  io::writeJson(io::coefficientsJson(c), text);
+  io::CoefficientSet back;
+  std::string err;
+  ASSERT_TRUE(io::parseCoefficients(text, back, &err)) << err;
+  EXPECT_EQ(back.rotor.a, c.rotor.a);
+  EXPECT_EQ(back.rotor.lambda3, c.rotor.lambda3);
+  EXPECT_EQ(back.compensation.Kcp, c.compensation.Kcp);
+  auto af = iris<float>();
+  io::ApplyOptions opt;
+  opt.takeMass = opt.takeInertia = true;
+  const TorqueCompensation<float> comp = io::applyCoefficients(back, af, opt);
+  EXPECT_FLOAT_EQ(af.rotor.a, float(c.rotor.a));
+  EXPECT_FLOAT_EQ(af.mass, 2.0f);
+  EXPECT_FLOAT_EQ(af.inertia(1, 1), 0.03f);
+  EXPECT_FLOAT_EQ(comp.Kcp(1, 0), -0.05f);
+}
+
+TEST(CoefficientFile, PerUnitMassScalesByTheAirframeMass) {
+  io::CoefficientSet c;
+  c.perUnitMass = true;
+  c.rotor.a = 2e-6;
+  c.rotor.b = 3e-8;
+  c.compensation.tauB = Vector3<double>(0.1, 0, 0);
+  std::string text;
+  io::writeJson(io::coefficientsJson(c), text);
+  io::CoefficientSet back;
+  ASSERT_TRUE(io::parseCoefficients(text, back));
+  auto af = x500<double>();  // 2 kg
+  const auto comp = io::applyCoefficients(back, af);
+  EXPECT_DOUBLE_EQ(af.rotor.a, 4e-6);
+  EXPECT_DOUBLE_EQ(af.rotor.b, 6e-8);
+  EXPECT_DOUBLE_EQ(comp.tauB.x(), 0.2);
+}
+
+TEST(CoefficientFile, BadFilesAreNamed) {
+  io::CoefficientSet c;
+  std::string err;
+  EXPECT_FALSE(io::parseCoefficients("{}", c, &err));
+  EXPECT_TRUE(contains(err, "format"));
+  EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":2,"rotor":{"a":1}})", c, &err));
+  EXPECT_TRUE(contains(err, "version"));
+  EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":0}})", c, &err));
+  EXPECT_TRUE(contains(err, "rotor.a"));
+  EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":"x"}})", c, &err));
+  EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":1},
+                                         "compensation":{"Kcp":[1,2]}})", c, &err));
+  EXPECT_TRUE(contains(err, "Kcp"));
+  EXPECT_FALSE(io::readCoefficientFile("/nonexistent/c.json", c, &err));
+  EXPECT_TRUE(contains(err, "cannot open"));
+}
+
+// --- ULog -------------------------------------------------------------------------------------
+
+/// A small PX4-like log: nested esc_report array with trailing padding, attitude, local position,
+/// angular velocity, sensor_combined, two rpm instances, info, parameters, a logged string.
+ULogWriter sampleLog(int samples = 20) {
+  ULogWriter w(123456);
+  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;float esc_voltage;uint8_t esc_address;uint8_t[3] _padding0");
+  w.format("esc_status", "uint64_t timestamp;uint16_t counter;uint8_t esc_count;uint8_t[5] _padding0;esc_report[4] esc");
+  w.format("vehicle_local_position", "uint64_t timestamp;float x;float y;float z;float vx;float vy;float vz");
+  w.format("vehicle_attitude", "uint64_t timestamp;float[4] q;uint8_t quat_reset_counter;uint8_t[3] _padding0");
+  w.format("vehicle_angular_velocity", "uint64_t timestamp;float[3] xyz");
+  w.format("sensor_combined", "uint64_t timestamp;float[3] gyro_rad;float[3] accelerometer_m_s2");
+  w.format("rpm", "uint64_t timestamp;float indicated_frequency_rpm;float estimated_accurancy_rpm");
+  w.info("sys_name", "PX4");
+  w.info("ver_hw", "MARS_TEST");
+  w.parameter("MPC_XY_VEL_MAX", 12.0f);
+  w.parameter("SYS_AUTOSTART", std::int32_t(4001));
+  const auto esc = w.subscribe("esc_status"), lp = w.subscribe("vehicle_local_position"),
+             att = w.subscribe("vehicle_attitude"), av = w.subscribe("vehicle_angular_velocity"),
+             sc = w.subscribe("sensor_combined"), r0 = w.subscribe("rpm", 0), r1 = w.subscribe("rpm", 1);
+  for (int k = 0; k < samples; ++k) {
+    const std::uint64_t t = 1000000 + 4000 * std::uint64_t(k);
+    ULogPayload e;
+    e.put(t).put(std::uint16_t(k)).put(std::uint8_t(4)).pad(5);
+    for (int i = 0; i < 4; ++i) e.put(t).put(std::int32_t(6000 + 100 * i + k)).put(16.2f).put(std::uint8_t(i)).pad(3);
+    w.data(esc, e.bytes());
+    w.data(lp, ULogPayload().put(t).put(1.0f).put(2.0f).put(-3.0f).put(0.5f * float(k)).put(0.25f).put(-0.1f).bytes());
+    const float c = std::cos(0.01f * float(k)), s = std::sin(0.01f * float(k));
+    // attitude without its trailing padding, as PX4 writes it
+    w.data(att, ULogPayload().put(t).put(c).put(0.0f).put(0.0f).put(s).put(std::uint8_t(0)).bytes());
+    w.data(av, ULogPayload().put(t).put(0.1f).put(-0.2f).put(0.02f).bytes());
+    w.data(sc, ULogPayload().put(t).put(0.1f).put(-0.2f).put(0.02f).put(0.0f).put(0.0f).put(-9.81f).bytes());
+    w.data(r0, ULogPayload().put(t).put(6000.0f).put(10.0f).bytes());
+    w.data(r1, ULogPayload().put(t + 100).put(6100.0f).put(10.0f).bytes());
+  }
+  w.log(6, 1000000, "[commander] Takeoff detected");
+  w.dropout(15);
+  return w;
+}
+
+TEST(ULog, WriterOutputRoundTrips) {
+  const ULogWriter w = sampleLog();
+  ULogFile u;
+  const Error e = u.parse(w.bytes().data(), w.bytes().size());
+  ASSERT_FALSE(e) << e.message;
+  EXPECT_EQ(u.version(), 1);
+  EXPECT_EQ(u.startTimestampUs(), 123456u);
+  EXPECT_EQ(u.info().at("sys_name"), "PX4");
+  EXPECT_EQ(u.parameters().at("MPC_XY_VEL_MAX"), 12.0);
+  EXPECT_EQ(u.parameters().at("SYS_AUTOSTART"), 4001.0);
+  ASSERT_EQ(u.logMessages().size(), 1u);
+  EXPECT_EQ(u.dropouts(), 1u);
+  const ULogSubscription* esc = u.find("esc_status");
+  ASSERT_NE(esc, nullptr);
+  EXPECT_EQ(esc->samples, 20u);
+  const ULogLocator loc = u.locate(*esc->format, "esc[2].esc_rpm");
+  ASSERT_TRUE(loc.valid());
+  EXPECT_EQ(ULogFile::value(*esc, 5, loc), 6205.0);
+  EXPECT_FALSE(u.locate(*esc->format, "esc[4].esc_rpm").valid());
+  EXPECT_FALSE(u.locate(*esc->format, "esc").valid());
+  ASSERT_NE(u.find("rpm", 1), nullptr);
+  EXPECT_EQ(u.find("rpm", 2), nullptr);
+
+  FlightLog log;
+  ASSERT_FALSE(flightLogFromULog(u, 4, log));
+  ASSERT_EQ(log.rotorSpeed.size(), 20u);
+  EXPECT_NEAR(log.rotorSpeed.at(5, 2), 6205.0 * 2 * kPi / 60, 1e-9);
+  EXPECT_NEAR(log.velocity.at(4, 0), 2.0, 1e-6);
+  EXPECT_NEAR(log.attitude.at(3, 3), std::sin(0.03f), 1e-6);
+  EXPECT_NEAR(log.gyro.at(0, 1), -0.2, 1e-6);
+  EXPECT_NEAR(log.accel.at(0, 2), -9.81, 1e-5);
+  EXPECT_NEAR(log.rotorSpeed.t[1] - log.rotorSpeed.t[0], 0.004, 1e-9);
+}
+
+TEST(ULog, RpmTopicInstancesGiveRotorSpeeds) {
+  ULogWriter w;
+  w.format("rpm", "uint64_t timestamp;float indicated_frequency_rpm;float estimated_accurancy_rpm");
+  w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
+  w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
+  w.format("sensor_combined", "uint64_t timestamp;float[3] gyro_rad;float[3] accelerometer_m_s2");
+  const auto r0 = w.subscribe("rpm", 0), r1 = w.subscribe("rpm", 1), lp = w.subscribe("vehicle_local_position"),
+             att = w.subscribe("vehicle_attitude"), sc = w.subscribe("sensor_combined");
+  for (int k = 0; k < 5; ++k) {
+    const std::uint64_t t = 1000 * std::uint64_t(k + 1);
+    w.data(r0, ULogPayload().put(t).put(600.0f).put(1.0f).bytes());
+    w.data(r1, ULogPayload().put(t - 10).put(1200.0f).put(1.0f).bytes());
+    w.data(lp, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).bytes());
+    w.data(att, ULogPayload().put(t).put(1.f).put(0.f).put(0.f).put(0.f).bytes());
+    w.data(sc, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).put(0.f).put(0.f).put(-9.8f).bytes());
+  }
+  ULogFile u;
+  ASSERT_FALSE(u.parse(w.bytes().data(), w.bytes().size()));
+  FlightLog log;
+  const Error e = flightLogFromULog(u, 2, log);
+  ASSERT_FALSE(e) << e.message;
+  ASSERT_EQ(log.rotorSpeed.dim, 2);
+  EXPECT_NEAR(log.rotorSpeed.at(2, 0), 600 * 2 * kPi / 60, 1e-9);
+  EXPECT_NEAR(log.rotorSpeed.at(2, 1), 1200 * 2 * kPi / 60, 1e-9);
+  EXPECT_TRUE(contains(flightLogFromULog(u, 3, log).message, "no instance 2"));
+}
+
+Error parseBytes(const std::vector<std::uint8_t>& b) {
+  ULogFile u;
+  return u.parse(b.data(), b.size());
+}
+
+TEST(ULog, EveryMalformedFileGetsItsOwnError) {
+  const std::vector<std::uint8_t> good = sampleLog().bytes();
+  EXPECT_TRUE(contains(parseBytes({}).message, "too short"));
+  {
+    auto b = good;
+    b[1] = 'X';
+    EXPECT_TRUE(contains(parseBytes(b).message, "magic"));
+  }
+  {
+    auto b = good;
+    b.resize(b.size() - 4);  // cut inside the last message (the 5-byte dropout)
+    EXPECT_TRUE(contains(parseBytes(b).message, "truncated"));
+  }
+  {
+    auto b = good;
+    b.resize(b.size() - 1);
+    b.push_back(0);
+    b.push_back(0);  // 2 bytes: an incomplete message header
+    EXPECT_TRUE(contains(parseBytes(b).message, "truncated message header"));
+  }
+  {
+    auto b = good;
+    b.push_back(0);
+    b.push_back(0);
+    b.push_back('Z');
+    EXPECT_TRUE(contains(parseBytes(b).message, "unknown message type"));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;missing_t[2] m");
+    w.subscribe("a");
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "undefined type"));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;float x");
+    w.subscribe("b");
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "undefined format"));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;float x");
+    w.subscribe("a");
+    w.data(7, ULogPayload().put(std::uint64_t(1)).put(1.0f).bytes());
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "never subscribed"));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;float x");
+    const auto id = w.subscribe("a");
+    w.data(id, ULogPayload().put(std::uint64_t(1)).bytes());
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "bytes, its format needs"));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;float x;");
+    w.format("a", "uint64_t timestamp;float y;");
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "defined twice"));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;floatx");
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "not \"type name\""));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;a self");
+    w.subscribe("a");
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "recursive"));
+  }
+  {
+    auto b = good;
+    b[16 + 3 + 8] = 0x02;  // an incompatible flag bit other than "data appended"
+    EXPECT_TRUE(contains(parseBytes(b).message, "incompatible flag"));
+  }
+  {
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;float x");
+    EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "no subscriptions"));
+  }
+}
+
+TEST(ULog, MissingTopicsAreNamed) {
+  ULogWriter w;
+  w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
+  const auto lp = w.subscribe("vehicle_local_position");
+  for (int k = 0; k < 3; ++k)
+    w.data(lp, ULogPayload().put(std::uint64_t(1000 * (k + 1))).put(0.f).put(0.f).put(0.f).bytes());
+  ULogFile u;
+  ASSERT_FALSE(u.parse(w.bytes().data(), w.bytes().size()));
+  FlightLog log;
+  const Error e = flightLogFromULog(u, 4, log);
+  EXPECT_TRUE(contains(e.message, "esc_status")) << e.message;
+}
+
+// --- CSV --------------------------------------------------------------------------------------
+
+CsvMapping fluEnuMapping() {
+  CsvMapping m;
+  m.time.columns = {"t"};
+  m.time.scale = 1e-3;  // ms
+  m.rotorSpeed.columns = {"w1", "w2"};
+  m.rotorSpeed.scale = 2 * kPi / 60;  // rpm
+  m.gyro.columns = {"p", "q", "r"};
+  m.velocity.columns = {"ve", "vn", "vu"};
+  m.attitude.columns = {"qx", "qy", "qz", "qw"};
+  m.attitudeXyzw = m.bodyFlu = m.earthEnu = true;
+  return m;
+}
+
+TEST(Csv, UnitsAndFramesConvertToSiNedFrd) {
+  const std::string text =
+      "t,w1,w2,p,q,r,ve,vn,vu,qx,qy,qz,qw\n"
+      "0,6000,3000,0.1,0.2,0.3,1,2,3,0,0,0,1\n"
+      "10,6000,3000,0.1,0.2,0.3,1,2,3,0,0,0.70710678,0.70710678\n";
+  FlightLog log;
+  const Error e = readMappedCsvText(text, fluEnuMapping(), log);
+  ASSERT_FALSE(e) << e.message;
+  EXPECT_NEAR(log.rotorSpeed.t[1], 0.01, 1e-12);
+  EXPECT_NEAR(log.rotorSpeed.at(0, 0), 6000 * 2 * kPi / 60, 1e-9);
+  EXPECT_NEAR(log.gyro.at(0, 1), -0.2, 1e-12);   // FLU -> FRD: y, z flip
+  EXPECT_NEAR(log.gyro.at(0, 2), -0.3, 1e-12);
+  EXPECT_NEAR(log.velocity.at(0, 0), 2, 1e-12);  // ENU -> NED: north, east, down
+  EXPECT_NEAR(log.velocity.at(0, 1), 1, 1e-12);
+  EXPECT_NEAR(log.velocity.at(0, 2), -3, 1e-12);
+  // identity FLU->ENU attitude = nose east, level: NED yaw +90 deg
+  const Quaternion<double> q0(log.attitude.at(0, 0), log.attitude.at(0, 1), log.attitude.at(0, 2), log.attitude.at(0, 3));
+  EXPECT_NEAR(yawOf(q0), kPi / 2, 1e-9);
+  EXPECT_NEAR(eulerOf(q0).x(), 0, 1e-9);
+  // ENU yaw +90 deg (nose north) -> NED yaw 0
+  const Quaternion<double> q1(log.attitude.at(1, 0), log.attitude.at(1, 1), log.attitude.at(1, 2), log.attitude.at(1, 3));
+  EXPECT_NEAR(wrapPi(yawOf(q1)), 0, 1e-6);
+}
+
+TEST(Csv, BadRowsAreNamed) {
+  const std::string head = "t,w1,w2,p,q,r,ve,vn,vu,qx,qy,qz,qw\n";
+  const std::string row0 = "0,1,1,0,0,0,0,0,0,0,0,0,1\n", row1 = "10,1,1,0,0,0,0,0,0,0,0,0,1\n";
+  FlightLog log;
+  EXPECT_TRUE(contains(readMappedCsvText("", fluEnuMapping(), log).message, "empty"));
+  EXPECT_TRUE(contains(readMappedCsvText("t,w1\n0,1\n", fluEnuMapping(), log).message, "not in the header"));
+  EXPECT_TRUE(contains(readMappedCsvText(head + row0 + "5,1,1\n", fluEnuMapping(), log).message, "fields"));
+  EXPECT_TRUE(contains(readMappedCsvText(head + row0 + "5,1,x,0,0,0,0,0,0,0,0,0,1\n", fluEnuMapping(), log).message,
+                       "not a number"));
+  const std::string nanRow = "5,nan,1,0,0,0,0,0,0,0,0,0,1\n";
+  EXPECT_TRUE(contains(readMappedCsvText(head + row0 + nanRow + row1, fluEnuMapping(), log).message, "NaN"));
+  ReadOptions drop;
+  drop.dropNonFinite = true;
+  ASSERT_FALSE(readMappedCsvText(head + row0 + nanRow + row1, fluEnuMapping(), log, drop));
+  EXPECT_EQ(log.rotorSpeed.size(), 2u);
+  EXPECT_EQ(log.warnings.size(), 1u);
+  EXPECT_TRUE(contains(readMappedCsvText(head + row1 + row0, fluEnuMapping(), log).message, "non-monotonic"));
+  EXPECT_TRUE(contains(readMappedCsvText(head + row0 + "20,1,1,0,0,0,0,0,0,0,0,0,0\n", fluEnuMapping(), log).message,
+                       "unit quaternion"));
+  EXPECT_TRUE(contains(readMappedCsvText(head + row0, fluEnuMapping(), log).message, "fewer than two"));
+}
+
+TEST(Csv, MappingFilesAreValidated) {
+  CsvMapping m;
+  EXPECT_TRUE(contains(parseMapping("{}", m).message, "format"));
+  EXPECT_TRUE(contains(parseMapping(R"({"format":"mars-csv-mapping","time":{"column":"t"}})", m).message, "rotor_speed"));
+  EXPECT_TRUE(contains(
+      parseMapping(R"({"format":"mars-csv-mapping","time":{"column":"t","unit":"fortnight"},"rotor_speed":{"columns":["a"]}})", m)
+          .message,
+      "unit"));
+  std::string text;
+  ASSERT_FALSE(readFileText(MARS_SOURCE_DIR "/identify/mappings/indiflight.json", text));
+  const Error e = parseMapping(text, m);
+  ASSERT_FALSE(e) << e.message;
+  ASSERT_TRUE(m.hasVehicle);
+  EXPECT_TRUE(m.vehicle.perUnitMass);
+  ASSERT_EQ(m.vehicle.rotors.size(), 4u);
+  // Betaflight QUADX: motor 1 rear-right CW (yaw effect -): epsilon +1 in our convention
+  EXPECT_EQ(m.vehicle.rotors[0].epsilon, 1.0);
+  EXPECT_LT(m.vehicle.rotors[0].position.x(), 0);
+  EXPECT_GT(m.vehicle.rotors[0].position.y(), 0);
+  EXPECT_EQ(m.vehicle.rotors[1].epsilon, -1.0);
+}
+
+TEST(Csv, SimulationHeaderIsDetected) {
+  int n = 0;
+  EXPECT_TRUE(isSimulationHeader("t_s,true_px,true_py,x,tach1,tach2,tach3,tach4,cmd1", &n));
+  EXPECT_EQ(n, 4);
+  EXPECT_FALSE(isSimulationHeader("time,a,b", &n));
+}
+
+}  // namespace
