@@ -26,6 +26,13 @@ target_include_directories(mars INTERFACE
 target_compile_features(mars INTERFACE cxx_std_17)
 target_link_libraries(mars INTERFACE Eigen3::Eigen)
 
+# Bare metal (cmake/toolchains/cortex-m7.cmake): the core and the firmware benchmark only.
+if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
+  enable_testing()
+  add_subdirectory(bench/firmware)
+  return()
+endif()
+
 # The simulator (include/mars/sim): header-only, uses the core; not part of mars.hpp.
 add_library(mars_sim INTERFACE)
 add_library(mars::sim ALIAS mars_sim)

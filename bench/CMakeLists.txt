@@ -8,3 +8,4 @@ if(MARS_BUILD_TESTS)
   # keeps the benchmark binary from rotting: it must run (briefly) and exit cleanly
   add_test(NAME bench_smoke COMMAND mars_bench --benchmark_min_time=0.01)
 endif()
+add_subdirectory(firmware)

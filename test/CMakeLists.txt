@@ -1,4 +1,15 @@
-find_package(GTest REQUIRED)
+if(CMAKE_CROSSCOMPILING AND EXISTS /usr/src/googletest/CMakeLists.txt)
+  # The host's GoogleTest libraries are built for the host CPU: build Debian's sources
+  # (libgtest-dev ships them in /usr/src/googletest) with the cross compiler instead.
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+  if(NOT TARGET GTest::gtest_main)  # recent GoogleTest defines the aliases itself
+    add_library(GTest::gtest ALIAS gtest)
+    add_library(GTest::gtest_main ALIAS gtest_main)
+  endif()
+else()
+  find_package(GTest REQUIRED)
+endif()
 include(GoogleTest)
 
 # mars_add_gtest(<name> <sources...>): one GoogleTest executable registered with CTest.
@@ -31,6 +42,7 @@ target_compile_options(test_headers_standalone PRIVATE ${MARS_STRICT_FLAGS})
 add_test(NAME headers_standalone_no_exceptions COMMAND test_headers_standalone)
 
 # Install into a temporary prefix, then build and run a separate consumer project.
+if(NOT CMAKE_CROSSCOMPILING)
 add_test(NAME install_and_consume
   COMMAND ${CMAKE_COMMAND}
     -DMARS_BINARY_DIR=${PROJECT_BINARY_DIR}
@@ -39,6 +51,7 @@ add_test(NAME install_and_consume
     -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
 set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)
+endif()
 
 mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_consistency.cpp
                estimation/test_jacobians.cpp estimation/test_ekf.cpp estimation/test_robustness.cpp

@@ -126,9 +126,61 @@ template <typename State> class Ekf {
 
  private:
   /// A P A^T for a symmetric P, exactly symmetric, skipping the zeros of A: the Jacobians here
-  /// are identity plus a few blocks (F) or identity plus a few dense columns (I - K H), so their
-  /// rows hold a handful of non-zeros and this costs a fraction of two dense products.
+  /// are identity plus a few blocks (F) or identity plus a few dense columns (I - K H). States
+  /// made of 3-vectors go block by block (3x3 blocks classified zero / identity / general, fixed
+  /// size products: no index arrays in the inner loops); others element by element.
   static Covariance sandwich(const Covariance& A, const Covariance& P) {
+    if constexpr (N % 3 == 0) return sandwichBlocks(A, P);
+    else return sandwichElements(A, P);
+  }
+
+  static Covariance sandwichBlocks(const Covariance& A, const Covariance& P) {
+    constexpr int B = N / 3;
+    using M3 = Eigen::Matrix<Scalar, 3, 3>;
+    unsigned char kind[B][B];  // 0: zero block, 1: identity, 2: general
+    for (int I = 0; I < B; ++I)
+      for (int J = 0; J < B; ++J) {
+        const auto blk = A.template block<3, 3>(3 * I, 3 * J);
+        bool zero = true, identity = true;
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) {
+            const Scalar v = blk(r, c);
+            zero = zero && v == Scalar(0);
+            identity = identity && v == (r == c ? Scalar(1) : Scalar(0));
+          }
+        kind[I][J] = zero ? 0 : identity ? 1 : 2;
+      }
+    Covariance AP;
+    for (int I = 0; I < B; ++I)
+      for (int K = 0; K < B; ++K) {
+        M3 acc = M3::Zero();
+        for (int J = 0; J < B; ++J) {
+          if (kind[I][J] == 1) acc += P.template block<3, 3>(3 * J, 3 * K);
+          else if (kind[I][J] == 2)
+            acc.noalias() += A.template block<3, 3>(3 * I, 3 * J).lazyProduct(P.template block<3, 3>(3 * J, 3 * K));
+        }
+        AP.template block<3, 3>(3 * I, 3 * K) = acc;
+      }
+    Covariance out;
+    for (int I = 0; I < B; ++I)
+      for (int K = I; K < B; ++K) {
+        M3 acc = M3::Zero();
+        for (int J = 0; J < B; ++J) {
+          if (kind[K][J] == 1) acc += AP.template block<3, 3>(3 * I, 3 * J);
+          else if (kind[K][J] == 2)
+            acc.noalias() +=
+                AP.template block<3, 3>(3 * I, 3 * J).lazyProduct(A.template block<3, 3>(3 * K, 3 * J).transpose());
+        }
+        if (K == I)  // exact symmetry inside the diagonal block
+          for (int r = 0; r < 3; ++r)
+            for (int c = r + 1; c < 3; ++c) acc(c, r) = acc(r, c);
+        out.template block<3, 3>(3 * I, 3 * K) = acc;
+        if (K != I) out.template block<3, 3>(3 * K, 3 * I) = acc.transpose();
+      }
+    return out;
+  }
+
+  static Covariance sandwichElements(const Covariance& A, const Covariance& P) {
     int nnz[N];
     int col[N][N];
     for (int i = 0; i < N; ++i) {

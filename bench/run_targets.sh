@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# Target CPUs: the Cortex-M7 firmware under qemu-system-arm (mps2-an500) and the unit tests for
+# aarch64 Linux under qemu-user. Installs the Debian cross toolchains it misses.
+#   1. host:  mars_record_inputs flies a mars::sim hover with an attack and records the sensor
+#             input; mars_firmware_host replays it through the float MARS step (x86 checksum)
+#   2. M7:    the same firmware for -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard, run with
+#             -icount shift=0: instructions per control-rate step, GPS and compass update;
+#             .text/.data/.bss of the MARS step's object and of the whole image; checksum vs x86
+#   3. aarch64: core, model, detection, no-malloc and header tests, run through qemu-aarch64
+# Writes $MARS_TARGETS_DIR/report.md (default build/targets). Fails on a checksum mismatch or a
+# failed run; the instruction and size targets are reported, not asserted.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+pkgs=(cmake make g++ libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev gcc-arm-none-eabi
+      libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm g++-aarch64-linux-gnu qemu-user)
+missing=()
+for p in "${pkgs[@]}"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "installing: ${missing[*]}"
+  if [ "$(id -u)" -eq 0 ]; then SUDO=; else SUDO=sudo; fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+fi
+
+out=${MARS_TARGETS_DIR:-build/targets}
+jobs=$(nproc)
+mkdir -p "$out"
+
+echo "== host: recorded inputs and the x86 reference =="
+cmake -S . -B "$out/host" -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF -DMARS_BUILD_EXAMPLES=OFF \
+  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
+cmake --build "$out/host" -j"$jobs" --target mars_firmware_host
+inputs=$(cd "$out/host/bench/firmware" && pwd)/inputs.inc
+"$out/host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
+
+echo "== Cortex-M7 (qemu-system-arm mps2-an500) =="
+cmake -S . -B "$out/m7" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/cortex-m7.cmake -DCMAKE_BUILD_TYPE=Release \
+  -DMARS_FIRMWARE_INPUTS="$inputs" >/dev/null
+cmake --build "$out/m7" -j"$jobs"
+elf="$out/m7/bench/firmware/mars_firmware_m7.elf"
+timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" \
+  | tee "$out/m7.txt"
+obj=$(find "$out/m7/bench/firmware" -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' | head -1)
+read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
+read -r fw_text fw_data fw_bss _ < <(arm-none-eabi-size "$elf" | tail -1)
+
+val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
+host_sum=$(val checksum "$out/host.txt")
+m7_sum=$(val checksum "$out/m7.txt")
+rel=$(awk -v a="$host_sum" -v b="$m7_sum" 'BEGIN { d = a - b; if (d < 0) d = -d; print d / (a < 0 ? -a : a) }')
+ok=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
+ctl=$(val control_step_insn_mean "$out/m7.txt")
+gps=$(val gps_update_insn_mean "$out/m7.txt")
+mag=$(val compass_update_insn_mean "$out/m7.txt")
+us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle
+met() { [ "$1" -le "$2" ] && echo met || echo "NOT met"; }
+{
+  echo "# Target CPUs ($(date -u +%Y-%m-%d), $(arm-none-eabi-gcc -dumpversion) / qemu $(qemu-system-arm --version | head -1 | awk '{print $4}'))"
+  echo
+  echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz (1 instr/cycle) |"
+  echo "|---|---|---|---|---|"
+  echo "| control-rate step (IMU + tachometers + policy) | $ctl | $(val control_step_insn_max "$out/m7.txt") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
+  echo "| of which IMU part (standard EKF predict, residual, CUSUM, window) | $(val imu_part_insn_mean "$out/m7.txt") | | | |"
+  echo "| of which tachometer part (RSE predict) | $(val tach_part_insn_mean "$out/m7.txt") | | | |"
+  echo "| of which policy | $(val policy_part_insn_mean "$out/m7.txt") | | | |"
+  echo "| GPS position/velocity update (both EKFs) | $gps | $(val gps_update_insn_max "$out/m7.txt") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
+  echo "| compass update (both EKFs) | $mag | $(val compass_update_insn_max "$out/m7.txt") | | $(us "$mag") us |"
+  echo
+  echo "| size, bytes | .text | .data | .bss |"
+  echo "|---|---|---|---|"
+  echo "| MARS step object (all core templates it instantiates) | $step_text | $step_data | $step_bss |"
+  echo "| whole firmware image (with newlib libm, startup, 750 recorded inputs) | $fw_text | $fw_data | $fw_bss |"
+  echo
+  echo "core .text target 24576: $(met "$step_text" 24576)"
+  echo
+  echo "checksum x86 $host_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $ok)"
+} | tee "$out/report.md"
+[ "$ok" = yes ] || { echo "checksum mismatch between x86 and Cortex-M7"; exit 1; }
+
+echo "== aarch64 (qemu-user) =="
+cmake -S . -B "$out/aarch64" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/aarch64-linux-gnu.cmake -DCMAKE_BUILD_TYPE=Release \
+  -DMARS_BUILD_EXAMPLES=OFF -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build "$out/aarch64" -j"$jobs" --target test_core test_model test_detection test_no_malloc test_headers_standalone
+ctest --test-dir "$out/aarch64" -j"$jobs" --timeout 900 --output-on-failure -E "_NOT_BUILT$" | tee "$out/aarch64.txt"
+echo "aarch64: $(grep -E 'tests passed' "$out/aarch64.txt")" | tee -a "$out/report.md"
