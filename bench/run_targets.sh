@@ -34,48 +34,57 @@ cmake --build "$out/host" -j"$jobs" --target mars_firmware_host
 inputs=$(cd "$out/host/bench/firmware" && pwd)/inputs.inc
 "$out/host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
 
-echo "== Cortex-M7 (qemu-system-arm mps2-an500) =="
-cmake -S . -B "$out/m7" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/cortex-m7.cmake -DCMAKE_BUILD_TYPE=Release \
-  -DMARS_FIRMWARE_INPUTS="$inputs" >/dev/null
-cmake --build "$out/m7" -j"$jobs"
-elf="$out/m7/bench/firmware/mars_firmware_m7.elf"
-timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" \
-  | tee "$out/m7.txt"
-obj=$(find "$out/m7/bench/firmware" -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' | head -1)
-read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
-read -r fw_text fw_data fw_bss _ < <(arm-none-eabi-size "$elf" | tail -1)
-
 val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
-host_sum=$(val checksum "$out/host.txt")
-m7_sum=$(val checksum "$out/m7.txt")
-rel=$(awk -v a="$host_sum" -v b="$m7_sum" 'BEGIN { d = a - b; if (d < 0) d = -d; print d / (a < 0 ? -a : a) }')
-ok=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
-ctl=$(val control_step_insn_mean "$out/m7.txt")
-gps=$(val gps_update_insn_mean "$out/m7.txt")
-mag=$(val compass_update_insn_mean "$out/m7.txt")
 us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle
 met() { [ "$1" -le "$2" ] && echo met || echo "NOT met"; }
+host_sum=$(val checksum "$out/host.txt")
+ok=yes
 {
-  echo "# Target CPUs ($(date -u +%Y-%m-%d), $(arm-none-eabi-gcc -dumpversion) / qemu $(qemu-system-arm --version | head -1 | awk '{print $4}'))"
+  echo "# Target CPUs ($(date -u +%Y-%m-%d), arm-none-eabi-gcc $(arm-none-eabi-gcc -dumpversion), $(qemu-system-arm --version | head -1))"
   echo
-  echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz (1 instr/cycle) |"
-  echo "|---|---|---|---|---|"
-  echo "| control-rate step (IMU + tachometers + policy) | $ctl | $(val control_step_insn_max "$out/m7.txt") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
-  echo "| of which IMU part (standard EKF predict, residual, CUSUM, window) | $(val imu_part_insn_mean "$out/m7.txt") | | | |"
-  echo "| of which tachometer part (RSE predict) | $(val tach_part_insn_mean "$out/m7.txt") | | | |"
-  echo "| of which policy | $(val policy_part_insn_mean "$out/m7.txt") | | | |"
-  echo "| GPS position/velocity update (both EKFs) | $gps | $(val gps_update_insn_max "$out/m7.txt") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
-  echo "| compass update (both EKFs) | $mag | $(val compass_update_insn_max "$out/m7.txt") | | $(us "$mag") us |"
-  echo
-  echo "| size, bytes | .text | .data | .bss |"
-  echo "|---|---|---|---|"
-  echo "| MARS step object (all core templates it instantiates) | $step_text | $step_data | $step_bss |"
-  echo "| whole firmware image (with newlib libm, startup, 750 recorded inputs) | $fw_text | $fw_data | $fw_bss |"
-  echo
-  echo "core .text target 24576: $(met "$step_text" 24576)"
-  echo
-  echo "checksum x86 $host_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $ok)"
-} | tee "$out/report.md"
+  echo "Instructions counted by qemu-system-arm -M mps2-an500 -icount shift=0 (SysTick, calibrated by a"
+  echo "loop of known length); float; 750 recorded control ticks (250 Hz) with an AR-DoS attack from 1.5 s."
+} > "$out/report.md"
+for opt in O2 O3; do
+  echo "== Cortex-M7 (qemu-system-arm mps2-an500), -$opt =="
+  cmake -S . -B "$out/m7-$opt" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/cortex-m7.cmake -DCMAKE_BUILD_TYPE=Release \
+    -DMARS_FIRMWARE_INPUTS="$inputs" -DMARS_FW_OPT_LEVEL=-$opt >/dev/null
+  cmake --build "$out/m7-$opt" -j"$jobs"
+  elf="$out/m7-$opt/bench/firmware/mars_firmware_m7.elf"
+  res="$out/m7-$opt.txt"
+  timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" 2>&1 | tee "$res"
+  obj=$(find "$out/m7-$opt/bench/firmware" -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' | head -1)
+  read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
+  read -r fw_text fw_data fw_bss _ < <(arm-none-eabi-size "$elf" | tail -1)
+  m7_sum=$(val checksum "$res")
+  rel=$(awk -v a="$host_sum" -v b="$m7_sum" 'BEGIN { d = a - b; if (d < 0) d = -d; print d / (a < 0 ? -a : a) }')
+  same=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
+  [ "$same" = yes ] || ok=no
+  ctl=$(val control_step_insn_mean "$res")
+  gps=$(val gps_update_insn_mean "$res")
+  mag=$(val compass_update_insn_mean "$res")
+  {
+    echo
+    echo "## -$opt"
+    echo
+    echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz (1 instr/cycle) |"
+    echo "|---|---|---|---|---|"
+    echo "| control-rate step (IMU + tachometers + policy) | $ctl | $(val control_step_insn_max "$res") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
+    echo "| of which IMU (standard EKF predict, residual, CUSUM, window) | $(val imu_part_insn_mean "$res") | | | |"
+    echo "| of which tachometers (RSE predict) | $(val tach_part_insn_mean "$res") | | | |"
+    echo "| of which policy | $(val policy_part_insn_mean "$res") | | | |"
+    echo "| GPS position/velocity update (both EKFs) | $gps | $(val gps_update_insn_max "$res") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
+    echo "| compass update (both EKFs) | $mag | $(val compass_update_insn_max "$res") | | $(us "$mag") us |"
+    echo
+    echo "| size, bytes | .text | .data | .bss |"
+    echo "|---|---|---|---|"
+    echo "| MARS step object (every core template it instantiates) | $step_text | $step_data | $step_bss |"
+    echo "| whole image (startup, newlib libm, 750 recorded inputs) | $fw_text | $fw_data | $fw_bss |"
+    echo
+    echo "core .text target 24576: $(met "$step_text" 24576); checksum x86 $host_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
+  } >> "$out/report.md"
+done
+cat "$out/report.md"
 [ "$ok" = yes ] || { echo "checksum mismatch between x86 and Cortex-M7"; exit 1; }
 
 echo "== aarch64 (qemu-user) =="

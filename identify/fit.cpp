@@ -370,6 +370,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   res.inflation = inflation;
 
   const RotorCoefficients<double> rc = coefficientsOf(L, thetaHat.data());
+  const Vector3<double> comHat = L.cg >= 0 ? Vector3<double>(thetaHat[std::size_t(L.cg)], thetaHat[std::size_t(L.cg + 1)], 0)
+                                           : Vector3<double>::Zero();
   const Vector3<double> accelBias =
       L.ba >= 0 ? Vector3<double>(thetaHat[std::size_t(L.ba)], thetaHat[std::size_t(L.ba + 1)], 0) : Vector3<double>::Zero();
   const double sxHat = L.sx >= 0 ? thetaHat[std::size_t(L.sx)] : 1.0, syHat = L.sy >= 0 ? thetaHat[std::size_t(L.sy)] : 1.0;
@@ -400,7 +402,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   };
   auto tauNh = [&](std::size_t i) {
     Vector3<double> F, M;
-    netWrench(nh, veh, &s.omega[i * std::size_t(s.rotors)], s.vHeading[i], s.gyro[i], false, F, M);
+    netWrench(nh, veh, &s.omega[i * std::size_t(s.rotors)], s.vHeading[i], s.gyro[i], false, F, M, comHat);
     return M;
   };
   Vector3<double> sigC;
@@ -470,7 +472,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9);
   for (std::size_t i = 0; i < n; ++i) {
     Vector3<double> F, M;
-    netWrench(rc, veh, &s.omega[i * std::size_t(s.rotors)], s.vBody[i], s.gyro[i], opt.fullModel, F, M);
+    netWrench(rc, veh, &s.omega[i * std::size_t(s.rotors)], s.vBody[i], s.gyro[i], opt.fullModel, F, M, comHat);
     const Vector3<double> fm = (s.specificForce[i] - accelBias) * veh.massKg, tm = tauMeas(i);
     const Vector3<double> tc = comp.apply(tauNh(i), s.vHeading[i]);
     const bool test = i >= nTrain;
@@ -537,6 +539,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   cs.inertia = Ihat;
   cs.rotor = rc;
   cs.compensation = comp;
+  cs.comOffset = comHat;
   out = std::move(res);
   return {};
 }

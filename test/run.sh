@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The test command: installs missing Debian packages, then builds and runs the whole suite twice:
-# GCC (Release) and Clang with AddressSanitizer + UndefinedBehaviorSanitizer.
+# GCC (Release) and Clang with AddressSanitizer + UndefinedBehaviorSanitizer (with 15 s libFuzzer
+# runs of the log readers), then the target CPUs: the Cortex-M7 firmware under qemu-system-arm and
+# the aarch64 unit tests under qemu-user (bench/run_targets.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -31,4 +33,7 @@ cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COM
 cmake --build build/clang-asan -j"$jobs"
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/clang-asan -j"$jobs" --timeout 900
-echo "all tests passed (gcc-release, clang-asan)"
+
+echo "== target CPUs: Cortex-M7 firmware, aarch64 tests =="
+bash bench/run_targets.sh
+echo "all tests passed (gcc-release, clang-asan, Cortex-M7, aarch64)"

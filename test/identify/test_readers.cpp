@@ -54,6 +54,7 @@ TEST(CoefficientFile, RoundTripsIntoTheAirframe) {
   c.rotor.lambda3 = 1e-6;
   c.compensation.Kcp(1, 0) = -0.05;
   c.compensation.tauB = Vector3<double>(0.01, -0.02, 0.003);
+  c.comOffset = Vector3<double>(-0.01, 0.002, 0);
   c.massKg = 2.0;
   c.inertia = Vector3<double>(0.02, 0.03, 0.04).asDiagonal();
   std::string text;
@@ -72,6 +73,9 @@ TEST(CoefficientFile, RoundTripsIntoTheAirframe) {
   EXPECT_FLOAT_EQ(af.mass, 2.0f);
   EXPECT_FLOAT_EQ(af.inertia(1, 1), 0.03f);
   EXPECT_FLOAT_EQ(comp.Kcp(1, 0), -0.05f);
+  // rotor positions now measured from the fitted centre of mass
+  EXPECT_FLOAT_EQ(af.rotors[0].position.x(), iris<float>().rotors[0].position.x() + 0.01f);
+  EXPECT_FLOAT_EQ(af.rotors[0].position.y(), iris<float>().rotors[0].position.y() - 0.002f);
 }
 
 TEST(CoefficientFile, PerUnitMassScalesByTheAirframeMass) {

@@ -44,6 +44,12 @@ template <typename Scalar> struct RseProcessModel {
   RigidBodyParams<Scalar> body{};
   RseProcessNoise<Scalar> noise{};
 
+  /// Block structure of F below (rows/columns: p, v, attitude, Omega).
+  static constexpr unsigned char kJacobianBlocks[4][4] = {{kIdentity, kScaled, kZero, kZero},
+                                                          {kZero, kGeneral, kGeneral, kZero},
+                                                          {kZero, kZero, kGeneral, kGeneral},
+                                                          {kZero, kZero, kZero, kGeneral}};
+
   bool inputFinite(const Input& in) const {
     return in.u.force.allFinite() && in.u.torque.allFinite() && in.covariance.allFinite();
   }

@@ -35,6 +35,13 @@ template <typename Scalar> struct ImuProcessModel {
   ImuNoise<Scalar> noise{};
   Scalar gravity{kGravity<Scalar>};
 
+  /// Block structure of F below (p, v, attitude, gyro bias, accelerometer bias).
+  static constexpr unsigned char kJacobianBlocks[5][5] = {{kIdentity, kScaled, kZero, kZero, kZero},
+                                                          {kZero, kIdentity, kGeneral, kZero, kGeneral},
+                                                          {kZero, kZero, kGeneral, kGeneral, kZero},
+                                                          {kZero, kZero, kZero, kIdentity, kZero},
+                                                          {kZero, kZero, kZero, kZero, kIdentity}};
+
   bool inputFinite(const Input& u) const { return u.gyro.allFinite() && u.accel.allFinite(); }
 
   State propagate(const State& x, const Input& u, Scalar dt, Matrix15* F, Matrix15* Q) const {

@@ -6,6 +6,7 @@
 ///   { "format": "mars-coefficients", "version": 1, "model": "near-hover" | "full",
 ///     "per_unit_mass": false,            // true: every force/moment coefficient is per kg
 ///     "mass_kg": 2.0, "inertia_kg_m2": [Ixx, Iyy, Izz] or 3x3 rows,
+///     "com_offset_m": [x, y, z],          // centre of mass relative to the geometry's origin
 ///     "rotor": { "a":…, "b":…, "lambda1":…, …, "mu4":… },      // SI, see RotorCoefficients
 ///     "compensation": { "Kcp": [[…],[…],[…]] or [kx, ky, kz], "tau_b": [x, y, z] },
 ///     "std_error": { same names as rotor/compensation, optional },
@@ -28,6 +29,7 @@ struct CoefficientSet {
   bool perUnitMass{false};
   double massKg{0};                                      ///< mass the fit assumed or found (0: unknown)
   Matrix3<double> inertia{Matrix3<double>::Zero()};      ///< inertia the fit assumed or found (0: unknown)
+  Vector3<double> comOffset{Vector3<double>::Zero()};    ///< centre of mass from the rotor geometry's origin, m
   RotorCoefficients<double> rotor{};
   TorqueCompensation<double> compensation{};
 };
@@ -130,6 +132,9 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
     if (!detail::readMatrix3(*in, c.inertia, isMatrix))
       return detail::fail(err, "coefficient file: \"inertia_kg_m2\" must be 3 numbers or 3 rows of 3");
   }
+  if (const JsonValue* com = root.find("com_offset_m"))
+    if (!detail::readVector3(*com, c.comOffset))
+      return detail::fail(err, "coefficient file: \"com_offset_m\" must be 3 numbers");
   const JsonValue* rotor = root.find("rotor");
   if (!rotor || !rotor->isObject()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
   for (const auto& m : rotor->members()) {
@@ -175,6 +180,7 @@ inline JsonValue coefficientsJson(const CoefficientSet& c) {
   root.set("per_unit_mass", JsonValue::boolean(c.perUnitMass));
   root.set("mass_kg", JsonValue::number(c.massKg));
   root.set("inertia_kg_m2", detail::matrixJson(c.inertia));
+  root.set("com_offset_m", detail::vectorJson(c.comOffset));
   JsonValue rotor = JsonValue::object();
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) rotor.set(name, JsonValue::number(*detail::rotorField(r, name)));
@@ -192,8 +198,9 @@ struct ApplyOptions {
   bool takeInertia{false};  ///< replace the airframe's inertia by the file's (if known)
 };
 
-/// Puts the file's rotor coefficients into af (scaled by af.mass when the file is per unit mass)
-/// and returns the torque compensation (scaled likewise).
+/// Puts the file's rotor coefficients into af (scaled by af.mass when the file is per unit mass),
+/// moves the rotor positions by the fitted centre-of-mass offset, and returns the torque
+/// compensation (scaled likewise).
 template <typename Scalar, int N>
 TorqueCompensation<Scalar> applyCoefficients(const CoefficientSet& c, Airframe<Scalar, N>& af,
                                              const ApplyOptions& opt = {}) {
@@ -202,6 +209,7 @@ TorqueCompensation<Scalar> applyCoefficients(const CoefficientSet& c, Airframe<S
     const double s = c.perUnitMass ? double(af.mass) : 1.0;
     af.inertia = (c.inertia * s).cast<Scalar>();
   }
+  for (auto& g : af.rotors) g.position -= c.comOffset.cast<Scalar>();  // CA_i from the centre of mass
   const double scale = c.perUnitMass ? double(af.mass) : 1.0;
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) *detail::rotorField(r, name) *= scale;

@@ -1,0 +1,94 @@
+// The declared 3x3 block structure of the process Jacobians matches what they compute, and the
+// block-sparse covariance propagation equals the dense F P F^T (float and double).
+#include <gtest/gtest.h>
+
+#include <mars/estimation/resilient.hpp>
+#include <mars/estimation/standard.hpp>
+
+#include "../scalar_types.hpp"
+
+namespace {
+using namespace mars;
+
+template <typename F, typename Kinds> void expectPattern(const F& J, const Kinds& kinds, int blocks) {
+  for (int I = 0; I < blocks; ++I)
+    for (int K = 0; K < blocks; ++K) {
+      const auto b = J.template block<3, 3>(3 * I, 3 * K);
+      using S = typename F::Scalar;
+      const Matrix3<S> eye = Matrix3<S>::Identity();
+      switch (kinds[I][K]) {
+        case kZero: EXPECT_TRUE(b.isZero(S(0))) << I << "," << K; break;
+        case kIdentity: EXPECT_TRUE(b == eye) << I << "," << K; break;
+        case kScaled: EXPECT_TRUE(b == b(0, 0) * eye) << I << "," << K; break;
+        default: break;
+      }
+    }
+}
+
+/// A random symmetric positive definite N x N matrix.
+template <typename S, int N> Eigen::Matrix<S, N, N> randomSpd(unsigned seed) {
+  std::srand(seed);
+  const Eigen::Matrix<S, N, N> A = Eigen::Matrix<S, N, N>::Random();
+  Eigen::Matrix<S, N, N> P = A.lazyProduct(A.transpose());
+  P += Eigen::Matrix<S, N, N>::Identity();
+  return P;
+}
+
+template <typename T> class BlockStructure : public ::testing::Test {};
+TYPED_TEST_SUITE(BlockStructure, test::Scalars);
+
+TYPED_TEST(BlockStructure, RseJacobianHasTheDeclaredBlocksAndPropagationMatchesDense) {
+  using S = TypeParam;
+  RseProcessModel<S> m;
+  m.body.mass = S(2);
+  m.body.inertia = Vector3<S>(S(0.02), S(0.02), S(0.04)).asDiagonal();
+  m.body.inertiaInv = m.body.inertia.inverse();
+  m.body.drag.kdx = m.body.drag.kdy = S(0.1);
+  m.body.drag.kh = S(0.01);
+  NavState<S> x;
+  x.v = Vector3<S>(S(1), S(-2), S(0.5));
+  x.q = Quaternion<S>(Eigen::AngleAxis<S>(S(0.3), Vector3<S>(S(1), S(2), S(3)).normalized()));
+  x.Omega = Vector3<S>(S(0.4), S(-0.2), S(0.9));
+  RseInput<S> u;
+  u.u.force = Vector3<S>(S(0.2), S(-0.1), S(-19.6));
+  u.u.torque = Vector3<S>(S(0.01), S(0.02), S(-0.003));
+  Eigen::Matrix<S, 12, 12> F, Q;
+  m.propagate(x, u, S(0.004), &F, &Q);
+  expectPattern(F, RseProcessModel<S>::kJacobianBlocks, 4);
+
+  Ekf<NavState<S>> ekf;
+  const Eigen::Matrix<S, 12, 12> P0 = randomSpd<S, 12>(3);
+  ASSERT_EQ(ekf.reset(x, P0), Status::Ok);
+  ASSERT_EQ(ekf.predict(m, u, S(0.004)), Status::Ok);
+  Eigen::Matrix<S, 12, 12> dense = F.lazyProduct(P0).eval().lazyProduct(F.transpose());
+  dense += Q;
+  EXPECT_LT((ekf.covariance() - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
+  EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
+}
+
+TYPED_TEST(BlockStructure, ImuJacobianHasTheDeclaredBlocksAndPropagationMatchesDense) {
+  using S = TypeParam;
+  ImuProcessModel<S> m;
+  ImuNavState<S> x;
+  x.v = Vector3<S>(S(1), S(-2), S(0.5));
+  x.q = Quaternion<S>(Eigen::AngleAxis<S>(S(-0.7), Vector3<S>(S(3), S(-1), S(2)).normalized()));
+  x.bg = Vector3<S>(S(0.01), S(-0.02), S(0.003));
+  x.ba = Vector3<S>(S(0.1), S(0.05), S(-0.2));
+  ImuSample<S> u;
+  u.gyro = Vector3<S>(S(0.5), S(-0.3), S(1.2));
+  u.accel = Vector3<S>(S(0.3), S(-0.4), S(-9.7));
+  Eigen::Matrix<S, 15, 15> F, Q;
+  m.propagate(x, u, S(0.004), &F, &Q);
+  expectPattern(F, ImuProcessModel<S>::kJacobianBlocks, 5);
+
+  Ekf<ImuNavState<S>> ekf;
+  const Eigen::Matrix<S, 15, 15> P0 = randomSpd<S, 15>(5);
+  ASSERT_EQ(ekf.reset(x, P0), Status::Ok);
+  ASSERT_EQ(ekf.predict(m, u, S(0.004)), Status::Ok);
+  Eigen::Matrix<S, 15, 15> dense = F.lazyProduct(P0).eval().lazyProduct(F.transpose());
+  dense += Q;
+  EXPECT_LT((ekf.covariance() - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
+  EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
+}
+
+}  // namespace
