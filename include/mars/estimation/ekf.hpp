@@ -103,10 +103,22 @@ template <typename State> class Ekf {
     Eigen::Matrix<Scalar, M, N> H;
     const Eigen::Matrix<Scalar, M, 1> zHat = model.predict(x_, &H);
     const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
+    // block columns of the state that H reads (most measurements read one or two 3-vectors)
+    bool used[N % 3 == 0 ? N / 3 : 1] = {};
+    if constexpr (N % 3 == 0)
+      for (int J = 0; J < N / 3; ++J) used[J] = !H.template middleCols<3>(3 * J).isZero(Scalar(0));
     Eigen::Matrix<Scalar, N, M> PHt;
-    PHt.noalias() = P_.lazyProduct(H.transpose());
     Eigen::Matrix<Scalar, M, M> S = R;
-    S.noalias() += H.lazyProduct(PHt);
+    if constexpr (N % 3 == 0) {
+      PHt.setZero();
+      for (int J = 0; J < N / 3; ++J)
+        if (used[J]) PHt.noalias() += P_.template middleCols<3>(3 * J).lazyProduct(H.template middleCols<3>(3 * J).transpose());
+      for (int J = 0; J < N / 3; ++J)
+        if (used[J]) S.noalias() += H.template middleCols<3>(3 * J).lazyProduct(PHt.template middleRows<3>(3 * J));
+    } else {
+      PHt.noalias() = P_.lazyProduct(H.transpose());
+      S.noalias() += H.lazyProduct(PHt);
+    }
     symmetrise(S);
     SmallCholesky<Scalar, M> chol;
     if (!chol.compute(S)) return Status::Singular;
@@ -125,17 +137,17 @@ template <typename State> class Ekf {
     const Eigen::Matrix<Scalar, M, N> Kt = chol.solve(Eigen::Matrix<Scalar, M, N>(PHt.transpose()));  // S^-1 H P
     const Eigen::Matrix<Scalar, N, M> K = Kt.transpose();
     Covariance IKH = Covariance::Identity();
-    IKH.noalias() -= K.lazyProduct(H);
     Covariance P;  // Joseph form: (I-KH) P (I-KH)^T + K R K^T
     if constexpr (N % 3 == 0) {
       // I - K H is the identity except in the block columns that H reads
       BlockKinds kinds{};
       for (int J = 0; J < N / 3; ++J) {
-        const bool used = !H.template middleCols<3>(3 * J).isZero(Scalar(0));
-        for (int I = 0; I < N / 3; ++I) kinds[I][J] = used ? kGeneral : (I == J ? kIdentity : kZero);
+        if (used[J]) IKH.template middleCols<3>(3 * J).noalias() -= K.lazyProduct(H.template middleCols<3>(3 * J));
+        for (int I = 0; I < N / 3; ++I) kinds[I][J] = used[J] ? kGeneral : (I == J ? kIdentity : kZero);
       }
       P = sandwichBlocks(IKH, P_, kinds);
     } else {
+      IKH.noalias() -= K.lazyProduct(H);
       P = sandwich(IKH, P_);
     }
     Eigen::Matrix<Scalar, N, M> KR;
