@@ -111,8 +111,10 @@ class Mission {
       carrot_ = target;
     } else {
       const Vector3<double> dir = leg / len;
-      // advance the carrot, but never run more than 1 m ahead of the vehicle
-      if ((carrot_ - p).norm() < 1.0) carrot_ += dir * std::min(cruise_ * dt, (target - carrot_).norm());
+      // advance the carrot, but never run more than 1 m ahead of the vehicle along the leg (a
+      // vehicle that overshoots ahead of the carrot must not freeze it: with the velocity
+      // feed-forward it would settle vFF / Kp ahead and wait forever)
+      if ((carrot_ - p).dot(dir) < 1.0) carrot_ += dir * std::min(cruise_ * dt, (target - carrot_).norm());
       sp.vFF = (carrot_ - target).norm() > 1e-6 ? Vector3<double>(dir * cruise_) : Vector3<double>::Zero();
     }
     sp.p = carrot_;
