@@ -290,9 +290,8 @@ Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog&
   const Matrix3<double> Rb = map.bodyFlu ? fluToFrd() : Matrix3<double>::Identity();
   const Matrix3<double> Re = map.earthEnu ? enuToNed() : Matrix3<double>::Identity();
   std::vector<double> vals;
-  long dropped = 0, row = 0;
+  long dropped = 0;
   while (nextLine(line)) {
-    ++row;
     splitLine(line, fields);
     if (fields.size() != width)
       return {"CSV: line " + std::to_string(lineNo) + " has " + std::to_string(fields.size()) + " fields, the header has " +
@@ -343,7 +342,6 @@ Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog&
     const double qv[4] = {q.w(), q.x(), q.y(), q.z()};
     log.attitude.push(t, qv);
   }
-  (void)row;
   if (log.rotorSpeed.size() < 2) return {"CSV: fewer than two data rows"};
   if (dropped) log.warnings.push_back("dropped " + std::to_string(dropped) + " rows holding NaN or Inf");
   out = std::move(log);
