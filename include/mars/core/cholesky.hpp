@@ -33,6 +33,18 @@ template <typename Scalar, int M> class SmallCholesky {
     return ok_ = true;
   }
 
+  /// L^-1 B (forward substitution), column by column.
+  template <int C> Eigen::Matrix<Scalar, M, C> solveLower(const Eigen::Matrix<Scalar, M, C>& B) const {
+    Eigen::Matrix<Scalar, M, C> X = B;
+    for (int c = 0; c < C; ++c)
+      for (int i = 0; i < M; ++i) {
+        Scalar s = X(i, c);
+        for (int k = 0; k < i; ++k) s -= L_(i, k) * X(k, c);
+        X(i, c) = s / L_(i, i);
+      }
+    return X;
+  }
+
   /// Solves A X = B column by column (forward then backward substitution).
   template <int C> Eigen::Matrix<Scalar, M, C> solve(const Eigen::Matrix<Scalar, M, C>& B) const {
     Eigen::Matrix<Scalar, M, C> X = B;

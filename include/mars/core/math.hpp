@@ -49,11 +49,14 @@ Quaternion<typename Derived::Scalar> quatExp(const Eigen::MatrixBase<Derived>& p
   using std::sin;
   using std::sqrt;
   const S angle2 = phi.squaredNorm();
-  S k;  // sin(angle/2)/angle, with its Taylor series near zero
+  S k;  // sin(angle/2)/angle
   S w;
-  if (angle2 < S(1e-8)) {
-    k = S(0.5) - angle2 / S(48);
-    w = S(1) - angle2 / S(8);
+  if (angle2 < S(0.01)) {
+    // Taylor series in x^2 = (angle/2)^2 (an IMU or rotor step is far below 0.1 rad); the first
+    // omitted terms are below 1e-16 relative: no sin, cos or sqrt call on a flight controller
+    const S x2 = angle2 / S(4);
+    k = S(0.5) * (S(1) - x2 / S(6) * (S(1) - x2 / S(20) * (S(1) - x2 / S(42) * (S(1) - x2 / S(72)))));
+    w = S(1) - x2 / S(2) * (S(1) - x2 / S(12) * (S(1) - x2 / S(30) * (S(1) - x2 / S(56))));
   } else {
     const S angle = sqrt(angle2);
     k = sin(angle / S(2)) / angle;
@@ -84,9 +87,10 @@ template <typename Scalar> Matrix3<Scalar> rightJacobian(const Vector3<Scalar>& 
   const Scalar t2 = phi.squaredNorm();
   const Matrix3<Scalar> K = skew(phi);
   Scalar c1, c2;  // (1 - cos t)/t^2 and (t - sin t)/t^3
-  if (t2 < Scalar(1e-6)) {
-    c1 = Scalar(0.5) - t2 / Scalar(24);
-    c2 = Scalar(1) / Scalar(6) - t2 / Scalar(120);
+  if (t2 < Scalar(0.01)) {
+    // Taylor series below 0.1 rad, first omitted terms below 1e-16 relative
+    c1 = Scalar(0.5) * (Scalar(1) - t2 / Scalar(12) * (Scalar(1) - t2 / Scalar(30) * (Scalar(1) - t2 / Scalar(56) * (Scalar(1) - t2 / Scalar(90)))));
+    c2 = (Scalar(1) - t2 / Scalar(20) * (Scalar(1) - t2 / Scalar(42) * (Scalar(1) - t2 / Scalar(72) * (Scalar(1) - t2 / Scalar(110))))) / Scalar(6);
   } else {
     const Scalar t = sqrt(t2);
     c1 = (Scalar(1) - cos(t)) / t2;

@@ -17,16 +17,22 @@
 ///   bool finite(const Measurement& z) const;
 /// A process model may also declare the 3x3 block structure of F for states made of 3-vectors,
 ///   static constexpr unsigned char kJacobianBlocks[DoF / 3][DoF / 3] = {...};  // BlockKind values
-/// so that the covariance propagation touches only the non-zero blocks (no scan of F).
+/// so that the covariance propagation touches only the non-zero blocks (no scan of F), and the
+/// blocks of Q that may be non-zero (Q is read nowhere else),
+///   static constexpr bool kNoiseBlocks[DoF / 3][DoF / 3] = {...};
 /// Predict and update are separate calls, so each sensor is fused when it arrives.
 /// Products use Eigen's coefficient-based (lazy) kernels or sparse-aware loops: no GEMM
 /// blocking code is instantiated, which keeps compile time and flash small on flight controllers.
 
 #include <array>
+#include <cmath>
+#include <limits>
 #include <type_traits>
+#include <utility>
 
 #include <Eigen/Core>
 
+#include "mars/core/block3.hpp"
 #include "mars/core/cholesky.hpp"
 #include "mars/core/status.hpp"
 
@@ -51,6 +57,8 @@ enum BlockKind : unsigned char {
 namespace detail {
 template <typename P, typename = void> struct HasJacobianBlocks : std::false_type {};
 template <typename P> struct HasJacobianBlocks<P, std::void_t<decltype(P::kJacobianBlocks)>> : std::true_type {};
+template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {};
+template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
 }  // namespace detail
 
 template <typename State> class Ekf {
@@ -82,19 +90,26 @@ template <typename State> class Ekf {
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
     Covariance F, Q;
     const State x = model.propagate(x_, u, dt, &F, &Q);
+    if (!x.allFinite()) return Status::NonFinite;
     Covariance P;
-    if constexpr (N % 3 == 0 && detail::HasJacobianBlocks<Process>::value) P = sandwichBlocks(F, P_, Process::kJacobianBlocks);
-    else P = sandwich(F, P_);
-    P += Q;
-    if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
+    if constexpr (N % 3 == 0 && detail::HasJacobianBlocks<Process>::value) {
+      if (!std::isfinite(structuredSandwich<Process>(F, Q, P))) return Status::NonFinite;
+    } else {
+      P = sandwich(F, P_);
+      P += Q;
+      if (!P.allFinite()) return Status::NonFinite;
+    }
     x_ = x;
     P_ = P;
     return Status::Ok;
   }
 
-  /// Measurement update (eq. 13) in Joseph form with symmetrisation. With gate > 0 a
-  /// measurement whose NIS exceeds it is rejected (Status::Rejected, state untouched). The
-  /// innovation is written to *info whenever it could be computed, also when gated.
+  /// Measurement update (eq. 13). With S = H P H^T + R = L L^T (Cholesky), w = L^-1 nu and
+  /// U = P H^T L^-T: dx = U w, P <- P - U U^T (symmetric, upper triangle mirrored), NIS = |w|^2.
+  /// The same posterior as K = P H^T S^-1 at a third of the Joseph form's cost; an update that
+  /// would leave a variance non-positive or non-finite returns Status::Singular, state untouched.
+  /// With gate > 0 a measurement whose NIS exceeds it is rejected (Status::Rejected, state
+  /// untouched). The innovation is written to *info whenever it could be computed, also when gated.
   template <typename Meas, int M = Meas::Dim>
   Status update(const Meas& model, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
                 Innovation<Scalar, M>* info = nullptr, Scalar gate = Scalar(0)) {
@@ -103,26 +118,27 @@ template <typename State> class Ekf {
     Eigen::Matrix<Scalar, M, N> H;
     const Eigen::Matrix<Scalar, M, 1> zHat = model.predict(x_, &H);
     const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
-    // block columns of the state that H reads (most measurements read one or two 3-vectors)
-    bool used[N % 3 == 0 ? N / 3 : 1] = {};
-    if constexpr (N % 3 == 0)
-      for (int J = 0; J < N / 3; ++J) used[J] = !H.template middleCols<3>(3 * J).isZero(Scalar(0));
-    Eigen::Matrix<Scalar, N, M> PHt;
+    // P H^T and S = H P H^T + R over the non-zero entries of H only: measurement Jacobians
+    // select or combine a few states (a GPS fix reads 6 of the 90 entries of its H)
+    Eigen::Matrix<Scalar, N, M> PHt = Eigen::Matrix<Scalar, N, M>::Zero();
+    for (int m = 0; m < M; ++m)
+      for (int j = 0; j < N; ++j) {
+        const Scalar h = H(m, j);
+        if (h != Scalar(0))
+          for (int i = 0; i < N; ++i) PHt(i, m) += P_(i, j) * h;
+      }
     Eigen::Matrix<Scalar, M, M> S = R;
-    if constexpr (N % 3 == 0) {
-      PHt.setZero();
-      for (int J = 0; J < N / 3; ++J)
-        if (used[J]) PHt.noalias() += P_.template middleCols<3>(3 * J).lazyProduct(H.template middleCols<3>(3 * J).transpose());
-      for (int J = 0; J < N / 3; ++J)
-        if (used[J]) S.noalias() += H.template middleCols<3>(3 * J).lazyProduct(PHt.template middleRows<3>(3 * J));
-    } else {
-      PHt.noalias() = P_.lazyProduct(H.transpose());
-      S.noalias() += H.lazyProduct(PHt);
-    }
+    for (int m = 0; m < M; ++m)
+      for (int j = 0; j < N; ++j) {
+        const Scalar h = H(m, j);
+        if (h != Scalar(0))
+          for (int k = 0; k < M; ++k) S(m, k) += h * PHt(j, k);
+      }
     symmetrise(S);
     SmallCholesky<Scalar, M> chol;
     if (!chol.compute(S)) return Status::Singular;
-    const Scalar nis = nu.dot(chol.solve(nu));
+    const Eigen::Matrix<Scalar, M, 1> w = chol.solveLower(nu);  // L^-1 nu
+    const Scalar nis = w.squaredNorm();
     if (info) {
       info->nu = nu;
       info->S = S;
@@ -134,35 +150,28 @@ template <typename State> class Ekf {
       if (info) info->gated = true;
       return Status::Rejected;
     }
-    const Eigen::Matrix<Scalar, M, N> Kt = chol.solve(Eigen::Matrix<Scalar, M, N>(PHt.transpose()));  // S^-1 H P
-    const Eigen::Matrix<Scalar, N, M> K = Kt.transpose();
-    Covariance IKH = Covariance::Identity();
-    Covariance P;  // Joseph form: (I-KH) P (I-KH)^T + K R K^T
-    if constexpr (N % 3 == 0) {
-      // I - K H is the identity except in the block columns that H reads
-      BlockKinds kinds{};
-      for (int J = 0; J < N / 3; ++J) {
-        if (used[J]) IKH.template middleCols<3>(3 * J).noalias() -= K.lazyProduct(H.template middleCols<3>(3 * J));
-        for (int I = 0; I < N / 3; ++I) kinds[I][J] = used[J] ? kGeneral : (I == J ? kIdentity : kZero);
+    const Eigen::Matrix<Scalar, M, N> Ut = chol.solveLower(Eigen::Matrix<Scalar, M, N>(PHt.transpose()));  // L^-1 H P
+    Tangent dx;
+    for (int i = 0; i < N; ++i) {
+      Scalar acc = Scalar(0), var = P_(i, i);
+      for (int m = 0; m < M; ++m) {
+        acc += Ut(m, i) * w(m);
+        var -= Ut(m, i) * Ut(m, i);
       }
-      P = sandwichBlocks(IKH, P_, kinds);
-    } else {
-      IKH.noalias() -= K.lazyProduct(H);
-      P = sandwich(IKH, P_);
+      dx(i) = acc;
+      // a posterior variance that is not positive and finite: the update would break P
+      if (!(var > Scalar(0)) || !(var <= std::numeric_limits<Scalar>::max())) return Status::Singular;
     }
-    Eigen::Matrix<Scalar, N, M> KR;
-    KR.noalias() = K.lazyProduct(R);
-    for (int i = 0; i < N; ++i)
-      for (int j = i; j < N; ++j) {
+    const State x = x_.plus(dx);
+    if (!x.allFinite()) return Status::NonFinite;
+    // finite diagonal entries bound the off-diagonal ones (|(U U^T)_ij| <= |U_i| |U_j|)
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i <= j; ++i) {
         Scalar acc = Scalar(0);
-        for (int m = 0; m < M; ++m) acc += KR(i, m) * K(j, m);
-        P(i, j) += acc;
-        if (j != i) P(j, i) = P(i, j);
+        for (int m = 0; m < M; ++m) acc += Ut(m, i) * Ut(m, j);
+        P_(j, i) = P_(i, j) = P_(i, j) - acc;
       }
-    const State x = x_.plus(K.lazyProduct(nu));
-    if (!x.allFinite() || !P.allFinite()) return Status::NonFinite;
     x_ = x;
-    P_ = P;
     return Status::Ok;
   }
 
@@ -180,64 +189,79 @@ template <typename State> class Ekf {
     else return sandwichElements(A, P);
   }
 
-  // 3x3 block kernels on column-major storage (leading dimension l), written out so that -O2
-  // and -Os compilers for flight controllers emit straight-line code. c is a local 3x3 block.
-  /// c += a b
-  static void mac3(const Scalar* a, int la, const Scalar* b, int lb, Scalar* c) {
-    const Scalar a00 = a[0], a10 = a[1], a20 = a[2], a01 = a[la], a11 = a[la + 1], a21 = a[la + 2], a02 = a[2 * la],
-                 a12 = a[2 * la + 1], a22 = a[2 * la + 2];
-    const Scalar* b0 = b;
-    const Scalar* b1 = b + lb;
-    const Scalar* b2 = b + 2 * lb;
-    c[0] += a00 * b0[0] + a01 * b0[1] + a02 * b0[2];
-    c[1] += a10 * b0[0] + a11 * b0[1] + a12 * b0[2];
-    c[2] += a20 * b0[0] + a21 * b0[1] + a22 * b0[2];
-    c[3] += a00 * b1[0] + a01 * b1[1] + a02 * b1[2];
-    c[4] += a10 * b1[0] + a11 * b1[1] + a12 * b1[2];
-    c[5] += a20 * b1[0] + a21 * b1[1] + a22 * b1[2];
-    c[6] += a00 * b2[0] + a01 * b2[1] + a02 * b2[2];
-    c[7] += a10 * b2[0] + a11 * b2[1] + a12 * b2[2];
-    c[8] += a20 * b2[0] + a21 * b2[1] + a22 * b2[2];
+  // ---- Covariance propagation for process models that declare kJacobianBlocks: the block
+  // structure is a compile-time constant, so every block product below is unrolled at compile
+  // time with no test of a block kind at run time, rows of F that are the identity alone are not
+  // multiplied (F P keeps P's blocks), and Q is read only on the blocks kNoiseBlocks declares.
+  static constexpr int kB = N % 3 == 0 ? N / 3 : 1;
+
+  /// Row block I of F is the identity block alone, so (F P)_I = P_I.
+  template <typename Pr> static constexpr bool identityRow(int I) {
+    for (int J = 0; J < kB; ++J)
+      if (Pr::kJacobianBlocks[I][J] != (J == I ? kIdentity : kZero)) return false;
+    return true;
   }
-  /// c += a b^T
-  static void mac3t(const Scalar* a, int la, const Scalar* b, int lb, Scalar* c) {
-    const Scalar a00 = a[0], a10 = a[1], a20 = a[2], a01 = a[la], a11 = a[la + 1], a21 = a[la + 2], a02 = a[2 * la],
-                 a12 = a[2 * la + 1], a22 = a[2 * la + 2];
-    const Scalar b00 = b[0], b10 = b[1], b20 = b[2], b01 = b[lb], b11 = b[lb + 1], b21 = b[lb + 2], b02 = b[2 * lb],
-                 b12 = b[2 * lb + 1], b22 = b[2 * lb + 2];
-    c[0] += a00 * b00 + a01 * b01 + a02 * b02;
-    c[1] += a10 * b00 + a11 * b01 + a12 * b02;
-    c[2] += a20 * b00 + a21 * b01 + a22 * b02;
-    c[3] += a00 * b10 + a01 * b11 + a02 * b12;
-    c[4] += a10 * b10 + a11 * b11 + a12 * b12;
-    c[5] += a20 * b10 + a21 * b11 + a22 * b12;
-    c[6] += a00 * b20 + a01 * b21 + a02 * b22;
-    c[7] += a10 * b20 + a11 * b21 + a12 * b22;
-    c[8] += a20 * b20 + a21 * b21 + a22 * b22;
+  template <typename Pr> static constexpr bool noiseBlock(int I, int K) {
+    if constexpr (detail::HasNoiseBlocks<Pr>::value) return Pr::kNoiseBlocks[I][K];
+    else return (void)I, (void)K, true;
   }
-  /// c += s b
-  static void axpy3(Scalar sc, const Scalar* b, int lb, Scalar* c) {
-    c[0] += sc * b[0];
-    c[1] += sc * b[1];
-    c[2] += sc * b[2];
-    c[3] += sc * b[lb];
-    c[4] += sc * b[lb + 1];
-    c[5] += sc * b[lb + 2];
-    c[6] += sc * b[2 * lb];
-    c[7] += sc * b[2 * lb + 1];
-    c[8] += sc * b[2 * lb + 2];
+  /// Block (I, J) of F P is read by the second product: F(K, J) != 0 for some K >= I.
+  template <typename Pr> static constexpr bool neededFp(int I, int J) {
+    for (int K = I; K < kB; ++K)
+      if (Pr::kJacobianBlocks[K][J] != kZero) return true;
+    return false;
   }
-  /// c += b
-  static void add3(const Scalar* b, int lb, Scalar* c) {
-    c[0] += b[0];
-    c[1] += b[1];
-    c[2] += b[2];
-    c[3] += b[lb];
-    c[4] += b[lb + 1];
-    c[5] += b[lb + 2];
-    c[6] += b[2 * lb];
-    c[7] += b[2 * lb + 1];
-    c[8] += b[2 * lb + 2];
+  /// c += a b for a 3x3 block a of F of the given kind (b, c: blocks of P, F P).
+  template <unsigned char Kind> static void term(const Scalar* a, const Scalar* b, Scalar* c) {
+    if constexpr (Kind == kGeneral) detail::mac3(a, N, b, N, c);
+    else if constexpr (Kind == kIdentity) detail::add3(b, N, c);
+    else if constexpr (Kind == kScaled) detail::axpy3(a[0], b, N, c);
+  }
+  /// c += b a^T for a 3x3 block a of F of the given kind.
+  template <unsigned char Kind> static void termT(const Scalar* b, const Scalar* a, Scalar* c) {
+    if constexpr (Kind == kGeneral) detail::mac3t(b, N, a, N, c);
+    else if constexpr (Kind == kIdentity) detail::add3(b, N, c);
+    else if constexpr (Kind == kScaled) detail::axpy3(a[0], b, N, c);
+  }
+  /// Block L = (I, K) of F P, where the second product reads it.
+  template <typename Pr, int L, int... J>
+  static void fpBlock(const Scalar* a, const Scalar* p, Scalar* ap, std::integer_sequence<int, J...>) {
+    constexpr int I = L / kB, K = L % kB;
+    if constexpr (!identityRow<Pr>(I) && neededFp<Pr>(I, K)) {
+      Scalar c[9] = {};
+      (term<Pr::kJacobianBlocks[I][J]>(a + 3 * I + 3 * J * N, p + 3 * J + 3 * K * N, c), ...);
+      detail::store3(c, ap + 3 * I + 3 * K * N, N);
+    }
+  }
+  /// Block L = (I, K), K >= I, of F P F^T + Q, written with its mirror; returns its sum.
+  template <typename Pr, int L, int... J>
+  static Scalar fpfBlock(const Scalar* a, const Scalar* p, const Scalar* ap, const Scalar* q, Scalar* o,
+                         std::integer_sequence<int, J...>) {
+    constexpr int I = L / kB, K = L % kB;
+    if constexpr (K < I) {
+      return Scalar(0);
+    } else {
+      const Scalar* b = identityRow<Pr>(I) ? p : ap;  // rows of F P
+      Scalar c[9] = {};
+      if constexpr (noiseBlock<Pr>(I, K)) detail::load3(q + 3 * I + 3 * K * N, N, c);
+      (termT<Pr::kJacobianBlocks[K][J]>(b + 3 * I + 3 * J * N, a + 3 * K + 3 * J * N, c), ...);
+      return detail::storeSymmetric3(c, o + 3 * I + 3 * K * N, o + 3 * K + 3 * I * N, N);
+    }
+  }
+  template <typename Pr, int... L> static void fpBlocks(const Scalar* a, const Scalar* p, Scalar* ap, std::integer_sequence<int, L...>) {
+    (fpBlock<Pr, L>(a, p, ap, std::make_integer_sequence<int, kB>{}), ...);
+  }
+  template <typename Pr, int... L>
+  static Scalar fpfBlocks(const Scalar* a, const Scalar* p, const Scalar* ap, const Scalar* q, Scalar* o,
+                          std::integer_sequence<int, L...>) {
+    return (Scalar(0) + ... + fpfBlock<Pr, L>(a, p, ap, q, o, std::make_integer_sequence<int, kB>{}));
+  }
+  /// out = F P_ F^T + Q with F's block structure Pr::kJacobianBlocks; returns the sum of out's
+  /// upper block triangle (finite exactly when every entry is, barring overflow of the sum).
+  template <typename Pr> Scalar structuredSandwich(const Covariance& F, const Covariance& Q, Covariance& out) const {
+    Covariance AP;
+    fpBlocks<Pr>(F.data(), P_.data(), AP.data(), std::make_integer_sequence<int, kB * kB>{});
+    return fpfBlocks<Pr>(F.data(), P_.data(), AP.data(), Q.data(), out.data(), std::make_integer_sequence<int, kB * kB>{});
   }
 
   static Covariance sandwichBlocks(const Covariance& A, const Covariance& P) {
@@ -280,9 +304,9 @@ template <typename State> class Ekf {
         for (int t = 0; t < nnz[I]; ++t) {
           const int J = col[I][t];
           const Scalar* pb = p + 3 * J + 3 * K * N;
-          if (kind[I][t] == kGeneral) mac3(a + 3 * I + 3 * J * N, N, pb, N, c);
-          else if (kind[I][t] == kIdentity) add3(pb, N, c);
-          else axpy3(a[3 * I + 3 * J * N], pb, N, c);
+          if (kind[I][t] == kGeneral) detail::mac3(a + 3 * I + 3 * J * N, N, pb, N, c);
+          else if (kind[I][t] == kIdentity) detail::add3(pb, N, c);
+          else detail::axpy3(a[3 * I + 3 * J * N], pb, N, c);
         }
         Scalar* d = ap + 3 * I + 3 * K * N;
         d[0] = c[0], d[1] = c[1], d[2] = c[2];
@@ -297,9 +321,9 @@ template <typename State> class Ekf {
         for (int t = 0; t < nnz[K]; ++t) {
           const int J = col[K][t];
           const Scalar* apb = ap + 3 * I + 3 * J * N;
-          if (kind[K][t] == kGeneral) mac3t(apb, N, a + 3 * K + 3 * J * N, N, c);
-          else if (kind[K][t] == kIdentity) add3(apb, N, c);
-          else axpy3(a[3 * K + 3 * J * N], apb, N, c);
+          if (kind[K][t] == kGeneral) detail::mac3t(apb, N, a + 3 * K + 3 * J * N, N, c);
+          else if (kind[K][t] == kIdentity) detail::add3(apb, N, c);
+          else detail::axpy3(a[3 * K + 3 * J * N], apb, N, c);
         }
         for (int k = 0; k < 3; ++k)
           for (int r = 0; r < 3; ++r) {

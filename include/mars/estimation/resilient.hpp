@@ -49,6 +49,11 @@ template <typename Scalar> struct RseProcessModel {
                                                           {kZero, kGeneral, kGeneral, kZero},
                                                           {kZero, kZero, kGeneral, kGeneral},
                                                           {kZero, kZero, kZero, kGeneral}};
+  /// Q below: block diagonal plus the velocity-rate coupling of the wrench covariance.
+  static constexpr bool kNoiseBlocks[4][4] = {{true, false, false, false},
+                                              {false, true, false, true},
+                                              {false, false, true, false},
+                                              {false, true, false, true}};
 
   bool inputFinite(const Input& in) const {
     return in.u.force.allFinite() && in.u.torque.allFinite() && in.covariance.allFinite();
@@ -60,10 +65,11 @@ template <typename Scalar> struct RseProcessModel {
     const Vector3<Scalar> acc = (R * in.u.force + body.drag.force(x.v)) / body.mass + Vector3<Scalar>(0, 0, body.gravity);
     const Vector3<Scalar> OmDot = body.inertiaInv * (in.u.torque - x.Omega.cross(IOm));
     const Vector3<Scalar> phi = dt * x.Omega;
+    const Quaternion<Scalar> dq = quatExp(phi);
     State y;
     y.p = x.p + dt * x.v;
     y.v = x.v + dt * acc;
-    y.q = (x.q * quatExp(phi)).normalized();
+    y.q = (x.q * dq).normalized();
     y.Omega = x.Omega + dt * OmDot;
     if (F) {
       const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
@@ -71,7 +77,7 @@ template <typename Scalar> struct RseProcessModel {
       F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
       F->template block<3, 3>(State::kVel, State::kVel) += (dt / body.mass) * body.drag.jacobian(x.v);
       F->template block<3, 3>(State::kVel, State::kAtt) = -(dt / body.mass) * R * skew(in.u.force);
-      F->template block<3, 3>(State::kAtt, State::kAtt) = quatExp(phi).toRotationMatrix().transpose();
+      F->template block<3, 3>(State::kAtt, State::kAtt) = dq.toRotationMatrix().transpose();
       F->template block<3, 3>(State::kAtt, State::kRate) = dt * rightJacobian(phi);
       F->template block<3, 3>(State::kRate, State::kRate) += dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
     }
@@ -79,19 +85,21 @@ template <typename Scalar> struct RseProcessModel {
       Q->setZero();
       const Scalar sp = noise.position * noise.position * dt;
       const Scalar st = noise.attitude * noise.attitude * dt;
+      // Wrench uncertainty enters through dv = dt R df / m and dOmega = dt I^-1 dtau:
+      // Q_u = B C B^T with B = diag(dt R / m, dt I^-1), block by block.
+      const Matrix3<Scalar> Bf = (dt / body.mass) * R;
+      const Matrix3<Scalar> Bt = dt * body.inertiaInv;
+      const Matrix3<Scalar> BfC = Bf.lazyProduct(in.covariance.template block<3, 3>(0, 0));
+      const Matrix3<Scalar> BtC = Bt.lazyProduct(in.covariance.template block<3, 3>(3, 3));
+      const Matrix3<Scalar> BfCft = Bf.lazyProduct(in.covariance.template block<3, 3>(0, 3));
+      Q->template block<3, 3>(State::kVel, State::kVel) = BfC.lazyProduct(Bf.transpose());
+      Q->template block<3, 3>(State::kRate, State::kRate) = BtC.lazyProduct(Bt.transpose());
+      Q->template block<3, 3>(State::kVel, State::kRate) = BfCft.lazyProduct(Bt.transpose());
+      Q->template block<3, 3>(State::kRate, State::kVel) = Q->template block<3, 3>(State::kVel, State::kRate).transpose();
       Q->template block<3, 3>(State::kPos, State::kPos).diagonal().setConstant(sp);
-      Q->template block<3, 3>(State::kVel, State::kVel).diagonal() = dt * noise.acceleration.cwiseAbs2();
+      Q->template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
       Q->template block<3, 3>(State::kAtt, State::kAtt).diagonal().setConstant(st);
-      Q->template block<3, 3>(State::kRate, State::kRate).diagonal() = dt * noise.angularAcceleration.cwiseAbs2();
-      // Wrench uncertainty enters through dv = dt R df / m and dOmega = dt I^-1 dtau.
-      Eigen::Matrix<Scalar, 6, 6> B = Eigen::Matrix<Scalar, 6, 6>::Zero();
-      B.template block<3, 3>(0, 0) = (dt / body.mass) * R;
-      B.template block<3, 3>(3, 3) = dt * body.inertiaInv;
-      const Eigen::Matrix<Scalar, 6, 6> Qu = B * in.covariance * B.transpose();
-      Q->template block<3, 3>(State::kVel, State::kVel) += Qu.template block<3, 3>(0, 0);
-      Q->template block<3, 3>(State::kVel, State::kRate) += Qu.template block<3, 3>(0, 3);
-      Q->template block<3, 3>(State::kRate, State::kVel) += Qu.template block<3, 3>(3, 0);
-      Q->template block<3, 3>(State::kRate, State::kRate) += Qu.template block<3, 3>(3, 3);
+      Q->template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
     }
     return y;
   }

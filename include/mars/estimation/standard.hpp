@@ -41,6 +41,12 @@ template <typename Scalar> struct ImuProcessModel {
                                                           {kZero, kZero, kGeneral, kGeneral, kZero},
                                                           {kZero, kZero, kZero, kIdentity, kZero},
                                                           {kZero, kZero, kZero, kZero, kIdentity}};
+  /// Q below is block diagonal.
+  static constexpr bool kNoiseBlocks[5][5] = {{true, false, false, false, false},
+                                              {false, true, false, false, false},
+                                              {false, false, true, false, false},
+                                              {false, false, false, true, false},
+                                              {false, false, false, false, true}};
 
   bool inputFinite(const Input& u) const { return u.gyro.allFinite() && u.accel.allFinite(); }
 
@@ -48,17 +54,18 @@ template <typename Scalar> struct ImuProcessModel {
     const Matrix3<Scalar> R = x.q.toRotationMatrix();
     const Vector3<Scalar> a = u.accel - x.ba;
     const Vector3<Scalar> phi = dt * (u.gyro - x.bg);
+    const Quaternion<Scalar> dq = quatExp(phi);
     State y = x;
     y.p = x.p + dt * x.v;
     y.v = x.v + dt * (R * a + Vector3<Scalar>(0, 0, gravity));
-    y.q = (x.q * quatExp(phi)).normalized();
+    y.q = (x.q * dq).normalized();
     if (F) {
       const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
       F->setIdentity();
       F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
       F->template block<3, 3>(State::kVel, State::kAtt) = -dt * R * skew(a);
       F->template block<3, 3>(State::kVel, State::kAccBias) = -dt * R;
-      F->template block<3, 3>(State::kAtt, State::kAtt) = quatExp(phi).toRotationMatrix().transpose();
+      F->template block<3, 3>(State::kAtt, State::kAtt) = dq.toRotationMatrix().transpose();
       F->template block<3, 3>(State::kAtt, State::kGyroBias) = -dt * rightJacobian(phi);
     }
     if (Q) {
