@@ -91,4 +91,35 @@ TYPED_TEST(BlockStructure, ImuJacobianHasTheDeclaredBlocksAndPropagationMatchesD
   EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
 }
 
+TYPED_TEST(BlockStructure, PositionVelocityUpdateEqualsDenseJosephForm) {
+  using S = TypeParam;
+  using M12 = Eigen::Matrix<S, 12, 12>;
+  NavState<S> x;
+  x.p = Vector3<S>(S(1), S(2), S(-3));
+  x.v = Vector3<S>(S(0.5), S(-0.2), S(0.1));
+  x.q = Quaternion<S>(Eigen::AngleAxis<S>(S(0.4), Vector3<S>(S(1), S(-1), S(2)).normalized()));
+  const M12 P0 = randomSpd<S, 12>(7);
+  Ekf<NavState<S>> ekf;
+  ASSERT_EQ(ekf.reset(x, P0), Status::Ok);
+  Eigen::Matrix<S, 6, 1> z, sig;
+  z << S(1.3), S(1.8), S(-2.9), S(0.4), S(-0.1), S(0.2);
+  sig << S(0.5), S(0.5), S(0.8), S(0.2), S(0.2), S(0.3);
+  const Eigen::Matrix<S, 6, 6> R = sig.cwiseAbs2().asDiagonal();
+  ASSERT_EQ(ekf.update(PositionVelocityMeasurement<NavState<S>>{}, z, R), Status::Ok);
+  // dense textbook gain and Joseph form
+  Eigen::Matrix<S, 6, 12> H = Eigen::Matrix<S, 6, 12>::Zero();
+  H.template block<3, 3>(0, 0).setIdentity();
+  H.template block<3, 3>(3, 3).setIdentity();
+  const Eigen::Matrix<S, 6, 6> Sm = H * P0 * H.transpose() + R;
+  const Eigen::Matrix<S, 12, 6> K = P0 * H.transpose() * Sm.inverse();
+  Eigen::Matrix<S, 6, 1> nu;
+  nu << z.template head<3>() - x.p, z.template tail<3>() - x.v;
+  const M12 IKH = M12::Identity() - K * H;
+  const M12 P = IKH * P0 * IKH.transpose() + K * R * K.transpose();
+  const Eigen::Matrix<S, 12, 1> dx = K * nu;
+  EXPECT_LT((ekf.covariance() - P).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 2e-4) * P0.cwiseAbs().maxCoeff());
+  EXPECT_LT((ekf.state().minus(x) - dx).cwiseAbs().maxCoeff(), test::tol<S>(1e-10, 1e-4) * (S(1) + dx.cwiseAbs().maxCoeff()));
+  EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
+}
+
 }  // namespace

@@ -120,4 +120,19 @@ TYPED_TEST(GenericEkf, BadInputLeavesFilterUntouched) {
   EXPECT_EQ(ekf.state().x, x0);
   EXPECT_EQ(ekf.covariance(), P0);
 }
+TYPED_TEST(GenericEkf, UpdateThatWouldLeaveANonPositiveVarianceIsRejected) {
+  using S = TypeParam;
+  using V2 = Eigen::Matrix<S, 2, 1>;
+  using M2 = Eigen::Matrix<S, 2, 2>;
+  Ekf<Cv<S>> ekf;
+  const M2 P0 = V2(S(4), S(1)).asDiagonal();
+  ASSERT_EQ(ekf.reset(Cv<S>{V2(1, 2)}, P0), Status::Ok);
+  // a noiseless position fix would set the position variance to exactly 4 - (4 / 2)^2 = 0
+  Innovation<S, 1> info;
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1.5)), Eigen::Matrix<S, 1, 1>(S(0)), &info), Status::Singular);
+  EXPECT_EQ(ekf.state().x, V2(1, 2));
+  EXPECT_EQ(ekf.covariance(), P0);
+  EXPECT_NEAR(info.nis, S(0.25) / S(4), S(1e-6));  // the innovation is still reported
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1.5)), Eigen::Matrix<S, 1, 1>(S(1e-2))), Status::Ok);
+}
 }  // namespace
