@@ -1,11 +1,12 @@
 # The firmware benchmark: the float MARS step replaying recorded sensor input.
 #   host:        mars_record_inputs (mars::sim flight -> inputs.inc) and mars_firmware_host (x86 result)
 #   Cortex-M7:   mars_firmware_m7 (cmake/toolchains/cortex-m7.cmake, -DMARS_FIRMWARE_INPUTS=…/inputs.inc)
-# Both build the step with -ffp-contract=off so that x86 and ARM round the same way (only libm
-# differs); bench/run_targets.sh compares their checksums.
+# The Cortex-M7 build fuses multiply-adds (vfma.f32, GCC's default -ffp-contract=fast, as a
+# flight-controller build does); the x86 reference is built for baseline x86-64, which has no
+# FMA. bench/run_targets.sh compares their checksums to a relative 1e-5.
 set(MARS_FW_SOURCES firmware.cpp mars_step.cpp)
 set(MARS_FW_OPT_LEVEL -O2 CACHE STRING "Optimisation flags of the firmware benchmark")
-set(MARS_FW_OPTIONS ${MARS_FW_OPT_LEVEL} -ffp-contract=off -Wall -Wextra)
+set(MARS_FW_OPTIONS ${MARS_FW_OPT_LEVEL} -ffp-contract=fast -Wall -Wextra)
 if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   if(NOT MARS_FIRMWARE_INPUTS)
     message(FATAL_ERROR "set MARS_FIRMWARE_INPUTS to an inputs.inc made by the host's mars_record_inputs")

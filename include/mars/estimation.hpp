@@ -1,8 +1,10 @@
 #pragma once
 /// @file Umbrella header of mars/estimation: generic manifold EKF, states, measurement models,
-/// the resilient (no-IMU) estimator and the IMU-driven standard estimator.
+/// the resilient (no-IMU) estimator, the IMU-driven standard estimator and the adapter that
+/// lets an autopilot's own estimator stand in for it.
 #include "mars/estimation/aided_filter.hpp"
 #include "mars/estimation/ekf.hpp"
+#include "mars/estimation/external.hpp"
 #include "mars/estimation/measurements.hpp"
 #include "mars/estimation/resilient.hpp"
 #include "mars/estimation/standard.hpp"

@@ -12,6 +12,7 @@
 #include "mars/detection/cusum.hpp"
 #include "mars/detection/residual.hpp"
 #include "mars/detection/window.hpp"
+#include "mars/estimation/external.hpp"
 #include "mars/estimation/resilient.hpp"
 #include "mars/estimation/standard.hpp"
 #include "mars/recovery/policy.hpp"
@@ -42,8 +43,12 @@ template <typename Scalar> struct MarsOutput {
 };
 
 /// MARS for an N-rotor vehicle; Point is any point detector (Cusum, TwoSidedCusum,
-/// ChiSquareDetector...) and L the sliding-window length in IMU samples.
-template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> class Mars {
+/// ChiSquareDetector...), L the sliding-window length in IMU samples, and Standard the
+/// IMU-driven estimator of normal flight: the bundled StandardEstimator, or
+/// ExternalEstimator when the autopilot's own EKF plays that part (fed with standard().set()).
+template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250,
+          typename Standard = StandardEstimator<Scalar>>
+class Mars {
  public:
   using Params = MarsParams<Scalar, N>;
 
@@ -64,6 +69,7 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
     s.q = e.q.normalized();
     const Status b = std_.initialize(e.timeUs, s, std_.covarianceFrom(p_.handOver));
     if (b != Status::Ok) return b;
+    if constexpr (std::is_same_v<Standard, ExternalEstimator<Scalar>>) std_.clearResetRequest();  // not a hand-back
     detector_.reset();
     policy_.reset();
     bias_.reset();
@@ -126,10 +132,13 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
   }
 
   const ResilientEstimator<Scalar, N>& resilient() const { return rse_; }
-  const StandardEstimator<Scalar>& standard() const { return std_; }
+  const Standard& standard() const { return std_; }
+  /// Non-const access, e.g. ExternalEstimator::set() with the autopilot's estimate every tick.
+  Standard& standard() { return std_; }
   const WindowedDetector<Point, Scalar, L>& detector() const { return detector_; }
   const RecoveryPolicy<Scalar>& policy() const { return policy_; }
-  /// Innovation of the standard estimator's last position/velocity update (baseline detectors).
+  /// Innovation of the standard estimator's last position/velocity update (baseline detectors;
+  /// stays zero with ExternalEstimator).
   const Innovation<Scalar, 6>& standardInnovation() const { return stdInnovation_; }
   /// The residual offset currently tracked out (normalised units, gyro xyz then accel xyz).
   const Eigen::Matrix<Scalar, 6, 1>& residualBias() const { return bias_.bias(); }
@@ -149,7 +158,7 @@ template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250> c
 
   Params p_;
   ResilientEstimator<Scalar, N> rse_;
-  StandardEstimator<Scalar> std_;
+  Standard std_;
   ResidualGenerator<Scalar> residual_;
   WindowedDetector<Point, Scalar, L> detector_;
   RecoveryPolicy<Scalar> policy_;

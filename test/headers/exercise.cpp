@@ -49,8 +49,9 @@ template <typename S> int exercisePipeline() {
   Mars<S, 4> m(p);
   Mars<S, 4, ChiSquareDetector<S>, 100> chi(p, ChiSquareDetector<S>{});
   Mars<S, 4, TwoSidedCusum<S>, 64> two(p, TwoSidedCusum<S>{});
+  Mars<S, 4, Cusum<S>, 250, ExternalEstimator<S>> ext(p);
   Estimate<S> e;
-  int bad = int(m.initialize(e)) + int(chi.initialize(e)) + int(two.initialize(e));
+  int bad = int(m.initialize(e)) + int(chi.initialize(e)) + int(two.initialize(e)) + int(ext.initialize(e));
   const RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.resilient.airframe.hoverSpeed());
   for (int k = 1; k <= 10; ++k) {
     bad += int(m.onImu(k * 4000, Vector3<S>::Zero(), Vector3<S>(S(0), S(0), -kGravity<S>)));
@@ -58,6 +59,11 @@ template <typename S> int exercisePipeline() {
     bad += int(m.step(k * 4000).policy.mode);
     chi.onTachometers(k * 4000, w);
     two.onTachometers(k * 4000, w);
+    bad += int(ext.onImu(k * 4000, Vector3<S>::Zero(), Vector3<S>(S(0), S(0), -kGravity<S>)));
+    bad += int(ext.onTachometers(k * 4000, w));
+    e.timeUs = k * 4000;
+    bad += int(ext.standard().set(e));
+    bad += int(ext.step(k * 4000).policy.mode);
   }
   return bad;
 }

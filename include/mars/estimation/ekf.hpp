@@ -20,6 +20,8 @@
 /// so that the covariance propagation touches only the non-zero blocks (no scan of F), and the
 /// blocks of Q that may be non-zero (Q is read nowhere else),
 ///   static constexpr bool kNoiseBlocks[DoF / 3][DoF / 3] = {...};
+/// Such a model may take a sixth argument, bool blocksOnly: the filter then passes true and
+/// reads only those blocks, so the model need not fill the rest of F and Q.
 /// Predict and update are separate calls, so each sensor is fused when it arrives.
 /// Products use Eigen's coefficient-based (lazy) kernels or sparse-aware loops: no GEMM
 /// blocking code is instantiated, which keeps compile time and flash small on flight controllers.
@@ -57,6 +59,12 @@ enum BlockKind : unsigned char {
 namespace detail {
 template <typename P, typename = void> struct HasJacobianBlocks : std::false_type {};
 template <typename P> struct HasJacobianBlocks<P, std::void_t<decltype(P::kJacobianBlocks)>> : std::true_type {};
+template <typename P, typename S, typename C, typename = void> struct WritesBlocksOnly : std::false_type {};
+template <typename P, typename S, typename C>
+struct WritesBlocksOnly<P, S, C, std::void_t<decltype(std::declval<const P&>().propagate(
+                                     std::declval<const S&>(), std::declval<const typename P::Input&>(),
+                                     std::declval<typename S::Scalar>(), std::declval<C*>(), std::declval<C*>(), true))>>
+    : std::true_type {};
 template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {};
 template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
 }  // namespace detail
@@ -88,20 +96,27 @@ template <typename State> class Ekf {
     if (!initialized_) return Status::NotInitialized;
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
-    Covariance F, Q;
-    const State x = model.propagate(x_, u, dt, &F, &Q);
-    if (!x.allFinite()) return Status::NonFinite;
-    Covariance P;
+    Covariance F, Q, P;
     if constexpr (N % 3 == 0 && detail::HasJacobianBlocks<Process>::value) {
+      // a model that can write only the blocks read here is asked to (no dense fill of F and Q)
+      State x;
+      if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value) x = model.propagate(x_, u, dt, &F, &Q, true);
+      else x = model.propagate(x_, u, dt, &F, &Q);
+      if (!x.allFinite()) return Status::NonFinite;
       if (!std::isfinite(structuredSandwich<Process>(F, Q, P))) return Status::NonFinite;
+      x_ = x;
+      P_ = P;
+      return Status::Ok;
     } else {
+      const State x = model.propagate(x_, u, dt, &F, &Q);
+      if (!x.allFinite()) return Status::NonFinite;
       P = sandwich(F, P_);
       P += Q;
       if (!P.allFinite()) return Status::NonFinite;
+      x_ = x;
+      P_ = P;
+      return Status::Ok;
     }
-    x_ = x;
-    P_ = P;
-    return Status::Ok;
   }
 
   /// Measurement update (eq. 13). With S = H P H^T + R = L L^T (Cholesky), w = L^-1 nu and

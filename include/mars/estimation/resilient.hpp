@@ -59,7 +59,9 @@ template <typename Scalar> struct RseProcessModel {
     return in.u.force.allFinite() && in.u.torque.allFinite() && in.covariance.allFinite();
   }
 
-  State propagate(const State& x, const Input& in, Scalar dt, Matrix12* F, Matrix12* Q) const {
+  /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares kScaled or
+  /// kGeneral and kNoiseBlocks declares non-zero (what the filter reads); the rest is left as is.
+  State propagate(const State& x, const Input& in, Scalar dt, Matrix12* F, Matrix12* Q, bool blocksOnly = false) const {
     const Matrix3<Scalar> R = x.q.toRotationMatrix();
     const Vector3<Scalar> IOm = body.inertia * x.Omega;
     const Vector3<Scalar> acc = (R * in.u.force + body.drag.force(x.v)) / body.mass + Vector3<Scalar>(0, 0, body.gravity);
@@ -73,18 +75,16 @@ template <typename Scalar> struct RseProcessModel {
     y.Omega = x.Omega + dt * OmDot;
     if (F) {
       const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
-      F->setIdentity();
+      if (!blocksOnly) F->setIdentity();
       F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
-      F->template block<3, 3>(State::kVel, State::kVel) += (dt / body.mass) * body.drag.jacobian(x.v);
+      F->template block<3, 3>(State::kVel, State::kVel) = I3 + (dt / body.mass) * body.drag.jacobian(x.v);
       F->template block<3, 3>(State::kVel, State::kAtt) = -(dt / body.mass) * R * skew(in.u.force);
       F->template block<3, 3>(State::kAtt, State::kAtt) = dq.toRotationMatrix().transpose();
       F->template block<3, 3>(State::kAtt, State::kRate) = dt * rightJacobian(phi);
-      F->template block<3, 3>(State::kRate, State::kRate) += dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
+      F->template block<3, 3>(State::kRate, State::kRate) = I3 + dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
     }
     if (Q) {
-      Q->setZero();
-      const Scalar sp = noise.position * noise.position * dt;
-      const Scalar st = noise.attitude * noise.attitude * dt;
+      if (!blocksOnly) Q->setZero();
       // Wrench uncertainty enters through dv = dt R df / m and dOmega = dt I^-1 dtau:
       // Q_u = B C B^T with B = diag(dt R / m, dt I^-1), block by block.
       const Matrix3<Scalar> Bf = (dt / body.mass) * R;
@@ -96,10 +96,10 @@ template <typename Scalar> struct RseProcessModel {
       Q->template block<3, 3>(State::kRate, State::kRate) = BtC.lazyProduct(Bt.transpose());
       Q->template block<3, 3>(State::kVel, State::kRate) = BfCft.lazyProduct(Bt.transpose());
       Q->template block<3, 3>(State::kRate, State::kVel) = Q->template block<3, 3>(State::kVel, State::kRate).transpose();
-      Q->template block<3, 3>(State::kPos, State::kPos).diagonal().setConstant(sp);
       Q->template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
-      Q->template block<3, 3>(State::kAtt, State::kAtt).diagonal().setConstant(st);
       Q->template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
+      Q->template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
+      Q->template block<3, 3>(State::kAtt, State::kAtt) = (noise.attitude * noise.attitude * dt) * Matrix3<Scalar>::Identity();
     }
     return y;
   }

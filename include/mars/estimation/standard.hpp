@@ -50,7 +50,9 @@ template <typename Scalar> struct ImuProcessModel {
 
   bool inputFinite(const Input& u) const { return u.gyro.allFinite() && u.accel.allFinite(); }
 
-  State propagate(const State& x, const Input& u, Scalar dt, Matrix15* F, Matrix15* Q) const {
+  /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares kScaled or
+  /// kGeneral and kNoiseBlocks declares non-zero (what the filter reads); the rest is left as is.
+  State propagate(const State& x, const Input& u, Scalar dt, Matrix15* F, Matrix15* Q, bool blocksOnly = false) const {
     const Matrix3<Scalar> R = x.q.toRotationMatrix();
     const Vector3<Scalar> a = u.accel - x.ba;
     const Vector3<Scalar> phi = dt * (u.gyro - x.bg);
@@ -61,7 +63,7 @@ template <typename Scalar> struct ImuProcessModel {
     y.q = (x.q * dq).normalized();
     if (F) {
       const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
-      F->setIdentity();
+      if (!blocksOnly) F->setIdentity();
       F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
       F->template block<3, 3>(State::kVel, State::kAtt) = -dt * R * skew(a);
       F->template block<3, 3>(State::kVel, State::kAccBias) = -dt * R;
@@ -69,12 +71,13 @@ template <typename Scalar> struct ImuProcessModel {
       F->template block<3, 3>(State::kAtt, State::kGyroBias) = -dt * rightJacobian(phi);
     }
     if (Q) {
-      Q->setZero();
-      Q->template block<3, 3>(State::kVel, State::kVel).diagonal().setConstant(noise.accel * noise.accel * dt);
-      Q->template block<3, 3>(State::kAtt, State::kAtt).diagonal().setConstant(noise.gyro * noise.gyro * dt);
-      Q->template block<3, 3>(State::kGyroBias, State::kGyroBias).diagonal().setConstant(noise.gyroBiasWalk * noise.gyroBiasWalk * dt);
-      Q->template block<3, 3>(State::kAccBias, State::kAccBias).diagonal().setConstant(noise.accelBiasWalk * noise.accelBiasWalk * dt);
-      Q->template block<3, 3>(State::kPos, State::kPos).diagonal().setConstant(Scalar(1e-6) * dt);
+      if (!blocksOnly) Q->setZero();
+      const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
+      Q->template block<3, 3>(State::kPos, State::kPos) = (Scalar(1e-6) * dt) * I3;
+      Q->template block<3, 3>(State::kVel, State::kVel) = (noise.accel * noise.accel * dt) * I3;
+      Q->template block<3, 3>(State::kAtt, State::kAtt) = (noise.gyro * noise.gyro * dt) * I3;
+      Q->template block<3, 3>(State::kGyroBias, State::kGyroBias) = (noise.gyroBiasWalk * noise.gyroBiasWalk * dt) * I3;
+      Q->template block<3, 3>(State::kAccBias, State::kAccBias) = (noise.accelBiasWalk * noise.accelBiasWalk * dt) * I3;
     }
     return y;
   }
