@@ -120,6 +120,30 @@ template <typename S> void BM_MarsControlStep(benchmark::State& st) {
   rate(st);
 }
 
+/// The same step next to the autopilot's own EKF (ExternalEstimator): its estimate is handed
+/// over each tick and Mars runs no IMU-driven EKF (the MARS module alone).
+template <typename S> void BM_MarsControlStepExternalEkf(benchmark::State& st) {
+  MarsParams<S, 4> p;
+  p.resilient.airframe = af<S>();
+  p.armDelayS = S(0);
+  Mars<S, 4, Cusum<S>, 250, ExternalEstimator<S>> m(p);
+  Estimate<S> e0;
+  e0.p = Vector3<S>(0, 0, -5);
+  m.initialize(e0);
+  const RotorSpeeds<S, 4> w = hoverW<S>();
+  const Vector3<S> gyro = Vector3<S>::Zero(), acc(S(0), S(0), -kGravity<S>);
+  std::int64_t t = 0;
+  for (auto _ : st) {
+    t += 4000;
+    e0.timeUs = t;
+    m.standard().set(e0);
+    m.onImu(t, gyro, acc);
+    m.onTachometers(t, w);
+    benchmark::DoNotOptimize(m.step(t));
+  }
+  rate(st);
+}
+
 void BM_ReferenceDynamicRsePredict(benchmark::State& st) {
   bench::ReferenceRse r(x500<double>());
   const RotorSpeeds<double, 4> w = hoverW<double>();
@@ -157,6 +181,8 @@ BENCHMARK_TEMPLATE(BM_Policy, float);
 BENCHMARK_TEMPLATE(BM_Policy, double);
 BENCHMARK_TEMPLATE(BM_MarsControlStep, float);
 BENCHMARK_TEMPLATE(BM_MarsControlStep, double);
+BENCHMARK_TEMPLATE(BM_MarsControlStepExternalEkf, float);
+BENCHMARK_TEMPLATE(BM_MarsControlStepExternalEkf, double);
 }  // namespace
 
 BENCHMARK_MAIN();

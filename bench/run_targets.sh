@@ -5,7 +5,8 @@
 #             input; mars_firmware_host replays it through the float MARS step (x86 checksum)
 #   2. M7:    the same firmware for -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard, run with
 #             -icount shift=0: instructions per control-rate step, GPS and compass update;
-#             .text/.data/.bss of the MARS step's object and of the whole image; checksum vs x86
+#             .text/.data/.bss of the MARS step's object and of the whole image; checksum vs x86;
+#             then the same for the deployment next to the autopilot's own EKF (ExternalEstimator)
 #   3. aarch64: core, model, detection, no-malloc and header tests, run through qemu-aarch64
 # Writes $MARS_TARGETS_DIR/report.md (default build/targets). Fails on a checksum mismatch or a
 # failed run; the instruction and size targets are reported, not asserted.
@@ -23,9 +24,10 @@ mkdir -p "$out"
 echo "== host: recorded inputs and the x86 reference =="
 cmake -S . -B "$out/host" -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF -DMARS_BUILD_EXAMPLES=OFF \
   -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
-cmake --build "$out/host" -j"$jobs" --target mars_firmware_host
+cmake --build "$out/host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external
 inputs=$(cd "$out/host/bench/firmware" && pwd)/inputs.inc
 "$out/host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
+"$out/host/bench/firmware/mars_firmware_host_external" > "$out/host_external.txt"
 
 val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
 us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle
@@ -46,7 +48,7 @@ for opt in O2 O3; do
   elf="$out/m7-$opt/bench/firmware/mars_firmware_m7.elf"
   res="$out/m7-$opt.txt"
   timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" 2>&1 | tee "$res"
-  obj=$(find "$out/m7-$opt/bench/firmware" -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' | head -1)
+  obj=$(find "$out/m7-$opt/bench/firmware" -path '*mars_firmware_m7.dir*' \( -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' \) | head -1)
   read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
   read -r fw_text fw_data fw_bss _ < <(arm-none-eabi-size "$elf" | tail -1)
   m7_sum=$(val checksum "$res")
@@ -75,6 +77,31 @@ for opt in O2 O3; do
     echo "| whole image (startup, newlib libm, 750 recorded inputs) | $fw_text | $fw_data | $fw_bss |"
     echo
     echo "core .text target 24576: $(met "$step_text" 24576); checksum x86 $host_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
+  } >> "$out/report.md"
+  # next to the autopilot's own EKF (ExternalEstimator): the MARS module alone, as the paper measured it
+  elf="$out/m7-$opt/bench/firmware/mars_firmware_m7_external.elf"
+  res="$out/m7-$opt-external.txt"
+  timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" > "$res" 2>&1
+  obj=$(find "$out/m7-$opt/bench/firmware" -path '*external*' \( -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' \) | head -1)
+  read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
+  ext_sum=$(val checksum "$out/host_external.txt")
+  m7_sum=$(val checksum "$res")
+  rel=$(awk -v a="$ext_sum" -v b="$m7_sum" 'BEGIN { d = a - b; if (d < 0) d = -d; print d / (a < 0 ? -a : a) }')
+  same=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
+  [ "$same" = yes ] || ok=no
+  ctl=$(val control_step_insn_mean "$res")
+  gps=$(val gps_update_insn_mean "$res")
+  {
+    echo
+    echo "### -$opt, next to the autopilot's own EKF (ExternalEstimator: no IMU-driven EKF inside Mars)"
+    echo
+    echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz |"
+    echo "|---|---|---|---|---|"
+    echo "| control-rate step | $ctl | $(val control_step_insn_max "$res") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
+    echo "| GPS position/velocity update (RSE) | $gps | $(val gps_update_insn_max "$res") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
+    echo "| compass update (RSE) | $(val compass_update_insn_mean "$res") | $(val compass_update_insn_max "$res") | | |"
+    echo
+    echo "MARS step object .text $step_text, .data $step_data, .bss $step_bss; core .text target 24576: $(met "$step_text" 24576); checksum x86 $ext_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
   } >> "$out/report.md"
 done
 cat "$out/report.md"

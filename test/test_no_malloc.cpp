@@ -61,11 +61,11 @@ template <typename S> void exerciseEstimators() {
   EXPECT_TRUE(e.valid);
 }
 
-template <typename S> void exercisePipeline() {
+template <typename S, typename Standard = StandardEstimator<S>> void exercisePipeline() {
   MarsParams<S, 4> p;
   p.resilient.airframe = x500<S>();
   p.armDelayS = S(0);
-  Mars<S, 4> mars(p);
+  Mars<S, 4, Cusum<S>, 250, Standard> mars(p);
   Estimate<S> e;
   e.p = Vector3<S>(0, 0, -5);
   ASSERT_EQ(mars.initialize(e), Status::Ok);
@@ -82,6 +82,10 @@ template <typename S> void exercisePipeline() {
       mars.onPositionVelocity(t, Vector3<S>(0, 0, -5), Vector3<S>::Zero());
       mars.onHeading(t, S(0));
     }
+    if constexpr (std::is_same_v<Standard, ExternalEstimator<S>>) {
+      e.timeUs = t;
+      mars.standard().set(e);  // the autopilot's estimate
+    }
     modes += int(mars.step(t).policy.mode);
   }
   Eigen::internal::set_is_malloc_allowed(true);
@@ -90,6 +94,7 @@ template <typename S> void exercisePipeline() {
 
 TEST(NoMalloc, PipelineFloat) { exercisePipeline<float>(); }
 TEST(NoMalloc, PipelineDouble) { exercisePipeline<double>(); }
+TEST(NoMalloc, PipelineWithExternalEkfFloat) { exercisePipeline<float, ExternalEstimator<float>>(); }
 TEST(NoMalloc, ModelFloat) { exerciseModel<float>(); }
 TEST(NoMalloc, ModelDouble) { exerciseModel<double>(); }
 TEST(NoMalloc, EstimatorsFloat) { exerciseEstimators<float>(); }
