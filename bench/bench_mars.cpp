@@ -99,12 +99,13 @@ template <typename S> void BM_Policy(benchmark::State& st) {
 }
 
 /// The whole control-rate step: IMU sample (standard prediction, residual, detector), tachometer
-/// sample (RSE prediction) and the policy step: what runs every 4 ms between GPS fixes.
-template <typename S> void BM_MarsControlStep(benchmark::State& st) {
+/// sample (RSE prediction) and the policy step: what runs every 4 ms between GPS fixes. With
+/// ExternalEstimator, the autopilot's estimate is handed over instead and Mars runs no EKF on it.
+template <typename S, typename Standard> void marsControlStep(benchmark::State& st) {
   MarsParams<S, 4> p;
   p.resilient.airframe = af<S>();
   p.armDelayS = S(0);
-  Mars<S, 4> m(p);
+  Mars<S, 4, Cusum<S>, 250, Standard> m(p);
   Estimate<S> e0;
   e0.p = Vector3<S>(0, 0, -5);
   m.initialize(e0);
@@ -113,35 +114,19 @@ template <typename S> void BM_MarsControlStep(benchmark::State& st) {
   std::int64_t t = 0;
   for (auto _ : st) {
     t += 4000;
+    if constexpr (std::is_same_v<Standard, ExternalEstimator<S>>) {
+      e0.timeUs = t;
+      m.standard().set(e0);
+    }
     m.onImu(t, gyro, acc);
     m.onTachometers(t, w);
     benchmark::DoNotOptimize(m.step(t));
   }
   rate(st);
 }
-
-/// The same step next to the autopilot's own EKF (ExternalEstimator): its estimate is handed
-/// over each tick and Mars runs no IMU-driven EKF (the MARS module alone).
+template <typename S> void BM_MarsControlStep(benchmark::State& st) { marsControlStep<S, StandardEstimator<S>>(st); }
 template <typename S> void BM_MarsControlStepExternalEkf(benchmark::State& st) {
-  MarsParams<S, 4> p;
-  p.resilient.airframe = af<S>();
-  p.armDelayS = S(0);
-  Mars<S, 4, Cusum<S>, 250, ExternalEstimator<S>> m(p);
-  Estimate<S> e0;
-  e0.p = Vector3<S>(0, 0, -5);
-  m.initialize(e0);
-  const RotorSpeeds<S, 4> w = hoverW<S>();
-  const Vector3<S> gyro = Vector3<S>::Zero(), acc(S(0), S(0), -kGravity<S>);
-  std::int64_t t = 0;
-  for (auto _ : st) {
-    t += 4000;
-    e0.timeUs = t;
-    m.standard().set(e0);
-    m.onImu(t, gyro, acc);
-    m.onTachometers(t, w);
-    benchmark::DoNotOptimize(m.step(t));
-  }
-  rate(st);
+  marsControlStep<S, ExternalEstimator<S>>(st);
 }
 
 void BM_ReferenceDynamicRsePredict(benchmark::State& st) {

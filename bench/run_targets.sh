@@ -32,6 +32,12 @@ inputs=$(cd "$out/host/bench/firmware" && pwd)/inputs.inc
 val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
 us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle
 met() { [ "$1" -le "$2" ] && echo met || echo "NOT met"; }
+# compare X86_SUM M7_SUM: sets rel (relative difference) and same (yes within 1e-5), clears ok otherwise
+compare() {
+  rel=$(awk -v a="$1" -v b="$2" 'BEGIN { d = a - b; if (d < 0) d = -d; print d / (a < 0 ? -a : a) }')
+  same=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
+  [ "$same" = yes ] || ok=no
+}
 host_sum=$(val checksum "$out/host.txt")
 ok=yes
 {
@@ -52,9 +58,7 @@ for opt in O2 O3; do
   read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
   read -r fw_text fw_data fw_bss _ < <(arm-none-eabi-size "$elf" | tail -1)
   m7_sum=$(val checksum "$res")
-  rel=$(awk -v a="$host_sum" -v b="$m7_sum" 'BEGIN { d = a - b; if (d < 0) d = -d; print d / (a < 0 ? -a : a) }')
-  same=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
-  [ "$same" = yes ] || ok=no
+  compare "$host_sum" "$m7_sum"
   ctl=$(val control_step_insn_mean "$res")
   gps=$(val gps_update_insn_mean "$res")
   mag=$(val compass_update_insn_mean "$res")
@@ -86,9 +90,7 @@ for opt in O2 O3; do
   read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
   ext_sum=$(val checksum "$out/host_external.txt")
   m7_sum=$(val checksum "$res")
-  rel=$(awk -v a="$ext_sum" -v b="$m7_sum" 'BEGIN { d = a - b; if (d < 0) d = -d; print d / (a < 0 ? -a : a) }')
-  same=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
-  [ "$same" = yes ] || ok=no
+  compare "$ext_sum" "$m7_sum"
   ctl=$(val control_step_insn_mean "$res")
   gps=$(val gps_update_insn_mean "$res")
   {
