@@ -152,7 +152,7 @@ template <typename State> class Ekf {
     symmetrise(S);
     SmallCholesky<Scalar, M> chol;
     if (!chol.compute(S)) return Status::Singular;
-    const Eigen::Matrix<Scalar, M, 1> w = chol.solveLower(nu);  // L^-1 nu
+    const Eigen::Matrix<Scalar, M, 1> w = chol.solveLower(nu);  // L^-1 nu, so that dx = U w
     const Scalar nis = w.squaredNorm();
     if (info) {
       info->nu = nu;
@@ -165,27 +165,41 @@ template <typename State> class Ekf {
       if (info) info->gated = true;
       return Status::Rejected;
     }
-    const Eigen::Matrix<Scalar, M, N> Ut = chol.solveLower(Eigen::Matrix<Scalar, M, N>(PHt.transpose()));  // L^-1 H P
-    Tangent dx;
-    for (int i = 0; i < N; ++i) {
-      Scalar acc = Scalar(0), var = P_(i, i);
-      for (int m = 0; m < M; ++m) {
-        acc += Ut(m, i) * w(m);
-        var -= Ut(m, i) * Ut(m, i);
+    // U = P H^T L^-T column by column (forward substitution over the columns of L^T), then
+    // dx = U w and the posterior variances diag(P) - rowsum(U .* U); all loops run down columns
+    const auto& L = chol.matrixL();
+    Eigen::Matrix<Scalar, N, M> U;
+    Tangent dx = Tangent::Zero();
+    Tangent var = P_.diagonal();
+    for (int m = 0; m < M; ++m) {
+      const Scalar inv = Scalar(1) / L(m, m);
+      for (int i = 0; i < N; ++i) U(i, m) = PHt(i, m);
+      for (int k = 0; k < m; ++k) {
+        const Scalar lmk = L(m, k);
+        for (int i = 0; i < N; ++i) U(i, m) -= U(i, k) * lmk;
       }
-      dx(i) = acc;
-      // a posterior variance that is not positive and finite: the update would break P
-      if (!(var > Scalar(0)) || !(var <= std::numeric_limits<Scalar>::max())) return Status::Singular;
+      const Scalar wm = w(m);
+      for (int i = 0; i < N; ++i) {
+        const Scalar u = U(i, m) * inv;
+        U(i, m) = u;
+        dx(i) += u * wm;
+        var(i) -= u * u;
+      }
     }
+    // a posterior variance that is not positive and finite: the update would break P
+    for (int i = 0; i < N; ++i)
+      if (!(var(i) > Scalar(0)) || !(var(i) <= std::numeric_limits<Scalar>::max())) return Status::Singular;
     const State x = x_.plus(dx);
     if (!x.allFinite()) return Status::NonFinite;
-    // finite diagonal entries bound the off-diagonal ones (|(U U^T)_ij| <= |U_i| |U_j|)
+    // P <- P - U U^T on the upper triangle, then mirrored; finite diagonal entries bound the
+    // off-diagonal ones (|(U U^T)_ij| <= |U_i| |U_j|)
     for (int j = 0; j < N; ++j)
-      for (int i = 0; i <= j; ++i) {
-        Scalar acc = Scalar(0);
-        for (int m = 0; m < M; ++m) acc += Ut(m, i) * Ut(m, j);
-        P_(j, i) = P_(i, j) = P_(i, j) - acc;
+      for (int m = 0; m < M; ++m) {
+        const Scalar ujm = U(j, m);
+        for (int i = 0; i <= j; ++i) P_(i, j) -= U(i, m) * ujm;
       }
+    for (int j = 0; j < N; ++j)
+      for (int i = j + 1; i < N; ++i) P_(i, j) = P_(j, i);
     x_ = x;
     return Status::Ok;
   }
