@@ -1,5 +1,5 @@
 #pragma once
-/// @file A small fixed-size Cholesky factorisation and solves. Eigen's LLT instantiates its
+/// @file A small fixed-size Cholesky factorisation and forward substitution. Eigen's LLT instantiates its
 /// blocked dynamic-size kernels even for tiny matrices, which costs compile time and flash on a
 /// flight controller; innovation covariances are at most a few rows, so a plain loop is best.
 
@@ -42,24 +42,6 @@ template <typename Scalar, int M> class SmallCholesky {
         for (int k = 0; k < i; ++k) s -= L_(i, k) * X(k, c);
         X(i, c) = s / L_(i, i);
       }
-    return X;
-  }
-
-  /// Solves A X = B column by column (forward then backward substitution).
-  template <int C> Eigen::Matrix<Scalar, M, C> solve(const Eigen::Matrix<Scalar, M, C>& B) const {
-    Eigen::Matrix<Scalar, M, C> X = B;
-    for (int c = 0; c < C; ++c) {
-      for (int i = 0; i < M; ++i) {
-        Scalar s = X(i, c);
-        for (int k = 0; k < i; ++k) s -= L_(i, k) * X(k, c);
-        X(i, c) = s / L_(i, i);
-      }
-      for (int i = M - 1; i >= 0; --i) {
-        Scalar s = X(i, c);
-        for (int k = i + 1; k < M; ++k) s -= L_(k, i) * X(k, c);
-        X(i, c) = s / L_(i, i);
-      }
-    }
     return X;
   }
 

@@ -97,26 +97,23 @@ template <typename State> class Ekf {
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
     Covariance F, Q, P;
+    State x;
     if constexpr (N % 3 == 0 && detail::HasJacobianBlocks<Process>::value) {
       // a model that can write only the blocks read here is asked to (no dense fill of F and Q)
-      State x;
       if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value) x = model.propagate(x_, u, dt, &F, &Q, true);
       else x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
       if (!std::isfinite(structuredSandwich<Process>(F, Q, P))) return Status::NonFinite;
-      x_ = x;
-      P_ = P;
-      return Status::Ok;
     } else {
-      const State x = model.propagate(x_, u, dt, &F, &Q);
+      x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
       P = sandwich(F, P_);
       P += Q;
       if (!P.allFinite()) return Status::NonFinite;
-      x_ = x;
-      P_ = P;
-      return Status::Ok;
     }
+    x_ = x;
+    P_ = P;
+    return Status::Ok;
   }
 
   /// Measurement update (eq. 13). With S = H P H^T + R = L L^T (Cholesky), w = L^-1 nu and
