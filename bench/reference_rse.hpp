@@ -1,7 +1,10 @@
 #pragma once
 // A straightforward reference implementation of the same RSE predict and GPS update, written as
 // one would first prototype it: dynamic-size Eigen matrices (heap), generic products and LLT.
-// It exists only so the benchmarks measure the fixed-size library side by side.
+// Same model, same process noise (tachometer noise mapped through the wrench Jacobian, plus the
+// model-mismatch densities), same zero-order hold for a constant rotor-speed input, same Joseph
+// GPS update: test/estimation/test_reference_rse.cpp checks that it matches ResilientEstimator
+// to rounding, so the benchmarks compare the same computation.
 #include <Eigen/Dense>
 
 #include <mars/mars.hpp>
@@ -10,16 +13,25 @@ namespace mars::bench {
 
 class ReferenceRse {
  public:
-  explicit ReferenceRse(const Quadrotor<double>& af) : af_(af), body_(RigidBodyParams<double>::fromAirframe(af)) {
+  explicit ReferenceRse(const RseParams<double, 4>& params) : prm_(params), body_(RigidBodyParams<double>::fromAirframe(params.airframe)) {
     x_ = Eigen::VectorXd::Zero(13);
     x_(6) = 1.0;  // q = (w, x, y, z) at 6..9
-    P_ = Eigen::MatrixXd::Identity(12, 12) * 0.01;
+    P_ = ResilientEstimator<double, 4>::covarianceFrom(InitSigmas<double>{});
   }
+  explicit ReferenceRse(const Quadrotor<double>& af) : ReferenceRse(withAirframe(af)) {}
 
+  /// Sets the state (p, v, q (w, x, y, z), Omega) and the covariance.
+  void reset(const Eigen::VectorXd& x, const Eigen::MatrixXd& P) { x_ = x, P_ = P; }
+
+  /// Tachometer step of length dt with rotor speeds w, zero-order hold as in
+  /// ResilientEstimator::propagate: predicts with the wrench formed from the previous sample,
+  /// then forms the wrench (and its covariance) for the next interval at the new estimate.
   void predict(const RotorSpeeds<double, 4>& w, double dt) {
+    if (!held_) formInput(w);
     Eigen::Quaterniond q(x_(6), x_(7), x_(8), x_(9));
     const Eigen::Vector3d v = x_.segment<3>(3), Om = x_.segment<3>(10);
-    const Wrench<double> u = netWrenchNearHover(af_, w, earthToHeading(v, yawOf(q)));
+    const Wrench<double>& u = u_;
+    const Eigen::MatrixXd& C = C_;
     const Eigen::MatrixXd R = q.toRotationMatrix();
     Eigen::VectorXd acc = (R * u.force + body_.drag.force(v)) / body_.mass;
     acc(2) += body_.gravity;
@@ -33,7 +45,14 @@ class ReferenceRse {
     F.block(6, 6, 3, 3) = quatExp(phi).toRotationMatrix().transpose();
     F.block(6, 9, 3, 3) = dt * rightJacobian(phi);
     F.block(9, 9, 3, 3) += dt * body_.inertiaInv * (skew(IOm) - skew(Om) * body_.inertia);
-    Eigen::MatrixXd Q = Eigen::MatrixXd::Identity(12, 12) * (1e-4 * dt);
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(12, 6);  // wrench -> (dv, dOmega)
+    B.block(3, 0, 3, 3) = (dt / body_.mass) * R;
+    B.block(9, 3, 3, 3) = dt * body_.inertiaInv;
+    const RseProcessNoise<double>& n = prm_.processNoise;
+    Eigen::VectorXd qc(12);
+    qc << Eigen::Vector3d::Constant(n.position * n.position), n.acceleration.cwiseAbs2(),
+        Eigen::Vector3d::Constant(n.attitude * n.attitude), n.angularAcceleration.cwiseAbs2();
+    const Eigen::MatrixXd Q = B * C * B.transpose() + Eigen::MatrixXd((dt * qc).asDiagonal());
     P_ = F * P_ * F.transpose() + Q;
     P_ = 0.5 * (P_ + P_.transpose()).eval();
     x_.segment<3>(0) += dt * v;
@@ -41,6 +60,7 @@ class ReferenceRse {
     q = (q * quatExp(phi)).normalized();
     x_.segment<4>(6) << q.w(), q.x(), q.y(), q.z();
     x_.segment<3>(10) += dt * OmDot;
+    formInput(w);
   }
 
   void updateGps(const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
@@ -49,7 +69,9 @@ class ReferenceRse {
     Eigen::VectorXd z(6), zh(6);
     z << p, v;
     zh = x_.segment(0, 6);
-    const Eigen::MatrixXd R = Eigen::MatrixXd::Identity(6, 6) * 0.0025;
+    Eigen::VectorXd sig(6);
+    sig << Eigen::Vector3d::Constant(prm_.aiding.positionSigma), Eigen::Vector3d::Constant(prm_.aiding.velocitySigma);
+    const Eigen::MatrixXd R = sig.cwiseAbs2().asDiagonal();
     const Eigen::MatrixXd S = H * P_ * H.transpose() + R;
     const Eigen::MatrixXd K = P_ * H.transpose() * S.llt().solve(Eigen::MatrixXd::Identity(6, 6));
     const Eigen::VectorXd dx = K * (z - zh);
@@ -64,12 +86,30 @@ class ReferenceRse {
   }
 
   const Eigen::VectorXd& state() const { return x_; }
+  const Eigen::MatrixXd& covariance() const { return P_; }
 
  private:
-  Quadrotor<double> af_;
+  static RseParams<double, 4> withAirframe(const Quadrotor<double>& af) {
+    RseParams<double, 4> p;
+    p.airframe = af;
+    return p;
+  }
+  void formInput(const RotorSpeeds<double, 4>& w) {
+    const Eigen::Quaterniond q(x_(6), x_(7), x_(8), x_(9));
+    const Eigen::Vector3d vH = earthToHeading(Eigen::Vector3d(x_.segment<3>(3)), yawOf(q));
+    u_ = netWrenchNearHover(prm_.airframe, w, vH);
+    u_.torque = prm_.compensation.apply(u_.torque, vH);
+    const Eigen::MatrixXd G = nearHoverSpeedJacobian(prm_.airframe, w, vH);
+    C_ = prm_.tachometerSigma * prm_.tachometerSigma * G * G.transpose();
+    held_ = true;
+  }
+  RseParams<double, 4> prm_;
   RigidBodyParams<double> body_;
   Eigen::VectorXd x_;
   Eigen::MatrixXd P_;
+  Wrench<double> u_;
+  Eigen::MatrixXd C_;
+  bool held_{false};
 };
 
 }  // namespace mars::bench

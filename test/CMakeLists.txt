@@ -55,7 +55,8 @@ endif()
 
 mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_consistency.cpp
                estimation/test_jacobians.cpp estimation/test_ekf.cpp estimation/test_robustness.cpp
-               estimation/test_standard.cpp estimation/test_block_structure.cpp)
+               estimation/test_standard.cpp estimation/test_block_structure.cpp
+               estimation/test_reference_rse.cpp)
 target_link_libraries(test_estimation PRIVATE mars::sim)
 
 mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
