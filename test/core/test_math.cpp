@@ -57,6 +57,18 @@ TYPED_TEST(CoreMath, WrapAndHeadingProjection) {
   // Flying east with nose east: the heading-frame velocity is straight ahead.
   const Vector3<S> vH = earthToHeading(Vector3<S>(0, 2, 0.5), S(EIGEN_PI / 2));
   EXPECT_LT((vH - Vector3<S>(2, 0, 0.5)).norm(), S(1e-5));
+  // cos and sin of the heading without trigonometry, for headings all round and any tilt
+  for (int k = -7; k <= 7; ++k) {
+    const S psi = S(0.45) * S(k);
+    const Quaternion<S> q = quatFromEuler(S(0.3), S(-0.5), psi);
+    S c = 0, s = 0;
+    headingCosSin(q, c, s);
+    EXPECT_NEAR(c, std::cos(psi), S(1e-5)) << k;
+    EXPECT_NEAR(s, std::sin(psi), S(1e-5)) << k;
+  }
+  S c = 0, s = 1;  // nose straight down: heading undefined, yawOf gives 0
+  headingCosSin(quatFromEuler(S(0), S(EIGEN_PI / 2), S(0)), c, s);
+  EXPECT_NEAR(c * c + s * s, S(1), S(1e-5));
 }
 
 TEST(Status, NamesAreDistinct) {

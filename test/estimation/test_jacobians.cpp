@@ -166,5 +166,13 @@ TEST(Jacobians, WrenchSpeedJacobianMatchesAutoDiff) {
   Eigen::Matrix<AD<4>, 6, 1> y;
   y << u.force, u.torque;
   EXPECT_LT((G - jacobianOf<decltype(y), 6, 4>(y)).cwiseAbs().maxCoeff(), 1e-9);
+  // the one-pass wrench-and-Jacobian gives both, for every rotor direction and spin
+  af.rotors[1].normal = Vector3<double>(0.1, -0.2, -1).normalized();
+  Eigen::Matrix<double, 6, 4> G1;
+  const Wrench<double> u1 = netWrenchNearHover(af, w, v, G1);
+  const Wrench<double> u0 = netWrenchNearHover(af, w, v);
+  EXPECT_LT((u1.force - u0.force).norm(), 1e-12 * u0.force.norm());
+  EXPECT_LT((u1.torque - u0.torque).norm(), 1e-12 * u0.force.norm());
+  EXPECT_LT((G1 - nearHoverSpeedJacobian(af, w, v)).cwiseAbs().maxCoeff(), 1e-12 * G.cwiseAbs().maxCoeff());
 }
 }  // namespace

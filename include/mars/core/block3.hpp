@@ -5,10 +5,12 @@
 /// every filter) because flash, not call overhead, is what a flight controller runs out of.
 /// c is always a local 3x3 block, column-major (c[3 * col + row]).
 
+#ifndef MARS_NOINLINE
 #if defined(__GNUC__) || defined(__clang__)
 #define MARS_NOINLINE __attribute__((noinline))
 #else
 #define MARS_NOINLINE
+#endif
 #endif
 
 namespace mars::detail {

@@ -134,9 +134,24 @@ template <typename Scalar> Scalar wrapPi(Scalar a) {
 /// Rotate an earth-frame vector into the yaw-only ("heading") frame: R_z(psi)^T v.
 /// This is the projection the paper uses for V_C^B in the torque compensation (eq. 4),
 /// because roll and pitch are unknown while the IMU is under attack.
+template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar c, Scalar s);
 template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar psi) {
-  const Scalar c = std::cos(psi), s = std::sin(psi);
+  return earthToHeading(v, std::cos(psi), std::sin(psi));
+}
+
+/// earthToHeading() with cos(psi) and sin(psi) given.
+template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar c, Scalar s) {
   return Vector3<Scalar>(c * v.x() + s * v.y(), -s * v.x() + c * v.y(), v.z());
+}
+
+/// cos and sin of the heading yawOf(q) of a unit quaternion, without trigonometric functions:
+/// the normalised first column (R00, R10) of R(q); (1, 0) at gimbal lock, where yawOf gives 0.
+template <typename Scalar> void headingCosSin(const Quaternion<Scalar>& q, Scalar& c, Scalar& s) {
+  const Scalar r00 = Scalar(1) - Scalar(2) * (q.y() * q.y() + q.z() * q.z());
+  const Scalar r10 = Scalar(2) * (q.w() * q.z() + q.x() * q.y());
+  const Scalar h = std::sqrt(r00 * r00 + r10 * r10);
+  if (h > Scalar(0)) c = r00 / h, s = r10 / h;
+  else c = Scalar(1), s = Scalar(0);
 }
 
 }  // namespace mars

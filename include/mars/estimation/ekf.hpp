@@ -69,6 +69,15 @@ template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {
 template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
 }  // namespace detail
 
+/// Covariance propagation in column form (contiguous packet axpys) where Eigen vectorises,
+/// in 3x3 block kernels (small straight-line code) on scalar FPUs; define
+/// MARS_COVARIANCE_BLOCK_KERNELS to force the block kernels.
+#if defined(EIGEN_VECTORIZE) && !defined(MARS_COVARIANCE_BLOCK_KERNELS)
+inline constexpr bool kColumnForm = true;
+#else
+inline constexpr bool kColumnForm = false;
+#endif
+
 template <typename State> class Ekf {
  public:
   using Scalar = typename State::Scalar;
@@ -85,7 +94,7 @@ template <typename State> class Ekf {
     symmetrise(Ps);
     if (!SmallCholesky<Scalar, N>().compute(Ps)) return Status::Singular;
     x_ = x0;
-    P_ = Ps;
+    P_[cur_] = Ps;
     initialized_ = true;
     return Status::Ok;
   }
@@ -96,23 +105,25 @@ template <typename State> class Ekf {
     if (!initialized_) return Status::NotInitialized;
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
-    Covariance F, Q, P;
+    Covariance F, Q;
+    Covariance& P = P_[cur_ ^ 1];  // the spare buffer: becomes the covariance on success
     State x;
     if constexpr (N % 3 == 0 && detail::HasJacobianBlocks<Process>::value) {
       // a model that can write only the blocks read here is asked to (no dense fill of F and Q)
       if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value) x = model.propagate(x_, u, dt, &F, &Q, true);
       else x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
-      if (!std::isfinite(structuredSandwich<Process>(F, Q, P))) return Status::NonFinite;
+      if (!std::isfinite(kColumnForm ? columnSandwich<Process>(F, Q, P) : structuredSandwich<Process>(F, Q, P)))
+        return Status::NonFinite;
     } else {
       x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
-      P = sandwich(F, P_);
+      P = sandwich(F, P_[cur_]);
       P += Q;
       if (!P.allFinite()) return Status::NonFinite;
     }
     x_ = x;
-    P_ = P;
+    cur_ ^= 1;
     return Status::Ok;
   }
 
@@ -132,12 +143,13 @@ template <typename State> class Ekf {
     const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
     // P H^T and S = H P H^T + R over the non-zero entries of H only: measurement Jacobians
     // select or combine a few states (a GPS fix reads 6 of the 90 entries of its H)
+    Covariance& P0 = P_[cur_];  // updated in place
     Eigen::Matrix<Scalar, N, M> PHt = Eigen::Matrix<Scalar, N, M>::Zero();
     for (int m = 0; m < M; ++m)
       for (int j = 0; j < N; ++j) {
         const Scalar h = H(m, j);
         if (h != Scalar(0))
-          for (int i = 0; i < N; ++i) PHt(i, m) += P_(i, j) * h;
+          for (int i = 0; i < N; ++i) PHt(i, m) += P0(i, j) * h;
       }
     Eigen::Matrix<Scalar, M, M> S = R;
     for (int m = 0; m < M; ++m)
@@ -167,7 +179,7 @@ template <typename State> class Ekf {
     const auto& L = chol.matrixL();
     Eigen::Matrix<Scalar, N, M> U;
     Tangent dx = Tangent::Zero();
-    Tangent var = P_.diagonal();
+    Tangent var = P0.diagonal();
     for (int m = 0; m < M; ++m) {
       const Scalar inv = Scalar(1) / L(m, m);
       for (int i = 0; i < N; ++i) U(i, m) = PHt(i, m);
@@ -193,16 +205,16 @@ template <typename State> class Ekf {
     for (int j = 0; j < N; ++j)
       for (int m = 0; m < M; ++m) {
         const Scalar ujm = U(j, m);
-        for (int i = 0; i <= j; ++i) P_(i, j) -= U(i, m) * ujm;
+        for (int i = 0; i <= j; ++i) P0(i, j) -= U(i, m) * ujm;
       }
     for (int j = 0; j < N; ++j)
-      for (int i = j + 1; i < N; ++i) P_(i, j) = P_(j, i);
+      for (int i = j + 1; i < N; ++i) P0(i, j) = P0(j, i);
     x_ = x;
     return Status::Ok;
   }
 
   const State& state() const { return x_; }
-  const Covariance& covariance() const { return P_; }
+  const Covariance& covariance() const { return P_[cur_]; }
   bool initialized() const { return initialized_; }
 
  private:
@@ -282,12 +294,101 @@ template <typename State> class Ekf {
                           std::integer_sequence<int, L...>) {
     return (Scalar(0) + ... + fpfBlock<Pr, L>(a, p, ap, q, o, std::make_integer_sequence<int, kB>{}));
   }
-  /// out = F P_ F^T + Q with F's block structure Pr::kJacobianBlocks; returns the sum of out's
+  /// out = F P F^T + Q, P the current covariance, with F's block structure Pr::kJacobianBlocks; returns the sum of out's
   /// upper block triangle (finite exactly when every entry is, barring overflow of the sum).
   template <typename Pr> Scalar structuredSandwich(const Covariance& F, const Covariance& Q, Covariance& out) const {
     Covariance AP;
-    fpBlocks<Pr>(F.data(), P_.data(), AP.data(), std::make_integer_sequence<int, kB * kB>{});
-    return fpfBlocks<Pr>(F.data(), P_.data(), AP.data(), Q.data(), out.data(), std::make_integer_sequence<int, kB * kB>{});
+    const Scalar* p = P_[cur_].data();
+    fpBlocks<Pr>(F.data(), p, AP.data(), std::make_integer_sequence<int, kB * kB>{});
+    return fpfBlocks<Pr>(F.data(), p, AP.data(), Q.data(), out.data(), std::make_integer_sequence<int, kB * kB>{});
+  }
+
+  // ---- The same propagation in column form, for targets where Eigen vectorises (SSE, AVX,
+  // NEON): W = P F^T is formed column by column as sums of columns of P (P is symmetric, so
+  // column i of W is row i of F P), then the lower block triangle of F W column by column as
+  // sums of contiguous runs of F's columns. Every inner operation is a fixed-length contiguous
+  // axpy, which Eigen emits as packets; the block kernels above suit scalar FPUs, where flash
+  // rather than issue width is what runs out.
+  template <int L> using Seg = Eigen::Map<Eigen::Matrix<Scalar, L, 1>>;
+  template <int L> using ConstSeg = Eigen::Map<const Eigen::Matrix<Scalar, L, 1>>;
+  static constexpr bool written(unsigned char kind) { return kind == kScaled || kind == kGeneral; }
+  /// First block column of row block I of F P that the second product reads.
+  template <typename Pr> static constexpr int firstNeeded(int I) {
+    for (int J = 0; J < kB; ++J)
+      if (neededFp<Pr>(I, J)) return J;
+    return kB;
+  }
+  /// F(K, J), K >= I, starts a run of written (scaled or general) blocks down block column J.
+  template <typename Pr> static constexpr bool runStart(int I, int K, int J) {
+    return K >= I && written(Pr::kJacobianBlocks[K][J]) && (K == I || !written(Pr::kJacobianBlocks[K - 1][J]));
+  }
+  template <typename Pr> static constexpr int runLength(int K, int J) {
+    int n = 0;
+    while (K + n < kB && written(Pr::kJacobianBlocks[K + n][J])) ++n;
+    return n;
+  }
+  /// w += F(i, 3K..3K+2) P(r0.., 3K..3K+2)^T for one block K of row i of F (fRow = &F(i, 0)).
+  template <unsigned char Kind, int Len>
+  static void wTerm(const Scalar* fRow, const Scalar* p, int k0, int c, Seg<Len>& w) {
+    if constexpr (Kind == kIdentity) w += ConstSeg<Len>(p + (k0 + c) * N);
+    else if constexpr (Kind == kScaled) w += fRow[(k0 + c) * N] * ConstSeg<Len>(p + (k0 + c) * N);
+    else if constexpr (Kind == kGeneral)
+      for (int t = 0; t < 3; ++t) w += fRow[(k0 + t) * N] * ConstSeg<Len>(p + (k0 + t) * N);
+  }
+  /// Column i = 3 I + c of W = P F^T, rows from block firstNeeded(I) on.
+  template <typename Pr, int I, int... K>
+  static void wColumn(const Scalar* f, const Scalar* p, Scalar* w, int c, std::integer_sequence<int, K...>) {
+    constexpr int r0 = 3 * firstNeeded<Pr>(I), len = N - r0;
+    if constexpr (len > 0 && !identityRow<Pr>(I)) {
+      const int i = 3 * I + c;
+      Seg<len> out(w + i * N + r0);
+      out.setZero();
+      (wTerm<Pr::kJacobianBlocks[I][K], len>(f + i, p + r0, 3 * K, c, out), ...);
+    }
+  }
+  /// Adds block (K, J) of F times column i of W to column i of the output (rows of block K).
+  template <typename Pr, int I, int J, int K> static void outTerm(const Scalar* f, const Scalar* b, Scalar* o) {
+    constexpr unsigned char kind = Pr::kJacobianBlocks[K][J];
+    if constexpr (K >= I && kind == kIdentity) {
+      Seg<3>(o + 3 * K) += ConstSeg<3>(b + 3 * J);
+    } else if constexpr (runStart<Pr>(I, K, J)) {
+      constexpr int len = 3 * runLength<Pr>(K, J);
+      for (int t = 0; t < 3; ++t) Seg<len>(o + 3 * K) += b[3 * J + t] * ConstSeg<len>(f + (3 * J + t) * N + 3 * K);
+    }
+  }
+  template <typename Pr, int I, int J, int... K> static void outTerms(const Scalar* f, const Scalar* b, Scalar* o, std::integer_sequence<int, K...>) {
+    (outTerm<Pr, I, J, K>(f, b, o), ...);
+  }
+  template <typename Pr, int I, int K> static void noiseTerm(const Scalar* q, Scalar* o) {
+    if constexpr (K >= I && noiseBlock<Pr>(K, I)) Seg<3>(o + 3 * K) += ConstSeg<3>(q + 3 * K);
+  }
+  /// Column i = 3 I + c of F W + Q from row block I down; returns its sum.
+  template <typename Pr, int I, int... J>
+  static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c, std::integer_sequence<int, J...>) {
+    const int i = 3 * I + c;
+    constexpr int r0 = 3 * I;
+    Seg<N - r0> col(o + i * N + r0);
+    col.setZero();
+    (noiseTerm<Pr, I, J>(q + i * N, o + i * N), ...);  // J runs over the block rows here
+    (outTerms<Pr, I, J>(f, b + i * N, o + i * N, std::make_integer_sequence<int, kB>{}), ...);
+    return col.sum();
+  }
+  template <typename Pr, int... I>
+  static Scalar columnBlocks(const Scalar* f, const Scalar* p, const Scalar* q, Scalar* w, Scalar* o, std::integer_sequence<int, I...>) {
+    constexpr auto seq = std::make_integer_sequence<int, kB>{};
+    for (int c = 0; c < 3; ++c) (wColumn<Pr, I>(f, p, w, c, seq), ...);
+    Scalar sum = Scalar(0);
+    for (int c = 0; c < 3; ++c) sum += (Scalar(0) + ... + outColumn<Pr, I>(f, identityRow<Pr>(I) ? p : w, q, o, c, seq));
+    return sum;
+  }
+  /// out = F P F^T + Q in column form (see above); returns the sum of the lower triangle's columns.
+  template <typename Pr> Scalar columnSandwich(const Covariance& F, const Covariance& Q, Covariance& out) const {
+    Covariance W;
+    const Scalar sum = columnBlocks<Pr>(F.data(), P_[cur_].data(), Q.data(), W.data(), out.data(),
+                                        std::make_integer_sequence<int, kB>{});
+    for (int j = 0; j < N; ++j)
+      for (int i = j + 1; i < N; ++i) out(j, i) = out(i, j);
+    return sum;
   }
 
   static Covariance sandwichBlocks(const Covariance& A, const Covariance& P) {
@@ -395,7 +496,10 @@ template <typename State> class Ekf {
   }
 
   State x_{};
-  Covariance P_{Covariance::Identity()};
+  /// Two buffers: a prediction writes the spare one and flips cur_ on success, so a rejected
+  /// prediction leaves the covariance untouched without copying it.
+  Covariance P_[2]{Covariance::Identity(), Covariance::Identity()};
+  int cur_{0};
   bool initialized_{false};
 };
 

@@ -167,9 +167,12 @@ template <typename Scalar, int N> class ResilientEstimator {
   Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
     if (!filter_.initialized()) return Status::NotInitialized;
     if (!omega.allFinite()) return Status::NonFinite;
-    const Status s = predict(tUs, hasHeld_ ? held_ : inputFrom(omega));
+    if (!hasHeld_) inputs_[held_] = inputFrom(omega);
+    const Status s = filter_.predict(model_, inputs_[held_], tUs, params_.aiding);
     if (s != Status::Ok) return s;
-    held_ = inputFrom(omega);
+    last_ = held_;  // the slots swap roles: no copy of the inputs
+    held_ ^= 1;
+    inputs_[held_] = inputFrom(omega);
     hasHeld_ = true;
     return Status::Ok;
   }
@@ -177,19 +180,31 @@ template <typename Scalar, int N> class ResilientEstimator {
   /// The wrench input the rotor speeds omega give at the current estimate.
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
     const State& x = filter_.state();
-    const Vector3<Scalar> vH = earthToHeading(x.v, yawOf(x.q));
+    Scalar c, s;
+    headingCosSin(x.q, c, s);
+    const Vector3<Scalar> vH = earthToHeading(x.v, c, s);
     RseInput<Scalar> in;
-    in.u = netWrenchNearHover(params_.airframe, omega, vH);
+    Eigen::Matrix<Scalar, 6, N> G;
+    in.u = netWrenchNearHover(params_.airframe, omega, vH, G);
     in.u.torque = params_.compensation.apply(in.u.torque, vH);
-    const Eigen::Matrix<Scalar, 6, N> G = nearHoverSpeedJacobian(params_.airframe, omega, vH);
-    in.covariance = (params_.tachometerSigma * params_.tachometerSigma) * (G * G.transpose());
+    // covariance sigma^2 G G^T: lower triangle, mirrored
+    const Scalar var = params_.tachometerSigma * params_.tachometerSigma;
+    for (int j = 0; j < 6; ++j)
+      for (int i = j; i < 6; ++i) {
+        Scalar acc = Scalar(0);
+        for (int r = 0; r < N; ++r) acc += G(i, r) * G(j, r);
+        in.covariance(i, j) = in.covariance(j, i) = var * acc;
+      }
     return in;
   }
 
   /// Predicts to tUs with a wrench the caller computed (and its covariance).
   Status predict(std::int64_t tUs, const RseInput<Scalar>& in) {
     const Status s = filter_.predict(model_, in, tUs, params_.aiding);
-    if (s == Status::Ok) lastInput_ = in;
+    if (s == Status::Ok) {
+      last_ = held_ ^ 1;
+      inputs_[last_] = in;
+    }
     return s;
   }
 
@@ -220,9 +235,9 @@ template <typename Scalar, int N> class ResilientEstimator {
   const State& state() const { return filter_.state(); }
   const Covariance& covariance() const { return filter_.covariance(); }
   /// The wrench (and covariance) used by the last accepted prediction.
-  const RseInput<Scalar>& lastInput() const { return lastInput_; }
+  const RseInput<Scalar>& lastInput() const { return inputs_[last_]; }
   /// The wrench acting now: formed from the latest tachometer sample, held until the next.
-  const RseInput<Scalar>& currentInput() const { return held_; }
+  const RseInput<Scalar>& currentInput() const { return inputs_[held_]; }
   /// Whether a tachometer sample has arrived since initialisation (currentInput() is valid).
   bool hasInput() const { return hasHeld_; }
   std::int64_t timeUs() const { return filter_.timeUs(); }
@@ -239,8 +254,9 @@ template <typename Scalar, int N> class ResilientEstimator {
   Params params_{};
   RseProcessModel<Scalar> model_{};
   AidedFilter<State> filter_{};
-  RseInput<Scalar> lastInput_{};
-  RseInput<Scalar> held_{};
+  RseInput<Scalar> inputs_[2]{};  ///< the held input and the one last used, by index
+  int held_{0};                   ///< index of currentInput()
+  int last_{1};                   ///< index of lastInput()
   bool hasHeld_{false};
 };
 

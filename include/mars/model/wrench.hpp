@@ -41,6 +41,32 @@ Wrench<Scalar> netWrenchNearHover(const Airframe<Scalar, N>& af, const NonDeduce
   return total;
 }
 
+/// Near-hover net wrench (as netWrenchNearHover) and its sensitivity G to the rotor speeds
+/// (as nearHoverSpeedJacobian) in one pass: per rotor, F_i = omega_i (omega_i A_i + B_i(vC))
+/// and dF_i/domega_i = 2 omega_i A_i + B_i(vC), likewise for M_i (eq. 2).
+template <typename Scalar, int N>
+Wrench<Scalar> netWrenchNearHover(const Airframe<Scalar, N>& af, const NonDeduced<RotorSpeeds<Scalar, N>>& omega,
+                                  const NonDeduced<Vector3<Scalar>>& vC, Eigen::Matrix<Scalar, 6, N>& G) {
+  const RotorCoefficients<Scalar>& c = af.rotor;
+  Wrench<Scalar> total;
+  for (int i = 0; i < N; ++i) {
+    const RotorGeometry<Scalar>& g = af.rotors[i];
+    const Vector3<Scalar>& k = g.normal;
+    const Scalar e = g.epsilon, w = omega(i);
+    const Vector3<Scalar> vPerp = detail::inPlane(vC, k);
+    const Vector3<Scalar> vxk = vC.cross(k);
+    const Vector3<Scalar> Bf = e * c.lambda3 * vxk - c.lambda1 * vPerp;
+    const Vector3<Scalar> Bm = -c.mu1 * vPerp - e * c.mu3 * vxk;
+    const Vector3<Scalar> Af = -c.a * w * k, Am = -c.b * e * w * k;  // omega_i A_i
+    const Vector3<Scalar> f = w * (Af + Bf), dF = Scalar(2) * Af + Bf;
+    total.force += f;
+    total.torque += g.position.cross(f) + w * (Am + Bm);
+    G.template block<3, 1>(0, i) = dF;
+    G.template block<3, 1>(3, i) = g.position.cross(dF) + Scalar(2) * Am + Bm;
+  }
+  return total;
+}
+
 /// Sensitivity of the near-hover net wrench to each rotor speed: column i is
 /// d[f; tau]/d omega_i (6 x N). Used to propagate tachometer noise into the wrench covariance
 /// and by the identification tool.
