@@ -54,9 +54,9 @@ Quaternion<typename Derived::Scalar> quatExp(const Eigen::MatrixBase<Derived>& p
   if (angle2 < S(0.01)) {
     // Taylor series in x^2 = (angle/2)^2 (an IMU or rotor step is far below 0.1 rad); the first
     // omitted terms are below 1e-16 relative: no sin, cos or sqrt call on a flight controller
-    const S x2 = angle2 / S(4);
-    k = S(0.5) * (S(1) - x2 / S(6) * (S(1) - x2 / S(20) * (S(1) - x2 / S(42) * (S(1) - x2 / S(72)))));
-    w = S(1) - x2 / S(2) * (S(1) - x2 / S(12) * (S(1) - x2 / S(30) * (S(1) - x2 / S(56))));
+    const S x2 = S(0.25) * angle2;  // constants as reciprocals: a multiply, not a divide
+    k = S(0.5) * (S(1) - x2 * S(1.0 / 6) * (S(1) - x2 * S(1.0 / 20) * (S(1) - x2 * S(1.0 / 42) * (S(1) - x2 * S(1.0 / 72)))));
+    w = S(1) - x2 * S(0.5) * (S(1) - x2 * S(1.0 / 12) * (S(1) - x2 * S(1.0 / 30) * (S(1) - x2 * S(1.0 / 56))));
   } else {
     const S angle = sqrt(angle2);
     k = sin(angle / S(2)) / angle;
@@ -84,19 +84,26 @@ template <typename Scalar> Matrix3<Scalar> rightJacobian(const Vector3<Scalar>& 
   using std::cos;
   using std::sin;
   using std::sqrt;
-  const Scalar t2 = phi.squaredNorm();
-  const Matrix3<Scalar> K = skew(phi);
-  Scalar c1, c2;  // (1 - cos t)/t^2 and (t - sin t)/t^3
-  if (t2 < Scalar(0.01)) {
+  using S = Scalar;
+  const S t2 = phi.squaredNorm();
+  S c1, c2;  // (1 - cos t)/t^2 and (t - sin t)/t^3
+  if (t2 < S(0.01)) {
     // Taylor series below 0.1 rad, first omitted terms below 1e-16 relative
-    c1 = Scalar(0.5) * (Scalar(1) - t2 / Scalar(12) * (Scalar(1) - t2 / Scalar(30) * (Scalar(1) - t2 / Scalar(56) * (Scalar(1) - t2 / Scalar(90)))));
-    c2 = (Scalar(1) - t2 / Scalar(20) * (Scalar(1) - t2 / Scalar(42) * (Scalar(1) - t2 / Scalar(72) * (Scalar(1) - t2 / Scalar(110))))) / Scalar(6);
+    c1 = S(0.5) * (S(1) - t2 * S(1.0 / 12) * (S(1) - t2 * S(1.0 / 30) * (S(1) - t2 * S(1.0 / 56) * (S(1) - t2 * S(1.0 / 90)))));
+    c2 = S(1.0 / 6) * (S(1) - t2 * S(1.0 / 20) * (S(1) - t2 * S(1.0 / 42) * (S(1) - t2 * S(1.0 / 72) * (S(1) - t2 * S(1.0 / 110)))));
   } else {
-    const Scalar t = sqrt(t2);
-    c1 = (Scalar(1) - cos(t)) / t2;
+    const S t = sqrt(t2);
+    c1 = (S(1) - cos(t)) / t2;
     c2 = (t - sin(t)) / (t2 * t);
   }
-  return Matrix3<Scalar>::Identity() - c1 * K + c2 * K * K;
+  // I - c1 [phi]x + c2 [phi]x^2, with [phi]x^2 = phi phi^T - t^2 I
+  const S x = phi(0), y = phi(1), z = phi(2);
+  const S d = S(1) - c2 * t2;
+  Matrix3<S> J;
+  J << d + c2 * x * x, c1 * z + c2 * x * y, -c1 * y + c2 * x * z,  //
+      -c1 * z + c2 * x * y, d + c2 * y * y, c1 * x + c2 * y * z,     //
+      c1 * y + c2 * x * z, -c1 * x + c2 * y * z, d + c2 * z * z;
+  return J;
 }
 
 /// Yaw (heading) of a body-to-earth quaternion, ZYX Euler convention, rad in (-pi, pi].

@@ -327,9 +327,10 @@ template <typename State> class Ekf {
     while (K + n < kB && written(Pr::kJacobianBlocks[K + n][J])) ++n;
     return n;
   }
+  template <int L> using Vec = Eigen::Matrix<Scalar, L, 1>;
   /// w += F(i, 3K..3K+2) P(r0.., 3K..3K+2)^T for one block K of row i of F (fRow = &F(i, 0)).
   template <unsigned char Kind, int Len>
-  static void wTerm(const Scalar* fRow, const Scalar* p, int k0, int c, Seg<Len>& w) {
+  static void wTerm(const Scalar* fRow, const Scalar* p, int k0, int c, Vec<Len>& w) {
     if constexpr (Kind == kIdentity) w += ConstSeg<Len>(p + (k0 + c) * N);
     else if constexpr (Kind == kScaled) w += fRow[(k0 + c) * N] * ConstSeg<Len>(p + (k0 + c) * N);
     else if constexpr (Kind == kGeneral)
@@ -341,38 +342,52 @@ template <typename State> class Ekf {
     constexpr int r0 = 3 * firstNeeded<Pr>(I), len = N - r0;
     if constexpr (len > 0 && !identityRow<Pr>(I)) {
       const int i = 3 * I + c;
-      Seg<len> out(w + i * N + r0);
-      out.setZero();
-      (wTerm<Pr::kJacobianBlocks[I][K], len>(f + i, p + r0, 3 * K, c, out), ...);
+      Vec<len> acc = Vec<len>::Zero();  // in registers; stored once
+      (wTerm<Pr::kJacobianBlocks[I][K], len>(f + i, p + r0, 3 * K, c, acc), ...);
+      Seg<len>(w + i * N + r0) = acc;
     }
   }
-  /// Adds block (K, J) of F times column i of W to column i of the output (rows of block K).
-  template <typename Pr, int I, int J, int K> static void outTerm(const Scalar* f, const Scalar* b, Scalar* o) {
+  /// Adds block (K, J) of F times column i of W (b) to the output column (acc: rows from
+  /// block I on), on block K's rows; a run of written blocks goes as one contiguous axpy.
+  template <typename Pr, int I, int J, int K> static void outTerm(const Scalar* f, const Scalar* b, Vec<N - 3 * I>& acc) {
     constexpr unsigned char kind = Pr::kJacobianBlocks[K][J];
     if constexpr (K >= I && kind == kIdentity) {
-      Seg<3>(o + 3 * K) += ConstSeg<3>(b + 3 * J);
+      acc.template segment<3>(3 * (K - I)) += ConstSeg<3>(b + 3 * J);
     } else if constexpr (runStart<Pr>(I, K, J)) {
       constexpr int len = 3 * runLength<Pr>(K, J);
-      for (int t = 0; t < 3; ++t) Seg<len>(o + 3 * K) += b[3 * J + t] * ConstSeg<len>(f + (3 * J + t) * N + 3 * K);
+      for (int t = 0; t < 3; ++t)
+        acc.template segment<len>(3 * (K - I)) += b[3 * J + t] * ConstSeg<len>(f + (3 * J + t) * N + 3 * K);
     }
   }
-  template <typename Pr, int I, int J, int... K> static void outTerms(const Scalar* f, const Scalar* b, Scalar* o, std::integer_sequence<int, K...>) {
-    (outTerm<Pr, I, J, K>(f, b, o), ...);
+  template <typename Pr, int I, int J, int... K> static void outTerms(const Scalar* f, const Scalar* b, Vec<N - 3 * I>& acc, std::integer_sequence<int, K...>) {
+    (outTerm<Pr, I, J, K>(f, b, acc), ...);
   }
-  template <typename Pr, int I, int K> static void noiseTerm(const Scalar* q, Scalar* o) {
-    if constexpr (K >= I && noiseBlock<Pr>(K, I)) Seg<3>(o + 3 * K) += ConstSeg<3>(q + 3 * K);
+  template <typename Pr, int I, int K> static void noiseTerm(const Scalar* q, Vec<N - 3 * I>& acc) {
+    if constexpr (K >= I && noiseBlock<Pr>(K, I)) acc.template segment<3>(3 * (K - I)) += ConstSeg<3>(q + 3 * K);
   }
   /// Column i = 3 I + c of F W + Q from row block I down; returns its sum.
   template <typename Pr, int I, int... J>
   static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c, std::integer_sequence<int, J...>) {
     const int i = 3 * I + c;
     constexpr int r0 = 3 * I;
-    Seg<N - r0> col(o + i * N + r0);
-    col.setZero();
-    (noiseTerm<Pr, I, J>(q + i * N, o + i * N), ...);  // J runs over the block rows here
-    (outTerms<Pr, I, J>(f, b + i * N, o + i * N, std::make_integer_sequence<int, kB>{}), ...);
-    return col.sum();
+    Vec<N - r0> acc = Vec<N - r0>::Zero();  // in registers; stored once
+    (noiseTerm<Pr, I, J>(q + i * N, acc), ...);  // J runs over the block rows here
+    (outTerms<Pr, I, J>(f, b + i * N, acc, std::make_integer_sequence<int, kB>{}), ...);
+    Seg<N - r0>(o + i * N + r0) = acc;
+    return acc.sum();
   }
+  /// Upper triangle from the lower one: off-diagonal blocks as fixed 3x3 transposes.
+  template <int L> static void mirrorBlock(Covariance& out) {
+    constexpr int I = L / kB, K = L % kB;
+    if constexpr (K > I) {
+      out.template block<3, 3>(3 * I, 3 * K) = out.template block<3, 3>(3 * K, 3 * I).transpose();
+    } else if constexpr (K == I) {
+      out(3 * I, 3 * I + 1) = out(3 * I + 1, 3 * I);
+      out(3 * I, 3 * I + 2) = out(3 * I + 2, 3 * I);
+      out(3 * I + 1, 3 * I + 2) = out(3 * I + 2, 3 * I + 1);
+    }
+  }
+  template <int... L> static void mirror(Covariance& out, std::integer_sequence<int, L...>) { (mirrorBlock<L>(out), ...); }
   template <typename Pr, int... I>
   static Scalar columnBlocks(const Scalar* f, const Scalar* p, const Scalar* q, Scalar* w, Scalar* o, std::integer_sequence<int, I...>) {
     constexpr auto seq = std::make_integer_sequence<int, kB>{};
@@ -386,8 +401,7 @@ template <typename State> class Ekf {
     Covariance W;
     const Scalar sum = columnBlocks<Pr>(F.data(), P_[cur_].data(), Q.data(), W.data(), out.data(),
                                         std::make_integer_sequence<int, kB>{});
-    for (int j = 0; j < N; ++j)
-      for (int i = j + 1; i < N; ++i) out(j, i) = out(i, j);
+    mirror(out, std::make_integer_sequence<int, kB * kB>{});
     return sum;
   }
 

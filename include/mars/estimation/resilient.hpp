@@ -78,7 +78,13 @@ template <typename Scalar> struct RseProcessModel {
       if (!blocksOnly) F->setIdentity();
       F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
       F->template block<3, 3>(State::kVel, State::kVel) = I3 + (dt / body.mass) * body.drag.jacobian(x.v);
-      F->template block<3, 3>(State::kVel, State::kAtt) = -(dt / body.mass) * R * skew(in.u.force);
+      // -(dt/m) R [f]x, column by column ([f]x e_j = f x e_j)
+      const Scalar s = -dt / body.mass;
+      const Vector3<Scalar>& f = in.u.force;
+      auto Fva = F->template block<3, 3>(State::kVel, State::kAtt);
+      Fva.col(0) = s * (f.z() * R.col(1) - f.y() * R.col(2));
+      Fva.col(1) = s * (f.x() * R.col(2) - f.z() * R.col(0));
+      Fva.col(2) = s * (f.y() * R.col(0) - f.x() * R.col(1));
       F->template block<3, 3>(State::kAtt, State::kAtt) = dq.toRotationMatrix().transpose();
       F->template block<3, 3>(State::kAtt, State::kRate) = dt * rightJacobian(phi);
       F->template block<3, 3>(State::kRate, State::kRate) = I3 + dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
@@ -87,15 +93,16 @@ template <typename Scalar> struct RseProcessModel {
       if (!blocksOnly) Q->setZero();
       // Wrench uncertainty enters through dv = dt R df / m and dOmega = dt I^-1 dtau:
       // Q_u = B C B^T with B = diag(dt R / m, dt I^-1), block by block.
-      const Matrix3<Scalar> Bf = (dt / body.mass) * R;
-      const Matrix3<Scalar> Bt = dt * body.inertiaInv;
-      const Matrix3<Scalar> BfC = Bf.lazyProduct(in.covariance.template block<3, 3>(0, 0));
-      const Matrix3<Scalar> BtC = Bt.lazyProduct(in.covariance.template block<3, 3>(3, 3));
-      const Matrix3<Scalar> BfCft = Bf.lazyProduct(in.covariance.template block<3, 3>(0, 3));
-      Q->template block<3, 3>(State::kVel, State::kVel) = BfC.lazyProduct(Bf.transpose());
-      Q->template block<3, 3>(State::kRate, State::kRate) = BtC.lazyProduct(Bt.transpose());
-      Q->template block<3, 3>(State::kVel, State::kRate) = BfCft.lazyProduct(Bt.transpose());
-      Q->template block<3, 3>(State::kRate, State::kVel) = Q->template block<3, 3>(State::kVel, State::kRate).transpose();
+      // (R C_ff R^T, I^-1 C_tt I^-T, R C_ft I^-T scaled once at the end)
+      const Scalar sf = dt / body.mass;
+      const Matrix3<Scalar>& Ii = body.inertiaInv;
+      const Matrix3<Scalar> RC = R.lazyProduct(in.covariance.template block<3, 3>(0, 0));
+      const Matrix3<Scalar> IC = Ii.lazyProduct(in.covariance.template block<3, 3>(3, 3));
+      const Matrix3<Scalar> RCft = R.lazyProduct(in.covariance.template block<3, 3>(0, 3));
+      Q->template block<3, 3>(State::kVel, State::kVel) = (sf * sf) * RC.lazyProduct(R.transpose());
+      Q->template block<3, 3>(State::kRate, State::kRate) = (dt * dt) * IC.lazyProduct(Ii.transpose());
+      Q->template block<3, 3>(State::kRate, State::kVel) = (sf * dt) * Ii.lazyProduct(RCft.transpose());
+      Q->template block<3, 3>(State::kVel, State::kRate) = Q->template block<3, 3>(State::kRate, State::kVel).transpose();
       Q->template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
       Q->template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
       Q->template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
