@@ -5,7 +5,7 @@
 /// every filter) because flash, not call overhead, is what a flight controller runs out of.
 /// c is always a local 3x3 block, column-major (c[3 * col + row]).
 
-#ifndef MARS_NOINLINE
+#ifndef MARS_NOINLINE  // define it empty to let the compiler inline the kernels
 #if defined(__GNUC__) || defined(__clang__)
 #define MARS_NOINLINE __attribute__((noinline))
 #else

@@ -138,17 +138,16 @@ template <typename Scalar> Scalar wrapPi(Scalar a) {
   return a - Scalar(EIGEN_PI);
 }
 
+/// earthToHeading() below with c = cos(psi) and s = sin(psi) given.
+template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar c, Scalar s) {
+  return Vector3<Scalar>(c * v.x() + s * v.y(), -s * v.x() + c * v.y(), v.z());
+}
+
 /// Rotate an earth-frame vector into the yaw-only ("heading") frame: R_z(psi)^T v.
 /// This is the projection the paper uses for V_C^B in the torque compensation (eq. 4),
 /// because roll and pitch are unknown while the IMU is under attack.
-template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar c, Scalar s);
 template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar psi) {
   return earthToHeading(v, std::cos(psi), std::sin(psi));
-}
-
-/// earthToHeading() with cos(psi) and sin(psi) given.
-template <typename Scalar> Vector3<Scalar> earthToHeading(const Vector3<Scalar>& v, Scalar c, Scalar s) {
-  return Vector3<Scalar>(c * v.x() + s * v.y(), -s * v.x() + c * v.y(), v.z());
 }
 
 /// cos and sin of the heading yawOf(q) of a unit quaternion, without trigonometric functions:
