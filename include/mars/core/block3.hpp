@@ -75,6 +75,20 @@ template <typename Scalar> void load3(const Scalar* b, int lb, Scalar* c) {
   }
 }
 
+/// c = 0
+template <typename Scalar> void zero3(Scalar* c) {
+  for (int k = 0; k < 9; ++k) c[k] = Scalar(0);
+}
+
+/// c = a + b (a, b with the same leading dimension)
+template <typename Scalar> MARS_NOINLINE void sum3(const Scalar* a, const Scalar* b, int ld, Scalar* c) {
+  for (int k = 0; k < 3; ++k, a += ld, b += ld, c += 3) {
+    c[0] = a[0] + b[0];
+    c[1] = a[1] + b[1];
+    c[2] = a[2] + b[2];
+  }
+}
+
 /// d = c
 template <typename Scalar> MARS_NOINLINE void store3(const Scalar* c, Scalar* d, int ld) {
   for (int k = 0; k < 3; ++k, d += ld, c += 3) {

@@ -261,13 +261,25 @@ template <typename State> class Ekf {
     else if constexpr (Kind == kIdentity) detail::add3(b, N, c);
     else if constexpr (Kind == kScaled) detail::axpy3(a[0], b, N, c);
   }
+  /// Block column of row block I of F that is the identity, or -1: that term seeds the sum.
+  template <typename Pr> static constexpr int identityTerm(int I) {
+    for (int J = 0; J < kB; ++J)
+      if (Pr::kJacobianBlocks[I][J] == kIdentity) return J;
+    return -1;
+  }
+  /// Kind of F(I, J) as a term after the seed (the identity term is already in the sum).
+  template <typename Pr> static constexpr unsigned char termKind(int I, int J) {
+    return J == identityTerm<Pr>(I) ? static_cast<unsigned char>(kZero) : Pr::kJacobianBlocks[I][J];
+  }
   /// Block L = (I, K) of F P, where the second product reads it.
   template <typename Pr, int L, int... J>
   static void fpBlock(const Scalar* a, const Scalar* p, Scalar* ap, std::integer_sequence<int, J...>) {
-    constexpr int I = L / kB, K = L % kB;
+    constexpr int I = L / kB, K = L % kB, S = identityTerm<Pr>(I);
     if constexpr (!identityRow<Pr>(I) && neededFp<Pr>(I, K)) {
-      Scalar c[9] = {};
-      (term<Pr::kJacobianBlocks[I][J]>(a + 3 * I + 3 * J * N, p + 3 * J + 3 * K * N, c), ...);
+      Scalar c[9];
+      if constexpr (S >= 0) detail::load3(p + 3 * S + 3 * K * N, N, c);
+      else detail::zero3(c);
+      (term<termKind<Pr>(I, J)>(a + 3 * I + 3 * J * N, p + 3 * J + 3 * K * N, c), ...);
       detail::store3(c, ap + 3 * I + 3 * K * N, N);
     }
   }
@@ -280,9 +292,13 @@ template <typename State> class Ekf {
       return Scalar(0);
     } else {
       const Scalar* b = identityRow<Pr>(I) ? p : ap;  // rows of F P
-      Scalar c[9] = {};
-      if constexpr (noiseBlock<Pr>(I, K)) detail::load3(q + 3 * I + 3 * K * N, N, c);
-      (termT<Pr::kJacobianBlocks[K][J]>(b + 3 * I + 3 * J * N, a + 3 * K + 3 * J * N, c), ...);
+      constexpr int S = identityTerm<Pr>(K);
+      Scalar c[9];
+      if constexpr (noiseBlock<Pr>(I, K) && S >= 0) detail::sum3(q + 3 * I + 3 * K * N, b + 3 * I + 3 * S * N, N, c);
+      else if constexpr (noiseBlock<Pr>(I, K)) detail::load3(q + 3 * I + 3 * K * N, N, c);
+      else if constexpr (S >= 0) detail::load3(b + 3 * I + 3 * S * N, N, c);
+      else detail::zero3(c);
+      (termT<termKind<Pr>(K, J)>(b + 3 * I + 3 * J * N, a + 3 * K + 3 * J * N, c), ...);
       return detail::storeSymmetric3(c, o + 3 * I + 3 * K * N, o + 3 * K + 3 * I * N, N);
     }
   }

@@ -3,6 +3,7 @@
 /// rotor-model wrench u = [f^B, tau^B] instead of the IMU (paper Sec. III-A, appendix eqs. 8-13),
 /// fusing position/velocity (GPS or motion capture) and compass heading.
 
+#include <cmath>
 #include <cstdint>
 
 #include "mars/core/math.hpp"
@@ -55,8 +56,11 @@ template <typename Scalar> struct RseProcessModel {
                                               {false, false, true, false},
                                               {false, true, false, true}};
 
+  /// A NaN or Inf anywhere in the input makes the sum non-finite (a finite input whose sum
+  /// overflows, beyond any real wrench, is rejected too): one pass instead of 42 tests.
   bool inputFinite(const Input& in) const {
-    return in.u.force.allFinite() && in.u.torque.allFinite() && in.covariance.allFinite();
+    using std::isfinite;
+    return isfinite(in.u.force.sum() + in.u.torque.sum() + in.covariance.sum());
   }
 
   /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares kScaled or
@@ -197,11 +201,7 @@ template <typename Scalar, int N> class ResilientEstimator {
     // covariance sigma^2 G G^T: lower triangle, mirrored
     const Scalar var = params_.tachometerSigma * params_.tachometerSigma;
     for (int j = 0; j < 6; ++j)
-      for (int i = j; i < 6; ++i) {
-        Scalar acc = Scalar(0);
-        for (int r = 0; r < N; ++r) acc += G(i, r) * G(j, r);
-        in.covariance(i, j) = in.covariance(j, i) = var * acc;
-      }
+      for (int i = j; i < 6; ++i) in.covariance(i, j) = in.covariance(j, i) = var * G.row(i).dot(G.row(j));
     return in;
   }
 

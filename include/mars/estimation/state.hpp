@@ -5,6 +5,7 @@
 /// Attitude errors are multiplicative and local: q = q_hat (x) Exp(dtheta), so dtheta is a
 /// body-frame rotation vector. Tangent layout: [dp(0..2), dv(3..5), dtheta(6..8), ...].
 
+#include <cmath>
 #include <cstdint>
 
 #include "mars/core/math.hpp"
@@ -39,7 +40,11 @@ template <typename Scalar_> struct NavState {
     d.template segment<3>(kRate) = Omega - o.Omega;
     return d;
   }
-  bool allFinite() const { return p.allFinite() && v.allFinite() && q.coeffs().allFinite() && Omega.allFinite(); }
+  /// No NaN or Inf: one sum, which any of them makes non-finite (as does overflow, far beyond a real state).
+  bool allFinite() const {
+    using std::isfinite;
+    return isfinite((p.sum() + v.sum()) + (q.coeffs().sum() + Omega.sum()));
+  }
 };
 
 /// State of the IMU-driven standard estimator: [p, v, q, gyro bias, accelerometer bias].
@@ -73,8 +78,10 @@ template <typename Scalar_> struct ImuNavState {
     d.template segment<3>(kAccBias) = ba - o.ba;
     return d;
   }
+  /// No NaN or Inf (one sum, as NavState::allFinite).
   bool allFinite() const {
-    return p.allFinite() && v.allFinite() && q.coeffs().allFinite() && bg.allFinite() && ba.allFinite();
+    using std::isfinite;
+    return isfinite((p.sum() + v.sum()) + (q.coeffs().sum() + (bg.sum() + ba.sum())));
   }
 };
 
