@@ -1,17 +1,11 @@
 #pragma once
 /// @file 3x3 block kernels on column-major storage with a leading dimension: the building blocks
-/// of the block-sparse covariance products in Ekf. Written out so that -O2 and -Os compilers for
-/// flight controllers emit straight-line code; kept out of line (one copy per Scalar, shared by
-/// every filter) because flash, not call overhead, is what a flight controller runs out of.
+/// of the block-sparse covariance products in Ekf under MARS_COVARIANCE_BLOCK_KERNELS. Written out
+/// so that -O2 and -Os compilers emit straight-line code; kept out of line (one copy per Scalar,
+/// shared by every filter), the smallest flash for an image with several filters.
 /// c is always a local 3x3 block, column-major (c[3 * col + row]).
 
-#ifndef MARS_NOINLINE  // define it empty to let the compiler inline the kernels
-#if defined(__GNUC__) || defined(__clang__)
-#define MARS_NOINLINE __attribute__((noinline))
-#else
-#define MARS_NOINLINE
-#endif
-#endif
+#include "mars/core/compiler.hpp"
 
 namespace mars::detail {
 

@@ -36,6 +36,7 @@
 
 #include "mars/core/block3.hpp"
 #include "mars/core/cholesky.hpp"
+#include "mars/core/compiler.hpp"
 #include "mars/core/status.hpp"
 
 namespace mars {
@@ -69,10 +70,12 @@ template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {
 template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
 }  // namespace detail
 
-/// Covariance propagation in column form (contiguous packet axpys) where Eigen vectorises,
-/// in 3x3 block kernels (small straight-line code) on scalar FPUs; define
-/// MARS_COVARIANCE_BLOCK_KERNELS to force the block kernels.
-#if defined(EIGEN_VECTORIZE) && !defined(MARS_COVARIANCE_BLOCK_KERNELS)
+/// Covariance propagation in column form (fixed-length contiguous axpys, packets where Eigen
+/// vectorises), inlined into the flattened predict: the fastest on every target measured (x86,
+/// Cortex-M7). Define MARS_COVARIANCE_BLOCK_KERNELS for out-of-line 3x3 block kernels instead:
+/// about 1 KB less flash with two filters in one image (Cortex-M7 -O2: 32.4 vs 33.5 KB), at 1.4x
+/// the instructions per prediction; with one filter the block kernels are larger too.
+#if !defined(MARS_COVARIANCE_BLOCK_KERNELS)
 inline constexpr bool kColumnForm = true;
 #else
 inline constexpr bool kColumnForm = false;
@@ -101,7 +104,7 @@ template <typename State> class Ekf {
 
   /// x <- f(x, u), P <- F P F^T + Q (eq. 11). dt must be in (0, maxDt].
   template <typename Process>
-  Status predict(const Process& model, const typename Process::Input& u, Scalar dt, Scalar maxDt = Scalar(0.1)) {
+  MARS_FLATTEN Status predict(const Process& model, const typename Process::Input& u, Scalar dt, Scalar maxDt = Scalar(0.1)) {
     if (!initialized_) return Status::NotInitialized;
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
@@ -227,7 +230,8 @@ template <typename State> class Ekf {
     else return sandwichElements(A, P);
   }
 
-  // ---- Covariance propagation for process models that declare kJacobianBlocks: the block
+  // ---- Covariance propagation in 3x3 block kernels (MARS_COVARIANCE_BLOCK_KERNELS), for
+  // process models that declare kJacobianBlocks: the block
   // structure is a compile-time constant, so every block product below is unrolled at compile
   // time with no test of a block kind at run time, rows of F that are the identity alone are not
   // multiplied (F P keeps P's blocks), and Q is read only on the blocks kNoiseBlocks declares.
@@ -319,12 +323,11 @@ template <typename State> class Ekf {
     return fpfBlocks<Pr>(F.data(), p, AP.data(), Q.data(), out.data(), std::make_integer_sequence<int, kB * kB>{});
   }
 
-  // ---- The same propagation in column form, for targets where Eigen vectorises (SSE, AVX,
-  // NEON): W = P F^T is formed column by column as sums of columns of P (P is symmetric, so
-  // column i of W is row i of F P), then the lower block triangle of F W column by column as
-  // sums of contiguous runs of F's columns. Every inner operation is a fixed-length contiguous
-  // axpy, which Eigen emits as packets; the block kernels above suit scalar FPUs, where flash
-  // rather than issue width is what runs out.
+  // ---- The same propagation in column form (the default): W = P F^T is formed column by
+  // column as sums of columns of P (P is symmetric, so column i of W is row i of F P), then the
+  // lower block triangle of F W column by column as sums of contiguous runs of F's columns.
+  // Every inner operation is a fixed-length contiguous axpy into a register accumulator: packets
+  // where Eigen vectorises (SSE, AVX, NEON), straight-line multiply-adds on scalar FPUs.
   template <int L> using Seg = Eigen::Map<Eigen::Matrix<Scalar, L, 1>>;
   template <int L> using ConstSeg = Eigen::Map<const Eigen::Matrix<Scalar, L, 1>>;
   static constexpr bool written(unsigned char kind) { return kind == kScaled || kind == kGeneral; }
