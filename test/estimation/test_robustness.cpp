@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <vector>
 
 #include <mars/mars.hpp>
 
@@ -183,5 +184,41 @@ TYPED_TEST(Robust, StandardEstimatorOneHourRunStaysSpd) {
   using Cov = typename StandardEstimator<S>::Covariance;
   EXPECT_EQ(Eigen::LLT<Cov>(est.covariance()).info(), Eigen::Success);
   EXPECT_LT(std::abs(est.state().q.norm() - S(1)), S(1e-5));
+}
+/// Every coefficient of a state set to NaN, +Inf or -Inf, alone or beside the opposite value
+/// in the next coefficient, makes allFinite false (it is one sum: +Inf and -Inf must not cancel).
+template <typename State, typename Coefficients> void expectEveryNonFiniteCaught(Coefficients coefficients) {
+  using S = typename State::Scalar;
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  const State x0;
+  EXPECT_TRUE(x0.allFinite());
+  const int n = int(coefficients(State{}).size());
+  for (int i = 0; i < n; ++i)
+    for (const S bad : {nan, inf, -inf}) {
+      State x;
+      *coefficients(x)[i] = bad;
+      EXPECT_FALSE(x.allFinite()) << "coefficient " << i << " = " << bad;
+      *coefficients(x)[(i + 1) % n] = -bad;
+      EXPECT_FALSE(x.allFinite()) << "coefficient " << i << " = " << bad << " beside its opposite";
+    }
+}
+
+TYPED_TEST(Robust, StateFinitenessCatchesEveryCoefficient) {
+  using S = TypeParam;
+  auto vec3 = [](std::vector<S*>& c, Vector3<S>& v) {
+    for (int k = 0; k < 3; ++k) c.push_back(&v(k));
+  };
+  expectEveryNonFiniteCaught<NavState<S>>([&](auto&& x) {
+    std::vector<S*> c;
+    vec3(c, x.p), vec3(c, x.v), vec3(c, x.Omega);
+    for (int k = 0; k < 4; ++k) c.push_back(&x.q.coeffs()(k));
+    return c;
+  });
+  expectEveryNonFiniteCaught<ImuNavState<S>>([&](auto&& x) {
+    std::vector<S*> c;
+    vec3(c, x.p), vec3(c, x.v), vec3(c, x.bg), vec3(c, x.ba);
+    for (int k = 0; k < 4; ++k) c.push_back(&x.q.coeffs()(k));
+    return c;
+  });
 }
 }  // namespace
