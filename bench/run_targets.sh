@@ -8,7 +8,8 @@
 #             .text/.data/.bss of the MARS step's object and of the whole image; checksum vs x86;
 #             then the same for the deployment next to the autopilot's own EKF (ExternalEstimator)
 #   3. aarch64: core, model, detection, no-malloc and header tests, run through qemu-aarch64
-# Writes $MARS_TARGETS_DIR/report.md (default build/targets). Fails on a checksum mismatch or a
+# Writes $MARS_TARGETS_DIR/report.md (default build/targets); MARS_TARGET_OPT_LEVELS (default
+# "O2 O3") picks the firmware's optimisation levels. Fails on a checksum mismatch or a
 # failed run; the instruction and size targets are reported, not asserted.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -46,7 +47,7 @@ ok=yes
   echo "Instructions counted by qemu-system-arm -M mps2-an500 -icount shift=0 (SysTick, calibrated by a"
   echo "loop of known length); float; 750 recorded control ticks (250 Hz) with an AR-DoS attack from 1.5 s."
 } > "$out/report.md"
-for opt in O2 O3; do
+for opt in ${MARS_TARGET_OPT_LEVELS:-O2 O3}; do
   echo "== Cortex-M7 (qemu-system-arm mps2-an500), -$opt =="
   cmake -S . -B "$out/m7-$opt" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/cortex-m7.cmake -DCMAKE_BUILD_TYPE=Release \
     -DMARS_FIRMWARE_INPUTS="$inputs" -DMARS_FW_OPT_LEVEL=-$opt >/dev/null

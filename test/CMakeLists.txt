@@ -58,13 +58,6 @@ mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_con
                estimation/test_standard.cpp estimation/test_block_structure.cpp
                estimation/test_reference_rse.cpp)
 target_link_libraries(test_estimation PRIVATE mars::sim)
-# The 3x3 block-kernel covariance propagation, which scalar FPUs (Cortex-M7) build, checked on
-# the host too (the column form is what vectorising hosts build by default).
-add_executable(test_estimation_block_kernels estimation/test_block_structure.cpp)
-target_link_libraries(test_estimation_block_kernels PRIVATE mars::mars GTest::gtest_main)
-target_compile_options(test_estimation_block_kernels PRIVATE -Wall -Wextra)
-target_compile_definitions(test_estimation_block_kernels PRIVATE MARS_COVARIANCE_BLOCK_KERNELS)
-gtest_discover_tests(test_estimation_block_kernels TEST_PREFIX "BlockKernels." DISCOVERY_TIMEOUT 60)
 
 mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
 target_link_libraries(test_sim PRIVATE mars::sim)

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The test command: installs missing Debian packages, then builds and runs the whole suite twice:
 # GCC (Release) and Clang with AddressSanitizer + UndefinedBehaviorSanitizer (with 15 s libFuzzer
-# runs of the log readers), then the target CPUs: the Cortex-M7 firmware under qemu-system-arm and
-# the aarch64 unit tests under qemu-user (bench/run_targets.sh).
+# runs of the log readers), then the target CPUs: the Cortex-M7 firmware (-O2) under
+# qemu-system-arm and the aarch64 unit tests under qemu-user (bench/run_targets.sh; run it alone
+# for the -O2 and -O3 report). Prints the seconds each phase took.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,22 +12,34 @@ mars_ensure_packages cmake make g++ clang libclang-rt-14-dev libeigen3-dev libgt
 
 jobs=$(nproc)
 export CTEST_OUTPUT_ON_FAILURE=1
+t0=$SECONDS
+lap() { echo "-- $1: $((SECONDS - t0)) s"; t0=$SECONDS; }
 
 echo "== GCC, Release =="
 cmake -S . -B build/gcc-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ \
   -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_BENCHMARKS=ON >/dev/null
 cmake --build build/gcc-release -j"$jobs"
+lap "gcc-release build"
 ctest --test-dir build/gcc-release -j"$jobs" --timeout 900
+lap "gcc-release tests"
 
 echo "== Clang, ASan + UBSan =="
 san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+# line tables are all a sanitizer report needs: full debug info costs a fifth more compile time
 cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DCMAKE_CXX_FLAGS="$san" -DCMAKE_EXE_LINKER_FLAGS="$san" \
+  -DCMAKE_CXX_FLAGS="$san" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" -DCMAKE_EXE_LINKER_FLAGS="$san" \
   -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_FUZZERS=ON -DMARS_FUZZ_SECONDS=15 -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build/clang-asan -j"$jobs"
+lap "clang-asan build"
+# Under the sanitizers the numerics run about 10x slower. Left to the Release run: the long-horizon
+# and Monte Carlo tests (one-hour runs, NEES/NIS band) and the shard/merge equality check, which
+# repeat code paths the shorter tests here already run (campaign_quick runs the campaign tool).
+long='^(Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\.MonteCarlo.*|campaign_shards)$'
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-  ctest --test-dir build/clang-asan -j"$jobs" --timeout 900
+  ctest --test-dir build/clang-asan -j"$jobs" --timeout 900 -E "$long"
+lap "clang-asan tests"
 
 echo "== target CPUs: Cortex-M7 firmware, aarch64 tests =="
-bash bench/run_targets.sh
+MARS_TARGET_OPT_LEVELS=O2 bash bench/run_targets.sh
+lap "target CPUs"
 echo "all tests passed (gcc-release, clang-asan, Cortex-M7, aarch64)"

@@ -1,5 +1,6 @@
 // The declared 3x3 block structure of the process Jacobians matches what they compute, and the
-// block-sparse covariance propagation equals the dense F P F^T (float and double).
+// block-sparse covariance propagation equals the dense F P F^T (float and double), both the
+// column form for declared structures and the 3x3 block kernels for blocks classified at run time.
 #include <gtest/gtest.h>
 
 #include <mars/estimation/resilient.hpp>
@@ -34,6 +35,17 @@ template <typename S, int N> Eigen::Matrix<S, N, N> randomSpd(unsigned seed) {
   return P;
 }
 
+/// The RSE model without its block declarations: the filter classifies F's blocks at run time.
+template <typename S> struct UndeclaredRseModel {
+  using State = NavState<S>;
+  using Input = RseInput<S>;
+  RseProcessModel<S> inner;
+  bool inputFinite(const Input& u) const { return inner.inputFinite(u); }
+  State propagate(const State& x, const Input& u, S dt, Eigen::Matrix<S, 12, 12>* F, Eigen::Matrix<S, 12, 12>* Q) const {
+    return inner.propagate(x, u, dt, F, Q);
+  }
+};
+
 template <typename T> class BlockStructure : public ::testing::Test {};
 TYPED_TEST_SUITE(BlockStructure, test::Scalars);
 
@@ -64,6 +76,16 @@ TYPED_TEST(BlockStructure, RseJacobianHasTheDeclaredBlocksAndPropagationMatchesD
   dense += Q;
   EXPECT_LT((ekf.covariance() - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
   EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
+
+  // the same model with no declared structure: blocks classified at run time, same covariance
+  UndeclaredRseModel<S> undeclared;
+  undeclared.inner = m;
+  Ekf<NavState<S>> generic;
+  ASSERT_EQ(generic.reset(x, P0), Status::Ok);
+  ASSERT_EQ(generic.predict(undeclared, u, S(0.004)), Status::Ok);
+  EXPECT_LT((generic.covariance() - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
+  EXPECT_TRUE(generic.covariance() == generic.covariance().transpose());
+  EXPECT_LT((generic.state().minus(ekf.state())).cwiseAbs().maxCoeff(), test::tol<S>(1e-14, 1e-6));
 }
 
 TYPED_TEST(BlockStructure, ImuJacobianHasTheDeclaredBlocksAndPropagationMatchesDense) {

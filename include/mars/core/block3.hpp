@@ -1,8 +1,8 @@
 #pragma once
 /// @file 3x3 block kernels on column-major storage with a leading dimension: the building blocks
-/// of the block-sparse covariance products in Ekf under MARS_COVARIANCE_BLOCK_KERNELS. Written out
-/// so that -O2 and -Os compilers emit straight-line code; kept out of line (one copy per Scalar,
-/// shared by every filter), the smallest flash for an image with several filters.
+/// of Ekf's covariance propagation for process models that do not declare their Jacobian's block
+/// structure (blocks classified at run time). Written out so that -O2 and -Os compilers emit
+/// straight-line code; kept out of line (one copy per Scalar, shared by every filter).
 /// c is always a local 3x3 block, column-major (c[3 * col + row]).
 
 #include "mars/core/compiler.hpp"
@@ -58,48 +58,6 @@ template <typename Scalar> MARS_NOINLINE void add3(const Scalar* b, int lb, Scal
     c[1] += b[1];
     c[2] += b[2];
   }
-}
-
-/// c = b
-template <typename Scalar> void load3(const Scalar* b, int lb, Scalar* c) {
-  for (int k = 0; k < 3; ++k, b += lb, c += 3) {
-    c[0] = b[0];
-    c[1] = b[1];
-    c[2] = b[2];
-  }
-}
-
-/// c = 0
-template <typename Scalar> void zero3(Scalar* c) {
-  for (int k = 0; k < 9; ++k) c[k] = Scalar(0);
-}
-
-/// c = a + b (a, b with the same leading dimension)
-template <typename Scalar> MARS_NOINLINE void sum3(const Scalar* a, const Scalar* b, int ld, Scalar* c) {
-  for (int k = 0; k < 3; ++k, a += ld, b += ld, c += 3) {
-    c[0] = a[0] + b[0];
-    c[1] = a[1] + b[1];
-    c[2] = a[2] + b[2];
-  }
-}
-
-/// d = c
-template <typename Scalar> MARS_NOINLINE void store3(const Scalar* c, Scalar* d, int ld) {
-  for (int k = 0; k < 3; ++k, d += ld, c += 3) {
-    d[0] = c[0];
-    d[1] = c[1];
-    d[2] = c[2];
-  }
-}
-
-/// Writes c to the block u and its transpose to the block l of a symmetric matrix (u == l for a
-/// diagonal block: then c's upper triangle is kept, for exact symmetry); returns the sum of c.
-template <typename Scalar> MARS_NOINLINE Scalar storeSymmetric3(Scalar* c, Scalar* u, Scalar* l, int ld) {
-  if (u == l) c[1] = c[3], c[2] = c[6], c[5] = c[7];
-  u[0] = l[0] = c[0], u[1] = l[ld] = c[1], u[2] = l[2 * ld] = c[2];
-  u[ld] = l[1] = c[3], u[ld + 1] = l[ld + 1] = c[4], u[ld + 2] = l[2 * ld + 1] = c[5];
-  u[2 * ld] = l[2] = c[6], u[2 * ld + 1] = l[ld + 2] = c[7], u[2 * ld + 2] = l[2 * ld + 2] = c[8];
-  return ((c[0] + c[1]) + (c[2] + c[3])) + ((c[4] + c[5]) + (c[6] + c[7])) + c[8];
 }
 
 }  // namespace mars::detail

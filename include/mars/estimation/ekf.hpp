@@ -70,17 +70,6 @@ template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {
 template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
 }  // namespace detail
 
-/// Covariance propagation in column form (fixed-length contiguous axpys, packets where Eigen
-/// vectorises), inlined into the flattened predict: the fastest on every target measured (x86,
-/// Cortex-M7). Define MARS_COVARIANCE_BLOCK_KERNELS for out-of-line 3x3 block kernels instead:
-/// about 1 KB less flash with two filters in one image (Cortex-M7 -O2: 32.4 vs 33.5 KB), at 1.4x
-/// the instructions per prediction; with one filter the block kernels are larger too.
-#if !defined(MARS_COVARIANCE_BLOCK_KERNELS)
-inline constexpr bool kColumnForm = true;
-#else
-inline constexpr bool kColumnForm = false;
-#endif
-
 template <typename State> class Ekf {
  public:
   using Scalar = typename State::Scalar;
@@ -116,7 +105,7 @@ template <typename State> class Ekf {
       if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value) x = model.propagate(x_, u, dt, &F, &Q, true);
       else x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
-      if (!std::isfinite(kColumnForm ? columnSandwich<Process>(F, Q, P) : structuredSandwich<Process>(F, Q, P)))
+      if (!std::isfinite(columnSandwich<Process>(F, Q, P)))
         return Status::NonFinite;
     } else {
       x = model.propagate(x_, u, dt, &F, &Q);
@@ -230,11 +219,16 @@ template <typename State> class Ekf {
     else return sandwichElements(A, P);
   }
 
-  // ---- Covariance propagation in 3x3 block kernels (MARS_COVARIANCE_BLOCK_KERNELS), for
-  // process models that declare kJacobianBlocks: the block
-  // structure is a compile-time constant, so every block product below is unrolled at compile
-  // time with no test of a block kind at run time, rows of F that are the identity alone are not
-  // multiplied (F P keeps P's blocks), and Q is read only on the blocks kNoiseBlocks declares.
+  // ---- Covariance propagation for process models that declare kJacobianBlocks, in column
+  // form. The block structure is a compile-time constant: no test of a block kind at run time,
+  // row blocks of F that are the identity alone are not multiplied, and Q is read only on the
+  // blocks kNoiseBlocks declares. W = P F^T is formed column by column as sums of columns of P
+  // (P is symmetric, so column i of W is row i of F P), then the lower block triangle of F W
+  // column by column as sums of contiguous runs of F's columns. Every inner operation is a
+  // fixed-length contiguous axpy into a register accumulator: packets where Eigen vectorises
+  // (SSE, AVX, NEON), straight-line multiply-adds on scalar FPUs. Inlined into the flattened
+  // predict, it was the fastest form measured on x86 and the Cortex-M7 alike (3x3 block kernels
+  // out of line took 1.4x the instructions on the M7 for 3% less flash).
   static constexpr int kB = N % 3 == 0 ? N / 3 : 1;
 
   /// Row block I of F is the identity block alone, so (F P)_I = P_I.
@@ -253,81 +247,6 @@ template <typename State> class Ekf {
       if (Pr::kJacobianBlocks[K][J] != kZero) return true;
     return false;
   }
-  /// c += a b for a 3x3 block a of F of the given kind (b, c: blocks of P, F P).
-  template <unsigned char Kind> static void term(const Scalar* a, const Scalar* b, Scalar* c) {
-    if constexpr (Kind == kGeneral) detail::mac3(a, N, b, N, c);
-    else if constexpr (Kind == kIdentity) detail::add3(b, N, c);
-    else if constexpr (Kind == kScaled) detail::axpy3(a[0], b, N, c);
-  }
-  /// c += b a^T for a 3x3 block a of F of the given kind.
-  template <unsigned char Kind> static void termT(const Scalar* b, const Scalar* a, Scalar* c) {
-    if constexpr (Kind == kGeneral) detail::mac3t(b, N, a, N, c);
-    else if constexpr (Kind == kIdentity) detail::add3(b, N, c);
-    else if constexpr (Kind == kScaled) detail::axpy3(a[0], b, N, c);
-  }
-  /// Block column of row block I of F that is the identity, or -1: that term seeds the sum.
-  template <typename Pr> static constexpr int identityTerm(int I) {
-    for (int J = 0; J < kB; ++J)
-      if (Pr::kJacobianBlocks[I][J] == kIdentity) return J;
-    return -1;
-  }
-  /// Kind of F(I, J) as a term after the seed (the identity term is already in the sum).
-  template <typename Pr> static constexpr unsigned char termKind(int I, int J) {
-    return J == identityTerm<Pr>(I) ? static_cast<unsigned char>(kZero) : Pr::kJacobianBlocks[I][J];
-  }
-  /// Block L = (I, K) of F P, where the second product reads it.
-  template <typename Pr, int L, int... J>
-  static void fpBlock(const Scalar* a, const Scalar* p, Scalar* ap, std::integer_sequence<int, J...>) {
-    constexpr int I = L / kB, K = L % kB, S = identityTerm<Pr>(I);
-    if constexpr (!identityRow<Pr>(I) && neededFp<Pr>(I, K)) {
-      Scalar c[9];
-      if constexpr (S >= 0) detail::load3(p + 3 * S + 3 * K * N, N, c);
-      else detail::zero3(c);
-      (term<termKind<Pr>(I, J)>(a + 3 * I + 3 * J * N, p + 3 * J + 3 * K * N, c), ...);
-      detail::store3(c, ap + 3 * I + 3 * K * N, N);
-    }
-  }
-  /// Block L = (I, K), K >= I, of F P F^T + Q, written with its mirror; returns its sum.
-  template <typename Pr, int L, int... J>
-  static Scalar fpfBlock(const Scalar* a, const Scalar* p, const Scalar* ap, const Scalar* q, Scalar* o,
-                         std::integer_sequence<int, J...>) {
-    constexpr int I = L / kB, K = L % kB;
-    if constexpr (K < I) {
-      return Scalar(0);
-    } else {
-      const Scalar* b = identityRow<Pr>(I) ? p : ap;  // rows of F P
-      constexpr int S = identityTerm<Pr>(K);
-      Scalar c[9];
-      if constexpr (noiseBlock<Pr>(I, K) && S >= 0) detail::sum3(q + 3 * I + 3 * K * N, b + 3 * I + 3 * S * N, N, c);
-      else if constexpr (noiseBlock<Pr>(I, K)) detail::load3(q + 3 * I + 3 * K * N, N, c);
-      else if constexpr (S >= 0) detail::load3(b + 3 * I + 3 * S * N, N, c);
-      else detail::zero3(c);
-      (termT<termKind<Pr>(K, J)>(b + 3 * I + 3 * J * N, a + 3 * K + 3 * J * N, c), ...);
-      return detail::storeSymmetric3(c, o + 3 * I + 3 * K * N, o + 3 * K + 3 * I * N, N);
-    }
-  }
-  template <typename Pr, int... L> static void fpBlocks(const Scalar* a, const Scalar* p, Scalar* ap, std::integer_sequence<int, L...>) {
-    (fpBlock<Pr, L>(a, p, ap, std::make_integer_sequence<int, kB>{}), ...);
-  }
-  template <typename Pr, int... L>
-  static Scalar fpfBlocks(const Scalar* a, const Scalar* p, const Scalar* ap, const Scalar* q, Scalar* o,
-                          std::integer_sequence<int, L...>) {
-    return (Scalar(0) + ... + fpfBlock<Pr, L>(a, p, ap, q, o, std::make_integer_sequence<int, kB>{}));
-  }
-  /// out = F P F^T + Q, P the current covariance, with F's block structure Pr::kJacobianBlocks; returns the sum of out's
-  /// upper block triangle (finite exactly when every entry is, barring overflow of the sum).
-  template <typename Pr> Scalar structuredSandwich(const Covariance& F, const Covariance& Q, Covariance& out) const {
-    Covariance AP;
-    const Scalar* p = P_[cur_].data();
-    fpBlocks<Pr>(F.data(), p, AP.data(), std::make_integer_sequence<int, kB * kB>{});
-    return fpfBlocks<Pr>(F.data(), p, AP.data(), Q.data(), out.data(), std::make_integer_sequence<int, kB * kB>{});
-  }
-
-  // ---- The same propagation in column form (the default): W = P F^T is formed column by
-  // column as sums of columns of P (P is symmetric, so column i of W is row i of F P), then the
-  // lower block triangle of F W column by column as sums of contiguous runs of F's columns.
-  // Every inner operation is a fixed-length contiguous axpy into a register accumulator: packets
-  // where Eigen vectorises (SSE, AVX, NEON), straight-line multiply-adds on scalar FPUs.
   template <int L> using Seg = Eigen::Map<Eigen::Matrix<Scalar, L, 1>>;
   template <int L> using ConstSeg = Eigen::Map<const Eigen::Matrix<Scalar, L, 1>>;
   static constexpr bool written(unsigned char kind) { return kind == kScaled || kind == kGeneral; }
