@@ -58,6 +58,9 @@ mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_con
                estimation/test_standard.cpp estimation/test_block_structure.cpp
                estimation/test_reference_rse.cpp)
 target_link_libraries(test_estimation PRIVATE mars::sim)
+# GCC 12 false positive inside Eigen's AutoDiffScalar destructor (dynamic derivative vectors)
+set_source_files_properties(estimation/test_jacobians.cpp PROPERTIES
+  COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-use-after-free>")
 
 mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
 target_link_libraries(test_sim PRIVATE mars::sim)
@@ -91,6 +94,8 @@ if(TARGET mars_identify_fit)
   get_filename_component(MARS_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
   mars_add_gtest(test_identify_readers identify/test_readers.cpp)
   target_link_libraries(test_identify_readers PRIVATE mars_identify_io)
+  # GCC 12 false positive in libstdc++'s vector::insert into an empty vector (memmove from null, length 0)
+  target_compile_options(test_identify_readers PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-nonnull>)
   mars_add_gtest(test_identify_fit identify/test_fit.cpp)
   target_link_libraries(test_identify_fit PRIVATE mars_identify_fit mars::sim)
   foreach(t test_identify_readers test_identify_fit)
