@@ -31,7 +31,7 @@ cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COM
   -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_FUZZERS=ON -DMARS_FUZZ_SECONDS=15 -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build build/clang-asan -j"$jobs"
 lap "clang-asan build"
-# Under the sanitizers the numerics run about 10x slower. Left to the Release run: the long-horizon
+# Under the sanitizers the numerics run 10-20x slower. Left to the Release run: the long-horizon
 # and Monte Carlo tests (one-hour runs, NEES/NIS band) and the shard/merge equality check, which
 # repeat code paths the shorter tests here already run (campaign_quick runs the campaign tool).
 long='^(Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\.MonteCarlo.*|campaign_shards)$'
