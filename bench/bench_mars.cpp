@@ -23,6 +23,31 @@ template <typename S> void BM_RotorWrenchNearHover(benchmark::State& st) {
   }
   rate(st);
 }
+/// The wrench with its rotor-speed Jacobian, as the RSE forms it: direct model and precomputed map.
+template <typename S> void BM_RotorWrenchJacobianDirect(benchmark::State& st) {
+  const auto a = af<S>();
+  RotorSpeeds<S, 4> w = hoverW<S>();
+  Vector3<S> v(S(1), S(0.5), S(0));
+  Eigen::Matrix<S, 6, 4> G;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(w);
+    benchmark::DoNotOptimize(netWrenchNearHover(a, w, v, G));
+    benchmark::DoNotOptimize(G.data());
+  }
+  rate(st);
+}
+template <typename S> void BM_RotorWrenchJacobianMap(benchmark::State& st) {
+  const NearHoverWrenchMap<S, 4> map(af<S>());
+  RotorSpeeds<S, 4> w = hoverW<S>();
+  Vector3<S> v(S(1), S(0.5), S(0));
+  Eigen::Matrix<S, 6, 4> G;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(w);
+    benchmark::DoNotOptimize(map(w, v, G));
+    benchmark::DoNotOptimize(G.data());
+  }
+  rate(st);
+}
 template <typename S> void BM_RotorWrenchFull(benchmark::State& st) {
   const auto a = af<S>();
   RotorSpeeds<S, 4> w = hoverW<S>();
@@ -150,6 +175,10 @@ void BM_ReferenceDynamicRseGpsUpdate(benchmark::State& st) {
 
 BENCHMARK_TEMPLATE(BM_RotorWrenchNearHover, float);
 BENCHMARK_TEMPLATE(BM_RotorWrenchNearHover, double);
+BENCHMARK_TEMPLATE(BM_RotorWrenchJacobianDirect, float);
+BENCHMARK_TEMPLATE(BM_RotorWrenchJacobianDirect, double);
+BENCHMARK_TEMPLATE(BM_RotorWrenchJacobianMap, float);
+BENCHMARK_TEMPLATE(BM_RotorWrenchJacobianMap, double);
 BENCHMARK_TEMPLATE(BM_RotorWrenchFull, float);
 BENCHMARK_TEMPLATE(BM_RotorWrenchFull, double);
 BENCHMARK_TEMPLATE(BM_RsePredict, float);

@@ -124,4 +124,51 @@ TYPED_TEST(Rotor, TorqueCompensation) {
   EXPECT_LT((u.torque - comp.apply(ref.torque, Vector3<S>(1, 0, 0))).norm(), S(1e-5));
   EXPECT_LT((u.force - ref.force).norm(), S(1e-4));
 }
+
+// The precomputed map gives eqs. 2-3 and the speed Jacobian of netWrenchNearHover: a quad with
+// all ten coefficients, a tilted rotor and off-plane hubs, and a hexarotor, over velocities.
+template <typename S, int N> void expectMapMatchesDirect(const Airframe<S, N>& af, const RotorSpeeds<S, N>& w) {
+  const NearHoverWrenchMap<S, N> map(af);
+  const S tl = mars::test::tol<S>(1e-12, 2e-6);
+  const Vector3<S> vs[] = {Vector3<S>(0, 0, 0), Vector3<S>(2.0, -1.0, 0.5), Vector3<S>(-7.0, 3.0, -2.5)};
+  for (const Vector3<S>& v : vs) {
+    Eigen::Matrix<S, 6, N> G, Gd;
+    const Wrench<S> m = map(w, v, G);
+    const Wrench<S> d = netWrenchNearHover(af, w, v, Gd);
+    const Wrench<S> plain = netWrenchNearHover(af, w, v);
+    // torques cancel between rotors: their rounding scales with arm (0.1-0.3 m) times force
+    const S fs = d.force.norm(), ts = d.torque.norm() + S(0.3) * fs;
+    EXPECT_LT((m.force - d.force).norm(), tl * fs);
+    EXPECT_LT((m.torque - d.torque).norm(), tl * ts);
+    EXPECT_LT((m.force - plain.force).norm(), tl * fs);
+    EXPECT_LT((G - Gd).norm(), tl * Gd.norm());
+    EXPECT_LT((G - nearHoverSpeedJacobian(af, w, v)).norm(), tl * Gd.norm());
+  }
+}
+
+TYPED_TEST(Rotor, PrecomputedNearHoverMapMatchesDirectModel) {
+  using S = TypeParam;
+  auto af = x500<S>();
+  af.rotor = allTen<S>();
+  af.rotors[2].normal = Vector3<S>(0.05, -0.03, 1).normalized();
+  af.rotors[1].position.z() = S(-0.04);
+  RotorSpeeds<S, 4> w;
+  w << 700, 720, 690, 710;
+  expectMapMatchesDirect(af, w);
+
+  Hexarotor<S> hex;
+  hex.rotor = allTen<S>();
+  hex.rotors = radialGeometry<S, 6>(S(0.3), {0, 60, 120, 180, 240, 300},
+                                    {Spin::Clockwise, Spin::CounterClockwise, Spin::Clockwise,
+                                     Spin::CounterClockwise, Spin::Clockwise, Spin::CounterClockwise});
+  hex.rotors[4].normal = Vector3<S>(-0.1, 0.02, 1).normalized();
+  RotorSpeeds<S, 6> w6;
+  w6 << 500, 520, 480, 510, 530, 490;
+  expectMapMatchesDirect(hex, w6);
+
+  // a default-constructed map is the zero model until set()
+  Eigen::Matrix<S, 6, 4> G;
+  const Wrench<S> z = NearHoverWrenchMap<S, 4>()(w, Vector3<S>(1, 2, 3), G);
+  EXPECT_EQ(z.force.norm() + z.torque.norm() + G.norm(), S(0));
+}
 }  // namespace

@@ -285,34 +285,39 @@ template <typename State> class Ekf {
       Seg<len>(w + i * N + r0) = acc;
     }
   }
-  /// Adds block (K, J) of F times column i of W (b) to the output column (acc: rows from
-  /// block I on), on block K's rows; a run of written blocks goes as one contiguous axpy.
-  template <typename Pr, int I, int J, int K> static void outTerm(const Scalar* f, const Scalar* b, Vec<N - 3 * I>& acc) {
+  /// Adds block (K, J) of F times column i of W (b) to row block K of the output column. Each
+  /// row block has its own 3-vector accumulator: sums into 3-row segments of one long vector at
+  /// odd offsets would split its packets and keep it in memory (store-forwarding stalls on x86).
+  template <typename Pr, int I, int J, int K> static void outTerm(const Scalar* f, const Scalar* b, Vec<3>& acc) {
     constexpr unsigned char kind = Pr::kJacobianBlocks[K][J];
     if constexpr (K >= I && kind == kIdentity) {
-      acc.template segment<3>(3 * (K - I)) += ConstSeg<3>(b + 3 * J);
-    } else if constexpr (runStart<Pr>(I, K, J)) {
-      constexpr int len = 3 * runLength<Pr>(K, J);
-      for (int t = 0; t < 3; ++t)
-        acc.template segment<len>(3 * (K - I)) += b[3 * J + t] * ConstSeg<len>(f + (3 * J + t) * N + 3 * K);
+      acc += ConstSeg<3>(b + 3 * J);
+    } else if constexpr (K >= I && kind == kScaled) {
+      acc += f[3 * J * N + 3 * K] * ConstSeg<3>(b + 3 * J);
+    } else if constexpr (K >= I && kind == kGeneral) {
+      for (int t = 0; t < 3; ++t) acc += b[3 * J + t] * ConstSeg<3>(f + (3 * J + t) * N + 3 * K);
     }
   }
-  template <typename Pr, int I, int J, int... K> static void outTerms(const Scalar* f, const Scalar* b, Vec<N - 3 * I>& acc, std::integer_sequence<int, K...>) {
-    (outTerm<Pr, I, J, K>(f, b, acc), ...);
-  }
-  template <typename Pr, int I, int K> static void noiseTerm(const Scalar* q, Vec<N - 3 * I>& acc) {
-    if constexpr (K >= I && noiseBlock<Pr>(K, I)) acc.template segment<3>(3 * (K - I)) += ConstSeg<3>(q + 3 * K);
+  /// Row block K (>= I) of column i of F W + Q, stored; returns its sum.
+  template <typename Pr, int I, int K, int... J>
+  static Scalar outBlock(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, std::integer_sequence<int, J...>) {
+    if constexpr (K < I) {
+      return Scalar(0);
+    } else {
+      Vec<3> acc;
+      if constexpr (noiseBlock<Pr>(K, I)) acc = ConstSeg<3>(q + 3 * K);
+      else acc.setZero();
+      (outTerm<Pr, I, J, K>(f, b, acc), ...);
+      Seg<3>(o + 3 * K) = acc;
+      return acc.sum();
+    }
   }
   /// Column i = 3 I + c of F W + Q from row block I down; returns its sum.
-  template <typename Pr, int I, int... J>
-  static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c, std::integer_sequence<int, J...>) {
+  template <typename Pr, int I, int... K>
+  static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c, std::integer_sequence<int, K...>) {
     const int i = 3 * I + c;
-    constexpr int r0 = 3 * I;
-    Vec<N - r0> acc = Vec<N - r0>::Zero();  // in registers; stored once
-    (noiseTerm<Pr, I, J>(q + i * N, acc), ...);  // J runs over the block rows here
-    (outTerms<Pr, I, J>(f, b + i * N, acc, std::make_integer_sequence<int, kB>{}), ...);
-    Seg<N - r0>(o + i * N + r0) = acc;
-    return acc.sum();
+    constexpr auto seq = std::make_integer_sequence<int, kB>{};
+    return (Scalar(0) + ... + outBlock<Pr, I, K>(f, b + i * N, q + i * N, o + i * N, seq));
   }
   /// Upper triangle from the lower one: off-diagonal blocks as fixed 3x3 transposes.
   template <int L> static void mirrorBlock(Covariance& out) {

@@ -12,6 +12,7 @@
 #include "mars/estimation/state.hpp"
 #include "mars/model/airframe.hpp"
 #include "mars/model/dynamics.hpp"
+#include "mars/model/near_hover_map.hpp"
 #include "mars/model/wrench.hpp"
 
 namespace mars {
@@ -140,6 +141,7 @@ template <typename Scalar, int N> class ResilientEstimator {
     params_ = params;
     model_.body = RigidBodyParams<Scalar>::fromAirframe(params.airframe);
     model_.noise = params.processNoise;
+    wrench_.set(params.airframe);
   }
   const Params& params() const { return params_; }
 
@@ -178,30 +180,20 @@ template <typename Scalar, int N> class ResilientEstimator {
   Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
     if (!filter_.initialized()) return Status::NotInitialized;
     if (!omega.allFinite()) return Status::NonFinite;
-    if (!hasHeld_) inputs_[held_] = inputFrom(omega);
+    if (!hasHeld_) formInput(omega, inputs_[held_]);
     const Status s = filter_.predict(model_, inputs_[held_], tUs, params_.aiding);
     if (s != Status::Ok) return s;
     last_ = held_;  // the slots swap roles: no copy of the inputs
     held_ ^= 1;
-    inputs_[held_] = inputFrom(omega);
+    formInput(omega, inputs_[held_]);
     hasHeld_ = true;
     return Status::Ok;
   }
 
   /// The wrench input the rotor speeds omega give at the current estimate.
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
-    const State& x = filter_.state();
-    Scalar c, s;
-    headingCosSin(x.q, c, s);
-    const Vector3<Scalar> vH = earthToHeading(x.v, c, s);
     RseInput<Scalar> in;
-    Eigen::Matrix<Scalar, 6, N> G;
-    in.u = netWrenchNearHover(params_.airframe, omega, vH, G);
-    in.u.torque = params_.compensation.apply(in.u.torque, vH);
-    // covariance sigma^2 G G^T: lower triangle, mirrored
-    const Scalar var = params_.tachometerSigma * params_.tachometerSigma;
-    for (int j = 0; j < 6; ++j)
-      for (int i = j; i < 6; ++i) in.covariance(i, j) = in.covariance(j, i) = var * G.row(i).dot(G.row(j));
+    formInput(omega, in);
     return in;
   }
 
@@ -258,8 +250,28 @@ template <typename Scalar, int N> class ResilientEstimator {
   }
 
  private:
+  /// Writes inputFrom(omega) into in (formed in place: no copy of the 6x6 covariance).
+  void formInput(const RotorSpeeds<Scalar, N>& omega, RseInput<Scalar>& in) const {
+    const State& x = filter_.state();
+    Scalar c, s;
+    headingCosSin(x.q, c, s);
+    const Vector3<Scalar> vH = earthToHeading(x.v, c, s);
+    Eigen::Matrix<Scalar, 6, N> G;
+    in.u = wrench_(omega, vH, G);
+    in.u.torque = params_.compensation.apply(in.u.torque, vH);
+    // covariance sigma^2 G G^T column by column (sum_i G(j, i) G.col(i)): exactly symmetric,
+    // as both triangles sum the same products in the same order
+    const Scalar var = params_.tachometerSigma * params_.tachometerSigma;
+    for (int j = 0; j < 6; ++j) {
+      Eigen::Matrix<Scalar, 6, 1> cj = G(j, 0) * G.col(0);
+      for (int i = 1; i < N; ++i) cj += G(j, i) * G.col(i);
+      in.covariance.col(j) = var * cj;
+    }
+  }
+
   Params params_{};
   RseProcessModel<Scalar> model_{};
+  NearHoverWrenchMap<Scalar, N> wrench_{};  ///< eqs. 2-3 precomputed from params_.airframe
   AidedFilter<State> filter_{};
   RseInput<Scalar> inputs_[2]{};  ///< the held input and the one last used, by index
   int held_{0};                   ///< index of currentInput()

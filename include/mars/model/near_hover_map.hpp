@@ -1,0 +1,68 @@
+#pragma once
+/// @file The near-hover net wrench (eqs. 2-3) as a linear map precomputed from an airframe.
+///
+/// At fixed rotor speeds eq. (2) is linear in the air velocity vC, so with W = [f; tau] about
+/// the centre of mass, per rotor i (H_i 6x3 and q_i 6x1 fixed by geometry and coefficients):
+///   W      = sum_i omega_i (H_i vC + omega_i q_i)
+///   dW/domega_i = H_i vC + 2 omega_i q_i          (column i of the speed Jacobian G)
+/// with H_i = [A_i; [CA_i]x A_i + M_i], A_i = -lambda1 (I - k k^T) - eps lambda3 [k]x,
+/// M_i = -mu1 (I - k k^T) + eps mu3 [k]x, q_i = [-a k; -a CA_i x k - b eps k]. The same values
+/// as netWrenchNearHover with G, in about 40% of its operations, all on contiguous 6-vectors:
+/// what the resilient estimator evaluates at every tachometer sample.
+
+#include "mars/core/math.hpp"
+#include "mars/model/airframe.hpp"
+#include "mars/model/rotor.hpp"
+#include "mars/model/wrench.hpp"
+
+namespace mars {
+
+template <typename Scalar, int N> class NearHoverWrenchMap {
+ public:
+  using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
+
+  NearHoverWrenchMap() = default;
+  explicit NearHoverWrenchMap(const Airframe<Scalar, N>& af) { set(af); }
+
+  /// Precomputes H_i and q_i from the airframe, read off rotorNearHover itself (so the map is
+  /// eq. 2 by construction): H_i e_j is the wrench at omega = 1, vC = e_j of the coefficients
+  /// without a and b (the part linear in vC), q_i the wrench at omega = 1, vC = 0.
+  void set(const Airframe<Scalar, N>& af) {
+    RotorCoefficients<Scalar> linear = af.rotor;
+    linear.a = linear.b = Scalar(0);
+    for (int i = 0; i < N; ++i) {
+      const RotorGeometry<Scalar>& g = af.rotors[i];
+      for (int j = 0; j < 4; ++j) {
+        const Wrench<Scalar> w = j < 3 ? rotorNearHover(linear, g, Scalar(1), Vector3<Scalar>::Unit(j))
+                                       : rotorNearHover(af.rotor, g, Scalar(1), Vector3<Scalar>::Zero());
+        Vector6 col;
+        col << w.force, g.position.cross(w.force) + w.torque;  // about the centre of mass (eq. 3)
+        if (j < 3) H_.col(3 * i + j) = col;
+        else q_.col(i) = col;
+      }
+    }
+  }
+
+  /// Net wrench at rotor speeds omega (rad/s) and air velocity vC (body axes, m/s); writes the
+  /// speed Jacobian G (column i = dW/domega_i, rows [f; tau]).
+  Wrench<Scalar> operator()(const NonDeduced<RotorSpeeds<Scalar, N>>& omega, const NonDeduced<Vector3<Scalar>>& vC,
+                            Eigen::Matrix<Scalar, 6, N>& G) const {
+    Vector6 W = Vector6::Zero();
+    for (int i = 0; i < N; ++i) {
+      const Scalar w = omega(i);
+      const Vector6 h = vC.x() * H_.col(3 * i) + vC.y() * H_.col(3 * i + 1) + vC.z() * H_.col(3 * i + 2);
+      G.col(i) = h + (Scalar(2) * w) * q_.col(i);
+      W += w * (h + w * q_.col(i));
+    }
+    Wrench<Scalar> out;
+    out.force = W.template head<3>();
+    out.torque = W.template tail<3>();
+    return out;
+  }
+
+ private:
+  Eigen::Matrix<Scalar, 6, 3 * N> H_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< [H_1 ... H_N]
+  Eigen::Matrix<Scalar, 6, N> q_{Eigen::Matrix<Scalar, 6, N>::Zero()};           ///< [q_1 ... q_N]
+};
+
+}  // namespace mars
