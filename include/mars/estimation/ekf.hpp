@@ -224,11 +224,12 @@ template <typename State> class Ekf {
   // row blocks of F that are the identity alone are not multiplied, and Q is read only on the
   // blocks kNoiseBlocks declares. W = P F^T is formed column by column as sums of columns of P
   // (P is symmetric, so column i of W is row i of F P), then the lower block triangle of F W
-  // column by column as sums of contiguous runs of F's columns. Every inner operation is a
-  // fixed-length contiguous axpy into a register accumulator: packets where Eigen vectorises
-  // (SSE, AVX, NEON), straight-line multiply-adds on scalar FPUs. Inlined into the flattened
-  // predict, it was the fastest form measured on x86 and the Cortex-M7 alike (3x3 block kernels
-  // out of line took 1.4x the instructions on the M7 for 3% less flash).
+  // column by column, each 3-row block of a column in its own accumulator (a long one summed
+  // into at 3-row offsets splits SIMD packets, stays in memory and stalls on store forwarding:
+  // 1.4x slower on x86). Every inner operation is a fixed-length contiguous axpy into a register
+  // accumulator: packets where Eigen vectorises (SSE, AVX, NEON), straight-line multiply-adds on
+  // scalar FPUs. Inlined into the flattened predict, it was the fastest form measured on x86 and
+  // the Cortex-M7 alike (3x3 block kernels out of line took 1.4x the instructions on the M7).
   static constexpr int kB = N % 3 == 0 ? N / 3 : 1;
 
   /// Row block I of F is the identity block alone, so (F P)_I = P_I.
@@ -249,21 +250,11 @@ template <typename State> class Ekf {
   }
   template <int L> using Seg = Eigen::Map<Eigen::Matrix<Scalar, L, 1>>;
   template <int L> using ConstSeg = Eigen::Map<const Eigen::Matrix<Scalar, L, 1>>;
-  static constexpr bool written(unsigned char kind) { return kind == kScaled || kind == kGeneral; }
   /// First block column of row block I of F P that the second product reads.
   template <typename Pr> static constexpr int firstNeeded(int I) {
     for (int J = 0; J < kB; ++J)
       if (neededFp<Pr>(I, J)) return J;
     return kB;
-  }
-  /// F(K, J), K >= I, starts a run of written (scaled or general) blocks down block column J.
-  template <typename Pr> static constexpr bool runStart(int I, int K, int J) {
-    return K >= I && written(Pr::kJacobianBlocks[K][J]) && (K == I || !written(Pr::kJacobianBlocks[K - 1][J]));
-  }
-  template <typename Pr> static constexpr int runLength(int K, int J) {
-    int n = 0;
-    while (K + n < kB && written(Pr::kJacobianBlocks[K + n][J])) ++n;
-    return n;
   }
   template <int L> using Vec = Eigen::Matrix<Scalar, L, 1>;
   /// w += F(i, 3K..3K+2) P(r0.., 3K..3K+2)^T for one block K of row i of F (fRow = &F(i, 0)).
