@@ -7,8 +7,9 @@
 ///   dW/domega_i = H_i vC + 2 omega_i q_i          (column i of the speed Jacobian G)
 /// with H_i = [A_i; [CA_i]x A_i + M_i], A_i = -lambda1 (I - k k^T) - eps lambda3 [k]x,
 /// M_i = -mu1 (I - k k^T) + eps mu3 [k]x, q_i = [-a k; -a CA_i x k - b eps k]. The same values
-/// as netWrenchNearHover with G, in about 40% of its operations, all on contiguous 6-vectors:
-/// what the resilient estimator evaluates at every tachometer sample.
+/// as netWrenchNearHover with G (to rounding), every operation an axpy on contiguous 6-vectors:
+/// 3-4x faster on x86 (BM_RotorWrenchJacobian*). The resilient estimator evaluates it at every
+/// tachometer sample.
 
 #include "mars/core/math.hpp"
 #include "mars/model/airframe.hpp"
@@ -17,6 +18,7 @@
 
 namespace mars {
 
+/// Precomputed near-hover wrench of an N-rotor airframe (see above); call set() after changing it.
 template <typename Scalar, int N> class NearHoverWrenchMap {
  public:
   using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
@@ -64,5 +66,8 @@ template <typename Scalar, int N> class NearHoverWrenchMap {
   Eigen::Matrix<Scalar, 6, 3 * N> H_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< [H_1 ... H_N]
   Eigen::Matrix<Scalar, 6, N> q_{Eigen::Matrix<Scalar, 6, N>::Zero()};           ///< [q_1 ... q_N]
 };
+
+template <int N = 4> using NearHoverWrenchMapd = NearHoverWrenchMap<double, N>;
+template <int N = 4> using NearHoverWrenchMapf = NearHoverWrenchMap<float, N>;
 
 }  // namespace mars
