@@ -6,7 +6,8 @@
 #   2. M7:    the same firmware for -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard, run with
 #             -icount shift=0: instructions per control-rate step, GPS and compass update;
 #             .text/.data/.bss of the MARS step's object and of the whole image; checksum vs x86;
-#             then the same for the deployment next to the autopilot's own EKF (ExternalEstimator)
+#             then the same for the size-optimised build (MARS_COMPACT=1) and for the deployment
+#             next to the autopilot's own EKF (ExternalEstimator)
 #   3. aarch64: core, model, detection, no-malloc and header tests, run through qemu-aarch64
 # Writes $MARS_TARGETS_DIR/report.md (default build/targets); MARS_TARGET_OPT_LEVELS (default
 # "O2 O3") picks the firmware's optimisation levels. Fails on a checksum mismatch or a
@@ -25,10 +26,11 @@ mkdir -p "$out"
 echo "== host: recorded inputs and the x86 reference =="
 cmake -S . -B "$out/host" -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF -DMARS_BUILD_EXAMPLES=OFF \
   -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
-cmake --build "$out/host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external
+cmake --build "$out/host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external mars_firmware_host_compact
 inputs=$(cd "$out/host/bench/firmware" && pwd)/inputs.inc
 "$out/host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
 "$out/host/bench/firmware/mars_firmware_host_external" > "$out/host_external.txt"
+"$out/host/bench/firmware/mars_firmware_host_compact" > "$out/host_compact.txt"
 
 val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
 us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle
@@ -82,6 +84,30 @@ for opt in ${MARS_TARGET_OPT_LEVELS:-O2 O3}; do
     echo "| whole image (startup, newlib libm, 750 recorded inputs) | $fw_text | $fw_data | $fw_bss |"
     echo
     echo "core .text target 24576: $(met "$step_text" 24576); checksum x86 $host_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
+  } >> "$out/report.md"
+  # the same bundled configuration, size-optimised (MARS_COMPACT=1, EIGEN_UNROLLING_LIMIT=8)
+  elf="$out/m7-$opt/bench/firmware/mars_firmware_m7_compact.elf"
+  res="$out/m7-$opt-compact.txt"
+  timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" > "$res" 2>&1
+  obj=$(find "$out/m7-$opt/bench/firmware" -path '*mars_firmware_m7_compact.dir*' \( -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' \) | head -1)
+  read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
+  compact_sum=$(val checksum "$out/host_compact.txt")
+  m7_sum=$(val checksum "$res")
+  compare "$compact_sum" "$m7_sum"
+  ctl=$(val control_step_insn_mean "$res")
+  gps=$(val gps_update_insn_mean "$res")
+  {
+    echo
+    echo "### -$opt, size-optimised (MARS_COMPACT=1, EIGEN_UNROLLING_LIMIT=8), bundled standard EKF"
+    echo
+    echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz |"
+    echo "|---|---|---|---|---|"
+    echo "| control-rate step | $ctl | $(val control_step_insn_max "$res") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
+    echo "| of which IMU / tachometers / policy | $(val imu_part_insn_mean "$res") / $(val tach_part_insn_mean "$res") / $(val policy_part_insn_mean "$res") | | | |"
+    echo "| GPS position/velocity update (both EKFs) | $gps | $(val gps_update_insn_max "$res") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
+    echo "| compass update (both EKFs) | $(val compass_update_insn_mean "$res") | $(val compass_update_insn_max "$res") | | |"
+    echo
+    echo "MARS step object .text $step_text, .data $step_data, .bss $step_bss; core .text target 24576: $(met "$step_text" 24576); checksum x86 $compact_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
   } >> "$out/report.md"
   # next to the autopilot's own EKF (ExternalEstimator): the MARS module alone, as the paper measured it
   elf="$out/m7-$opt/bench/firmware/mars_firmware_m7_external.elf"

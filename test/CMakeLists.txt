@@ -62,6 +62,15 @@ target_link_libraries(test_estimation PRIVATE mars::sim)
 set_source_files_properties(estimation/test_jacobians.cpp PROPERTIES
   COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-use-after-free>")
 
+# The size-optimised build (MARS_COMPACT=1: run-time-dimension EKF kernels) passes the same EKF,
+# propagation, robustness and estimator tests; CTest names carry the prefix "compact.".
+add_executable(test_estimation_compact estimation/test_ekf.cpp estimation/test_block_structure.cpp
+               estimation/test_robustness.cpp estimation/test_standard.cpp estimation/test_resilient.cpp)
+target_link_libraries(test_estimation_compact PRIVATE mars::mars mars::sim GTest::gtest_main)
+target_compile_definitions(test_estimation_compact PRIVATE MARS_COMPACT=1)
+target_compile_options(test_estimation_compact PRIVATE -Wall -Wextra)
+gtest_discover_tests(test_estimation_compact DISCOVERY_TIMEOUT 60 TEST_PREFIX compact.)
+
 mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
 target_link_libraries(test_sim PRIVATE mars::sim)
 

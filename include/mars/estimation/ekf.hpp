@@ -38,6 +38,7 @@
 #include "mars/core/cholesky.hpp"
 #include "mars/core/compiler.hpp"
 #include "mars/core/status.hpp"
+#include "mars/estimation/compact_kernels.hpp"
 
 namespace mars {
 
@@ -79,12 +80,21 @@ template <typename State> class Ekf {
   /// 3x3 block kinds of a Jacobian (see BlockKind), N/3 x N/3; used when N is a multiple of 3.
   using BlockKinds = std::array<std::array<unsigned char, (N % 3 == 0 ? N / 3 : 1)>, (N % 3 == 0 ? N / 3 : 1)>;
 
+  /// Size-optimised build (MARS_COMPACT, see core/compiler.hpp): run-time-dimension kernels.
+  static constexpr bool kCompact = MARS_COMPACT != 0;
+
   /// Sets the state and covariance. Rejects non-finite or non-positive-definite input.
   Status reset(const State& x0, const Covariance& P0) {
     if (!x0.allFinite() || !P0.allFinite()) return Status::NonFinite;
     Covariance Ps = P0;
-    symmetrise(Ps);
-    if (!SmallCholesky<Scalar, N>().compute(Ps)) return Status::Singular;
+    if constexpr (kCompact) {
+      Covariance L;
+      detail::compactSymmetrise(N, Ps.data());
+      if (!detail::compactCholesky(N, Ps.data(), L.data())) return Status::Singular;
+    } else {
+      symmetrise(Ps);
+      if (!SmallCholesky<Scalar, N>().compute(Ps)) return Status::Singular;
+    }
     x_ = x0;
     P_[cur_] = Ps;
     initialized_ = true;
@@ -105,8 +115,19 @@ template <typename State> class Ekf {
       if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value) x = model.propagate(x_, u, dt, &F, &Q, true);
       else x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
-      if (!std::isfinite(columnSandwich<Process>(F, Q, P)))
-        return Status::NonFinite;
+      Scalar sum;
+      if constexpr (kCompact) {
+        static_assert(N <= detail::kCompactMaxDim, "MARS_COMPACT propagates states of at most 18 dimensions");
+        static_assert(maxRowTerms<Process>() <= detail::kCompactMaxTerms, "MARS_COMPACT: at most 9 non-zeros per row of F");
+        const bool* noise = nullptr;
+        if constexpr (detail::HasNoiseBlocks<Process>::value) noise = &Process::kNoiseBlocks[0][0];
+        Covariance V;
+        sum = detail::compactSandwich(N, &Process::kJacobianBlocks[0][0], noise, F.data(), P_[cur_].data(), Q.data(),
+                                      V.data(), P.data());
+      } else {
+        sum = columnSandwich<Process>(F, Q, P);
+      }
+      if (!std::isfinite(sum)) return Status::NonFinite;
     } else {
       x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
@@ -133,6 +154,7 @@ template <typename State> class Ekf {
     Eigen::Matrix<Scalar, M, N> H;
     const Eigen::Matrix<Scalar, M, 1> zHat = model.predict(x_, &H);
     const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
+    if constexpr (kCompact) return compactUpdate(H, nu, R, info, gate);
     // P H^T and S = H P H^T + R over the non-zero entries of H only: measurement Jacobians
     // select or combine a few states (a GPS fix reads 6 of the 90 entries of its H)
     Covariance& P0 = P_[cur_];  // updated in place
@@ -210,6 +232,42 @@ template <typename State> class Ekf {
   bool initialized() const { return initialized_; }
 
  private:
+  /// update() in the size-optimised build: the shared run-time-dimension kernels.
+  template <int M>
+  Status compactUpdate(const Eigen::Matrix<Scalar, M, N>& H, const Eigen::Matrix<Scalar, M, 1>& nu,
+                       const Eigen::Matrix<Scalar, M, M>& R, Innovation<Scalar, M>* info, Scalar gate) {
+    static_assert(M <= 8, "compactGain holds at most 8 measurement rows");
+    Eigen::Matrix<Scalar, M, M> S = R, L;
+    Eigen::Matrix<Scalar, N, M> U;
+    Tangent dx;
+    Scalar nis = Scalar(0);
+    bool innovation = false;
+    const Status s = detail::compactGain(N, M, H.data(), P_[cur_].data(), nu.data(), gate, S.data(), L.data(), U.data(),
+                                         dx.data(), &nis, &innovation);
+    if (info && innovation) {
+      info->nu = nu;
+      info->S = S;
+      info->nis = nis;
+      info->gated = s == Status::Rejected;
+    }
+    if (s != Status::Ok) return s;
+    const State x = x_.plus(dx);
+    if (!x.allFinite()) return Status::NonFinite;
+    detail::compactDowndate(N, M, U.data(), P_[cur_].data());
+    x_ = x;
+    return Status::Ok;
+  }
+
+  static Covariance identity() {
+    if constexpr (kCompact) {
+      Covariance I;
+      detail::compactIdentity(N, I.data());
+      return I;
+    } else {
+      return Covariance::Identity();
+    }
+  }
+
   /// A P A^T for a symmetric P, exactly symmetric, skipping the zeros of A: the Jacobians here
   /// are identity plus a few blocks (F) or identity plus a few dense columns (I - K H). States
   /// made of 3-vectors go block by block (3x3 blocks classified zero / identity / general, fixed
@@ -232,6 +290,16 @@ template <typename State> class Ekf {
   // the Cortex-M7 alike (3x3 block kernels out of line took 1.4x the instructions on the M7).
   static constexpr int kB = N % 3 == 0 ? N / 3 : 1;
 
+  /// Most non-zero entries in one row of F, as declared (general blocks 3, identity/scaled 1).
+  template <typename Pr> static constexpr int maxRowTerms() {
+    int most = 0;
+    for (int I = 0; I < kB; ++I) {
+      int t = 0;
+      for (int J = 0; J < kB; ++J) t += Pr::kJacobianBlocks[I][J] == kGeneral ? 3 : Pr::kJacobianBlocks[I][J] != kZero ? 1 : 0;
+      most = t > most ? t : most;
+    }
+    return most;
+  }
   /// Row block I of F is the identity block alone, so (F P)_I = P_I.
   template <typename Pr> static constexpr bool identityRow(int I) {
     for (int J = 0; J < kB; ++J)
@@ -446,7 +514,7 @@ template <typename State> class Ekf {
   State x_{};
   /// Two buffers: a prediction writes the spare one and flips cur_ on success, so a rejected
   /// prediction leaves the covariance untouched without copying it.
-  Covariance P_[2]{Covariance::Identity(), Covariance::Identity()};
+  Covariance P_[2]{identity(), identity()};
   int cur_{0};
   bool initialized_{false};
 };
