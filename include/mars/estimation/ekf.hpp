@@ -258,7 +258,8 @@ template <typename State> class Ekf {
     return Status::Ok;
   }
 
-  static Covariance identity() {
+  /// The initial covariance: Eigen's identity expression, or one rolled loop (compact build).
+  static auto identity() {
     if constexpr (kCompact) {
       Covariance I;
       detail::compactIdentity(N, I.data());
