@@ -3,6 +3,10 @@
 // column form for declared structures and the 3x3 block kernels for blocks classified at run time.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
 #include <mars/estimation/resilient.hpp>
 #include <mars/estimation/standard.hpp>
 
@@ -142,6 +146,56 @@ TYPED_TEST(BlockStructure, PositionVelocityUpdateEqualsDenseJosephForm) {
   EXPECT_LT((ekf.covariance() - P).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 2e-4) * P0.cwiseAbs().maxCoeff());
   EXPECT_LT((ekf.state().minus(x) - dx).cwiseAbs().maxCoeff(), test::tol<S>(1e-10, 1e-4) * (S(1) + dx.cwiseAbs().maxCoeff()));
   EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
+}
+
+// The size-optimised build's propagation kernel (MARS_COMPACT) on every block kind and a zero row
+// block of F: it equals the dense F P F^T + Q, is exactly symmetric,
+// and reads neither the blocks declared zero or identity nor the undeclared noise blocks (NaN).
+TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
+  using S = TypeParam;
+  using M12 = Eigen::Matrix<S, 12, 12>;
+  constexpr unsigned char kinds[4][4] = {{kIdentity, kScaled, kZero, kZero},
+                                         {kZero, kZero, kZero, kZero},
+                                         {kGeneral, kZero, kGeneral, kIdentity},
+                                         {kZero, kScaled, kZero, kGeneral}};
+  constexpr bool noise[4][4] = {{true, false, false, false},
+                                {false, true, false, true},
+                                {false, false, false, false},
+                                {false, true, false, true}};
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  std::srand(11);
+  M12 F = M12::Constant(nan), Fd = M12::Zero(), Q = M12::Constant(nan), Qd = M12::Zero();
+  for (int I = 0; I < 4; ++I)
+    for (int J = 0; J < 4; ++J) {
+      const Matrix3<S> G = Matrix3<S>::Random();
+      const S s = S(0.5) + S(I + J) * S(0.1);
+      if (kinds[I][J] == kGeneral) F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = G;
+      if (kinds[I][J] == kScaled) F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = s * Matrix3<S>::Identity();
+      if (kinds[I][J] == kIdentity) Fd.template block<3, 3>(3 * I, 3 * J).setIdentity();
+    }
+  const Matrix3<S> A = Matrix3<S>::Random(), B = Matrix3<S>::Random();
+  const Matrix3<S> blocks[3] = {A * A.transpose() + Matrix3<S>::Identity(), B * B.transpose(), A * B};
+  Qd.template block<3, 3>(0, 0) = blocks[0];
+  Qd.template block<3, 3>(3, 3) = blocks[1];
+  Qd.template block<3, 3>(9, 9) = blocks[0];
+  Qd.template block<3, 3>(3, 9) = blocks[2];
+  Qd.template block<3, 3>(9, 3) = blocks[2].transpose();
+  for (int I = 0; I < 4; ++I)
+    for (int K = 0; K < 4; ++K)
+      if (noise[I][K]) Q.template block<3, 3>(3 * I, 3 * K) = Qd.template block<3, 3>(3 * I, 3 * K);
+  const M12 P = randomSpd<S, 12>(13);
+  M12 V, O;
+  const S sum = detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data());
+  const M12 dense = Fd * P * Fd.transpose() + Qd;
+  EXPECT_TRUE(std::isfinite(sum));
+  EXPECT_LT((O - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
+  EXPECT_TRUE(O == O.transpose());
+  // the zero row block leaves Q alone
+  EXPECT_LT((O.template block<3, 3>(3, 3) - blocks[1]).cwiseAbs().maxCoeff(), test::tol<S>(1e-15, 1e-6) * blocks[1].cwiseAbs().maxCoeff());
+  // a non-finite entry in a block that is read shows in the returned sum
+  F(7, 1) = nan;
+  EXPECT_FALSE(std::isfinite(
+      detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data())));
 }
 
 }  // namespace

@@ -9,7 +9,6 @@
 
 #include <cmath>
 #include <limits>
-#include <utility>
 
 #include "mars/core/compiler.hpp"
 #include "mars/core/status.hpp"
@@ -51,81 +50,49 @@ template <typename Scalar> MARS_NOINLINE bool compactCholesky(int m, const Scala
   return true;
 }
 
-/// Largest state dimension the compact covariance propagation handles.
-constexpr int kCompactMaxDim = 18;
-/// Most non-zero entries of one row of a process Jacobian for the compact propagation (three
-/// general 3x3 blocks).
-constexpr int kCompactMaxTerms = 9;
-
-/// dst[r * stride] = (accumulate ? dst[r * stride] : 0) + sum_t coef[t] x[r + col[t] * ld], r < L,
-/// with the L sums in registers; returns the sum of the results. The one inner kernel of
-/// compactSandwich: each multiply-add is a load and a fused multiply-add, as in unrolled code.
-template <typename Scalar, int... R>
-inline Scalar compactCombineImpl(int terms, const Scalar* coef, const unsigned char* col, const Scalar* x, int ld,
-                                 bool accumulate, Scalar* dst, int stride, std::integer_sequence<int, R...>) {
-  Scalar acc[sizeof...(R)];
-  if (accumulate) ((acc[R] = dst[R * stride]), ...);
-  else ((acc[R] = Scalar(0)), ...);
-  for (int t = 0; t < terms; ++t) {
-    const Scalar s = coef[t];
-    const Scalar* v = x + col[t] * ld;
-    ((acc[R] += s * v[R]), ...);
-  }
-  ((dst[R * stride] = acc[R]), ...);
-  return (Scalar(0) + ... + acc[R]);
-}
-template <typename Scalar, int L>
-MARS_NOINLINE Scalar compactCombine(int terms, const Scalar* coef, const unsigned char* col, const Scalar* x, int ld,
-                                    bool accumulate, Scalar* dst, int stride) {
-  return compactCombineImpl(terms, coef, col, x, ld, accumulate, dst, stride, std::make_integer_sequence<int, L>{});
-}
-/// compactCombine for a run-time length len (a multiple of 3), in chunks of 6 rows and a last
-/// one of 3: two kernel copies in flash, the terms re-read once per chunk.
+/// y_t[k] (+)= sum_s A(t, s) x_s[k] for t, s < 3 and k < len, where x_s[k] = x[k * xStep + s * xSep],
+/// y_t[k] = y[k * yStep + t * ySep] and A(t, s) = a[t + s * lda]; with diag, A = a[0] I. With
+/// acc false y is overwritten. The one kernel of compactSandwich: a 3x3 block of F held in
+/// registers against a panel of three rows or columns, so each multiply-add costs a load at most.
 template <typename Scalar>
-Scalar compactCombineN(int len, int terms, const Scalar* coef, const unsigned char* col, const Scalar* x, int ld,
-                       bool accumulate, Scalar* dst, int stride) {
-  Scalar sum = Scalar(0);
-  int r = 0;
-  for (; r + 6 <= len; r += 6) sum += compactCombine<Scalar, 6>(terms, coef, col, x + r, ld, accumulate, dst + r * stride, stride);
-  if (r < len) sum += compactCombine<Scalar, 3>(terms, coef, col, x + r, ld, accumulate, dst + r * stride, stride);
-  return sum;
+MARS_NOINLINE void compactPanel(int len, const Scalar* a, int lda, bool diag, const Scalar* x, int xStep, int xSep,
+                                Scalar* y, int yStep, int ySep, bool acc) {
+  const Scalar *x0 = x, *x1 = x + xSep, *x2 = x + 2 * xSep;
+  Scalar *y0 = y, *y1 = y + ySep, *y2 = y + 2 * ySep;
+  if (diag) {
+    const Scalar s = a[0];
+    for (int k = 0; k < len; ++k, x0 += xStep, x1 += xStep, x2 += xStep, y0 += yStep, y1 += yStep, y2 += yStep) {
+      const Scalar u0 = s * *x0, u1 = s * *x1, u2 = s * *x2;
+      if (acc) *y0 += u0, *y1 += u1, *y2 += u2;
+      else *y0 = u0, *y1 = u1, *y2 = u2;
+    }
+    return;
+  }
+  const Scalar a00 = a[0], a10 = a[1], a20 = a[2], a01 = a[lda], a11 = a[lda + 1], a21 = a[lda + 2], a02 = a[2 * lda],
+               a12 = a[2 * lda + 1], a22 = a[2 * lda + 2];
+  for (int k = 0; k < len; ++k, x0 += xStep, x1 += xStep, x2 += xStep, y0 += yStep, y1 += yStep, y2 += yStep) {
+    const Scalar u0 = *x0, u1 = *x1, u2 = *x2;
+    Scalar v0 = acc ? *y0 : Scalar(0), v1 = acc ? *y1 : Scalar(0), v2 = acc ? *y2 : Scalar(0);
+    v0 += a00 * u0 + a01 * u1 + a02 * u2;
+    v1 += a10 * u0 + a11 * u1 + a12 * u2;
+    v2 += a20 * u0 + a21 * u1 + a22 * u2;
+    *y0 = v0, *y1 = v1, *y2 = v2;
+  }
 }
 
-/// o = F P F^T + Q for a state of n / 3 three-vectors (n a multiple of 3, at most
-/// kCompactMaxDim; at most kCompactMaxTerms non-zero entries per row of F), F's 3x3 block kinds given (kinds[I * nb + J], row-major like a process
+/// o = F P F^T + Q for a state of n / 3 three-vectors (n a multiple of 3), F's 3x3 block kinds given (kinds[I * nb + J], row-major like a process
 /// model's kJacobianBlocks; blocks declared zero or identity are not read), Q read only on the
-/// blocks noise[I * nb + K] marks (all blocks when noise is null). Two passes of one kernel:
-/// V = F P row by row (row i of V is column i of P F^T, sum_j F(i, j) P(:, j), from the first
-/// column the second pass reads), then the upper block triangle of V F^T + Q column by column
-/// (column k = Q(:, k) + sum_j F(k, j) V(:, j)), mirrored. Each term is a column of P or V
-/// scaled by one entry of F, summed in registers. v: n x n scratch. Returns the sum of the upper
-/// block triangle's columns (a finiteness check).
+/// blocks noise[I * nb + K] marks (all blocks when noise is null). Two passes of compactPanel,
+/// one call per non-zero block of F: row blocks of V = F P (v: n x n scratch), from the first
+/// column the second pass reads, then the upper block triangle of V F^T + Q, mirrored: exactly
+/// symmetric. Returns the sum of the upper triangle (a finiteness check).
 template <typename Scalar>
 MARS_NOINLINE Scalar compactSandwich(int n, const unsigned char* kinds, const bool* noise, const Scalar* f,
                                      const Scalar* p, const Scalar* q, Scalar* v, Scalar* o) {
   const int nb = n / 3;
-  // the terms of each row i of F, read once: columns j and coefficients F(i, j) (1 on identity
-  // blocks); a row has at most kCompactMaxTerms (three general blocks)
-  unsigned char count[kCompactMaxDim], col[kCompactMaxDim][kCompactMaxTerms];
-  Scalar coef[kCompactMaxDim][kCompactMaxTerms];
-  for (int i = 0; i < n; ++i) {
-    const int I = i / 3, c = i % 3;
-    int t = 0;
-    for (int J = 0; J < nb; ++J) {
-      const unsigned char kind = kinds[I * nb + J];
-      if (kind == kCompactZero) continue;
-      if (kind == kCompactGeneral) {
-        for (int j = 3 * J; j < 3 * J + 3; ++j, ++t) col[i][t] = (unsigned char)j, coef[i][t] = f[i + j * n];
-      } else {
-        const int j = 3 * J + c;
-        col[i][t] = (unsigned char)j;
-        coef[i][t++] = kind == kCompactIdentity ? Scalar(1) : f[i + j * n];
-      }
-    }
-    count[i] = (unsigned char)t;
-  }
-  // pass 1: rows of V = F P, columns from 3 * first(I) on, first(I) = the first block column J
-  // with F(K, J) != 0 for some K >= I (what the second pass reads of row block I)
+  const Scalar one = Scalar(1);
+  // pass 1: V(3I.., r0..) = sum_J F(I, J) P(J, r0..), r0 = 3 * the first block column J with
+  // F(K, J) != 0 for some K >= I (what pass 2 reads of row block I)
   for (int I = 0; I < nb; ++I) {
     int first = nb;
     for (int J = 0; J < nb && first == nb; ++J)
@@ -134,27 +101,40 @@ MARS_NOINLINE Scalar compactSandwich(int n, const unsigned char* kinds, const bo
           first = J;
           break;
         }
-    const int r0 = 3 * first;
-    if (r0 >= n) continue;
-    for (int i = 3 * I; i < 3 * I + 3; ++i) {
-      compactCombineN(n - r0, count[i], coef[i], col[i], p + r0, n, false, v + i + r0 * n, n);  // V(i, r0..) = row i of F P
+    const int r0 = 3 * first, len = n - r0;
+    bool acc = false;
+    for (int J = 0; J < nb && len > 0; ++J) {
+      const unsigned char kind = kinds[I * nb + J];
+      if (kind == kCompactZero) continue;
+      const Scalar* a = kind == kCompactIdentity ? &one : f + 3 * I + 3 * J * n;
+      compactPanel(len, a, n, kind != kCompactGeneral, p + 3 * J + r0 * n, n, 1, v + 3 * I + r0 * n, n, 1, acc);
+      acc = true;
+    }
+    if (!acc)  // a zero row block of F
+      for (int c = r0; c < n; ++c) v[3 * I + c * n] = v[3 * I + 1 + c * n] = v[3 * I + 2 + c * n] = Scalar(0);
+  }
+  // pass 2: O(0..3K+2, 3K..3K+2) = Q + sum_J V(0..3K+2, J) F(K, J)^T
+  for (int K = 0; K < nb; ++K) {
+    for (int c = 3 * K; c < 3 * K + 3; ++c)
+      for (int R = 0; R <= K; ++R) {
+        const bool withQ = !noise || noise[R * nb + K];
+        for (int r = 3 * R; r < 3 * R + 3; ++r) o[r + c * n] = withQ ? q[r + c * n] : Scalar(0);
+      }
+    for (int J = 0; J < nb; ++J) {
+      const unsigned char kind = kinds[K * nb + J];
+      if (kind == kCompactZero) continue;
+      const Scalar* a = kind == kCompactIdentity ? &one : f + 3 * K + 3 * J * n;
+      compactPanel(3 * K + 3, a, n, kind != kCompactGeneral, v + 3 * J * n, 1, n, o + 3 * K * n, 1, n, true);
     }
   }
-  // pass 2: column k of V F^T + Q, rows 0 .. 3K + 2 (the upper block triangle)
+  // mirror the upper triangle, summing it
   Scalar sum = Scalar(0);
-  for (int k = 0; k < n; ++k) {
-    const int K = k / 3;
-    Scalar* ok = o + k * n;
-    const Scalar* qk = q + k * n;
-    for (int R = 0; R <= K; ++R) {
-      Scalar* d = ok + 3 * R;
-      if (!noise || noise[R * nb + K]) d[0] = qk[3 * R], d[1] = qk[3 * R + 1], d[2] = qk[3 * R + 2];
-      else d[0] = d[1] = d[2] = Scalar(0);
-    }
-    sum += compactCombineN(3 * K + 3, count[k], coef[k], col[k], v, n, true, ok, 1);
-  }
   for (int j = 0; j < n; ++j)
-    for (int i = j + 1; i < n; ++i) o[i + j * n] = o[j + i * n];
+    for (int i = 0; i <= j; ++i) {
+      const Scalar x = o[i + j * n];
+      sum += x;
+      o[j + i * n] = x;
+    }
   return sum;
 }
 

@@ -117,8 +117,6 @@ template <typename State> class Ekf {
       if (!x.allFinite()) return Status::NonFinite;
       Scalar sum;
       if constexpr (kCompact) {
-        static_assert(N <= detail::kCompactMaxDim, "MARS_COMPACT propagates states of at most 18 dimensions");
-        static_assert(maxRowTerms<Process>() <= detail::kCompactMaxTerms, "MARS_COMPACT: at most 9 non-zeros per row of F");
         const bool* noise = nullptr;
         if constexpr (detail::HasNoiseBlocks<Process>::value) noise = &Process::kNoiseBlocks[0][0];
         Covariance V;
@@ -291,16 +289,6 @@ template <typename State> class Ekf {
   // the Cortex-M7 alike (3x3 block kernels out of line took 1.4x the instructions on the M7).
   static constexpr int kB = N % 3 == 0 ? N / 3 : 1;
 
-  /// Most non-zero entries in one row of F, as declared (general blocks 3, identity/scaled 1).
-  template <typename Pr> static constexpr int maxRowTerms() {
-    int most = 0;
-    for (int I = 0; I < kB; ++I) {
-      int t = 0;
-      for (int J = 0; J < kB; ++J) t += Pr::kJacobianBlocks[I][J] == kGeneral ? 3 : Pr::kJacobianBlocks[I][J] != kZero ? 1 : 0;
-      most = t > most ? t : most;
-    }
-    return most;
-  }
   /// Row block I of F is the identity block alone, so (F P)_I = P_I.
   template <typename Pr> static constexpr bool identityRow(int I) {
     for (int J = 0; J < kB; ++J)
