@@ -2,8 +2,9 @@
 /// @file Rolled, run-time-dimension EKF kernels for the size-optimised build (MARS_COMPACT=1).
 /// Every filter of one Scalar type shares one out-of-line copy of each kernel, whatever its
 /// state dimension, so the flash of the covariance propagation and the updates does not grow with
-/// the number of filters and measurement models. They compute what Ekf's fixed-size code
-/// computes (same operations, same order of accumulation), with loops instead of unrolled code.
+/// the number of filters and measurement models. They give what Ekf's fixed-size code gives, to
+/// rounding: the update and reset run the same operations in the same order, the propagation
+/// forms the upper triangle from V = F P where the fixed-size code forms the lower one from P F^T.
 /// Column-major storage throughout: a(i, j) = a[i + j * rows]. No allocation; the caller
 /// provides every buffer.
 

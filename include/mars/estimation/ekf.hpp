@@ -58,6 +58,10 @@ enum BlockKind : unsigned char {
   kGeneral = 3   ///< anything
 };
 
+static_assert(int(kZero) == int(detail::kCompactZero) && int(kIdentity) == int(detail::kCompactIdentity) &&
+                  int(kScaled) == int(detail::kCompactScaled) && int(kGeneral) == int(detail::kCompactGeneral),
+              "the compact kernels read BlockKind values");
+
 namespace detail {
 template <typename P, typename = void> struct HasJacobianBlocks : std::false_type {};
 template <typename P> struct HasJacobianBlocks<P, std::void_t<decltype(P::kJacobianBlocks)>> : std::true_type {};
