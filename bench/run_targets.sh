@@ -41,7 +41,39 @@ compare() {
   same=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
   [ "$same" = yes ] || ok=no
 }
-host_sum=$(val checksum "$out/host.txt")
+# run_variant SUFFIX: runs mars_firmware_m7SUFFIX.elf (SUFFIX "", _compact or _external) under
+# qemu; sets res (its output), elf, step_text/step_data/step_bss (the MARS step object), ref
+# (the x86 checksum of mars_firmware_hostSUFFIX), m7_sum, rel/same (via compare), ctl and gps
+run_variant() {
+  elf="$out/m7-$opt/bench/firmware/mars_firmware_m7$1.elf"
+  res="$out/m7-$opt${1/_/-}.txt"
+  timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" > "$res" 2>&1
+  local obj
+  obj=$(find "$out/m7-$opt/bench/firmware" -path "*mars_firmware_m7$1.dir*" \( -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' \) | head -1)
+  read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
+  ref=$(val checksum "$out/host$1.txt")
+  m7_sum=$(val checksum "$res")
+  compare "$ref" "$m7_sum"
+  ctl=$(val control_step_insn_mean "$res")
+  gps=$(val gps_update_insn_mean "$res")
+}
+# short_report TITLE SCOPE [ROW]: the last run_variant as a short table (SCOPE names the EKFs
+# updated; ROW, if given, goes under the step)
+short_report() {
+  {
+    echo
+    echo "### -$opt, $1"
+    echo
+    echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz |"
+    echo "|---|---|---|---|---|"
+    echo "| control-rate step | $ctl | $(val control_step_insn_max "$res") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
+    [ -z "${3:-}" ] || echo "$3"
+    echo "| GPS position/velocity update ($2) | $gps | $(val gps_update_insn_max "$res") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
+    echo "| compass update ($2) | $(val compass_update_insn_mean "$res") | $(val compass_update_insn_max "$res") | | |"
+    echo
+    echo "MARS step object .text $step_text, .data $step_data, .bss $step_bss; core .text target 24576: $(met "$step_text" 24576); checksum x86 $ref, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
+  } >> "$out/report.md"
+}
 ok=yes
 {
   echo "# Target CPUs ($(date -u +%Y-%m-%d), arm-none-eabi-gcc $(arm-none-eabi-gcc -dumpversion), $(qemu-system-arm --version | head -1))"
@@ -54,16 +86,10 @@ for opt in ${MARS_TARGET_OPT_LEVELS:-O2 O3}; do
   cmake -S . -B "$out/m7-$opt" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/cortex-m7.cmake -DCMAKE_BUILD_TYPE=Release \
     -DMARS_FIRMWARE_INPUTS="$inputs" -DMARS_FW_OPT_LEVEL=-$opt >/dev/null
   cmake --build "$out/m7-$opt" -j"$jobs"
-  elf="$out/m7-$opt/bench/firmware/mars_firmware_m7.elf"
-  res="$out/m7-$opt.txt"
-  timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" 2>&1 | tee "$res"
-  obj=$(find "$out/m7-$opt/bench/firmware" -path '*mars_firmware_m7.dir*' \( -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' \) | head -1)
-  read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
+  # Mars with its bundled standard EKF, default (fastest) kernels: the full table
+  run_variant ""
+  cat "$res"
   read -r fw_text fw_data fw_bss _ < <(arm-none-eabi-size "$elf" | tail -1)
-  m7_sum=$(val checksum "$res")
-  compare "$host_sum" "$m7_sum"
-  ctl=$(val control_step_insn_mean "$res")
-  gps=$(val gps_update_insn_mean "$res")
   mag=$(val compass_update_insn_mean "$res")
   {
     echo
@@ -83,55 +109,15 @@ for opt in ${MARS_TARGET_OPT_LEVELS:-O2 O3}; do
     echo "| MARS step object (every core template it instantiates) | $step_text | $step_data | $step_bss |"
     echo "| whole image (startup, newlib libm, 750 recorded inputs) | $fw_text | $fw_data | $fw_bss |"
     echo
-    echo "core .text target 24576: $(met "$step_text" 24576); checksum x86 $host_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
+    echo "core .text target 24576: $(met "$step_text" 24576); checksum x86 $ref, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
   } >> "$out/report.md"
   # the same bundled configuration, size-optimised (MARS_COMPACT=1, EIGEN_UNROLLING_LIMIT=8)
-  elf="$out/m7-$opt/bench/firmware/mars_firmware_m7_compact.elf"
-  res="$out/m7-$opt-compact.txt"
-  timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" > "$res" 2>&1
-  obj=$(find "$out/m7-$opt/bench/firmware" -path '*mars_firmware_m7_compact.dir*' \( -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' \) | head -1)
-  read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
-  compact_sum=$(val checksum "$out/host_compact.txt")
-  m7_sum=$(val checksum "$res")
-  compare "$compact_sum" "$m7_sum"
-  ctl=$(val control_step_insn_mean "$res")
-  gps=$(val gps_update_insn_mean "$res")
-  {
-    echo
-    echo "### -$opt, size-optimised (MARS_COMPACT=1, EIGEN_UNROLLING_LIMIT=8), bundled standard EKF"
-    echo
-    echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz |"
-    echo "|---|---|---|---|---|"
-    echo "| control-rate step | $ctl | $(val control_step_insn_max "$res") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
-    echo "| of which IMU / tachometers / policy | $(val imu_part_insn_mean "$res") / $(val tach_part_insn_mean "$res") / $(val policy_part_insn_mean "$res") | | | |"
-    echo "| GPS position/velocity update (both EKFs) | $gps | $(val gps_update_insn_max "$res") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
-    echo "| compass update (both EKFs) | $(val compass_update_insn_mean "$res") | $(val compass_update_insn_max "$res") | | |"
-    echo
-    echo "MARS step object .text $step_text, .data $step_data, .bss $step_bss; core .text target 24576: $(met "$step_text" 24576); checksum x86 $compact_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
-  } >> "$out/report.md"
+  run_variant _compact
+  short_report "size-optimised (MARS_COMPACT=1, EIGEN_UNROLLING_LIMIT=8), bundled standard EKF" "both EKFs" \
+    "| of which IMU / tachometers / policy | $(val imu_part_insn_mean "$res") / $(val tach_part_insn_mean "$res") / $(val policy_part_insn_mean "$res") | | | |"
   # next to the autopilot's own EKF (ExternalEstimator): the MARS module alone, as the paper measured it
-  elf="$out/m7-$opt/bench/firmware/mars_firmware_m7_external.elf"
-  res="$out/m7-$opt-external.txt"
-  timeout 600 qemu-system-arm -M mps2-an500 -nographic -monitor none -semihosting -icount shift=0 -kernel "$elf" > "$res" 2>&1
-  obj=$(find "$out/m7-$opt/bench/firmware" -path '*external*' \( -name 'mars_step.cpp.obj' -o -name 'mars_step.cpp.o' \) | head -1)
-  read -r step_text step_data step_bss _ < <(arm-none-eabi-size "$obj" | tail -1)
-  ext_sum=$(val checksum "$out/host_external.txt")
-  m7_sum=$(val checksum "$res")
-  compare "$ext_sum" "$m7_sum"
-  ctl=$(val control_step_insn_mean "$res")
-  gps=$(val gps_update_insn_mean "$res")
-  {
-    echo
-    echo "### -$opt, next to the autopilot's own EKF (ExternalEstimator: no IMU-driven EKF inside Mars)"
-    echo
-    echo "| Cortex-M7, float, instructions | mean | max | target | at 480 MHz |"
-    echo "|---|---|---|---|---|"
-    echo "| control-rate step | $ctl | $(val control_step_insn_max "$res") | 15000: $(met "$ctl" 15000) | $(us "$ctl") us |"
-    echo "| GPS position/velocity update (RSE) | $gps | $(val gps_update_insn_max "$res") | 30000: $(met "$gps" 30000) | $(us "$gps") us |"
-    echo "| compass update (RSE) | $(val compass_update_insn_mean "$res") | $(val compass_update_insn_max "$res") | | |"
-    echo
-    echo "MARS step object .text $step_text, .data $step_data, .bss $step_bss; core .text target 24576: $(met "$step_text" 24576); checksum x86 $ext_sum, Cortex-M7 $m7_sum, relative difference $rel (<= 1e-5: $same)"
-  } >> "$out/report.md"
+  run_variant _external
+  short_report "next to the autopilot's own EKF (ExternalEstimator: no IMU-driven EKF inside Mars)" "RSE"
 done
 cat "$out/report.md"
 [ "$ok" = yes ] || { echo "checksum mismatch between x86 and Cortex-M7"; exit 1; }

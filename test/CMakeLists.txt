@@ -12,12 +12,14 @@ else()
 endif()
 include(GoogleTest)
 
-# mars_add_gtest(<name> <sources...>): one GoogleTest executable registered with CTest.
+# mars_add_gtest(<name> [PREFIX <p>] <sources...>): one GoogleTest executable registered with
+# CTest, its test names prefixed with <p> when given.
 function(mars_add_gtest name)
-  add_executable(${name} ${ARGN})
+  cmake_parse_arguments(arg "" "PREFIX" "" ${ARGN})
+  add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE mars::mars GTest::gtest_main)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${arg_PREFIX}")
 endfunction()
 
 mars_add_gtest(test_core core/test_math.cpp)
@@ -64,12 +66,10 @@ set_source_files_properties(estimation/test_jacobians.cpp PROPERTIES
 
 # The size-optimised build (MARS_COMPACT=1: run-time-dimension EKF kernels) passes the same EKF,
 # propagation, robustness and estimator tests; CTest names carry the prefix "compact.".
-add_executable(test_estimation_compact estimation/test_ekf.cpp estimation/test_block_structure.cpp
+mars_add_gtest(test_estimation_compact PREFIX compact. estimation/test_ekf.cpp estimation/test_block_structure.cpp
                estimation/test_robustness.cpp estimation/test_standard.cpp estimation/test_resilient.cpp)
-target_link_libraries(test_estimation_compact PRIVATE mars::mars mars::sim GTest::gtest_main)
+target_link_libraries(test_estimation_compact PRIVATE mars::sim)
 target_compile_definitions(test_estimation_compact PRIVATE MARS_COMPACT=1)
-target_compile_options(test_estimation_compact PRIVATE -Wall -Wextra)
-gtest_discover_tests(test_estimation_compact DISCOVERY_TIMEOUT 60 TEST_PREFIX compact.)
 
 mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
 target_link_libraries(test_sim PRIVATE mars::sim)
