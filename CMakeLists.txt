@@ -51,11 +51,11 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/marsConfigVersion.cmake
 install(FILES ${PROJECT_BINARY_DIR}/marsConfig.cmake ${PROJECT_BINARY_DIR}/marsConfigVersion.cmake
   DESTINATION ${MARS_CMAKE_DIR})
 
+if(MARS_BUILD_TESTS)
+  enable_testing()  # before examples/ and identify/, which register tests
+endif()
 if(MARS_BUILD_EXAMPLES)
   add_subdirectory(examples)
-endif()
-if(MARS_BUILD_TESTS)
-  enable_testing()  # before identify/, which registers its fuzz runs
 endif()
 if(MARS_BUILD_IDENTIFY)
   add_subdirectory(identify)

@@ -8,9 +8,10 @@
 #             .text/.data/.bss of the MARS step's object and of the whole image; checksum vs x86;
 #             then the same for the size-optimised build (MARS_COMPACT=1) and for the deployment
 #             next to the autopilot's own EKF (ExternalEstimator)
-#   3. aarch64: core, model, detection, no-malloc and header tests, run through qemu-aarch64
+#   3. aarch64: core, model, detection, no-malloc and header-instantiation tests, run through qemu-aarch64
 # Writes $MARS_TARGETS_DIR/report.md (default build/targets); MARS_TARGET_OPT_LEVELS (default
-# "O2 O3") picks the firmware's optimisation levels. Fails on a checksum mismatch or a
+# "O2 O3") picks the firmware's optimisation levels; MARS_HOST_BUILD_DIR an existing host build for
+# the x86 side. Fails on a checksum mismatch or a
 # failed run; the instruction and size targets are reported, not asserted.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,13 +25,18 @@ jobs=$(nproc)
 mkdir -p "$out"
 
 echo "== host: recorded inputs and the x86 reference =="
-cmake -S . -B "$out/host" -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF -DMARS_BUILD_EXAMPLES=OFF \
-  -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
-cmake --build "$out/host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external mars_firmware_host_compact
-inputs=$(cd "$out/host/bench/firmware" && pwd)/inputs.inc
-"$out/host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
-"$out/host/bench/firmware/mars_firmware_host_external" > "$out/host_external.txt"
-"$out/host/bench/firmware/mars_firmware_host_compact" > "$out/host_compact.txt"
+# MARS_HOST_BUILD_DIR: an existing Release build with benchmarks on (test/run.sh passes its GCC
+# build, which has these targets built already); default a host build of its own
+host=${MARS_HOST_BUILD_DIR:-$out/host}
+if [ -z "${MARS_HOST_BUILD_DIR:-}" ]; then
+  cmake -S . -B "$host" -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF -DMARS_BUILD_EXAMPLES=OFF \
+    -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
+fi
+cmake --build "$host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external mars_firmware_host_compact
+inputs=$(cd "$host/bench/firmware" && pwd)/inputs.inc
+"$host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
+"$host/bench/firmware/mars_firmware_host_external" > "$out/host_external.txt"
+"$host/bench/firmware/mars_firmware_host_compact" > "$out/host_compact.txt"
 
 val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
 us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle
@@ -124,7 +130,7 @@ cat "$out/report.md"
 
 echo "== aarch64 (qemu-user) =="
 cmake -S . -B "$out/aarch64" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/aarch64-linux-gnu.cmake -DCMAKE_BUILD_TYPE=Release \
-  -DMARS_BUILD_EXAMPLES=OFF -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
+  -DMARS_BUILD_EXAMPLES=OFF -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=OFF -DMARS_TEST_EACH_HEADER=OFF >/dev/null
 cmake --build "$out/aarch64" -j"$jobs" --target test_core test_model test_detection test_no_malloc test_headers_standalone
 ctest --test-dir "$out/aarch64" -j"$jobs" --timeout 900 --output-on-failure -E "_NOT_BUILT$" | tee "$out/aarch64.txt"
 echo "aarch64: $(grep -E 'tests passed' "$out/aarch64.txt")" | tee -a "$out/report.md"

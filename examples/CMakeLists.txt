@@ -19,3 +19,11 @@ add_executable(mars_campaign campaign/main.cpp)
 target_link_libraries(mars_campaign PRIVATE mars::sim Threads::Threads)
 target_compile_options(mars_campaign PRIVATE -Wall -Wextra)
 install(TARGETS mars_campaign RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} RENAME mars-campaign)
+
+# The examples run as tests (exit status 1 when their claims fail): the attack demo's MARS
+# column, the callbacks example's recovery, the wrench signs; under the sanitizers in test/run.sh.
+if(MARS_BUILD_TESTS)
+  foreach(example attack_demo autopilot_callbacks hover_wrench)
+    add_test(NAME example_${example} COMMAND mars_${example})
+  endforeach()
+endif()

@@ -29,6 +29,7 @@ int main() {
                                 AttackKind::EmiSaturation};
   std::printf("Hover at 10 m, attack on accelerometer and gyroscope (all axes) from t = 10 s for 20 s\n");
   std::printf("%-15s | %-28s | %-40s\n", "attack", "undefended (standard EKF)", "MARS");
+  bool marsHeld = true;  // exit status 1 when MARS crashes, misses the mission or stays off the IMU
   for (AttackKind k : attacks) {
     TrialConfig cfg;
     cfg.durationS = 35;
@@ -40,8 +41,10 @@ int main() {
     const TrialResult b = runTrial(af, cfg, m2, mars);
     char left[64], right[96];
     std::snprintf(left, sizeof left, a.crashed ? "crashed after %.2f s" : "survived (%.0f s)", a.survivalS);
+    const bool backToImu = mars.lastOutput().policy.mode == RecoveryMode::Nominal;
+    marsHeld = marsHeld && !b.crashed && backToImu;
     std::snprintf(right, sizeof right, "%s, detected in %.3f s, back to IMU: %s", b.crashed ? "CRASHED" : "survived",
-                  mars.firstAlarmS - 10.0, mars.lastOutput().policy.mode == RecoveryMode::Nominal ? "yes" : "no");
+                  mars.firstAlarmS - 10.0, backToImu ? "yes" : "no");
     std::printf("%-15s | %-28s | %-40s\n", toString(k), left, right);
   }
   std::printf("\n10 m tracking along north at 1 m/s, attack from t = 6 s (mid-leg) until the end\n");
@@ -52,6 +55,7 @@ int main() {
     Mission m = Mission::trackingX(clean.start);
     TimedMars mars(mp);
     const TrialResult r = runTrial(af, clean, m, mars);
+    marsHeld = marsHeld && r.missionComplete;
     std::printf("%-15s | %-28s | completed in %.2f s, lateral RMSE %.3f m\n", "none", "-", r.completionTimeS, r.lateralRmse);
   }
   for (AttackKind k : attacks) {
@@ -64,11 +68,12 @@ int main() {
     const TrialResult b = runTrial(af, cfg, m2, mars);
     char left[64], right[96];
     std::snprintf(left, sizeof left, a.crashed ? "crashed after %.2f s" : "completed", a.survivalS);
+    marsHeld = marsHeld && b.missionComplete;
     if (b.missionComplete)
       std::snprintf(right, sizeof right, "completed in %.2f s, lateral RMSE %.3f m", b.completionTimeS, b.lateralRmse);
     else
       std::snprintf(right, sizeof right, "%s", b.crashed ? "CRASHED" : "did not complete");
     std::printf("%-15s | %-28s | %-40s\n", toString(k), left, right);
   }
-  return 0;
+  return marsHeld ? 0 : 1;
 }

@@ -13,10 +13,15 @@ endif()
 include(GoogleTest)
 
 # mars_add_gtest(<name> [PREFIX <p>] <sources...>): one GoogleTest executable registered with
-# CTest, its test names prefixed with <p> when given.
+# CTest, its test names prefixed with <p> when given. Its sources compile as one unity
+# translation unit (sources with their own COMPILE_OPTIONS apart): the test files instantiate
+# the same estimator templates, and compiling them once takes a quarter to a third off the
+# build of a multi-file test (measured with Clang + sanitizers: 135 s for the five compact
+# estimation files together, 189 s apart).
 function(mars_add_gtest name)
   cmake_parse_arguments(arg "" "PREFIX" "" ${ARGN})
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ON)
   target_link_libraries(${name} PRIVATE mars::mars GTest::gtest_main)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${arg_PREFIX}")
@@ -31,13 +36,18 @@ mars_add_gtest(test_no_malloc test_no_malloc.cpp)
 set(MARS_STRICT_FLAGS -Wall -Wextra -Wpedantic -Werror -fno-exceptions -fno-rtti)
 file(GLOB_RECURSE MARS_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include
      CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/mars/*.hpp)
+# MARS_TEST_EACH_HEADER=OFF keeps only the instantiation test (the cross builds: whether a header
+# stands alone does not depend on the target CPU).
+option(MARS_TEST_EACH_HEADER "Compile every public header on its own in test_headers_standalone" ON)
 set(MARS_HEADER_TUS)
+if(MARS_TEST_EACH_HEADER)
 foreach(header ${MARS_PUBLIC_HEADERS})
   string(MAKE_C_IDENTIFIER ${header} id)
   set(tu ${CMAKE_CURRENT_BINARY_DIR}/headers/${id}.cpp)
   file(CONFIGURE OUTPUT ${tu} CONTENT "#include <${header}>\n#include <${header}>  // include guard\n")
   list(APPEND MARS_HEADER_TUS ${tu})
 endforeach()
+endif()
 add_executable(test_headers_standalone headers/exercise.cpp ${MARS_HEADER_TUS})
 target_link_libraries(test_headers_standalone PRIVATE mars::mars)
 target_compile_options(test_headers_standalone PRIVATE ${MARS_STRICT_FLAGS})
@@ -79,16 +89,22 @@ mars_add_gtest(test_pipeline pipeline/test_mars_closed_loop.cpp pipeline/test_da
 target_link_libraries(test_pipeline PRIVATE mars::sim)
 
 # The evaluation campaign's quick protocol runs and its headline claims hold (summary.json).
-if(TARGET mars_campaign)
-add_test(NAME campaign_quick COMMAND mars_campaign --quick --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
-set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900 FIXTURES_SETUP campaign)
-add_test(NAME campaign_quick_claims COMMAND ${CMAKE_COMMAND}
-  -DSUMMARY=${CMAKE_CURRENT_BINARY_DIR}/campaign_quick/summary.json -P ${CMAKE_CURRENT_SOURCE_DIR}/campaign/check_summary.cmake)
-set_tests_properties(campaign_quick_claims PROPERTIES FIXTURES_REQUIRED campaign)
-endif()
+# MARS_CAMPAIGN_TEST_SHARD=K/N runs only that shard of it, and registers neither the claims nor
+# the shard/merge check, which need the whole protocol (test/run.sh: the sanitizer build, where
+# a trial runs about 12x slower).
+set(MARS_CAMPAIGN_TEST_SHARD "" CACHE STRING "Run only this shard (K/N) of the quick campaign in campaign_quick")
+if(TARGET mars_campaign AND MARS_CAMPAIGN_TEST_SHARD)
+  add_test(NAME campaign_quick COMMAND mars_campaign --quick --shard ${MARS_CAMPAIGN_TEST_SHARD}
+           --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
+  set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900)
+elseif(TARGET mars_campaign)
+  add_test(NAME campaign_quick COMMAND mars_campaign --quick --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
+  set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900 FIXTURES_SETUP campaign)
+  add_test(NAME campaign_quick_claims COMMAND ${CMAKE_COMMAND}
+    -DSUMMARY=${CMAKE_CURRENT_BINARY_DIR}/campaign_quick/summary.json -P ${CMAKE_CURRENT_SOURCE_DIR}/campaign/check_summary.cmake)
+  set_tests_properties(campaign_quick_claims PROPERTIES FIXTURES_REQUIRED campaign)
 
-# Sharding: two shards merged give the same summary.json as one run.
-if(TARGET mars_campaign)
+  # Sharding: two shards merged give the same summary.json as one run.
   set(_c ${CMAKE_CURRENT_BINARY_DIR})
   add_test(NAME campaign_shards COMMAND sh -c
     "$<TARGET_FILE:mars_campaign> --quick --shard 1/2 --out ${_c}/shard1 && \

@@ -28,18 +28,20 @@ san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-poin
 # line tables are all a sanitizer report needs: full debug info costs a fifth more compile time
 cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_CXX_FLAGS="$san" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" -DCMAKE_EXE_LINKER_FLAGS="$san" \
-  -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_FUZZERS=ON -DMARS_FUZZ_SECONDS=15 -DMARS_BUILD_BENCHMARKS=OFF >/dev/null
+  -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_FUZZERS=ON -DMARS_FUZZ_SECONDS=15 -DMARS_BUILD_BENCHMARKS=OFF \
+  -DMARS_CAMPAIGN_TEST_SHARD=1/4 >/dev/null
 cmake --build build/clang-asan -j"$jobs"
 lap "clang-asan build"
 # Under the sanitizers the numerics run 10-20x slower. Left to the Release run: the long-horizon
-# and Monte Carlo tests (one-hour runs, NEES/NIS band) and the shard/merge equality check, which
-# repeat code paths the shorter tests here already run (campaign_quick runs the campaign tool).
-long='^(Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\.MonteCarlo.*|campaign_shards)$'
+# and Monte Carlo tests (one-hour runs of both builds of the EKF, NEES/NIS band), the quick
+# campaign's claims and its shard/merge check (campaign_quick runs a quarter of its trials here,
+# MARS_CAMPAIGN_TEST_SHARD): they repeat code paths the shorter tests here already run.
+long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\.MonteCarlo.*)$'
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/clang-asan -j"$jobs" --timeout 900 -E "$long"
 lap "clang-asan tests"
 
 echo "== target CPUs: Cortex-M7 firmware, aarch64 tests =="
-MARS_TARGET_OPT_LEVELS=O2 bash bench/run_targets.sh
+MARS_TARGET_OPT_LEVELS=O2 MARS_HOST_BUILD_DIR=build/gcc-release bash bench/run_targets.sh  # x86 firmware from the GCC build
 lap "target CPUs"
 echo "all tests passed (gcc-release, clang-asan, Cortex-M7, aarch64)"
