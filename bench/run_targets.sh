@@ -6,8 +6,8 @@
 #   2. M7:    the same firmware for -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard, run with
 #             -icount shift=0: instructions per control-rate step, GPS and compass update;
 #             .text/.data/.bss of the MARS step's object and of the whole image; checksum vs x86;
-#             then the same for the size-optimised build (MARS_COMPACT=1) and for the deployment
-#             next to the autopilot's own EKF (ExternalEstimator)
+#             then the same for the size-optimised build (MARS_COMPACT=1), for the deployment
+#             next to the autopilot's own EKF (ExternalEstimator) and for both together
 #   3. aarch64: core, model, detection, no-malloc and header-instantiation tests, run through qemu-aarch64
 # Writes $MARS_TARGETS_DIR/report.md (default build/targets); MARS_TARGET_OPT_LEVELS (default
 # "O2 O3") picks the firmware's optimisation levels; MARS_HOST_BUILD_DIR an existing host build for
@@ -32,11 +32,13 @@ if [ -z "${MARS_HOST_BUILD_DIR:-}" ]; then
   cmake -S . -B "$host" -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF -DMARS_BUILD_EXAMPLES=OFF \
     -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
 fi
-cmake --build "$host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external mars_firmware_host_compact
+cmake --build "$host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external mars_firmware_host_compact \
+  mars_firmware_host_compact_external
 inputs=$(cd "$host/bench/firmware" && pwd)/inputs.inc
 "$host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
 "$host/bench/firmware/mars_firmware_host_external" > "$out/host_external.txt"
 "$host/bench/firmware/mars_firmware_host_compact" > "$out/host_compact.txt"
+"$host/bench/firmware/mars_firmware_host_compact_external" > "$out/host_compact_external.txt"
 
 val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
 us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle
@@ -47,7 +49,7 @@ compare() {
   same=$(awk -v r="$rel" 'BEGIN { print (r <= 1e-5) ? "yes" : "no" }')
   [ "$same" = yes ] || ok=no
 }
-# run_variant SUFFIX: runs mars_firmware_m7SUFFIX.elf (SUFFIX "", _compact or _external) under
+# run_variant SUFFIX: runs mars_firmware_m7SUFFIX.elf (SUFFIX "", _compact, _external or _compact_external) under
 # qemu; sets res (its output), elf, step_text/step_data/step_bss (the MARS step object), ref
 # (the x86 checksum of mars_firmware_hostSUFFIX), m7_sum, rel/same (via compare), ctl and gps
 run_variant() {
@@ -124,6 +126,9 @@ for opt in ${MARS_TARGET_OPT_LEVELS:-O2 O3}; do
   # next to the autopilot's own EKF (ExternalEstimator): the MARS module alone, as the paper measured it
   run_variant _external
   short_report "next to the autopilot's own EKF (ExternalEstimator: no IMU-driven EKF inside Mars)" "RSE"
+  # both: the flash-first build of the paper's deployment
+  run_variant _compact_external
+  short_report "size-optimised, next to the autopilot's own EKF" "RSE"
 done
 cat "$out/report.md"
 [ "$ok" = yes ] || { echo "checksum mismatch between x86 and Cortex-M7"; exit 1; }

@@ -7,16 +7,18 @@
 set(MARS_FW_SOURCES firmware.cpp mars_step.cpp)
 set(MARS_FW_OPT_LEVEL -O2 CACHE STRING "Optimisation flags of the firmware benchmark")
 set(MARS_FW_OPTIONS ${MARS_FW_OPT_LEVEL} -ffp-contract=fast -Wall -Wextra)
-# Three configurations of the same step, each as <base><suffix> (_default: no suffix):
+# Four configurations of the same step, each as <base><suffix> (_default: no suffix):
 #   _default    Mars with its bundled IMU-driven StandardEstimator, fastest kernels (the default)
 #   _compact    the same, size-optimised: MARS_COMPACT=1 (rolled run-time-dimension EKF kernels,
 #               no flattening) and EIGEN_UNROLLING_LIMIT=8 (Eigen's fixed-size loops not unrolled
 #               past 8 operations)
 #   _external   next to an autopilot's own EKF (ExternalEstimator): no IMU-driven EKF in Mars
-set(MARS_FW_VARIANTS _default _compact _external)
+#   _compact_external   both: the flash-first build of the paper's deployment
+set(MARS_FW_VARIANTS _default _compact _external _compact_external)
 set(MARS_FW_DEFS__default "")
 set(MARS_FW_DEFS__compact MARS_COMPACT=1 EIGEN_UNROLLING_LIMIT=8)
 set(MARS_FW_DEFS__external MARS_FW_EXTERNAL_STANDARD)
+set(MARS_FW_DEFS__compact_external ${MARS_FW_DEFS__compact} ${MARS_FW_DEFS__external})
 # mars_fw_add(<name> <inputs.inc> <variant> <sources...>): one firmware executable
 function(mars_fw_add name inputs variant)
   string(REPLACE _default "" name ${name})
