@@ -32,13 +32,11 @@ if [ -z "${MARS_HOST_BUILD_DIR:-}" ]; then
   cmake -S . -B "$host" -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF -DMARS_BUILD_EXAMPLES=OFF \
     -DMARS_BUILD_IDENTIFY=OFF -DMARS_BUILD_BENCHMARKS=ON >/dev/null
 fi
-cmake --build "$host" -j"$jobs" --target mars_firmware_host mars_firmware_host_external mars_firmware_host_compact \
-  mars_firmware_host_compact_external
+variants=("" _compact _external _compact_external)  # bench/firmware/CMakeLists.txt, _default as ""
+cmake --build "$host" -j"$jobs" --target "${variants[@]/#/mars_firmware_host}"
 inputs=$(cd "$host/bench/firmware" && pwd)/inputs.inc
-"$host/bench/firmware/mars_firmware_host" | tee "$out/host.txt"
-"$host/bench/firmware/mars_firmware_host_external" > "$out/host_external.txt"
-"$host/bench/firmware/mars_firmware_host_compact" > "$out/host_compact.txt"
-"$host/bench/firmware/mars_firmware_host_compact_external" > "$out/host_compact_external.txt"
+for v in "${variants[@]}"; do "$host/bench/firmware/mars_firmware_host$v" > "$out/host$v.txt"; done
+cat "$out/host.txt"
 
 val() { awk -v k="$1" '$1 == k { print $2 }' "$2"; }
 us() { awk -v n="$1" 'BEGIN { printf "%.1f", n / 480.0 }'; }  # at 480 MHz, one instruction per cycle

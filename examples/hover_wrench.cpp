@@ -45,17 +45,15 @@ int main() {
       std::printf("  wrong sign: component %d of the wrench should be positive\n", c.axis);
       ok = false;
     }
+    const double weight = af.mass * kGravity<double>;
+    if (&c == &cases[0] && /* hover */ !(std::abs(full.force.z() + weight) <= 1e-9 * weight)) {
+      std::printf("  hover thrust %.6f N is not the weight %.6f N\n", -full.force.z(), weight);
+      ok = false;
+    }
     if (c.v.x() > 0 && !(full.force.x() < 0)) {
       std::printf("  wrong sign: rotor drag should oppose forward air velocity\n");
       ok = false;
     }
-  }
-  const double weight = af.mass * kGravity<double>;
-  const Wrench<double> atHover = netWrenchFull(af, RotorSpeeds<double, 4>::Constant(hover), Vector3<double>::Zero(),
-                                               Vector3<double>::Zero());
-  if (!(std::abs(atHover.force.z() + weight) <= 1e-9 * weight)) {
-    std::printf("hover thrust %.6f N is not the weight %.6f N\n", -atHover.force.z(), weight);
-    ok = false;
   }
   return ok ? 0 : 1;
 }

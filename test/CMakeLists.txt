@@ -15,9 +15,9 @@ include(GoogleTest)
 # mars_add_gtest(<name> [PREFIX <p>] <sources...>): one GoogleTest executable registered with
 # CTest, its test names prefixed with <p> when given. Its sources compile as one unity
 # translation unit (sources with their own COMPILE_OPTIONS apart): the test files instantiate
-# the same estimator templates, and compiling them once takes a quarter to a third off the
-# build of a multi-file test (measured with Clang + sanitizers: 135 s for the five compact
-# estimation files together, 189 s apart).
+# the same estimator templates, compiled once instead of once per file (measured: the five
+# compact estimation files 135 s together, 189 s apart, Clang + sanitizers; test_estimation's
+# seven unity files 167 s, 216 s apart, GCC Release).
 function(mars_add_gtest name)
   cmake_parse_arguments(arg "" "PREFIX" "" ${ARGN})
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
@@ -93,13 +93,15 @@ target_link_libraries(test_pipeline PRIVATE mars::sim)
 # the shard/merge check, which need the whole protocol (test/run.sh: the sanitizer build, where
 # a trial runs about 12x slower).
 set(MARS_CAMPAIGN_TEST_SHARD "" CACHE STRING "Run only this shard (K/N) of the quick campaign in campaign_quick")
-if(TARGET mars_campaign AND MARS_CAMPAIGN_TEST_SHARD)
-  add_test(NAME campaign_quick COMMAND mars_campaign --quick --shard ${MARS_CAMPAIGN_TEST_SHARD}
-           --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
-  set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900)
-elseif(TARGET mars_campaign)
-  add_test(NAME campaign_quick COMMAND mars_campaign --quick --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
+if(TARGET mars_campaign)
+  set(_shard)
+  if(MARS_CAMPAIGN_TEST_SHARD)
+    set(_shard --shard ${MARS_CAMPAIGN_TEST_SHARD})
+  endif()
+  add_test(NAME campaign_quick COMMAND mars_campaign --quick ${_shard} --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
   set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900 FIXTURES_SETUP campaign)
+endif()
+if(TARGET mars_campaign AND NOT MARS_CAMPAIGN_TEST_SHARD)
   add_test(NAME campaign_quick_claims COMMAND ${CMAKE_COMMAND}
     -DSUMMARY=${CMAKE_CURRENT_BINARY_DIR}/campaign_quick/summary.json -P ${CMAKE_CURRENT_SOURCE_DIR}/campaign/check_summary.cmake)
   set_tests_properties(campaign_quick_claims PROPERTIES FIXTURES_REQUIRED campaign)
