@@ -39,10 +39,21 @@ add_library(mars::sim ALIAS mars_sim)
 set_target_properties(mars_sim PROPERTIES EXPORT_NAME sim)
 target_link_libraries(mars_sim INTERFACE mars)
 
+# The file I/O component (include/mars/io: JSON coefficient files) through nlohmann-json; not part
+# of the core, which includes only Eigen and the standard library.
+find_package(nlohmann_json 3 QUIET)
+if(nlohmann_json_FOUND)
+  add_library(mars_io INTERFACE)
+  add_library(mars::io ALIAS mars_io)
+  set_target_properties(mars_io PROPERTIES EXPORT_NAME io)
+  target_link_libraries(mars_io INTERFACE mars nlohmann_json::nlohmann_json)
+  set(MARS_IO_TARGET mars_io)
+endif()
+
 # ---- install and package config -------------------------------------------
 set(MARS_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/mars/cmake)
 install(DIRECTORY include/mars DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS mars mars_sim EXPORT marsTargets)
+install(TARGETS mars mars_sim ${MARS_IO_TARGET} EXPORT marsTargets)
 install(EXPORT marsTargets NAMESPACE mars:: DESTINATION ${MARS_CMAKE_DIR})
 configure_package_config_file(cmake/marsConfig.cmake.in
   ${PROJECT_BINARY_DIR}/marsConfig.cmake INSTALL_DESTINATION ${MARS_CMAKE_DIR})

@@ -2,8 +2,11 @@ add_executable(mars_hover_wrench hover_wrench.cpp)
 target_link_libraries(mars_hover_wrench PRIVATE mars::mars)
 target_compile_options(mars_hover_wrench PRIVATE -Wall -Wextra)
 
+find_package(CLI11 2 REQUIRED CONFIG)  # command lines (Debian libcli11-dev)
+find_package(nlohmann_json 3 REQUIRED)  # the campaign's summary.json
+
 add_executable(mars_sim_trial sim_trial.cpp)
-target_link_libraries(mars_sim_trial PRIVATE mars::sim)
+target_link_libraries(mars_sim_trial PRIVATE mars::sim CLI11::CLI11)
 target_compile_options(mars_sim_trial PRIVATE -Wall -Wextra)
 
 add_executable(mars_autopilot_callbacks autopilot_callbacks.cpp)
@@ -16,7 +19,7 @@ target_compile_options(mars_attack_demo PRIVATE -Wall -Wextra)
 
 find_package(Threads REQUIRED)
 add_executable(mars_campaign campaign/main.cpp)
-target_link_libraries(mars_campaign PRIVATE mars::sim Threads::Threads)
+target_link_libraries(mars_campaign PRIVATE mars::sim mars::io CLI11::CLI11 Threads::Threads)
 target_compile_options(mars_campaign PRIVATE -Wall -Wextra)
 install(TARGETS mars_campaign RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} RENAME mars-campaign)
 

@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 source cmake/ensure_packages.sh
-mars_ensure_packages cmake make g++ libeigen3-dev libceres-dev python3-matplotlib
+mars_ensure_packages cmake make g++ libeigen3-dev libceres-dev nlohmann-json3-dev libcli11-dev python3-matplotlib
 
 size=--quick
 [ "${1:-}" = "--full" ] && size=

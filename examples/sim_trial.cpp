@@ -1,6 +1,5 @@
 // Runs one closed-loop trial on the simulator and reports its outcome and speed.
-//   mars_sim_trial [--computer truth|standard|resilient] [--attack none|dos|sideswing|switch|emi]
-//                  [--mission hover|track|square|ident] [--cruise M/S] [--seconds S] [--seed N] [--log out.csv]
+//   mars_sim_trial --help lists the options (computer, attack, mission, duration, seed, log file)
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +7,7 @@
 #include <memory>
 #include <string>
 
+#include <CLI/CLI.hpp>
 #include <mars/sim.hpp>
 
 int main(int argc, char** argv) {
@@ -17,19 +17,23 @@ int main(int argc, char** argv) {
   double cruise = 3.0;  // identification flight only
   TrialConfig cfg;
   cfg.durationS = 60;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--computer") computer = v;
-    else if (k == "--attack") attack = v;
-    else if (k == "--mission") mission = v;
-    else if (k == "--cruise") cruise = std::atof(v.c_str());
-    else if (k == "--seconds") cfg.durationS = std::atof(v.c_str());
-    else if (k == "--seed") cfg.seed = std::strtoull(v.c_str(), nullptr, 10);
-    else if (k == "--log") logPath = v;
-    else {
-      std::fprintf(stderr, "unknown option %s\n", k.c_str());
-      return 2;
-    }
+  CLI::App app{"mars_sim_trial: one closed-loop trial on the simulator", "mars_sim_trial"};
+  app.add_option("--computer", computer, "flight computer")->check(CLI::IsMember({"truth", "standard", "resilient"}))->capture_default_str();
+  app.add_option("--attack", attack, "IMU attack from t = 10 s")
+      ->check(CLI::IsMember({"none", "dos", "sideswing", "switch", "emi"}))
+      ->capture_default_str();
+  app.add_option("--mission", mission, "mission")->check(CLI::IsMember({"hover", "track", "square", "ident"}))->capture_default_str();
+  app.add_option("--cruise", cruise, "identification flight speed, m/s")->check(CLI::Range(0.1, 30.0))->capture_default_str();
+  app.add_option("--seconds", cfg.durationS, "simulated time, s")->check(CLI::Range(0.01, 1e6))->capture_default_str();
+  app.add_option("--seed", cfg.seed, "random seed")->capture_default_str();
+  app.add_option("--log", logPath, "write the flight log (CSV) here");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "mars_sim_trial: %s\n", e.what());
+    return 2;
   }
   const AttackKind kinds[] = {AttackKind::None, AttackKind::AcousticDoS, AttackKind::AcousticSideSwing,
                               AttackKind::AcousticSwitch, AttackKind::EmiSaturation};

@@ -1,11 +1,13 @@
 # mars-identify: log readers (ULog, mapped CSV, simulation CSV), Ceres fit, report.
 find_package(Ceres REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 2 REQUIRED CONFIG)
 include(GNUInstallDirs)
 
 # Readers and JSON need no Ceres: a separate library so that fuzzers and reader tests stay light.
-add_library(mars_identify_io STATIC csv_reader.cpp ulog.cpp)
+add_library(mars_identify_io STATIC csv_reader.cpp ulog.cpp output_set.cpp)
 target_include_directories(mars_identify_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mars_identify_io PUBLIC mars::mars)
+target_link_libraries(mars_identify_io PUBLIC mars::io)
 target_compile_options(mars_identify_io PRIVATE -Wall -Wextra)
 
 add_library(mars_identify_fit STATIC preprocess.cpp fit.cpp report.cpp)
@@ -13,7 +15,7 @@ target_link_libraries(mars_identify_fit PUBLIC mars_identify_io Ceres::ceres)
 target_compile_options(mars_identify_fit PRIVATE -Wall -Wextra)
 
 add_executable(mars-identify main.cpp)
-target_link_libraries(mars-identify PRIVATE mars_identify_fit)
+target_link_libraries(mars-identify PRIVATE mars_identify_fit CLI11::CLI11)
 target_compile_definitions(mars-identify PRIVATE
   MARS_IDENTIFY_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   MARS_IDENTIFY_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mars")

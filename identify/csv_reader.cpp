@@ -1,6 +1,8 @@
 #include "csv_reader.hpp"
 
+#include <array>
 #include <charconv>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <unordered_map>
@@ -41,19 +43,30 @@ bool unitScale(std::string_view unit, double& scale) {
   return false;
 }
 
-Error parseGroup(const io::JsonValue& root, const char* key, std::size_t count, bool required, ColumnGroup& g) {
-  const io::JsonValue* v = root.find(key);
+const io::Json* member(const io::Json& o, const char* key) {
+  const auto it = o.find(key);
+  return it == o.end() ? nullptr : &*it;
+}
+bool isString(const io::Json* v, const char* a, const char* b = nullptr) {
+  return v && v->is_string() && (*v == a || (b && *v == b));
+}
+
+Error parseGroup(const io::Json& root, const char* key, std::size_t count, bool required, ColumnGroup& g) {
+  const io::Json* v = member(root, key);
   if (!v) return required ? Error{std::string("mapping: \"") + key + "\" missing"} : Error{};
-  if (!v->isObject()) return {std::string("mapping: \"") + key + "\" must be an object"};
+  if (!v->is_object()) return {std::string("mapping: \"") + key + "\" must be an object"};
   g = ColumnGroup{};
-  if (const io::JsonValue* c = v->find("column")) {
-    if (!c->isString()) return {std::string("mapping: ") + key + ".column must be a string"};
-    g.columns.push_back(c->asString());
-  } else if (const io::JsonValue* cs = v->find("columns")) {
-    if (!cs->isArray()) return {std::string("mapping: ") + key + ".columns must be an array of names"};
-    for (const auto& e : cs->items()) {
-      if (!e.isString()) return {std::string("mapping: ") + key + ".columns must be an array of names"};
-      g.columns.push_back(e.asString());
+  if (const io::Json* c = member(*v, "column")) {
+    if (!c->is_string()) return {std::string("mapping: ") + key + ".column must be a string"};
+    g.columns.push_back(c->get<std::string>());
+  } else if (const io::Json* cs = member(*v, "columns")) {
+    if (!cs->is_array()) return {std::string("mapping: ") + key + ".columns must be an array of names"};
+    if (cs->size() > kMaxRotors)
+      return {std::string("mapping: ") + key + " lists " + std::to_string(cs->size()) + " columns, more than the limit of " +
+              std::to_string(kMaxRotors)};
+    for (const auto& e : *cs) {
+      if (!e.is_string()) return {std::string("mapping: ") + key + ".columns must be an array of names"};
+      g.columns.push_back(e.get<std::string>());
     }
   } else {
     return {std::string("mapping: ") + key + " needs \"column\" or \"columns\""};
@@ -61,17 +74,25 @@ Error parseGroup(const io::JsonValue& root, const char* key, std::size_t count, 
   if (count && g.columns.size() != count)
     return {std::string("mapping: ") + key + " needs " + std::to_string(count) + " columns, has " +
             std::to_string(g.columns.size())};
-  if (const io::JsonValue* s = v->find("scale")) {
-    if (!s->isNumber() || s->asNumber() == 0) return {std::string("mapping: ") + key + ".scale must be a non-zero number"};
-    g.scale = s->asNumber();
+  if (const io::Json* s = member(*v, "scale")) {
+    if (!io::finiteNumber(*s, g.scale) || g.scale == 0)
+      return {std::string("mapping: ") + key + ".scale must be a finite non-zero number"};
   }
-  if (const io::JsonValue* u = v->find("unit")) {
+  if (const io::Json* u = member(*v, "unit")) {
     double k = 1;
-    if (!u->isString() || !unitScale(u->asString(), k))
+    if (!u->is_string() || !unitScale(u->get<std::string>(), k))
       return {std::string("mapping: ") + key + ".unit is not one of s, ms, us, rad/s, rpm, deg/s, m/s^2, g, m/s, cm/s, mm/s"};
     g.scale *= k;
   }
   return {};
+}
+
+/// A finite 3-vector whose entries are at most limit in magnitude.
+bool readVector3(const io::Json* v, Vector3<double>& out, double limit) {
+  if (!v || !v->is_array() || v->size() != 3) return false;
+  for (std::size_t i = 0; i < 3; ++i)
+    if (!io::finiteNumber((*v)[i], out(int(i))) || std::fabs(out(int(i))) > limit) return false;
+  return true;
 }
 
 /// Rotation taking FLU/ENU vectors to FRD/NED.
@@ -95,51 +116,43 @@ bool vehiclePreset(std::string_view name, VehicleModel& out) {
   return true;
 }
 
-Error parseVehicle(const io::JsonValue& v, VehicleModel& out) {
-  if (!v.isObject()) return {"vehicle: must be an object"};
-  if (const io::JsonValue* p = v.find("preset")) {
-    if (!p->isString() || !vehiclePreset(p->asString(), out))
+Error parseVehicle(const io::Json& v, VehicleModel& out) {
+  if (!v.is_object()) return {"vehicle: must be an object"};
+  if (const io::Json* p = member(v, "preset")) {
+    if (!p->is_string() || !vehiclePreset(p->get<std::string>(), out))
       return {"vehicle: unknown preset (known: x500, iris, hexa-x, octo-x)"};
     return {};
   }
   VehicleModel m;
   m.rotors.clear();
-  if (const io::JsonValue* n = v.find("name"); n && n->isString()) m.name = n->asString();
-  const io::JsonValue* mass = v.find("mass_kg");
-  if (!mass || mass->isNull()) {
+  if (const io::Json* n = member(v, "name"); n && n->is_string()) m.name = n->get<std::string>();
+  const io::Json* mass = member(v, "mass_kg");
+  if (!mass || mass->is_null()) {
     m.perUnitMass = true;
     m.massKg = 1.0;
-  } else if (mass->isNumber() && mass->asNumber() > 0) {
-    m.massKg = mass->asNumber();
-  } else {
-    return {"vehicle: mass_kg must be a positive number or null (unknown)"};
+  } else if (!io::finiteNumber(*mass, m.massKg) || !(m.massKg > 0) || m.massKg > kMaxMassKg) {
+    return {"vehicle: mass_kg must be a number in (0, " + std::to_string(int(kMaxMassKg)) + "] kg or null (unknown)"};
   }
-  const io::JsonValue* in = v.find("inertia_kg_m2");
-  if (!in || !in->isArray() || in->items().size() != 3) return {"vehicle: inertia_kg_m2 must be [Ixx, Iyy, Izz]"};
-  m.inertia.setZero();
-  for (int i = 0; i < 3; ++i) {
-    const io::JsonValue& e = in->items()[std::size_t(i)];
-    if (!e.isNumber() || !(e.asNumber() > 0)) return {"vehicle: inertia_kg_m2 entries must be positive"};
-    m.inertia(i, i) = e.asNumber();
-  }
-  const io::JsonValue* rotors = v.find("rotors");
-  if (!rotors || !rotors->isArray() || rotors->items().empty()) return {"vehicle: rotors must be a non-empty array"};
-  for (const auto& r : rotors->items()) {
+  Vector3<double> inertia;
+  if (!readVector3(member(v, "inertia_kg_m2"), inertia, kMaxInertia) || !(inertia.minCoeff() > 0))
+    return {"vehicle: inertia_kg_m2 must be [Ixx, Iyy, Izz], each positive and at most " +
+            std::to_string(int(kMaxInertia)) + " kg m^2"};
+  m.inertia = inertia.asDiagonal();
+  const io::Json* rotors = member(v, "rotors");
+  if (!rotors || !rotors->is_array() || rotors->empty()) return {"vehicle: rotors must be a non-empty array"};
+  if (rotors->size() > kMaxRotors)
+    return {"vehicle: " + std::to_string(rotors->size()) + " rotors, more than the limit of " + std::to_string(kMaxRotors)};
+  for (const auto& r : *rotors) {
     RotorGeometry<double> g;
-    const io::JsonValue* pos = r.isObject() ? r.find("position") : nullptr;
-    const io::JsonValue* spin = r.isObject() ? r.find("spin") : nullptr;
-    if (!pos || !pos->isArray() || pos->items().size() != 3) return {"vehicle: every rotor needs position [x, y, z]"};
-    for (int i = 0; i < 3; ++i) {
-      if (!pos->items()[std::size_t(i)].isNumber()) return {"vehicle: rotor position entries must be numbers"};
-      g.position(i) = pos->items()[std::size_t(i)].asNumber();
-    }
-    if (!spin || !spin->isString() || (spin->asString() != "cw" && spin->asString() != "ccw"))
-      return {"vehicle: every rotor needs \"spin\": \"cw\" or \"ccw\" (seen from above)"};
-    g.epsilon = spinSign<double>(spin->asString() == "cw" ? Spin::Clockwise : Spin::CounterClockwise);
-    if (const io::JsonValue* nrm = r.find("normal")) {
-      if (!nrm->isArray() || nrm->items().size() != 3) return {"vehicle: rotor normal must be [x, y, z]"};
-      for (int i = 0; i < 3; ++i) g.normal(i) = nrm->items()[std::size_t(i)].asNumber();
-      if (!(g.normal.norm() > 0.5)) return {"vehicle: rotor normal must be a unit vector"};
+    if (!r.is_object() || !readVector3(member(r, "position"), g.position, kMaxArmM))
+      return {"vehicle: every rotor needs position [x, y, z] in m, each within +-" + std::to_string(int(kMaxArmM)) + " m"};
+    const io::Json* spin = member(r, "spin");
+    if (!isString(spin, "cw", "ccw")) return {"vehicle: every rotor needs \"spin\": \"cw\" or \"ccw\" (seen from above)"};
+    g.epsilon = spinSign<double>(*spin == "cw" ? Spin::Clockwise : Spin::CounterClockwise);
+    if (const io::Json* nrm = member(r, "normal")) {
+      // a unit vector as written, give or take rounding: not one that only normalises to one
+      if (!readVector3(nrm, g.normal, 2.0) || std::fabs(g.normal.norm() - 1) > 0.05)
+        return {"vehicle: rotor normal must be a unit vector [x, y, z]"};
       g.normal.normalize();
     }
     m.rotors.push_back(g);
@@ -149,39 +162,33 @@ Error parseVehicle(const io::JsonValue& v, VehicleModel& out) {
 }
 
 Error parseMapping(std::string_view json, CsvMapping& out) {
-  io::JsonValue root;
-  io::JsonError je;
-  if (!io::JsonParser::parse(json, root, &je))
-    return {"mapping: JSON error at line " + std::to_string(je.line) + ", column " + std::to_string(je.column) + ": " +
-            je.message};
-  if (!root.isObject()) return {"mapping: top level must be an object"};
-  const io::JsonValue* fmt = root.find("format");
-  if (!fmt || !fmt->isString() || fmt->asString() != "mars-csv-mapping")
-    return {"mapping: \"format\" must be \"mars-csv-mapping\""};
+  io::Json root;
+  std::string je;
+  if (!io::parseJson(json, root, &je)) return {"mapping: JSON error: " + je};
+  if (!root.is_object()) return {"mapping: top level must be an object"};
+  if (!isString(member(root, "format"), "mars-csv-mapping")) return {"mapping: \"format\" must be \"mars-csv-mapping\""};
   CsvMapping m;
   Error e;
   if ((e = parseGroup(root, "time", 1, true, m.time))) return e;
   if ((e = parseGroup(root, "rotor_speed", 0, true, m.rotorSpeed))) return e;
-  if (m.rotorSpeed.columns.empty() || m.rotorSpeed.columns.size() > 16) return {"mapping: rotor_speed needs 1 to 16 columns"};
+  if (m.rotorSpeed.columns.empty()) return {"mapping: rotor_speed needs 1 to " + std::to_string(kMaxRotors) + " columns"};
   if ((e = parseGroup(root, "gyro", 3, true, m.gyro))) return e;
   if ((e = parseGroup(root, "accel", 3, false, m.accel))) return e;
   if ((e = parseGroup(root, "velocity", 3, true, m.velocity))) return e;
   if ((e = parseGroup(root, "attitude", 4, true, m.attitude))) return e;
-  if (const io::JsonValue* a = root.find("attitude"); a && a->find("order")) {
-    const io::JsonValue* o = a->find("order");
-    if (!o->isString() || (o->asString() != "wxyz" && o->asString() != "xyzw"))
-      return {"mapping: attitude.order must be \"wxyz\" or \"xyzw\""};
-    m.attitudeXyzw = o->asString() == "xyzw";
+  if (const io::Json* o = member(*member(root, "attitude"), "order")) {
+    if (!isString(o, "wxyz", "xyzw")) return {"mapping: attitude.order must be \"wxyz\" or \"xyzw\""};
+    m.attitudeXyzw = *o == "xyzw";
   }
-  if (const io::JsonValue* b = root.find("body_frame")) {
-    if (!b->isString() || (b->asString() != "FRD" && b->asString() != "FLU")) return {"mapping: body_frame must be FRD or FLU"};
-    m.bodyFlu = b->asString() == "FLU";
+  if (const io::Json* b = member(root, "body_frame")) {
+    if (!isString(b, "FRD", "FLU")) return {"mapping: body_frame must be FRD or FLU"};
+    m.bodyFlu = *b == "FLU";
   }
-  if (const io::JsonValue* b = root.find("earth_frame")) {
-    if (!b->isString() || (b->asString() != "NED" && b->asString() != "ENU")) return {"mapping: earth_frame must be NED or ENU"};
-    m.earthEnu = b->asString() == "ENU";
+  if (const io::Json* b = member(root, "earth_frame")) {
+    if (!isString(b, "NED", "ENU")) return {"mapping: earth_frame must be NED or ENU"};
+    m.earthEnu = *b == "ENU";
   }
-  if (const io::JsonValue* v = root.find("vehicle")) {
+  if (const io::Json* v = member(root, "vehicle")) {
     if ((e = parseVehicle(*v, m.vehicle))) return e;
     if (m.vehicle.rotors.size() != m.rotorSpeed.columns.size())
       return {"mapping: vehicle has " + std::to_string(m.vehicle.rotors.size()) + " rotors but rotor_speed has " +
@@ -206,9 +213,18 @@ CsvMapping simulationMapping(int rotors) {
 bool isSimulationHeader(std::string_view header, int* rotors) {
   if (header.substr(0, 12) != "t_s,true_px,") return false;
   int n = 0;
-  while (header.find(",tach" + std::to_string(n + 1) + ",") != std::string_view::npos) ++n;
+  while (n <= int(kMaxColumns) && header.find(",tach" + std::to_string(n + 1) + ",") != std::string_view::npos) ++n;
   if (rotors) *rotors = n;
   return n > 0;
+}
+
+double plausibleLimit(const char* stream) {
+  const std::string_view s(stream);
+  if (s == "rotor_speed") return Plausible::rotorSpeed;
+  if (s == "gyro") return Plausible::bodyRate;
+  if (s == "accel") return Plausible::specificForce;
+  if (s == "velocity") return Plausible::velocity;
+  return 0;
 }
 
 namespace {
@@ -241,28 +257,75 @@ bool parseNumber(std::string_view f, double& v) {
   }
   if (f.front() == '+') f.remove_prefix(1);
   const auto r = std::from_chars(f.data(), f.data() + f.size(), v);
+  if (r.ec == std::errc::result_out_of_range && r.ptr == f.data() + f.size()) {  // 1e999: out of any range
+    v = HUGE_VAL;
+    return true;
+  }
   return r.ec == std::errc() && r.ptr == f.data() + f.size();
 }
 
-}  // namespace
-
-Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog& out, const ReadOptions& opt) {
-  std::size_t pos = 0, lineNo = 0;
-  auto nextLine = [&](std::string_view& line) {
-    while (pos < text.size()) {
-      const std::size_t nl = text.find('\n', pos);
-      line = text.substr(pos, nl == std::string_view::npos ? std::string_view::npos : nl - pos);
-      pos = nl == std::string_view::npos ? text.size() : nl + 1;
+/// Lines of a text held in memory (empty lines skipped, CR removed).
+class TextLines {
+ public:
+  explicit TextLines(std::string_view t) : text_(t) {}
+  Error next(std::string_view& line, bool& got) {
+    got = false;
+    while (pos_ < text_.size()) {
+      const std::size_t nl = text_.find('\n', pos_);
+      line = text_.substr(pos_, nl == std::string_view::npos ? std::string_view::npos : nl - pos_);
+      pos_ = nl == std::string_view::npos ? text_.size() : nl + 1;
       ++lineNo;
+      if (line.size() > kMaxLineBytes)
+        return {"CSV: line " + std::to_string(lineNo) + " is longer than the limit of " + std::to_string(kMaxLineBytes) + " bytes"};
       if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-      if (!line.empty()) return true;
+      if (!line.empty()) return got = true, Error{};
     }
-    return false;
-  };
-  std::string_view line;
-  if (!nextLine(line)) return {"CSV: the file is empty"};
+    return {};
+  }
+  std::size_t lineNo{0};
+
+ private:
+  std::string_view text_;
+  std::size_t pos_{0};
+};
+
+/// Lines of a file, read one at a time (the file is never held whole in memory).
+class FileLines {
+ public:
+  explicit FileLines(std::FILE* f) : f_(f), buf_(kMaxLineBytes + 2) {}
+  Error next(std::string_view& line, bool& got) {
+    got = false;
+    while (std::fgets(buf_.data(), int(buf_.size()), f_)) {
+      ++lineNo;
+      std::size_t n = std::strlen(buf_.data());
+      const bool complete = n > 0 && buf_[n - 1] == '\n';
+      if (!complete && n > kMaxLineBytes)
+        return {"CSV: line " + std::to_string(lineNo) + " is longer than the limit of " + std::to_string(kMaxLineBytes) + " bytes"};
+      while (n > 0 && (buf_[n - 1] == '\n' || buf_[n - 1] == '\r')) --n;
+      if (n == 0) continue;
+      line = std::string_view(buf_.data(), n);
+      return got = true, Error{};
+    }
+    if (std::ferror(f_)) return {"CSV: read error after line " + std::to_string(lineNo)};
+    return {};
+  }
+  std::size_t lineNo{0};
+
+ private:
+  std::FILE* f_;
+  std::vector<char> buf_;
+};
+
+template <typename Lines>
+Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, FlightLog& out, const ReadOptions& opt) {
   std::vector<std::string_view> fields;
-  splitLine(line, fields);
+  splitLine(header, fields);
+  if (fields.size() > kMaxColumns)
+    return {"CSV: the header has " + std::to_string(fields.size()) + " columns, more than the limit of " +
+            std::to_string(kMaxColumns)};
+  if (map.rotorSpeed.columns.empty() || map.rotorSpeed.columns.size() > kMaxRotors)
+    return {"CSV: " + std::to_string(map.rotorSpeed.columns.size()) + " rotor-speed columns; the limit is 1 to " +
+            std::to_string(kMaxRotors)};
   std::unordered_map<std::string, int> index;
   for (std::size_t i = 0; i < fields.size(); ++i) index.emplace(std::string(fields[i]), int(i));
   const std::size_t width = fields.size();
@@ -270,11 +333,15 @@ Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog&
   struct Bound {
     const ColumnGroup* g;
     const char* name;
+    double limit;  // plausible magnitude, 0: none
     std::vector<int> cols;
   };
-  std::vector<Bound> groups = {{&map.time, "time", {}},     {&map.rotorSpeed, "rotor_speed", {}},
-                               {&map.gyro, "gyro", {}},     {&map.accel, "accel", {}},
-                               {&map.velocity, "velocity", {}}, {&map.attitude, "attitude", {}}};
+  std::vector<Bound> groups = {{&map.time, "time", 0, {}},
+                               {&map.rotorSpeed, "rotor_speed", Plausible::rotorSpeed, {}},
+                               {&map.gyro, "gyro", Plausible::bodyRate, {}},
+                               {&map.accel, "accel", Plausible::specificForce, {}},
+                               {&map.velocity, "velocity", Plausible::velocity, {}},
+                               {&map.attitude, "attitude", 0, {}}};
   for (auto& b : groups) {
     for (const auto& c : b.g->columns) {
       const auto it = index.find(c);
@@ -287,17 +354,24 @@ Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog&
   log.rotorSpeed.dim = nRot;
   log.gyro.dim = log.accel.dim = log.velocity.dim = 3;
   log.attitude.dim = 4;
+  const std::size_t rowBytes = sizeof(double) * std::size_t(5 + nRot + 3 + 3 + 3 + 4);
   const Matrix3<double> Rb = map.bodyFlu ? fluToFrd() : Matrix3<double>::Identity();
   const Matrix3<double> Re = map.earthEnu ? enuToNed() : Matrix3<double>::Identity();
-  std::vector<double> vals;
-  long dropped = 0;
-  while (nextLine(line)) {
+  std::array<std::array<double, kMaxRotors>, 6> g{};
+  long nonFinite = 0, implausible = 0;
+  std::string firstDropped;
+  std::string_view line;
+  bool got = false;
+  for (;;) {
+    if (Error e = lines.next(line, got)) return e;
+    if (!got) break;
+    const std::size_t lineNo = lines.lineNo;
     splitLine(line, fields);
     if (fields.size() != width)
       return {"CSV: line " + std::to_string(lineNo) + " has " + std::to_string(fields.size()) + " fields, the header has " +
               std::to_string(width) + " (truncated or corrupt row)"};
     bool finite = true;
-    double g[6][16];
+    std::string bad;  // the first implausible cell
     for (std::size_t gi = 0; gi < groups.size(); ++gi) {
       const Bound& b = groups[gi];
       for (std::size_t k = 0; k < b.cols.size(); ++k) {
@@ -306,15 +380,25 @@ Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog&
         if (!parseNumber(f, v))
           return {"CSV: line " + std::to_string(lineNo) + ", column \"" + b.g->columns[k] + "\": \"" + std::string(f) +
                   "\" is not a number"};
+        v *= b.g->scale;
         if (!std::isfinite(v)) finite = false;
-        g[gi][k] = v * b.g->scale;
+        else if (b.limit > 0 && std::fabs(v) > b.limit && bad.empty()) {
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "%g (%s) is beyond the plausible magnitude %g", v, b.name, b.limit);
+          bad = "CSV: line " + std::to_string(lineNo) + ", column \"" + b.g->columns[k] + "\": " + buf;
+        }
+        g[gi][k] = v;
       }
     }
-    if (!finite) {
-      if (!opt.dropNonFinite)
-        return {"CSV: line " + std::to_string(lineNo) +
-                " holds NaN or Inf in a mapped column (use --drop-nonfinite to skip such rows)"};
-      ++dropped;
+    if (!finite || !bad.empty()) {
+      if (!opt.dropBadRows) {
+        if (!finite)
+          return {"CSV: line " + std::to_string(lineNo) +
+                  " holds NaN or Inf in a mapped column (use --drop-bad-rows to skip such rows)"};
+        return {bad + " (use --drop-bad-rows to skip such rows)"};
+      }
+      ++(finite ? implausible : nonFinite);
+      if (firstDropped.empty()) firstDropped = std::to_string(lineNo);
       continue;
     }
     const double t = g[0][0];
@@ -324,7 +408,10 @@ Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog&
                     lineNo, t, log.rotorSpeed.t.back());
       return {buf};
     }
-    log.rotorSpeed.push(t, g[1]);
+    if ((log.rotorSpeed.size() + 1) * rowBytes > opt.maxBytes)
+      return {"CSV: line " + std::to_string(lineNo) + ": the log's streams would need more than the memory limit of " +
+              std::to_string(opt.maxBytes >> 20) + " MiB (--max-memory)"};
+    log.rotorSpeed.push(t, g[1].data());
     const Vector3<double> gyro = Rb * Vector3<double>(g[2][0], g[2][1], g[2][2]);
     log.gyro.push(t, gyro.data());
     if (!map.accel.columns.empty()) {
@@ -343,40 +430,80 @@ Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog&
     log.attitude.push(t, qv);
   }
   if (log.rotorSpeed.size() < 2) return {"CSV: fewer than two data rows"};
-  if (dropped) log.warnings.push_back("dropped " + std::to_string(dropped) + " rows holding NaN or Inf");
+  if (nonFinite || implausible)
+    log.warnings.push_back("dropped " + std::to_string(nonFinite) + " rows holding NaN or Inf and " +
+                           std::to_string(implausible) + " rows with implausible values (first at line " + firstDropped + ")");
   out = std::move(log);
   return {};
 }
 
-Error readFileText(const std::string& path, std::string& out) {
+/// The mapping to read with: the given one, or the simulator's schema detected from the header.
+Error chooseMapping(std::string_view header, const CsvMapping* map, CsvMapping& sim, const CsvMapping*& use) {
+  use = map;
+  if (map) return {};
+  int rotors = 0;
+  if (!isSimulationHeader(header, &rotors))
+    return {"not a mars simulation log (header differs); pass a mapping file with --mapping"};
+  if (rotors > int(kMaxRotors))
+    return {"the simulation log has " + std::to_string(rotors) + " tachometer columns, more than the limit of " +
+            std::to_string(kMaxRotors) + " rotors"};
+  sim = simulationMapping(rotors);
+  use = &sim;
+  return {};
+}
+
+}  // namespace
+
+Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog& out, const ReadOptions& opt) {
+  return readCsvText(text, &map, out, opt);
+}
+
+Error readCsvText(std::string_view text, const CsvMapping* map, FlightLog& out, const ReadOptions& opt) {
+  TextLines lines(text);
+  std::string_view header;
+  bool got = false;
+  if (Error e = lines.next(header, got)) return e;
+  if (!got) return {"CSV: the file is empty"};
+  CsvMapping sim;
+  const CsvMapping* use = nullptr;
+  if (Error e = chooseMapping(header, map, sim, use)) return e;
+  return readMapped(lines, header, *use, out, opt);
+}
+
+Error readFileText(const std::string& path, std::string& out, std::size_t maxBytes) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return {"cannot open " + path};
   out.clear();
   char buf[1 << 16];
   std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) out.append(buf, n);
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && out.size() <= maxBytes) out.append(buf, n);
   const bool bad = std::ferror(f) != 0;
   std::fclose(f);
   if (bad) return {"read error on " + path};
+  if (out.size() > maxBytes)
+    return {path + ": larger than the limit of " + std::to_string(maxBytes >> 20) + " MiB for this kind of file"};
   return {};
 }
 
 Error readCsvFile(const std::string& path, const CsvMapping* map, FlightLog& out, const ReadOptions& opt) {
-  std::string text;
-  if (Error e = readFileText(path, text)) return e;
-  Error e;
-  if (map) {
-    e = readMappedCsvText(text, *map, out, opt);
-    out.source = path + " (CSV with mapping)";
-  } else {
-    const std::string_view header(text.data(), std::min(text.find('\n'), text.size()));
-    int rotors = 0;
-    if (!isSimulationHeader(header, &rotors))
-      return {path + ": not a mars simulation log (header differs); pass a mapping file with --mapping"};
-    e = readMappedCsvText(text, simulationMapping(rotors), out, opt);
-    out.source = path + " (mars simulation CSV)";
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return {"cannot open " + path};
+  FileLines lines(f);
+  std::string_view header;
+  bool got = false;
+  Error e = lines.next(header, got);
+  if (!e && !got) e = {"CSV: the file is empty"};
+  CsvMapping sim;
+  const CsvMapping* use = nullptr;
+  std::string headerCopy;
+  if (!e) {
+    headerCopy = std::string(header);  // the line buffer is reused for the rows
+    e = chooseMapping(headerCopy, map, sim, use);
   }
+  if (!e) e = readMapped(lines, headerCopy, *use, out, opt);
+  std::fclose(f);
   if (e) e.message = path + ": " + e.message;
+  else out.source = path + (map ? " (CSV with mapping)" : " (mars simulation CSV)");
   return e;
 }
 

@@ -39,7 +39,8 @@ struct CsvMapping {
 };
 
 struct ReadOptions {
-  bool dropNonFinite{false};  ///< drop rows holding NaN/Inf (counted in warnings) instead of failing
+  bool dropBadRows{false};  ///< drop rows holding NaN/Inf or implausible values (counted in warnings) instead of failing
+  std::size_t maxBytes{kDefaultMemoryBudget};  ///< memory for the streams read; more is an error
 };
 
 /// Parses a mapping file's text.
@@ -49,7 +50,7 @@ Error parseMapping(std::string_view json, CsvMapping& out);
 ///   "inertia_kg_m2": [Ixx, Iyy, Izz] (per kg when the mass is unknown),
 ///   "rotors": [ { "position": [x, y, z], "spin": "cw" | "ccw", "normal": [0, 0, 1] }, … ] }
 /// in body FRD, m; spin seen from above. Alternatively { "preset": "x500" | "iris" }.
-Error parseVehicle(const io::JsonValue& v, VehicleModel& out);
+Error parseVehicle(const io::Json& v, VehicleModel& out);
 
 /// Built-in vehicles: x500, iris, hexa-x, octo-x.
 bool vehiclePreset(std::string_view name, VehicleModel& out);
@@ -64,10 +65,14 @@ bool isSimulationHeader(std::string_view headerLine, int* rotors);
 /// Reads CSV text through a mapping into a log (streams in SI, NED/FRD).
 Error readMappedCsvText(std::string_view text, const CsvMapping& map, FlightLog& out, const ReadOptions& opt = {});
 
-/// Reads a file; the mapping may be null for a simulation log (detected from its header).
+/// Reads CSV text; the mapping may be null for a simulation log (detected from its header).
+Error readCsvText(std::string_view text, const CsvMapping* map, FlightLog& out, const ReadOptions& opt = {});
+
+/// Reads a file line by line (never whole in memory); the mapping may be null as above.
+/// Every cell is checked: finite, and within the Plausible magnitude of its stream.
 Error readCsvFile(const std::string& path, const CsvMapping* map, FlightLog& out, const ReadOptions& opt = {});
 
-/// Whole file into a string.
-Error readFileText(const std::string& path, std::string& out);
+/// A whole (small) file into a string: mappings, vehicle and coefficient files.
+Error readFileText(const std::string& path, std::string& out, std::size_t maxBytes = std::size_t(16) << 20);
 
 }  // namespace mars::identify

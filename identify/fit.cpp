@@ -219,6 +219,17 @@ Stats stats(const std::vector<double>& meas, const std::vector<double>& fit) {
   return s;
 }
 
+/// A solve that did not converge or whose cost is not finite is a failure, never a result.
+Error solverFailure(const ceres::Solver::Summary& sum, const char* stage) {
+  const bool converged = sum.termination_type == ceres::CONVERGENCE || sum.termination_type == ceres::USER_SUCCESS;
+  if (converged && sum.IsSolutionUsable() && std::isfinite(sum.final_cost) && std::isfinite(sum.initial_cost)) return {};
+  std::string why = !std::isfinite(sum.initial_cost) || !std::isfinite(sum.final_cost)
+                        ? "its cost is not finite (an implausible sample in the log?)"
+                        : sum.termination_type == ceres::NO_CONVERGENCE ? "it did not converge within the iteration limit"
+                                                                        : "it failed";
+  return {std::string("the fit's ") + stage + " " + why + ": " + sum.BriefReport()};
+}
+
 }  // namespace
 
 Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOptions& opt, FitResult& out) {
@@ -339,7 +350,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   ceres::Solver::Summary sum;
   ceres::Solve(so, &problem, &sum);
   res.solverReport = "stage 1 (rotor model): " + sum.BriefReport() + "\n";
-  if (!sum.IsSolutionUsable()) return {"the solver failed: " + sum.BriefReport()};
+  if (Error e = solverFailure(sum, "stage 1 (rotor model)")) return e;
 
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::DENSE_SVD;
@@ -427,6 +438,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   ceres::Solver::Summary sum2;
   ceres::Solve(so, &problem2, &sum2);
   res.solverReport += "stage 2 (compensation): " + sum2.BriefReport() + "\n";
+  if (Error e = solverFailure(sum2, "stage 2 (compensation)")) return e;
   ceres::Covariance cov2(co);
   std::vector<std::pair<const double*, const double*>> b2 = {{K.data(), K.data()}, {tb.data(), tb.data()}};
   std::vector<double> CK(std::size_t(nK * nK), 0.0), CT(9, 0.0);

@@ -9,6 +9,22 @@
 
 namespace mars::identify {
 
+/// Sizes and values a reader accepts: anything beyond is an error that names the limit (or, where
+/// a reader documents it, a dropped row), never an allocation or a fit on nonsense.
+inline constexpr std::size_t kMaxRotors = 16;          ///< rotor-speed columns or topics
+inline constexpr std::size_t kMaxColumns = 4096;       ///< CSV header fields
+inline constexpr std::size_t kMaxLineBytes = 1 << 20;  ///< one CSV line
+inline constexpr double kMaxMassKg = 1000, kMaxInertia = 1000, kMaxArmM = 10;  ///< vehicle files
+/// Physically plausible magnitudes of the logged signals (far beyond any sensor's range).
+struct Plausible {
+  static constexpr double rotorSpeed = 2e4;     ///< rad/s (190,000 rpm)
+  static constexpr double bodyRate = 100;       ///< rad/s (5,700 deg/s; gyros saturate near 35)
+  static constexpr double specificForce = 2000; ///< m/s^2 (200 g; accelerometers saturate near 32 g)
+  static constexpr double velocity = 300;       ///< m/s
+};
+/// Memory a run may use for a log's streams and for the resampling grid, each (bytes).
+inline constexpr std::size_t kDefaultMemoryBudget = std::size_t(384) << 20;
+
 /// One time series: t strictly increasing (s), values row-major (t.size() x dim).
 struct Stream {
   int dim{0};
@@ -62,5 +78,9 @@ struct Error {
 /// Checks that a stream's time is strictly increasing and its values finite; names the stream
 /// and the first offending sample.
 Error validateStream(const Stream& s, const char* name);
+
+/// The plausible magnitude of a stream's values (Plausible), by the stream's name in FlightLog:
+/// "rotor_speed", "gyro", "accel", "velocity"; 0 for streams with their own check (attitude, time).
+double plausibleLimit(const char* stream);
 
 }  // namespace mars::identify

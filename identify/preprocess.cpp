@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include <Eigen/Dense>
 
@@ -76,6 +77,21 @@ std::vector<double> filter(const std::vector<double>& x, int dim, const std::vec
 
 }  // namespace
 
+std::size_t gridBytesPerSample(int rotors) {
+  // t, omega and its smoothed copy, gyro (raw, smoothed, derivative), velocity (raw, smoothed,
+  // derivative), quaternion (resampled and its stream copy), force and raw accel, mean and its
+  // sorted copy, two selection flags
+  return sizeof(double) * std::size_t(1 + 2 * rotors + 9 + 9 + 8 + 6 + 2) + 2;
+}
+
+/// The largest gap between consecutive samples of s, and where it starts.
+std::pair<double, double> largestGap(const Stream& s) {
+  std::pair<double, double> g{0, 0};
+  for (std::size_t i = 1; i < s.size(); ++i)
+    if (s.t[i] - s.t[i - 1] > g.first) g = {s.t[i] - s.t[i - 1], s.t[i - 1]};
+  return g;
+}
+
 Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& out) {
   struct Named {
     const Stream* s;
@@ -98,7 +114,10 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
     t0 = std::max(t0, log.accel.t.front());
     t1 = std::min(t1, log.accel.t.back());
   }
-  if (!(t1 > t0)) return {"the streams do not overlap in time"};
+  // the grid covers the requested range only (a second beyond it for the filter edges)
+  t0 = std::max(t0, opt.t0 - 1.0);
+  t1 = std::min(t1, opt.t1 + 1.0);
+  if (!(t1 > t0)) return {"the streams do not overlap in time (or not within --t0/--t1)"};
   double rate = opt.rateHz;
   if (rate <= 0) {
     std::vector<double> dts;
@@ -106,7 +125,24 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
     std::nth_element(dts.begin(), dts.begin() + long(dts.size() / 2), dts.end());
     rate = std::clamp(1.0 / dts[dts.size() / 2], 50.0, 1000.0);
   }
-  const std::size_t n = std::size_t(std::floor((t1 - t0) * rate)) + 1;
+  // the grid's length comes from the time span: bounded before anything is allocated
+  const double cells = std::floor((t1 - t0) * rate) + 1;
+  const double maxCells = double(opt.maxGridBytes / gridBytesPerSample(log.rotorSpeed.dim));
+  if (!(cells <= maxCells)) {
+    const Named* worst = &required[0];
+    for (const auto& r : required)
+      if (largestGap(*r.s).first > largestGap(*worst->s).first) worst = &r;
+    const auto [gap, at] = largestGap(*worst->s);
+    char buf[400];
+    std::snprintf(buf, sizeof buf,
+                  "the log spans %.6g s: at %.0f Hz its grid would need %.3g samples (%.0f MiB), beyond the memory limit "
+                  "of %zu MiB (--max-memory); the largest gap is %.6g s in %s after t = %.6f s (a wrong time stamp?), "
+                  "use --t0/--t1 or fix the time column",
+                  t1 - t0, rate, cells, cells * double(gridBytesPerSample(log.rotorSpeed.dim)) / 1048576.0,
+                  opt.maxGridBytes >> 20, gap, worst->name, at);
+    return {buf};
+  }
+  const std::size_t n = std::size_t(cells);
   if (n < 50) return {"the log is too short: fewer than 50 aligned samples"};
   std::vector<double> tg(n);
   for (std::size_t i = 0; i < n; ++i) tg[i] = t0 + double(i) / rate;

@@ -20,6 +20,7 @@ struct PrepareOptions {
   double inAirFraction{0.3};  ///< in air: mean rotor speed above this fraction of its 95th percentile
   double trimS{0.5};          ///< drop this long at both ends of every in-air segment
   double minAirS{3.0};        ///< fewer in-air seconds than this is an error
+  std::size_t maxGridBytes{kDefaultMemoryBudget};  ///< memory for the resampling grid; more is an error
   double rotorDelayS{0};      ///< the rotor-speed stream lags the motion streams by this much (s): its
                               ///< time stamps are moved back by it (telemetry and filter delays)
 };
@@ -39,7 +40,12 @@ struct Samples {
   std::size_t size() const { return t.size(); }
 };
 
-/// Aligns, smooths, selects and decimates. Errors name the problem (too short, no flight, …).
+/// Bytes the grid needs per sample for a vehicle with this many rotors (every resampled and
+/// filtered signal, and the in-air selection's working arrays).
+std::size_t gridBytesPerSample(int rotors);
+
+/// Aligns, smooths, selects and decimates. Errors name the problem (too short, no flight, a grid
+/// beyond the memory limit, …).
 Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& out);
 
 /// Savitzky-Golay weights (quadratic fit over 2h+1 points): row 0 smooths, row 1 differentiates

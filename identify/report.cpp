@@ -2,45 +2,25 @@
 
 #include <cmath>
 #include <cstdio>
-#include <unistd.h>
 
 namespace mars::identify {
 
-Error writeAtomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp." + std::to_string(long(getpid()));
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) return {"cannot create " + tmp};
-  bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  ok = std::fflush(f) == 0 && ok;
-  ok = fsync(fileno(f)) == 0 && ok;
-  ok = std::fclose(f) == 0 && ok;
-  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return {"cannot write " + path};
-  }
-  return {};
-}
-
 std::string coefficientJson(const FitResult& r, const std::string& source, const VehicleModel& veh) {
-  io::JsonValue root = io::coefficientsJson(r.coefficients);
-  io::JsonValue se = io::JsonValue::object();
-  for (const auto& p : r.parameters) se.set(p.name, io::JsonValue::number(p.stdError));
-  root.set("std_error", std::move(se));
-  io::JsonValue fit = io::JsonValue::object();
-  fit.set("tool", io::JsonValue::string("mars-identify"));
-  fit.set("log", io::JsonValue::string(source));
-  fit.set("vehicle", io::JsonValue::string(veh.name));
-  fit.set("train_samples", io::JsonValue::number(double(r.trainSamples)));
-  fit.set("test_samples", io::JsonValue::number(double(r.testSamples)));
-  fit.set("covariance_inflation", io::JsonValue::number(r.inflation));
-  io::JsonValue r2 = io::JsonValue::object();
-  for (const auto& c : r.channels) r2.set(c.name, io::JsonValue::number(c.r2Test));
-  fit.set("r2_test", std::move(r2));
-  root.set("fit", std::move(fit));
-  std::string out;
-  io::writeJson(root, out);
-  out += '\n';
-  return out;
+  io::Json root = io::coefficientsJson(r.coefficients);
+  io::Json se = io::Json::object();
+  for (const auto& p : r.parameters) se[p.name] = p.stdError;
+  root["std_error"] = std::move(se);
+  io::Json r2 = io::Json::object();  // empty without held-out samples: no score, not a score of 0
+  if (r.testSamples > 0)
+    for (const auto& c : r.channels) r2[c.name] = c.r2Test;
+  root["fit"] = {{"tool", "mars-identify"},
+                 {"log", source},
+                 {"vehicle", veh.name},
+                 {"train_samples", r.trainSamples},
+                 {"test_samples", r.testSamples},
+                 {"covariance_inflation", r.inflation},
+                 {"r2_test", std::move(r2)}};
+  return io::dumpJson(root) + "\n";
 }
 
 std::string fitReport(const FitResult& r, const Samples& s, const std::string& source, const VehicleModel& veh,
@@ -82,8 +62,11 @@ std::string fitReport(const FitResult& r, const Samples& s, const std::string& s
        "the resilient estimator uses it (heading-frame velocity).\n\n";
   o += "| channel | RMS train | RMS held-out | std of held-out signal | R^2 held-out | unit |\n|---|---|---|---|---|---|\n";
   for (const auto& c : r.channels) {
-    std::snprintf(buf, sizeof buf, "| %s | %.4g | %.4g | %.4g | %.3f | %s |\n", c.name.c_str(), c.rmsTrain, c.rmsTest,
-                  c.stdTest, c.r2Test, c.unit.c_str());
+    if (r.testSamples == 0)
+      std::snprintf(buf, sizeof buf, "| %s | %.4g | none | none | none | %s |\n", c.name.c_str(), c.rmsTrain, c.unit.c_str());
+    else
+      std::snprintf(buf, sizeof buf, "| %s | %.4g | %.4g | %.4g | %.3f | %s |\n", c.name.c_str(), c.rmsTrain, c.rmsTest,
+                    c.stdTest, c.r2Test, c.unit.c_str());
     o += buf;
   }
   if (!r.warnings.empty()) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
 namespace mars::identify {
 
@@ -110,14 +111,24 @@ Error ULogFile::layout() {
   return {};
 }
 
-Error ULogFile::parseFile(const std::string& path) {
+Error ULogFile::parseFile(const std::string& path, std::size_t maxBytes) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) return {"cannot open " + path};
+  if (size > maxBytes)
+    return {path + ": " + std::to_string(size >> 20) + " MiB, larger than the memory limit of " +
+            std::to_string(maxBytes >> 20) + " MiB for a ULog file (--max-memory)"};
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return {"cannot open " + path};
   std::vector<std::uint8_t> bytes;
+  bytes.reserve(std::size_t(size));
   std::uint8_t buf[1 << 16];
   std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) bytes.insert(bytes.end(), buf, buf + n);
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && bytes.size() <= maxBytes) bytes.insert(bytes.end(), buf, buf + n);
+  const bool bad = std::ferror(f) != 0;
   std::fclose(f);
+  if (bad) return {"read error on " + path};
+  if (bytes.size() > maxBytes) return {path + ": the file grew beyond the memory limit while it was read"};
   Error e = parse(bytes.data(), bytes.size());
   if (e) e.message = path + ": " + e.message;
   return e;
@@ -132,14 +143,27 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
   std::size_t pos = 16;
   bool inData = false, first = true, layedOut = false;
   std::map<std::uint16_t, std::size_t> byId;
+  std::vector<std::size_t> appended;  // appended-data offsets still ahead, ascending
+  std::map<unsigned, std::size_t> unknown;  // skipped messages by type
   while (pos < n) {
-    if (n - pos < 3) return {"ULog: truncated message header" + at(pos)};
-    const std::size_t size = std::size_t(le(b + pos, 2));
+    while (!appended.empty() && appended.front() <= pos) appended.erase(appended.begin());
+    // the end of the data before an appended part, or of the file: a message cut there is dropped
+    const std::size_t end = appended.empty() ? n : appended.front();
+    const std::size_t size = end - pos >= 3 ? std::size_t(le(b + pos, 2)) : 0;
+    if (end - pos < 3 || end - (pos + 3) < size) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "the log ends inside a message at file offset %zu: its last %zu bytes are ignored",
+                    pos, end - pos);
+      if (end == n) {
+        warnings_.push_back(std::string(buf) + " (a log cut off while it was written)");
+        break;
+      }
+      warnings_.push_back(std::string(buf) + " before the appended data at offset " + std::to_string(end));
+      pos = end;
+      continue;
+    }
     const char type = char(b[pos + 2]);
     const std::size_t body = pos + 3;
-    if (n - body < size)
-      return {std::string("ULog: truncated '") + type + "' message: " + std::to_string(size) + " bytes announced, " +
-              std::to_string(n - body) + " left" + at(pos)};
     const std::uint8_t* p = b + body;
     auto defsOnly = [&]() -> Error {
       if (inData) return {std::string("ULog: '") + type + "' definition after the data section began" + at(pos)};
@@ -153,6 +177,12 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
         if ((incompat[0] & ~1u) != 0) return {"ULog: unknown incompatible flag bits set: cannot read this file" + at(pos)};
         for (int i = 1; i < 8; ++i)
           if (incompat[i]) return {"ULog: unknown incompatible flag bits set: cannot read this file" + at(pos)};
+        if (incompat[0] & 1u)  // data appended: up to three offsets where further data begins
+          for (int i = 0; i < 3; ++i) {
+            const std::uint64_t off = le(p + 16 + 8 * i, 8);
+            if (off > body + size && off < n) appended.push_back(std::size_t(off));
+          }
+        std::sort(appended.begin(), appended.end());
         break;
       }
       case 'F': {
@@ -237,6 +267,7 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
                   std::to_string(full) + at(pos)};
         s.data.insert(s.data.end(), p + 2, p + 2 + len);
         s.data.insert(s.data.end(), full - len, 0);  // omitted trailing padding
+        s.offsets.push_back(pos);
         ++s.samples;
         break;
       }
@@ -252,14 +283,15 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
       }
       case 'S': break;
       case 'O': ++dropouts_; break;
-      default: {
-        char buf[96];
-        std::snprintf(buf, sizeof buf, "ULog: unknown message type 0x%02x (corrupt file?)", unsigned(std::uint8_t(type)));
-        return {buf + at(pos)};
-      }
+      default: ++unknown[unsigned(std::uint8_t(type))]; break;  // the specification: ignore unknown messages
     }
     first = false;
     pos = body + size;
+  }
+  for (const auto& [t, count] : unknown) {
+    char buf[120];
+    std::snprintf(buf, sizeof buf, "skipped %zu message(s) of unknown type 0x%02x", count, t);
+    warnings_.push_back(buf);
   }
   if (!layedOut)
     if (Error e = layout()) return e;
@@ -339,10 +371,12 @@ double ULogFile::value(const ULogSubscription& s, std::size_t i, const ULogLocat
 namespace {
 
 /// Reads named fields of one topic into a stream (time from the topic's timestamp, us -> s).
+/// limit: plausible magnitude of the values (0: none). Repeated stamps keep the first sample.
 Error topicStream(const ULogFile& u, const ULogSubscription& s, const std::vector<std::string>& fields, double scale,
-                  Stream& out) {
+                  double limit, Stream& out, std::vector<std::string>& warnings) {
   const ULogLocator ts = u.locate(*s.format, "timestamp");
   if (!ts.valid() || ts.type != "uint64_t") return {"ULog: topic " + s.name + " has no uint64_t timestamp"};
+  if (fields.size() > kMaxRotors) return {"ULog: topic " + s.name + ": too many fields requested"};
   std::vector<ULogLocator> locs;
   for (const auto& f : fields) {
     locs.push_back(u.locate(*s.format, f));
@@ -350,14 +384,34 @@ Error topicStream(const ULogFile& u, const ULogSubscription& s, const std::vecto
   }
   out = Stream{};
   out.dim = int(fields.size());
-  double row[16];
+  double row[kMaxRotors];
+  std::size_t repeated = 0;
   for (std::size_t i = 0; i < s.samples; ++i) {
     const double t = ULogFile::value(s, i, ts) * 1e-6;
-    for (std::size_t k = 0; k < locs.size(); ++k) row[k] = ULogFile::value(s, i, locs[k]) * scale;
-    if (!out.t.empty() && !(t > out.t.back())) continue;  // repeated sample (PX4 re-publishes): keep the first
+    for (std::size_t k = 0; k < locs.size(); ++k) {
+      row[k] = ULogFile::value(s, i, locs[k]) * scale;
+      if (!std::isfinite(row[k]) || (limit > 0 && std::fabs(row[k]) > limit)) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "%s = %g is %s", fields[k].c_str(), row[k],
+                      std::isfinite(row[k]) ? "beyond its plausible magnitude" : "not finite");
+        return {"ULog: topic " + s.name + ": " + buf + (limit > 0 ? " (limit " + std::to_string(int(limit)) + ")" : "") +
+                at(s.offsets[i])};
+      }
+    }
+    if (!out.t.empty() && t == out.t.back()) {  // PX4 re-publishes a sample: keep the first
+      ++repeated;
+      continue;
+    }
+    if (!out.t.empty() && t < out.t.back()) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "ULog: topic %s: time goes backwards from %.6f s to %.6f s", s.name.c_str(),
+                    out.t.back(), t);
+      return {buf + at(s.offsets[i])};
+    }
     out.push(t, row);
   }
-  return validateStream(out, s.name.c_str());
+  if (repeated) warnings.push_back("topic " + s.name + ": " + std::to_string(repeated) + " repeated time stamps skipped");
+  return {};
 }
 
 }  // namespace
@@ -370,7 +424,7 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
   if (const ULogSubscription* esc = u.find("esc_status")) {
     std::vector<std::string> f;
     for (int i = 0; i < rotors; ++i) f.push_back("esc[" + std::to_string(i) + "].esc_rpm");
-    if ((e = topicStream(u, *esc, f, rpmToRad, log.rotorSpeed))) return e;
+    if ((e = topicStream(u, *esc, f, rpmToRad, Plausible::rotorSpeed, log.rotorSpeed, log.warnings))) return e;
     for (double& w : log.rotorSpeed.v) w = std::fabs(w);
   } else if (u.find("rpm", 0)) {
     // one rpm topic instance per rotor, merged on the first instance's time stamps
@@ -379,7 +433,8 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
       const ULogSubscription* s = u.find("rpm", i);
       if (!s) return {"ULog: topic rpm has no instance " + std::to_string(i) + " (one instance per rotor expected)"};
       const bool old = u.locate(*s->format, "indicated_frequency_rpm").valid();
-      if ((e = topicStream(u, *s, {old ? "indicated_frequency_rpm" : "rpm_estimate"}, rpmToRad, per[std::size_t(i)])))
+      if ((e = topicStream(u, *s, {old ? "indicated_frequency_rpm" : "rpm_estimate"}, rpmToRad, Plausible::rotorSpeed,
+                           per[std::size_t(i)], log.warnings)))
         return e;
     }
     log.rotorSpeed.dim = rotors;
@@ -401,28 +456,32 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
   }
   const ULogSubscription* lp = u.find("vehicle_local_position");
   if (!lp) return {"ULog: topic vehicle_local_position (velocity) missing"};
-  if ((e = topicStream(u, *lp, {"vx", "vy", "vz"}, 1.0, log.velocity))) return e;
+  if ((e = topicStream(u, *lp, {"vx", "vy", "vz"}, 1.0, Plausible::velocity, log.velocity, log.warnings))) return e;
   const ULogSubscription* att = u.find("vehicle_attitude");
   if (!att) return {"ULog: topic vehicle_attitude missing"};
-  if ((e = topicStream(u, *att, {"q[0]", "q[1]", "q[2]", "q[3]"}, 1.0, log.attitude))) return e;
+  if ((e = topicStream(u, *att, {"q[0]", "q[1]", "q[2]", "q[3]"}, 1.0, 1.5, log.attitude, log.warnings))) return e;
   if (const ULogSubscription* av = u.find("vehicle_angular_velocity")) {
-    if ((e = topicStream(u, *av, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, log.gyro))) return e;
+    if ((e = topicStream(u, *av, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::bodyRate, log.gyro, log.warnings))) return e;
   } else if (const ULogSubscription* sc = u.find("sensor_combined")) {
-    if ((e = topicStream(u, *sc, {"gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"}, 1.0, log.gyro))) return e;
+    if ((e = topicStream(u, *sc, {"gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"}, 1.0, Plausible::bodyRate, log.gyro,
+                         log.warnings)))
+      return e;
   } else {
     return {"ULog: no body rate: neither vehicle_angular_velocity nor sensor_combined is logged"};
   }
   if (const ULogSubscription* va = u.find("vehicle_acceleration")) {
-    if ((e = topicStream(u, *va, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, log.accel))) return e;
+    if ((e = topicStream(u, *va, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::specificForce, log.accel, log.warnings)))
+      return e;
   } else if (const ULogSubscription* sc = u.find("sensor_combined")) {
     if ((e = topicStream(u, *sc, {"accelerometer_m_s2[0]", "accelerometer_m_s2[1]", "accelerometer_m_s2[2]"}, 1.0,
-                         log.accel)))
+                         Plausible::specificForce, log.accel, log.warnings)))
       return e;
   } else {
     log.warnings.push_back("no accelerometer topic: specific force from differentiated velocity");
   }
   for (const auto* s : {&log.rotorSpeed, &log.velocity, &log.attitude, &log.gyro})
     if (s->size() < 2) return {"ULog: a required topic has fewer than two samples"};
+  for (const auto& w : u.warnings()) log.warnings.push_back("ULog: " + w);
   if (u.dropouts()) log.warnings.push_back(std::to_string(u.dropouts()) + " logging dropouts in the file");
   out = std::move(log);
   return {};

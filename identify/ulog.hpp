@@ -4,8 +4,10 @@
 /// The reader parses the header, flag bits, format definitions (nested types, arrays, padding),
 /// info, multi-info, parameter and default-parameter messages, subscriptions (multi-instance
 /// topics), data, logging, tagged logging, sync and dropout messages. Every failure names the
-/// problem and the file offset. Unknown message types are an error (a corrupt file shows up as
-/// one), as are incompatible flag bits other than "data appended".
+/// problem and the file offset. As the ULog specification asks of a parser: unknown message types
+/// are skipped (counted in warnings()), a log that ends inside a message keeps what came before
+/// (a warning), appended data (flag bits' appended_offsets) is read as part of the data section,
+/// and unknown incompatible flag bits are an error.
 
 #include <cstdint>
 #include <map>
@@ -41,6 +43,7 @@ struct ULogSubscription {
   std::string name;
   const ULogFormat* format{nullptr};
   std::vector<std::uint8_t> data;  ///< samples back to back
+  std::vector<std::size_t> offsets;  ///< file offset of each sample's message
   std::size_t samples{0};
 };
 
@@ -61,7 +64,8 @@ class ULogFile {
 
   /// Parses a whole file held in memory.
   Error parse(const std::uint8_t* bytes, std::size_t size);
-  Error parseFile(const std::string& path);
+  /// Reads a file of at most maxBytes (the parsed file takes about twice its size in memory).
+  Error parseFile(const std::string& path, std::size_t maxBytes = kDefaultMemoryBudget);
 
   int version() const { return version_; }
   std::uint64_t startTimestampUs() const { return start_; }
@@ -70,6 +74,8 @@ class ULogFile {
   const std::vector<std::string>& logMessages() const { return logs_; }
   const std::vector<ULogSubscription>& subscriptions() const { return subs_; }
   std::size_t dropouts() const { return dropouts_; }
+  /// What the reader skipped: unknown message types, a truncated last message.
+  const std::vector<std::string>& warnings() const { return warnings_; }
 
   /// The subscription of topic name with the given instance, or nullptr.
   const ULogSubscription* find(std::string_view name, int multiId = 0) const;
@@ -90,13 +96,16 @@ class ULogFile {
   std::map<std::string, double> params_;
   std::vector<std::string> logs_;
   std::size_t dropouts_{0};
+  std::vector<std::string> warnings_;
 };
 
 /// Extracts the streams the fit needs: rotor speeds from esc_status (esc[i].esc_rpm) or
 /// multi-instance rpm topics (rpm -> rad/s), vehicle_local_position (vx, vy, vz),
 /// vehicle_attitude (q), vehicle_angular_velocity (xyz) or sensor_combined (gyro_rad), and the
 /// accelerometer from vehicle_acceleration (xyz) or sensor_combined (accelerometer_m_s2).
-/// Every missing topic is named.
+/// Every missing topic is named. A repeated time stamp keeps the first sample (counted); time
+/// going backwards, a non-finite value or one beyond its Plausible magnitude is an error naming
+/// the topic, the field and the message's file offset.
 Error flightLogFromULog(const ULogFile& ulog, int rotors, FlightLog& out);
 
 /// Writes ULog files (used by tests and by tools that convert logs). Builds the file in memory.

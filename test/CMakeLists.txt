@@ -42,6 +42,9 @@ option(MARS_TEST_EACH_HEADER "Compile every public header on its own in test_hea
 set(MARS_HEADER_TUS)
 if(MARS_TEST_EACH_HEADER)
 foreach(header ${MARS_PUBLIC_HEADERS})
+  if(header MATCHES "^mars/io" AND NOT TARGET mars::io)
+    continue()  # needs nlohmann-json
+  endif()
   string(MAKE_C_IDENTIFIER ${header} id)
   set(tu ${CMAKE_CURRENT_BINARY_DIR}/headers/${id}.cpp)
   file(CONFIGURE OUTPUT ${tu} CONTENT "#include <${header}>\n#include <${header}>  // include guard\n")
@@ -50,6 +53,9 @@ endforeach()
 endif()
 add_executable(test_headers_standalone headers/exercise.cpp ${MARS_HEADER_TUS})
 target_link_libraries(test_headers_standalone PRIVATE mars::mars)
+if(TARGET mars::io)  # mars/io/*.hpp (nlohmann-json), also without exceptions
+  target_link_libraries(test_headers_standalone PRIVATE mars::io)
+endif()
 target_compile_options(test_headers_standalone PRIVATE ${MARS_STRICT_FLAGS})
 add_test(NAME headers_standalone_no_exceptions COMMAND test_headers_standalone)
 
@@ -150,6 +156,15 @@ if(TARGET mars_identify_fit)
        { $<TARGET_FILE:mars-identify> ${_d}/missing.csv --out ${_d}/bad.json 2> ${_d}/bad.err; test $? -eq 1; } && \
        grep -q 'cannot open' ${_d}/bad.err && test ! -e ${_d}/bad.json && \
        { $<TARGET_FILE:mars-identify> ${_d}/x.csv --model bogus; test $? -eq 2; }")
-    set_tests_properties(identify_cli_bad_input PROPERTIES DEPENDS identify_cli_sim)
+    set_tests_properties(identify_cli_sim PROPERTIES FIXTURES_SETUP identify_log)
+    set_tests_properties(identify_cli_bad_input PROPERTIES FIXTURES_REQUIRED identify_log)
+    # hostile input (issue 21): each case exits 1 naming the problem, leaves no file, runs no command,
+    # and stays under 1 GiB of address space (not under the sanitizers, which reserve terabytes)
+    if(CMAKE_CXX_FLAGS MATCHES "sanitize")
+      set(_memory_limit --no-memory-limit)
+    endif()
+    add_test(NAME identify_cli_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/identify/hostile_cli.sh
+      $<TARGET_FILE:mars-identify> ${_d}/ident.csv ${CMAKE_CURRENT_BINARY_DIR}/identify_hostile ${_memory_limit})
+    set_tests_properties(identify_cli_hostile PROPERTIES FIXTURES_REQUIRED identify_log)
   endif()
 endif()

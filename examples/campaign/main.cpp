@@ -10,6 +10,8 @@
 #include <mutex>
 #include <thread>
 
+#include <CLI/CLI.hpp>
+
 #include "report.hpp"
 
 namespace {
@@ -51,10 +53,6 @@ bool readRows(const std::string& path, std::vector<Row>* rows) {
   return true;
 }
 
-int usage() {
-  std::fprintf(stderr, "usage: mars_campaign [--quick] [--out DIR] [--jobs N] [--shard K/N] [--merge DIR1,DIR2,...]\n");
-  return 2;
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -62,17 +60,22 @@ int main(int argc, char** argv) {
   size.quick = false;
   int jobsN = int(std::max(1u, std::thread::hardware_concurrency()));
   int shardK = 1, shardN = 1;
-  std::string merge;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const bool more = i + 1 < argc;
-    if (a == "--quick") size.quick = true;
-    else if (a == "--out" && more) size.outDir = argv[++i];
-    else if (a == "--jobs" && more) jobsN = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--shard" && more) {
-      if (std::sscanf(argv[++i], "%d/%d", &shardK, &shardN) != 2 || shardK < 1 || shardK > shardN) return usage();
-    } else if (a == "--merge" && more) merge = argv[++i];
-    else return usage();
+  std::string merge, shard;
+  CLI::App app{"mars-campaign: the paper's evaluation protocol on mars::sim", "mars-campaign"};
+  app.add_flag("--quick", size.quick, "the quick protocol (CI)");
+  app.add_option("--out", size.outDir, "output directory")->capture_default_str();
+  app.add_option("--jobs", jobsN, "worker threads")->check(CLI::Range(1, 1024))->capture_default_str();
+  app.add_option("--shard", shard, "run shard K of N (K/N); merge the shards' outputs with --merge");
+  app.add_option("--merge", merge, "merge the trials.csv of these shard directories (DIR1,DIR2,...)");
+  try {
+    app.parse(argc, argv);
+    if (!shard.empty() && (std::sscanf(shard.c_str(), "%d/%d", &shardK, &shardN) != 2 || shardK < 1 || shardK > shardN))
+      throw CLI::ValidationError("--shard", "expected K/N with 1 <= K <= N, got " + shard);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "mars-campaign: %s\nrun mars-campaign --help for the options\n", e.what());
+    return 2;
   }
   if (size.quick) {
     size.detectionSets = 3;

@@ -1,7 +1,11 @@
 #pragma once
 // Aggregates campaign rows into report.md, summary.json and the CSVs behind every figure.
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
+
+#include <mars/io/json.hpp>
 
 #include "experiments.hpp"
 
@@ -74,13 +78,19 @@ class Report {
     hover();
     tracking();
     realCases();
-    json_ << "  \"trials\": " << rows_.size() << "\n";
+    summary_["trials"] = rows_.size();
     std::ofstream(dir + "/report.md") << md_.str();
-    std::ofstream(dir + "/summary.json") << "{\n" << json_.str() << "}\n";
+    std::ofstream(dir + "/summary.json") << mars::io::dumpJson(summary_) << "\n";
   }
 
  private:
-  void num(const std::string& key, double v) { json_ << "  \"" << key << "\": " << v << ",\n"; }
+  /// A summary number, to 6 significant digits (shards merged in another order agree to the last digit).
+  void num(const std::string& key, double v) { summary_[key] = std::isfinite(v) ? std::stod(sig6(v)) : v; }
+  static std::string sig6(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+  }
 
   void estimation() {
     md_ << "## Estimation accuracy (hover, " << size_.estimationSeconds << " s)\n\n"
@@ -253,7 +263,8 @@ class Report {
   const std::vector<Row>& rows_;
   Size size_;
   double wall_;
-  std::ostringstream md_, json_;
+  std::ostringstream md_;
+  mars::io::Json summary_ = mars::io::Json::object();
 };
 
 }  // namespace campaign

@@ -1,4 +1,5 @@
-// Fuzz target: the JSON parser, the mapping and vehicle parsers, and the coefficient loader.
+// Fuzz target: the JSON layer (nlohmann-json with mars' depth, duplicate-key and number checks),
+// the mapping and vehicle parsers, and the coefficient loader.
 #include <mars/io/coefficients.hpp>
 #include <string_view>
 
@@ -15,13 +16,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (mars::io::parseCoefficients(text, c)) {
     auto af = mars::x500<double>();
     (void)mars::io::applyCoefficients(c, af);
+    mars::io::CoefficientSet again;
+    if (!mars::io::parseCoefficients(mars::io::dumpJson(mars::io::coefficientsJson(c)), again)) __builtin_trap();
   }
-  mars::io::JsonValue v;
-  if (mars::io::JsonParser::parse(text, v)) {
-    std::string out;
-    mars::io::writeJson(v, out);
-    mars::io::JsonValue again;
-    if (!mars::io::JsonParser::parse(out, again)) __builtin_trap();  // what we write, we read
+  mars::io::Json v;
+  if (mars::io::parseJson(text, v)) {
+    mars::io::Json again;
+    if (!mars::io::parseJson(mars::io::dumpJson(v), again)) __builtin_trap();  // what we write, we read
     VehicleModel veh;
     (void)parseVehicle(v, veh);
   }
@@ -29,16 +30,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 }
 
 std::vector<std::string> marsFuzzSeeds() {
-  std::string coeff;
   mars::io::CoefficientSet c;
   c.rotor.a = 1e-5;
-  mars::io::writeJson(mars::io::coefficientsJson(c), coeff);
-  return {coeff,
+  return {mars::io::dumpJson(mars::io::coefficientsJson(c)),
           R"({"format":"mars-csv-mapping","version":1,"time":{"column":"t","unit":"ms"},
               "rotor_speed":{"columns":["a","b"],"unit":"rpm"},"gyro":{"columns":["p","q","r"]},
               "velocity":{"columns":["u","v","w"]},"attitude":{"columns":["x","y","z","w"],"order":"xyzw"},
               "body_frame":"FLU","earth_frame":"ENU",
               "vehicle":{"mass_kg":null,"inertia_kg_m2":[1,1,2],"rotors":[{"position":[1,0,0],"spin":"cw"},
               {"position":[-1,0,0],"spin":"ccw","normal":[0,0,1]}]}})",
-          "[1, -2.5e-3, true, false, null, \"a\\u0041\\n\", {\"k\": [[]]}]"};
+          "[1, -2.5e-3, true, false, null, \"a\\u0041\\n\", {\"k\": [[]]}, 1e999]"};
 }

@@ -200,6 +200,29 @@ TEST(IdentifySim, NoFlightAndShortLogsAreErrors) {
   EXPECT_NE(prepareSamples(log, PrepareOptions{}, s).message.find("never turn"), std::string::npos);
 }
 
+// A wrong late time stamp must not size the resampling grid: bounded before allocation, with a
+// message naming the limit and the gap (issue 21: 1e6 s and 1e9 s ran out of memory, 1e308 cast inf).
+TEST(IdentifySim, AGridBeyondTheMemoryLimitIsAnErrorNamingTheGap) {
+  FlightLog log;
+  ASSERT_FALSE(readMappedCsvText(identificationLog(), simulationMapping(4), log));
+  for (double late : {1e6, 1e9, 1e308}) {
+    FlightLog l = log;
+    for (Stream* st : {&l.rotorSpeed, &l.gyro, &l.accel, &l.velocity, &l.attitude}) st->t.back() = late;
+    Samples s;
+    const Error e = prepareSamples(l, PrepareOptions{}, s);
+    EXPECT_NE(e.message.find("beyond the memory limit of 384 MiB"), std::string::npos) << e.message;
+    EXPECT_NE(e.message.find("largest gap"), std::string::npos) << e.message;
+    // --t0/--t1 leave the bad stamp outside the grid: the fit goes on
+    PrepareOptions window;
+    window.t1 = 80;
+    EXPECT_FALSE(prepareSamples(l, window, s)) << late;
+  }
+  PrepareOptions tiny;
+  tiny.maxGridBytes = 1 << 20;
+  Samples s;
+  EXPECT_NE(prepareSamples(log, tiny, s).message.find("memory limit of 1 MiB"), std::string::npos);
+}
+
 TEST(IdentifySim, SavitzkyGolayIsExactOnQuadratics) {
   std::vector<double> ws, wd;
   savitzkyGolay(5, ws, wd);

@@ -2,6 +2,9 @@
 // malformed file), mapped CSV (units, frames, bad rows).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include <mars/io.hpp>
 
 #include "csv_reader.hpp"
@@ -17,33 +20,37 @@ bool contains(const std::string& s, const char* what) { return s.find(what) != s
 // --- JSON -------------------------------------------------------------------------------------
 
 TEST(Json, ParsesAndRoundTrips) {
-  io::JsonValue v;
-  ASSERT_TRUE(io::JsonParser::parse(R"({"a": [1, -2.5e-3, true, null], "s": "x\"\n", "o": {}})", v));
-  ASSERT_TRUE(v.isObject());
-  EXPECT_DOUBLE_EQ(v.find("a")->items()[1].asNumber(), -2.5e-3);
-  EXPECT_EQ(v.find("s")->asString(), "x\"\n");
-  std::string out;
-  io::writeJson(v, out);
-  io::JsonValue w;
-  ASSERT_TRUE(io::JsonParser::parse(out, w));
-  std::string again;
-  io::writeJson(w, again);
-  EXPECT_EQ(out, again);
+  io::Json v;
+  std::string err;
+  ASSERT_TRUE(io::parseJson(R"({"a": [1, -2.5e-3, true, null], "s": "x\"\n", "o": {}})", v, &err)) << err;
+  ASSERT_TRUE(v.is_object());
+  EXPECT_DOUBLE_EQ(v["a"][1].get<double>(), -2.5e-3);
+  EXPECT_EQ(v["s"].get<std::string>(), "x\"\n");
+  const std::string out = io::dumpJson(v);
+  io::Json w;
+  ASSERT_TRUE(io::parseJson(out, w));
+  EXPECT_EQ(out, io::dumpJson(w));
 }
 
-TEST(Json, ErrorsNameLineAndColumn) {
-  io::JsonValue v;
-  io::JsonError e;
-  EXPECT_FALSE(io::JsonParser::parse("{\n  \"a\": 1,\n  \"b\": tru\n}", v, &e));
-  EXPECT_EQ(e.line, 3u);
-  EXPECT_FALSE(e.message.empty());
-  EXPECT_FALSE(io::JsonParser::parse("[1, 2", v, &e));
-  EXPECT_FALSE(io::JsonParser::parse("{\"a\": 1, \"a\": 2}", v, &e));
-  EXPECT_TRUE(contains(e.message, "duplicate"));
-  EXPECT_FALSE(io::JsonParser::parse("01", v, &e));
-  EXPECT_FALSE(io::JsonParser::parse("1e999", v, &e));
-  EXPECT_FALSE(io::JsonParser::parse(std::string(200, '['), v, &e));
-  EXPECT_TRUE(contains(e.message, "deep"));
+TEST(Json, ErrorsNameWhereAndWhat) {
+  io::Json v;
+  std::string e;
+  EXPECT_FALSE(io::parseJson("{\n  \"a\": 1,\n  \"b\": tru\n}", v, &e));
+  EXPECT_TRUE(contains(e, "line 4, column 0")) << e;  // where the literal ends
+  EXPECT_TRUE(contains(e, "byte")) << e;
+  EXPECT_FALSE(io::parseJson("[1, 2", v, &e));
+  EXPECT_FALSE(io::parseJson("{\"a\": 1, \"a\": 2}", v, &e));
+  EXPECT_TRUE(contains(e, "duplicate")) << e;
+  EXPECT_FALSE(io::parseJson("01", v, &e));
+  EXPECT_FALSE(io::parseJson("1e999", v, &e));
+  EXPECT_TRUE(contains(e, "overflow")) << e;
+  EXPECT_FALSE(io::parseJson(std::string(200, '['), v, &e));
+  EXPECT_TRUE(contains(e, "deeper")) << e;
+  EXPECT_FALSE(io::parseJson(std::string(100000, '[') + std::string(100000, ']'), v, &e));
+  EXPECT_TRUE(contains(e, "deeper")) << e;
+  v = 7;
+  EXPECT_FALSE(io::parseJson("{\"a\":", v, &e));
+  EXPECT_EQ(v, 7);  // untouched on failure
 }
 
 // --- coefficient files ------------------------------------------------------------------------
@@ -57,8 +64,7 @@ TEST(CoefficientFile, RoundTripsIntoTheAirframe) {
   c.comOffset = Vector3<double>(-0.01, 0.002, 0);
   c.massKg = 2.0;
   c.inertia = Vector3<double>(0.02, 0.03, 0.04).asDiagonal();
-  std::string text;
-  io::writeJson(io::coefficientsJson(c), text);
+  const std::string text = io::dumpJson(io::coefficientsJson(c));
   io::CoefficientSet back;
   std::string err;
   ASSERT_TRUE(io::parseCoefficients(text, back, &err)) << err;
@@ -84,8 +90,7 @@ TEST(CoefficientFile, PerUnitMassScalesByTheAirframeMass) {
   c.rotor.a = 2e-6;
   c.rotor.b = 3e-8;
   c.compensation.tauB = Vector3<double>(0.1, 0, 0);
-  std::string text;
-  io::writeJson(io::coefficientsJson(c), text);
+  const std::string text = io::dumpJson(io::coefficientsJson(c));
   io::CoefficientSet back;
   ASSERT_TRUE(io::parseCoefficients(text, back));
   auto af = x500<double>();  // 2 kg
@@ -108,6 +113,11 @@ TEST(CoefficientFile, BadFilesAreNamed) {
   EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":1},
                                          "compensation":{"Kcp":[1,2]}})", c, &err));
   EXPECT_TRUE(contains(err, "Kcp"));
+  EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":1e999}})", c, &err));
+  EXPECT_TRUE(contains(err, "overflow")) << err;
+  EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":1},
+                                         "mass_kg":null})", c, &err));
+  EXPECT_TRUE(contains(err, "mass_kg")) << err;
   EXPECT_FALSE(io::readCoefficientFile("/nonexistent/c.json", c, &err));
   EXPECT_TRUE(contains(err, "cannot open"));
 }
@@ -227,25 +237,6 @@ TEST(ULog, EveryMalformedFileGetsItsOwnError) {
     EXPECT_TRUE(contains(parseBytes(b).message, "magic"));
   }
   {
-    auto b = good;
-    b.resize(b.size() - 4);  // cut inside the last message (the 5-byte dropout)
-    EXPECT_TRUE(contains(parseBytes(b).message, "truncated"));
-  }
-  {
-    auto b = good;
-    b.resize(b.size() - 1);
-    b.push_back(0);
-    b.push_back(0);  // 2 bytes: an incomplete message header
-    EXPECT_TRUE(contains(parseBytes(b).message, "truncated message header"));
-  }
-  {
-    auto b = good;
-    b.push_back(0);
-    b.push_back(0);
-    b.push_back('Z');
-    EXPECT_TRUE(contains(parseBytes(b).message, "unknown message type"));
-  }
-  {
     ULogWriter w;
     w.format("a", "uint64_t timestamp;missing_t[2] m");
     w.subscribe("a");
@@ -297,6 +288,104 @@ TEST(ULog, EveryMalformedFileGetsItsOwnError) {
     ULogWriter w;
     w.format("a", "uint64_t timestamp;float x");
     EXPECT_TRUE(contains(parseBytes(w.bytes()).message, "no subscriptions"));
+  }
+}
+
+// The ULog specification: a parser ignores unknown messages, keeps what precedes a message the
+// log ends inside of, and reads appended data as part of the data section.
+TEST(ULog, FollowsTheSpecificationForCutLogsUnknownMessagesAndAppendedData) {
+  const std::vector<std::uint8_t> good = sampleLog().bytes();
+  for (std::size_t cut : {std::size_t(4), std::size_t(1)}) {  // inside the last message; inside its header
+    auto b = good;
+    b.resize(b.size() - cut);
+    ULogFile u;
+    const Error e = u.parse(b.data(), b.size());
+    ASSERT_FALSE(e) << e.message;
+    ASSERT_EQ(u.warnings().size(), 1u);
+    EXPECT_TRUE(contains(u.warnings()[0], "ends inside a message")) << u.warnings()[0];
+    EXPECT_EQ(u.find("esc_status")->samples, 20u);
+  }
+  {
+    auto b = good;
+    for (char c : {'Z', 'Z', 'y'}) b.insert(b.end(), {2, 0, std::uint8_t(c), 0xAB, 0xCD});
+    ULogFile u;
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_EQ(u.warnings().size(), 2u);
+    EXPECT_TRUE(contains(u.warnings()[0], "2 message(s) of unknown type 0x5a")) << u.warnings()[0];
+  }
+  {
+    // a log cut inside a data message, then appended data (flag bit set, offset recorded)
+    ULogWriter w;
+    w.format("a", "uint64_t timestamp;float x");
+    const auto id = w.subscribe("a");
+    w.data(id, ULogPayload().put(std::uint64_t(1)).put(1.0f).bytes());
+    w.data(id, ULogPayload().put(std::uint64_t(2)).put(2.0f).bytes());
+    auto b = w.bytes();
+    b.resize(b.size() - 3);  // the second message loses its last bytes
+    const std::uint64_t off = b.size();
+    ULogWriter tail;
+    tail.data(id, ULogPayload().put(std::uint64_t(3)).put(3.0f).bytes());
+    b.insert(b.end(), tail.bytes().begin() + 16 + 43, tail.bytes().end());  // its data message only
+    b[16 + 3 + 8] = 1;  // incompat_flags[0]: data appended
+    for (int i = 0; i < 8; ++i) b[16 + 3 + 16 + std::size_t(i)] = std::uint8_t(off >> (8 * i));
+    ULogFile u;
+    const Error e = u.parse(b.data(), b.size());
+    ASSERT_FALSE(e) << e.message;
+    const ULogSubscription* s = u.find("a");
+    ASSERT_EQ(s->samples, 2u);
+    EXPECT_EQ(ULogFile::value(*s, 1, u.locate(*s->format, "x")), 3.0);
+    ASSERT_EQ(u.warnings().size(), 1u);
+    EXPECT_TRUE(contains(u.warnings()[0], "before the appended data")) << u.warnings()[0];
+  }
+}
+
+/// A log with the four topics the fit needs; hook changes sample k's payload values.
+std::vector<std::uint8_t> minimalLog(std::uint64_t (*stamp)(int), float accelZ100 = -9.8f) {
+  ULogWriter w;
+  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm");
+  w.format("esc_status", "uint64_t timestamp;esc_report[4] esc");
+  w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
+  w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
+  w.format("sensor_combined", "uint64_t timestamp;float[3] gyro_rad;float[3] accelerometer_m_s2");
+  const auto esc = w.subscribe("esc_status"), lp = w.subscribe("vehicle_local_position"),
+             att = w.subscribe("vehicle_attitude"), sc = w.subscribe("sensor_combined");
+  for (int k = 0; k < 200; ++k) {
+    const std::uint64_t t = stamp(k);
+    ULogPayload e;
+    e.put(t);
+    for (int i = 0; i < 4; ++i) e.put(t).put(std::int32_t(6000));
+    w.data(esc, e.bytes());
+    w.data(lp, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).bytes());
+    w.data(att, ULogPayload().put(t).put(1.f).put(0.f).put(0.f).put(0.f).bytes());
+    w.data(sc, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).put(0.f).put(0.f).put(k == 100 ? accelZ100 : -9.8f).bytes());
+  }
+  return w.bytes();
+}
+
+TEST(ULog, TimeGoingBackwardsAndImplausibleValuesAreErrorsWithTheirOffset) {
+  FlightLog log;
+  ULogFile u;
+  {
+    const auto b = minimalLog([](int k) { return std::uint64_t(10000000 + 4000 * k - (k >= 120 ? 2000000 : 0)); });
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    const Error e = flightLogFromULog(u, 4, log);
+    EXPECT_TRUE(contains(e.message, "time goes backwards")) << e.message;
+    EXPECT_TRUE(contains(e.message, "file offset")) << e.message;
+  }
+  {
+    const auto b = minimalLog([](int k) { return std::uint64_t(10000000 + 4000 * (k / 2)); });  // each stamp twice
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    const Error e = flightLogFromULog(u, 4, log);
+    ASSERT_FALSE(e) << e.message;
+    EXPECT_EQ(log.rotorSpeed.size(), 100u);
+    EXPECT_TRUE(contains(log.warnings[0], "100 repeated time stamps")) << log.warnings[0];
+  }
+  for (float bad : {1e30f, std::numeric_limits<float>::infinity(), std::nanf("")}) {
+    const auto b = minimalLog([](int k) { return std::uint64_t(10000000 + 4000 * k); }, bad);
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    const Error e = flightLogFromULog(u, 4, log);
+    EXPECT_TRUE(contains(e.message, "sensor_combined: accelerometer_m_s2[2]")) << e.message;
+    EXPECT_TRUE(contains(e.message, "file offset")) << e.message;
   }
 }
 
@@ -364,7 +453,7 @@ TEST(Csv, BadRowsAreNamed) {
   const std::string nanRow = "5,nan,1,0,0,0,0,0,0,0,0,0,1\n";
   EXPECT_TRUE(contains(readMappedCsvText(head + row0 + nanRow + row1, fluEnuMapping(), log).message, "NaN"));
   ReadOptions drop;
-  drop.dropNonFinite = true;
+  drop.dropBadRows = true;
   ASSERT_FALSE(readMappedCsvText(head + row0 + nanRow + row1, fluEnuMapping(), log, drop));
   EXPECT_EQ(log.rotorSpeed.size(), 2u);
   EXPECT_EQ(log.warnings.size(), 1u);
@@ -372,6 +461,63 @@ TEST(Csv, BadRowsAreNamed) {
   EXPECT_TRUE(contains(readMappedCsvText(head + row0 + "20,1,1,0,0,0,0,0,0,0,0,0,0\n", fluEnuMapping(), log).message,
                        "unit quaternion"));
   EXPECT_TRUE(contains(readMappedCsvText(head + row0, fluEnuMapping(), log).message, "fewer than two"));
+}
+
+TEST(Csv, ImplausibleCellsAndSizesBeyondTheLimitsAreNamed) {
+  const std::string head = "t,w1,w2,p,q,r,ve,vn,vu,qx,qy,qz,qw\n";
+  const std::string row0 = "0,1,1,0,0,0,0,0,0,0,0,0,1\n", row2 = "20,1,1,0,0,0,0,0,0,0,0,0,1\n";
+  FlightLog log;
+  for (const char* bad : {"10,1,1,0,0,0,0,0,1e30,0,0,0,1\n", "10,1,1,0,0,0,0,0,1e999,0,0,0,1\n",
+                          "10,1,1,1e300,0,0,0,0,0,0,0,0,1\n", "10,1e9,1,0,0,0,0,0,0,0,0,0,1\n"}) {
+    const Error e = readMappedCsvText(head + row0 + bad + row2, fluEnuMapping(), log);
+    EXPECT_TRUE(contains(e.message, "line 3")) << e.message;
+    ReadOptions drop;
+    drop.dropBadRows = true;
+    ASSERT_FALSE(readMappedCsvText(head + row0 + bad + row2, fluEnuMapping(), log, drop));
+    EXPECT_EQ(log.rotorSpeed.size(), 2u);
+    EXPECT_TRUE(contains(log.warnings.at(0), "first at line 3")) << log.warnings.at(0);
+  }
+  EXPECT_TRUE(contains(readMappedCsvText(head + row0 + "10,1,1,0,0,0,0,0,1e30,0,0,0,1\n" + row2, fluEnuMapping(), log)
+                           .message,
+                       "column \"vu\": 1e+30 (velocity) is beyond the plausible magnitude"));
+  // the simulator schema with more tachometers than any vehicle has: an error, not a stack overflow
+  std::string sim = "t_s,true_px";
+  for (int i = 1; i <= 400; ++i) sim += ",tach" + std::to_string(i);
+  sim += ",gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,est_vx,est_vy,est_vz,est_qw,est_qx,est_qy,est_qz\n";
+  EXPECT_TRUE(contains(readCsvText(sim, nullptr, log).message, "400 tachometer columns, more than the limit of 16"));
+  CsvMapping many = fluEnuMapping();
+  for (int i = 3; i <= 17; ++i) many.rotorSpeed.columns.push_back("w" + std::to_string(i));
+  EXPECT_TRUE(contains(readMappedCsvText(head + row0, many, log).message, "limit is 1 to 16"));
+  std::string wide;
+  for (int i = 0; i < 5000; ++i) wide += "c" + std::to_string(i) + ",";
+  EXPECT_TRUE(contains(readMappedCsvText(wide + "\n", fluEnuMapping(), log).message, "more than the limit of 4096"));
+  EXPECT_TRUE(contains(readMappedCsvText(head + std::string(kMaxLineBytes + 1, '1'), fluEnuMapping(), log).message,
+                       "longer than the limit"));
+  // the streams' memory is bounded while reading
+  std::string rows = head;
+  for (int i = 0; i < 2000; ++i) rows += std::to_string(i) + ",1,1,0,0,0,0,0,0,0,0,0,1\n";
+  ReadOptions small;
+  small.maxBytes = 64 << 10;
+  EXPECT_TRUE(contains(readMappedCsvText(rows, fluEnuMapping(), log, small).message, "memory limit of 0 MiB"));
+}
+
+TEST(Csv, VehicleFilesRejectImplausibleGeometry) {
+  auto vehicle = [](const std::string& rotor0) {
+    return R"({"mass_kg": 2, "inertia_kg_m2": [0.02, 0.02, 0.04], "rotors": [)" + rotor0 +
+           R"(, {"position": [-0.2, -0.2, 0], "spin": "cw"}]})";
+  };
+  VehicleModel m;
+  io::Json v;
+  for (const char* bad : {R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [1e300, 1e300, 0]})",
+                          R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [0, 0, 0.1]})",
+                          R"({"position": [1e6, 0.2, 0], "spin": "ccw"})", R"({"position": [0.2, 0.2], "spin": "ccw"})"}) {
+    ASSERT_TRUE(io::parseJson(vehicle(bad), v));
+    EXPECT_TRUE(parseVehicle(v, m)) << bad;
+  }
+  ASSERT_TRUE(io::parseJson(vehicle(R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [0, 0.0175, 0.9998]})"), v));
+  const Error e = parseVehicle(v, m);
+  ASSERT_FALSE(e) << e.message;
+  EXPECT_NEAR(m.rotors[0].normal.norm(), 1.0, 1e-12);
 }
 
 TEST(Csv, MappingFilesAreValidated) {

@@ -55,103 +55,88 @@ inline bool fail(std::string* err, const std::string& msg) {
   if (err) *err = msg;
   return false;
 }
-/// A 3-vector, or a 3x3 matrix given as three rows; a vector fills the diagonal when diag.
-inline bool readMatrix3(const JsonValue& v, Matrix3<double>& m, bool& isMatrix) {
-  if (!v.isArray() || v.items().size() != 3) return false;
-  isMatrix = v.items()[0].isArray();
+/// A 3-vector, or a 3x3 matrix given as three rows; a vector fills the diagonal.
+inline bool readMatrix3(const Json& v, Matrix3<double>& m) {
+  if (!v.is_array() || v.size() != 3) return false;
+  const bool isMatrix = v[0].is_array();
   m.setZero();
-  for (int r = 0; r < 3; ++r) {
-    const JsonValue& e = v.items()[std::size_t(r)];
+  for (std::size_t r = 0; r < 3; ++r) {
+    const Json& e = v[r];
     if (isMatrix) {
-      if (!e.isArray() || e.items().size() != 3) return false;
-      for (int c = 0; c < 3; ++c) {
-        if (!e.items()[std::size_t(c)].isNumber()) return false;
-        m(r, c) = e.items()[std::size_t(c)].asNumber();
-      }
-    } else {
-      if (!e.isNumber()) return false;
-      m(r, r) = e.asNumber();
+      if (!e.is_array() || e.size() != 3) return false;
+      for (std::size_t c = 0; c < 3; ++c)
+        if (!finiteNumber(e[c], m(int(r), int(c)))) return false;
+    } else if (!finiteNumber(e, m(int(r), int(r)))) {
+      return false;
     }
   }
   return true;
 }
-inline bool readVector3(const JsonValue& v, Vector3<double>& out) {
-  if (!v.isArray() || v.items().size() != 3) return false;
-  for (int i = 0; i < 3; ++i) {
-    if (!v.items()[std::size_t(i)].isNumber()) return false;
-    out(i) = v.items()[std::size_t(i)].asNumber();
-  }
+inline bool readVector3(const Json& v, Vector3<double>& out) {
+  if (!v.is_array() || v.size() != 3) return false;
+  for (std::size_t i = 0; i < 3; ++i)
+    if (!finiteNumber(v[i], out(int(i)))) return false;
   return true;
 }
-inline JsonValue matrixJson(const Matrix3<double>& m) {
-  JsonValue rows = JsonValue::array();
-  for (int r = 0; r < 3; ++r) {
-    JsonValue row = JsonValue::array();
-    for (int c = 0; c < 3; ++c) row.push(JsonValue::number(m(r, c)));
-    rows.push(std::move(row));
-  }
+inline Json matrixJson(const Matrix3<double>& m) {
+  Json rows = Json::array();
+  for (int r = 0; r < 3; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2)});
   return rows;
 }
-inline JsonValue vectorJson(const Vector3<double>& v) {
-  JsonValue a = JsonValue::array();
-  for (int i = 0; i < 3; ++i) a.push(JsonValue::number(v(i)));
-  return a;
+inline Json vectorJson(const Vector3<double>& v) { return Json::array({v(0), v(1), v(2)}); }
+/// The member key of object o, or nullptr.
+inline const Json* member(const Json& o, const char* key) {
+  const auto it = o.find(key);
+  return it == o.end() ? nullptr : &*it;
 }
 }  // namespace detail
 
 /// Parses a coefficient file's text. On failure returns false with a message naming the problem.
 inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::string* err = nullptr) {
-  JsonValue root;
-  JsonError je;
-  if (!JsonParser::parse(text, root, &je))
-    return detail::fail(err, "JSON error at line " + std::to_string(je.line) + ", column " +
-                                 std::to_string(je.column) + ": " + je.message);
-  if (!root.isObject()) return detail::fail(err, "coefficient file: top level must be an object");
-  const JsonValue* fmt = root.find("format");
-  if (!fmt || !fmt->isString() || fmt->asString() != "mars-coefficients")
+  using detail::member;
+  Json root;
+  std::string je;
+  if (!parseJson(text, root, &je)) return detail::fail(err, "coefficient file: JSON error: " + je);
+  if (!root.is_object()) return detail::fail(err, "coefficient file: top level must be an object");
+  const Json* fmt = member(root, "format");
+  if (!fmt || !fmt->is_string() || fmt->get_ref<const std::string&>() != "mars-coefficients")
     return detail::fail(err, "coefficient file: \"format\" must be \"mars-coefficients\"");
-  const JsonValue* ver = root.find("version");
-  if (!ver || !ver->isNumber() || ver->asNumber() != 1)
+  const Json* ver = member(root, "version");
+  if (!ver || !ver->is_number() || ver->get<double>() != 1)
     return detail::fail(err, "coefficient file: unsupported \"version\" (this reader knows 1)");
   CoefficientSet c;
-  if (const JsonValue* m = root.find("model")) {
-    if (!m->isString() || (m->asString() != "near-hover" && m->asString() != "full"))
+  if (const Json* m = member(root, "model")) {
+    if (!m->is_string() || (*m != "near-hover" && *m != "full"))
       return detail::fail(err, "coefficient file: \"model\" must be \"near-hover\" or \"full\"");
-    c.model = m->asString();
+    c.model = m->get<std::string>();
   }
-  if (const JsonValue* p = root.find("per_unit_mass")) {
-    if (!p->isBool()) return detail::fail(err, "coefficient file: \"per_unit_mass\" must be true or false");
-    c.perUnitMass = p->asBool();
+  if (const Json* p = member(root, "per_unit_mass")) {
+    if (!p->is_boolean()) return detail::fail(err, "coefficient file: \"per_unit_mass\" must be true or false");
+    c.perUnitMass = p->get<bool>();
   }
-  if (const JsonValue* m = root.find("mass_kg")) {
-    if (!m->isNumber() || m->asNumber() < 0) return detail::fail(err, "coefficient file: \"mass_kg\" must be >= 0");
-    c.massKg = m->asNumber();
-  }
-  if (const JsonValue* in = root.find("inertia_kg_m2")) {
-    bool isMatrix = false;
-    if (!detail::readMatrix3(*in, c.inertia, isMatrix))
+  if (const Json* m = member(root, "mass_kg"))
+    if (!finiteNumber(*m, c.massKg) || c.massKg < 0)
+      return detail::fail(err, "coefficient file: \"mass_kg\" must be a number >= 0");
+  if (const Json* in = member(root, "inertia_kg_m2"))
+    if (!detail::readMatrix3(*in, c.inertia))
       return detail::fail(err, "coefficient file: \"inertia_kg_m2\" must be 3 numbers or 3 rows of 3");
-  }
-  if (const JsonValue* com = root.find("com_offset_m"))
+  if (const Json* com = member(root, "com_offset_m"))
     if (!detail::readVector3(*com, c.comOffset))
       return detail::fail(err, "coefficient file: \"com_offset_m\" must be 3 numbers");
-  const JsonValue* rotor = root.find("rotor");
-  if (!rotor || !rotor->isObject()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
-  for (const auto& m : rotor->members()) {
-    double* f = detail::rotorField(c.rotor, m.first);
+  const Json* rotor = member(root, "rotor");
+  if (!rotor || !rotor->is_object()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
+  for (const auto& m : rotor->items()) {
+    double* f = detail::rotorField(c.rotor, m.key());
     if (!f) continue;
-    if (!m.second.isNumber()) return detail::fail(err, "coefficient file: rotor." + m.first + " is not a number");
-    *f = m.second.asNumber();
+    if (!finiteNumber(m.value(), *f)) return detail::fail(err, "coefficient file: rotor." + m.key() + " is not a finite number");
   }
   if (!(c.rotor.a > 0)) return detail::fail(err, "coefficient file: rotor.a must be positive");
-  if (const JsonValue* comp = root.find("compensation")) {
-    if (!comp->isObject()) return detail::fail(err, "coefficient file: \"compensation\" must be an object");
-    if (const JsonValue* k = comp->find("Kcp")) {
-      bool isMatrix = false;
-      if (!detail::readMatrix3(*k, c.compensation.Kcp, isMatrix))
+  if (const Json* comp = member(root, "compensation")) {
+    if (!comp->is_object()) return detail::fail(err, "coefficient file: \"compensation\" must be an object");
+    if (const Json* k = member(*comp, "Kcp"))
+      if (!detail::readMatrix3(*k, c.compensation.Kcp))
         return detail::fail(err, "coefficient file: compensation.Kcp must be 3 numbers or 3 rows of 3");
-    }
-    if (const JsonValue* t = comp->find("tau_b"))
+    if (const Json* t = member(*comp, "tau_b"))
       if (!detail::readVector3(*t, c.compensation.tauB))
         return detail::fail(err, "coefficient file: compensation.tau_b must be 3 numbers");
   }
@@ -159,36 +144,36 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   return true;
 }
 
-/// Reads and parses a coefficient file.
+/// Reads and parses a coefficient file (at most 16 MiB).
 inline bool readCoefficientFile(const char* path, CoefficientSet& out, std::string* err = nullptr) {
+  constexpr std::size_t kMaxBytes = std::size_t(16) << 20;
   std::FILE* f = std::fopen(path, "rb");
   if (!f) return detail::fail(err, std::string("cannot open ") + path);
   std::string text;
   char buf[4096];
   std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && text.size() <= kMaxBytes) text.append(buf, n);
   std::fclose(f);
+  if (text.size() > kMaxBytes) return detail::fail(err, std::string(path) + ": larger than the 16 MiB limit of a coefficient file");
   return parseCoefficients(text, out, err);
 }
 
 /// The file's JSON tree (extra members such as std_error or fit can be added by the caller).
-inline JsonValue coefficientsJson(const CoefficientSet& c) {
-  JsonValue root = JsonValue::object();
-  root.set("format", JsonValue::string("mars-coefficients"));
-  root.set("version", JsonValue::number(1));
-  root.set("model", JsonValue::string(c.model));
-  root.set("per_unit_mass", JsonValue::boolean(c.perUnitMass));
-  root.set("mass_kg", JsonValue::number(c.massKg));
-  root.set("inertia_kg_m2", detail::matrixJson(c.inertia));
-  root.set("com_offset_m", detail::vectorJson(c.comOffset));
-  JsonValue rotor = JsonValue::object();
+inline Json coefficientsJson(const CoefficientSet& c) {
+  Json root = Json::object();
+  root["format"] = "mars-coefficients";
+  root["version"] = 1;
+  root["model"] = c.model;
+  root["per_unit_mass"] = c.perUnitMass;
+  root["mass_kg"] = c.massKg;
+  root["inertia_kg_m2"] = detail::matrixJson(c.inertia);
+  root["com_offset_m"] = detail::vectorJson(c.comOffset);
+  Json rotor = Json::object();
   RotorCoefficients<double> r = c.rotor;
-  for (const char* name : detail::kRotorNames) rotor.set(name, JsonValue::number(*detail::rotorField(r, name)));
-  root.set("rotor", std::move(rotor));
-  JsonValue comp = JsonValue::object();
-  comp.set("Kcp", detail::matrixJson(c.compensation.Kcp));
-  comp.set("tau_b", detail::vectorJson(c.compensation.tauB));
-  root.set("compensation", std::move(comp));
+  for (const char* name : detail::kRotorNames) rotor[name] = *detail::rotorField(r, name);
+  root["rotor"] = std::move(rotor);
+  root["compensation"] = {{"Kcp", detail::matrixJson(c.compensation.Kcp)},
+                          {"tau_b", detail::vectorJson(c.compensation.tauB)}};
   return root;
 }
 

@@ -1,361 +1,109 @@
 #pragma once
-/// @file A small JSON reader and writer for coefficient and mapping files (RFC 8259 subset:
-/// everything but \u escapes above U+007F, which are rejected). No exceptions, depth-limited,
-/// locale-free number conversion. Not for per-step use: it allocates.
+/// @file JSON through nlohmann-json (Debian's nlohmann-json3-dev), with the checks a file
+/// written by hand needs: nesting depth and duplicate keys are errors (as is 1e999, which
+/// nlohmann reports itself), and every error names its line, column and byte offset. No exceptions:
+/// the header compiles with -fno-exceptions like the rest of mars.
 
-#include <charconv>
 #include <cmath>
 #include <cstddef>
-#include <cstdio>
+#include <set>
 #include <string>
 #include <string_view>
-#include <utility>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace mars::io {
 
-/// One JSON value: null, bool, number, string, array or object (members in file order).
-class JsonValue {
- public:
-  enum class Type : unsigned char { Null, Bool, Number, String, Array, Object };
+using Json = nlohmann::ordered_json;  // members keep their order when written
 
-  JsonValue() = default;
-  static JsonValue number(double v) {
-    JsonValue j;
-    j.type_ = Type::Number;
-    j.num_ = v;
-    return j;
-  }
-  static JsonValue boolean(bool v) {
-    JsonValue j;
-    j.type_ = Type::Bool;
-    j.num_ = v ? 1 : 0;
-    return j;
-  }
-  static JsonValue string(std::string s) {
-    JsonValue j;
-    j.type_ = Type::String;
-    j.str_ = std::move(s);
-    return j;
-  }
-  static JsonValue array() {
-    JsonValue j;
-    j.type_ = Type::Array;
-    return j;
-  }
-  static JsonValue object() {
-    JsonValue j;
-    j.type_ = Type::Object;
-    return j;
-  }
-
-  Type type() const { return type_; }
-  bool isNull() const { return type_ == Type::Null; }
-  bool isNumber() const { return type_ == Type::Number; }
-  bool isString() const { return type_ == Type::String; }
-  bool isArray() const { return type_ == Type::Array; }
-  bool isObject() const { return type_ == Type::Object; }
-  bool isBool() const { return type_ == Type::Bool; }
-
-  double asNumber(double fallback = 0) const { return type_ == Type::Number ? num_ : fallback; }
-  bool asBool(bool fallback = false) const { return type_ == Type::Bool ? num_ != 0 : fallback; }
-  const std::string& asString() const { return str_; }
-
-  /// Array elements (empty unless an array).
-  const std::vector<JsonValue>& items() const { return items_; }
-  /// Object members in file order (empty unless an object).
-  const std::vector<std::pair<std::string, JsonValue>>& members() const { return members_; }
-
-  /// Member named key, or nullptr (also when this is not an object).
-  const JsonValue* find(std::string_view key) const {
-    for (const auto& m : members_)
-      if (m.first == key) return &m.second;
-    return nullptr;
-  }
-
-  /// Appends to an array.
-  JsonValue& push(JsonValue v) {
-    items_.push_back(std::move(v));
-    return items_.back();
-  }
-  /// Sets (or replaces) an object member.
-  JsonValue& set(std::string key, JsonValue v) {
-    for (auto& m : members_)
-      if (m.first == key) return m.second = std::move(v);
-    members_.emplace_back(std::move(key), std::move(v));
-    return members_.back().second;
-  }
-
- private:
-  friend class JsonParser;
-  Type type_{Type::Null};
-  double num_{0};
-  std::string str_;
-  std::vector<JsonValue> items_;
-  std::vector<std::pair<std::string, JsonValue>> members_;
+/// Limits of parseJson.
+struct JsonLimits {
+  std::size_t maxDepth{64};  ///< deepest array/object nesting accepted
 };
 
-/// Where and why parsing failed.
-struct JsonError {
-  std::size_t line{0}, column{0};
-  std::string message;
-};
-
-/// Recursive-descent parser; nesting deeper than kMaxDepth is an error (bounded stack).
-class JsonParser {
+namespace detail {
+/// SAX pass that only checks: depth, duplicate keys, finite numbers, and the parser's own error.
+class JsonChecker final : public nlohmann::json_sax<Json> {
  public:
-  static constexpr int kMaxDepth = 64;
+  explicit JsonChecker(const JsonLimits& l) : limits_(l) {}
+  std::string error;
 
-  /// Parses text into out; on failure returns false and fills err (out is then unspecified).
-  static bool parse(std::string_view text, JsonValue& out, JsonError* err = nullptr) {
-    JsonParser p(text);
-    bool ok = p.value(out, 0);
-    if (ok) {
-      p.skipSpace();
-      if (p.pos_ != text.size()) ok = p.fail("trailing characters after the JSON value");
-    }
-    if (!ok && err) {
-      err->message = p.error_;
-      err->line = 1;
-      err->column = 1;
-      for (std::size_t i = 0; i < p.pos_ && i < text.size(); ++i) {
-        if (text[i] == '\n') {
-          ++err->line;
-          err->column = 1;
-        } else {
-          ++err->column;
-        }
-      }
-    }
-    return ok;
+  bool null() override { return true; }
+  bool boolean(bool) override { return true; }
+  bool number_integer(number_integer_t) override { return true; }
+  bool number_unsigned(number_unsigned_t) override { return true; }
+  bool number_float(number_float_t, const string_t&) override { return true; }  // overflow: nlohmann's parse_error
+  bool string(string_t&) override { return true; }
+  bool binary(binary_t&) override { return true; }
+  bool start_object(std::size_t) override {
+    keys_.emplace_back();
+    return enter();
   }
-
- private:
-  explicit JsonParser(std::string_view t) : s_(t) {}
-
-  bool fail(const char* msg) {
-    if (error_.empty()) error_ = msg;
+  bool key(string_t& k) override {
+    if (!keys_.back().insert(k).second) return fail("duplicate key \"" + k + "\"");
+    return true;
+  }
+  bool end_object() override {
+    keys_.pop_back();
+    --depth_;
+    return true;
+  }
+  bool start_array(std::size_t) override { return enter(); }
+  bool end_array() override {
+    --depth_;
+    return true;
+  }
+  bool parse_error(std::size_t position, const std::string&, const nlohmann::detail::exception& ex) override {
+    // ex.what() reads "[json.exception.parse_error.101] parse error at line L, column C: ..."
+    const std::string what = ex.what();
+    const std::size_t at = what.find("] ");
+    error = (at == std::string::npos ? what : what.substr(at + 2)) + " (byte " + std::to_string(position) + ")";
     return false;
   }
-  void skipSpace() {
-    while (pos_ < s_.size() && (s_[pos_] == ' ' || s_[pos_] == '\t' || s_[pos_] == '\n' || s_[pos_] == '\r')) ++pos_;
-  }
-  bool literal(std::string_view word) {
-    if (s_.substr(pos_, word.size()) != word) return fail("invalid literal");
-    pos_ += word.size();
+
+ private:
+  bool enter() {
+    if (++depth_ > limits_.maxDepth) return fail("nested deeper than " + std::to_string(limits_.maxDepth) + " levels");
     return true;
   }
-
-  bool value(JsonValue& out, int depth) {
-    if (depth > kMaxDepth) return fail("nesting too deep");
-    skipSpace();
-    if (pos_ >= s_.size()) return fail("unexpected end of input");
-    const char c = s_[pos_];
-    if (c == '{') return object(out, depth);
-    if (c == '[') return array(out, depth);
-    if (c == '"') {
-      out.type_ = JsonValue::Type::String;
-      return string(out.str_);
-    }
-    if (c == 't') {
-      out = JsonValue::boolean(true);
-      return literal("true");
-    }
-    if (c == 'f') {
-      out = JsonValue::boolean(false);
-      return literal("false");
-    }
-    if (c == 'n') {
-      out = JsonValue();
-      return literal("null");
-    }
-    return number(out);
+  bool fail(const std::string& msg) {
+    error = msg;
+    return false;
   }
-
-  bool number(JsonValue& out) {
-    // JSON grammar: -?(0|[1-9][0-9]*)(\.[0-9]+)?([eE][+-]?[0-9]+)?
-    const std::size_t start = pos_;
-    if (pos_ < s_.size() && s_[pos_] == '-') ++pos_;
-    auto digits = [&] {
-      const std::size_t d0 = pos_;
-      while (pos_ < s_.size() && s_[pos_] >= '0' && s_[pos_] <= '9') ++pos_;
-      return pos_ - d0;
-    };
-    if (pos_ < s_.size() && s_[pos_] == '0') ++pos_;
-    else if (digits() == 0) return fail("invalid number");
-    if (pos_ < s_.size() && s_[pos_] == '.') {
-      ++pos_;
-      if (digits() == 0) return fail("invalid number: digits expected after '.'");
-    }
-    if (pos_ < s_.size() && (s_[pos_] == 'e' || s_[pos_] == 'E')) {
-      ++pos_;
-      if (pos_ < s_.size() && (s_[pos_] == '+' || s_[pos_] == '-')) ++pos_;
-      if (digits() == 0) return fail("invalid number: exponent digits expected");
-    }
-    double v = 0;
-    const auto r = std::from_chars(s_.data() + start, s_.data() + pos_, v);
-    if (r.ec != std::errc() || !std::isfinite(v)) return fail("number out of range");
-    out = JsonValue::number(v);
-    return true;
-  }
-
-  bool string(std::string& out) {
-    ++pos_;  // opening quote
-    out.clear();
-    while (pos_ < s_.size()) {
-      const char c = s_[pos_++];
-      if (c == '"') return true;
-      if (static_cast<unsigned char>(c) < 0x20) return fail("control character in string");
-      if (c != '\\') {
-        out += c;
-        continue;
-      }
-      if (pos_ >= s_.size()) break;
-      const char e = s_[pos_++];
-      switch (e) {
-        case '"': out += '"'; break;
-        case '\\': out += '\\'; break;
-        case '/': out += '/'; break;
-        case 'b': out += '\b'; break;
-        case 'f': out += '\f'; break;
-        case 'n': out += '\n'; break;
-        case 'r': out += '\r'; break;
-        case 't': out += '\t'; break;
-        case 'u': {
-          if (pos_ + 4 > s_.size()) return fail("truncated \\u escape");
-          unsigned code = 0;
-          const auto r = std::from_chars(s_.data() + pos_, s_.data() + pos_ + 4, code, 16);
-          if (r.ptr != s_.data() + pos_ + 4) return fail("invalid \\u escape");
-          if (code > 0x7f) return fail("\\u escape beyond ASCII is not supported");
-          out += static_cast<char>(code);
-          pos_ += 4;
-          break;
-        }
-        default: return fail("invalid escape in string");
-      }
-    }
-    return fail("unterminated string");
-  }
-
-  bool array(JsonValue& out, int depth) {
-    ++pos_;
-    out = JsonValue::array();
-    skipSpace();
-    if (pos_ < s_.size() && s_[pos_] == ']') {
-      ++pos_;
-      return true;
-    }
-    for (;;) {
-      JsonValue v;
-      if (!value(v, depth + 1)) return false;
-      out.items_.push_back(std::move(v));
-      skipSpace();
-      if (pos_ >= s_.size()) return fail("unterminated array");
-      const char c = s_[pos_++];
-      if (c == ']') return true;
-      if (c != ',') return fail("',' or ']' expected in array");
-    }
-  }
-
-  bool object(JsonValue& out, int depth) {
-    ++pos_;
-    out = JsonValue::object();
-    skipSpace();
-    if (pos_ < s_.size() && s_[pos_] == '}') {
-      ++pos_;
-      return true;
-    }
-    for (;;) {
-      skipSpace();
-      if (pos_ >= s_.size() || s_[pos_] != '"') return fail("member name expected in object");
-      std::string key;
-      if (!string(key)) return false;
-      skipSpace();
-      if (pos_ >= s_.size() || s_[pos_] != ':') return fail("':' expected after member name");
-      ++pos_;
-      JsonValue v;
-      if (!value(v, depth + 1)) return false;
-      if (out.find(key)) return fail("duplicate member name");
-      out.members_.emplace_back(std::move(key), std::move(v));
-      skipSpace();
-      if (pos_ >= s_.size()) return fail("unterminated object");
-      const char c = s_[pos_++];
-      if (c == '}') return true;
-      if (c != ',') return fail("',' or '}' expected in object");
-    }
-  }
-
-  std::string_view s_;
-  std::size_t pos_{0};
-  std::string error_;
+  JsonLimits limits_;
+  std::size_t depth_{0};
+  std::vector<std::set<std::string>> keys_;
 };
+}  // namespace detail
 
-/// Serialises v with two-space indentation; numbers in shortest round-trip form.
-inline void writeJson(const JsonValue& v, std::string& out, int indent = 0) {
-  auto pad = [&](int n) { out.append(std::size_t(2 * n), ' '); };
-  switch (v.type()) {
-    case JsonValue::Type::Null: out += "null"; break;
-    case JsonValue::Type::Bool: out += v.asBool() ? "true" : "false"; break;
-    case JsonValue::Type::Number: {
-      char buf[32];
-      const double d = v.asNumber();
-      const auto r = std::isfinite(d) ? std::to_chars(buf, buf + sizeof buf, d) : std::to_chars(buf, buf + sizeof buf, 0);
-      out.append(buf, r.ptr);
-      break;
-    }
-    case JsonValue::Type::String: {
-      out += '"';
-      for (const char c : v.asString()) {
-        if (c == '"' || c == '\\') {
-          out += '\\';
-          out += c;
-        } else if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", unsigned(static_cast<unsigned char>(c)));
-          out += buf;
-        } else {
-          out += c;
-        }
-      }
-      out += '"';
-      break;
-    }
-    case JsonValue::Type::Array: {
-      bool flat = true;  // arrays of numbers stay on one line
-      for (const auto& e : v.items()) flat = flat && (e.isNumber() || e.isBool() || e.isNull());
-      out += '[';
-      for (std::size_t i = 0; i < v.items().size(); ++i) {
-        if (i) out += flat ? ", " : ",";
-        if (!flat) {
-          out += '\n';
-          pad(indent + 1);
-        }
-        writeJson(v.items()[i], out, indent + 1);
-      }
-      if (!flat && !v.items().empty()) {
-        out += '\n';
-        pad(indent);
-      }
-      out += ']';
-      break;
-    }
-    case JsonValue::Type::Object: {
-      out += '{';
-      for (std::size_t i = 0; i < v.members().size(); ++i) {
-        out += i ? ",\n" : "\n";
-        pad(indent + 1);
-        writeJson(JsonValue::string(v.members()[i].first), out, indent + 1);
-        out += ": ";
-        writeJson(v.members()[i].second, out, indent + 1);
-      }
-      if (!v.members().empty()) {
-        out += '\n';
-        pad(indent);
-      }
-      out += '}';
-      break;
-    }
+/// Parses JSON text into out. On failure returns false, leaves out untouched and, when err is
+/// given, says what is wrong and where.
+inline bool parseJson(std::string_view text, Json& out, std::string* err = nullptr, const JsonLimits& limits = {}) {
+  detail::JsonChecker check(limits);
+  if (!Json::sax_parse(text.begin(), text.end(), &check) || !check.error.empty()) {
+    if (err) *err = check.error.empty() ? std::string("invalid JSON") : check.error;
+    return false;
   }
+  Json v = Json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
+  if (v.is_discarded()) {
+    if (err) *err = "invalid JSON";
+    return false;
+  }
+  out = std::move(v);
+  return true;
+}
+
+/// Pretty-printed text (2 spaces); invalid UTF-8 in strings is replaced, never thrown on.
+inline std::string dumpJson(const Json& v) { return v.dump(2, ' ', false, Json::error_handler_t::replace); }
+
+/// v[key] as a finite number, or false when absent or not a number.
+inline bool finiteNumber(const Json& v, double& out) {
+  if (!v.is_number()) return false;
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) return false;
+  out = d;
+  return true;
 }
 
 }  // namespace mars::io
