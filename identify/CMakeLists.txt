@@ -29,6 +29,10 @@ install(DIRECTORY mappings/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mars/mappings)
 # compiles them against a replay driver that runs a generated corpus (test/identify).
 option(MARS_BUILD_FUZZERS "Build libFuzzer targets for the log readers (Clang)" OFF)
 set(MARS_FUZZ_SECONDS 20 CACHE STRING "How long each libFuzzer CTest run lasts, s")
+if(MARS_BUILD_FUZZERS)
+  # coverage feedback from the readers themselves, not only from the fuzz entry points
+  target_compile_options(mars_identify_io PRIVATE -fsanitize=fuzzer-no-link)
+endif()
 foreach(target ulog csv json)
   add_executable(mars_fuzz_replay_${target} fuzz/fuzz_${target}.cpp fuzz/replay_main.cpp)
   target_link_libraries(mars_fuzz_replay_${target} PRIVATE mars_identify_io)

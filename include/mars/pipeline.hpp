@@ -9,6 +9,7 @@
 #include <limits>
 #include <type_traits>
 
+#include "mars/core/time.hpp"
 #include "mars/detection/cusum.hpp"
 #include "mars/detection/residual.hpp"
 #include "mars/detection/window.hpp"
@@ -30,6 +31,22 @@ template <typename Scalar, int N> struct MarsParams {
   Scalar residualBiasTauS{Scalar(1.0)};  ///< offset tracking of the residual (0 = off)
   Scalar armDelayS{Scalar(2.0)};     ///< detection starts this long after initialize(): the
                                      ///< resilient estimate must converge before it is trusted
+  /// IMU silence is evidence: once armed, every expected IMU period (imuPeriodS) without a
+  /// delivered sample beyond the first imuSilencePeriods counts as a point anomaly, so a
+  /// dropout raises the alarm. Set imuPeriodS to the IMU's real period (or longer).
+  Scalar imuPeriodS{Scalar(0.004)};
+  int imuSilencePeriods{3};
+};
+
+/// Both estimators' health after a control tick, and what the pipeline did about it.
+struct MarsHealth {
+  Health resilient{Health::Ok};
+  Health standard{Health::Ok};
+  /// The policy's estimate was Diverged and the other one Ok: the controller got the other.
+  bool switchedEstimate{false};
+  /// The estimate handed to the controller is Diverged and the other is not Ok: the autopilot
+  /// must act (land, or its own failsafe); MARS cannot give it a trustworthy state.
+  bool failsafe{false};
 };
 
 /// Everything the controller and the logs need after one control tick.
@@ -40,6 +57,7 @@ template <typename Scalar> struct MarsOutput {
   bool pointAnomaly{false};     ///< last alpha_k
   Scalar detectionRate{0};      ///< DR_k
   Scalar score{0};              ///< last residual score r_k
+  MarsHealth health{};
 };
 
 /// MARS for an N-rotor vehicle; Point is any point detector (Cusum, TwoSidedCusum,
@@ -60,7 +78,9 @@ class Mars {
         detector_(point, p.windowRate), policy_(p.policy), bias_(p.residualBiasTauS) {}
 
   /// Starts both estimators from a known state (e.g. after take-off, or from an external EKF).
+  /// Rejects a time stamp out of range (BadTimestamp) and a quaternion whose norm is not 1.
   Status initialize(const Estimate<Scalar>& e) {
+    if (!validTimeUs(e.timeUs) || e.timeUs > kMaxTimeUs - durationUs(p_.armDelayS)) return Status::BadTimestamp;
     const Status a = rse_.initialize(e, p_.handOver);
     if (a != Status::Ok) return a;
     ImuNavState<Scalar> s;
@@ -73,8 +93,9 @@ class Mars {
     detector_.reset();
     policy_.reset();
     bias_.reset();
-    lastImuUs_ = 0;
-    armAtUs_ = e.timeUs + std::int64_t(double(p_.armDelayS) * 1e6);
+    lastImuUs_ = -1;
+    silenceCounted_ = 0;
+    armAtUs_ = e.timeUs + durationUs(p_.armDelayS);
     return Status::Ok;
   }
 
@@ -84,16 +105,20 @@ class Mars {
   /// IMU sample: standard-estimator prediction, then residual and detection (Alg. 1).
   Status onImu(std::int64_t tUs, const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel) {
     if (!rse_.initialized()) return Status::NotInitialized;
+    if (!validTimeUs(tUs)) return Status::BadTimestamp;
     if (rse_.hasInput()) {  // h_r needs the wrench acting now
       ImuResidual<Scalar> r = residual_.compute(gyro, accel, rse_.estimate(), rse_.currentInput().u.force);
-      const Scalar dt = lastImuUs_ > 0 ? Scalar(double(tUs - lastImuUs_) * 1e-6) : Scalar(0);
+      const Scalar dt = lastImuUs_ >= 0 && tUs > lastImuUs_ ? Scalar(double(tUs - lastImuUs_) * 1e-6) : Scalar(0);
       bias_.apply(r, dt, detector_.alarm() || detector_.lastPointAnomaly());  // adapts while arming too
       lastScore_ = r.score;
       // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
       if (armed(tUs))
         detector_.update(gyro.allFinite() && accel.allFinite() ? r.score : std::numeric_limits<Scalar>::quiet_NaN());
     }
-    lastImuUs_ = tUs;
+    if (tUs > lastImuUs_) {
+      lastImuUs_ = tUs;
+      silenceCounted_ = 0;
+    }
     return std_.predict(tUs, ImuSample<Scalar>{gyro, accel});
   }
   /// Tachometer sample (rad/s): resilient-estimator prediction.
@@ -113,6 +138,7 @@ class Mars {
 
   /// Control tick: the policy decides; returns the estimate for the controller.
   MarsOutput<Scalar> step(std::int64_t tUs) {
+    countImuSilence(tUs);
     const Estimate<Scalar> resilient = rse_.estimate();
     const bool alarm = detector_.alarm();
     const PolicyOutput po = policy_.update(tUs, alarm, resilient);
@@ -127,7 +153,16 @@ class Mars {
     out.pointAnomaly = detector_.lastPointAnomaly();
     out.detectionRate = detector_.rate();
     out.score = lastScore_;
-    out.estimate = po.source == EstimateSource::Resilient ? resilient : std_.estimate();
+    // health: never hand over a diverged estimate without saying so
+    out.health.resilient = rse_.health();
+    out.health.standard = std_.health();
+    const bool onResilient = po.source == EstimateSource::Resilient;
+    const Health chosen = onResilient ? out.health.resilient : out.health.standard;
+    const Health other = onResilient ? out.health.standard : out.health.resilient;
+    const bool useResilient = chosen == Health::Diverged && other == Health::Ok ? !onResilient : onResilient;
+    out.health.switchedEstimate = useResilient != onResilient;
+    out.health.failsafe = chosen == Health::Diverged && other != Health::Ok;
+    out.estimate = useResilient ? resilient : std_.estimate();
     return out;
   }
 
@@ -148,6 +183,16 @@ class Mars {
     if constexpr (std::is_same_v<Point, Cusum<Scalar>>) return Point(p.cusum);
     else return Point{};
   }
+  /// Point anomalies for IMU silence (see MarsParams::imuPeriodS), counted once per period.
+  void countImuSilence(std::int64_t tUs) {
+    if (lastImuUs_ < 0 || !armed(tUs) || !validTimeUs(tUs) || tUs <= lastImuUs_) return;
+    const std::int64_t periodUs = durationUs(p_.imuPeriodS);
+    if (periodUs <= 0) return;
+    const std::int64_t missed = (tUs - lastImuUs_) / periodUs - std::int64_t(p_.imuSilencePeriods);
+    // at most one window's worth per tick: the window cannot hold more
+    for (int k = 0; silenceCounted_ < missed && k < L; ++k, ++silenceCounted_)
+      detector_.update(std::numeric_limits<Scalar>::quiet_NaN());
+  }
   static ImuNavState<Scalar> imuStateFrom(const Estimate<Scalar>& e) {
     ImuNavState<Scalar> s;
     s.p = e.p;
@@ -166,7 +211,8 @@ class Mars {
   ResidualBiasTracker<Scalar> bias_;
   Scalar lastScore_{0};
   std::int64_t armAtUs_{0};
-  std::int64_t lastImuUs_{0};
+  std::int64_t lastImuUs_{-1};
+  std::int64_t silenceCounted_{0};  ///< silent IMU periods already fed to the detector
 };
 
 template <int N = 4> using Marsd = Mars<double, N>;

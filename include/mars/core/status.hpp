@@ -3,18 +3,32 @@
 
 namespace mars {
 
-/// Outcome of a per-step call. Anything but `Ok` leaves the callee's state untouched.
+/// Outcome of a per-step call. `Ok` and the four "accepted" codes below (see accepted()) mean the
+/// call took effect, each saying once what it had to do; every other code leaves the callee's
+/// state untouched.
 enum class Status : unsigned char {
   Ok = 0,
   NonFinite,       ///< an input or measurement holds NaN or Inf
-  BadTimeStep,     ///< dt <= 0 or dt above the configured maximum
+  BadTimeStep,     ///< dt <= 0, or a jump beyond the maximum step not (yet) confirmed by the next sample
   OutOfOrder,      ///< time stamp older than (or equal to) the last accepted one
   Stale,           ///< a required input is older than its allowed age
   NotInitialized,  ///< the filter or component has not been initialised
   Rejected,        ///< measurement rejected by the chi-square innovation gate
   Singular,        ///< a matrix that must be inverted is not positive definite
-  InvalidArgument  ///< a parameter is out of its documented domain
+  InvalidArgument, ///< a parameter is out of its documented domain
+  BadTimestamp,    ///< time stamp outside [0, kMaxTimeUs], or too far ahead of the estimator's time
+  // accepted, with a note:
+  Bridged,         ///< a gap in the stream was bridged by bounded sub-steps with the held input
+  Reanchored,      ///< a gap too long to bridge: the clock was re-anchored, the covariance inflated
+  Substituted,     ///< an implausible input value was replaced by its prediction
+  Ungated          ///< fused past the gate after the gate's timeout of continuous rejections
 };
+
+/// Whether a call with this outcome took effect (Ok, or Ok with a note).
+constexpr bool accepted(Status s) {
+  return s == Status::Ok || s == Status::Bridged || s == Status::Reanchored || s == Status::Substituted ||
+         s == Status::Ungated;
+}
 
 /// Short, static, human-readable name of a status (for logs; no allocation).
 constexpr const char* toString(Status s) {
@@ -28,6 +42,11 @@ constexpr const char* toString(Status s) {
     case Status::Rejected: return "rejected by gate";
     case Status::Singular: return "singular matrix";
     case Status::InvalidArgument: return "invalid argument";
+    case Status::BadTimestamp: return "time stamp out of range or too far ahead";
+    case Status::Bridged: return "ok: gap bridged";
+    case Status::Reanchored: return "ok: clock re-anchored after a long gap";
+    case Status::Substituted: return "ok: implausible input replaced";
+    case Status::Ungated: return "ok: fused past the gate after its timeout";
   }
   return "unknown";
 }

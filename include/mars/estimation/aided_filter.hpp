@@ -1,27 +1,47 @@
 #pragma once
-/// @file What both estimators share: an EKF with a clock (prediction steps, out-of-order and
-/// stale measurements), measurement noise and gates, and the position/velocity and compass
-/// updates. Every call returns a Status; anything but Ok leaves state, covariance and clock as
-/// they were.
+/// @file What both estimators share: an EKF with a clock (prediction steps, gaps, out-of-order,
+/// stale and future measurements), measurement noise and gates, the position/velocity and
+/// compass updates, and a health verdict. Every call returns a Status; one that is not
+/// accepted() leaves state, covariance and clock as they were.
 
 #include <cstdint>
 
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
+#include "mars/core/time.hpp"
 #include "mars/estimation/ekf.hpp"
 #include "mars/estimation/measurements.hpp"
 
 namespace mars {
 
-/// Measurement noise and timing limits shared by both estimators.
+/// Measurement noise, gates and timing limits shared by both estimators.
 template <typename Scalar> struct AidingParams {
   Scalar positionSigma{Scalar(0.05)};   ///< m, per axis
   Scalar velocitySigma{Scalar(0.05)};   ///< m/s, per axis
   Scalar headingSigma{Scalar(0.02)};    ///< rad
-  Scalar positionVelocityGate{Scalar(0)};  ///< chi-square gate on the 6-dof NIS, 0 = off
-  Scalar headingGate{Scalar(0)};           ///< chi-square gate on the 1-dof NIS, 0 = off
-  Scalar maxDt{Scalar(0.1)};               ///< s, largest accepted prediction step
-  std::int64_t maxMeasurementAgeUs{250000};  ///< older measurements are Stale
+  /// chi-square gate on the 6-dof position/velocity NIS (38.26: false rejection 1e-6), 0 = off
+  Scalar positionVelocityGate{Scalar(38.26)};
+  Scalar headingGate{Scalar(23.93)};    ///< gate on the 1-dof heading NIS (false rejection 1e-6), 0 = off
+  /// a sensor rejected by its gate for this long opens its gate: fixes are fused past it
+  /// (Status::Ungated) until one passes again; a filter that drifted away is pulled back,
+  /// never locked out, and a single outlier is still rejected
+  std::int64_t gateTimeoutUs{1000000};
+  Scalar maxDt{Scalar(0.1)};            ///< s, largest prediction step
+  /// a confirmed gap up to this long is bridged by sub-steps of at most maxDt with the held input
+  /// (Status::Bridged); a longer one re-anchors the clock with the state held and the position
+  /// and velocity variances grown (Reanchored): a held input extrapolated for longer diverges
+  /// (measured: 76 deg of RSE tilt 10 s after a bridged 5 s tachometer gap, 0.1 deg re-anchored)
+  Scalar maxBridgeS{Scalar(2.0)};
+  Scalar gapVelocity{Scalar(1)};        ///< m/s: a re-anchor adds (gapVelocity x gap)^2 to each position variance
+  Scalar gapAcceleration{Scalar(1)};    ///< m/s^2: and (gapAcceleration x gap)^2 to each velocity variance
+  std::int64_t maxMeasurementAgeUs{250000};   ///< older measurements are Stale
+  std::int64_t maxMeasurementLeadUs{250000};  ///< measurements further ahead are BadTimestamp
+  /// health: the position/velocity NIS per degree of freedom, averaged over fixes (weight
+  /// nisAverageWeight), above degradedNis is Degraded, above divergedNis Diverged
+  Scalar nisAverageWeight{Scalar(0.2)};
+  Scalar degradedNis{Scalar(4)};
+  Scalar divergedNis{Scalar(25)};
+  Scalar maxSpeed{Scalar(100)};         ///< m/s: a faster velocity estimate is Diverged
 };
 
 /// Initial standard deviations for (re-)initialisation.
@@ -32,24 +52,37 @@ template <typename Scalar> struct InitSigmas {
   Scalar rate{Scalar(0.1)};       ///< rad/s
 };
 
+/// How far an estimator can be trusted, from its own evidence.
+enum class Health : unsigned char {
+  Ok,        ///< consistent with its measurements
+  Degraded,  ///< inconsistent (NIS above its band), gated out, or without a fix for a gate timeout
+  Diverged   ///< grossly inconsistent or physically impossible: do not fly on it
+};
+
+constexpr const char* toString(Health h) {
+  return h == Health::Ok ? "ok" : h == Health::Degraded ? "degraded" : "diverged";
+}
+
+/// Largest deviation of |q| from 1 that initialisation accepts.
+template <typename Scalar> constexpr Scalar kQuaternionNormTolerance = Scalar(1e-3);
+
 namespace detail {
-/// Time bookkeeping of an estimator: state time and last accepted time per aiding sensor.
+/// Time bookkeeping of an estimator: state time, last accepted time per aiding sensor, a
+/// pending time jump and the last fused (not gated) fix per sensor. Stamps are validTimeUs.
 struct EstimatorClock {
   std::int64_t stateUs{0};
-  std::int64_t lastPosVelUs{INT64_MIN};
-  std::int64_t lastHeadingUs{INT64_MIN};
+  std::int64_t pendingUs{-1};  ///< a jump beyond maxDt waiting for the next sample to confirm it
+  std::int64_t lastPosVelUs{-1};
+  std::int64_t lastHeadingUs{-1};
+  std::int64_t fusedPosVelUs{0};
+  std::int64_t fusedHeadingUs{0};
 
-  /// dt of a prediction to tUs, or a status.
-  template <typename Scalar> Status stepTo(std::int64_t tUs, Scalar maxDt, Scalar* dt) const {
-    if (tUs < stateUs) return Status::OutOfOrder;
-    *dt = Scalar(double(tUs - stateUs) * 1e-6);
-    if (!(*dt > Scalar(0)) || *dt > maxDt) return Status::BadTimeStep;
-    return Status::Ok;
-  }
   /// Whether a measurement stamped tUs (last accepted: last) may be fused now.
-  Status admit(std::int64_t tUs, std::int64_t last, std::int64_t maxAgeUs) const {
+  template <typename Scalar> Status admit(std::int64_t tUs, std::int64_t last, const AidingParams<Scalar>& a) const {
+    if (!validTimeUs(tUs)) return Status::BadTimestamp;
     if (tUs <= last) return Status::OutOfOrder;
-    if (stateUs - tUs > maxAgeUs) return Status::Stale;
+    if (tUs - stateUs > a.maxMeasurementLeadUs) return Status::BadTimestamp;
+    if (stateUs - tUs > a.maxMeasurementAgeUs) return Status::Stale;
     return Status::Ok;
   }
 };
@@ -60,60 +93,137 @@ Eigen::Matrix<typename State::Scalar, N, N> diagonalCovariance(const Eigen::Matr
 }
 }  // namespace detail
 
-/// An EKF over State plus its clock and the shared aiding updates.
+/// An EKF over State (with members p, v, q) plus its clock, the shared aiding updates and a
+/// health verdict.
 template <typename State> class AidedFilter {
  public:
   using Scalar = typename State::Scalar;
   using Filter = Ekf<State>;
   using Covariance = typename Filter::Covariance;
 
+  /// Rejects a time stamp out of range and a quaternion whose norm is not 1 (InvalidArgument).
   Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) {
-    const Status s = ekf_.reset(x0, P0);
+    if (!validTimeUs(tUs)) return Status::BadTimestamp;
+    using std::abs;
+    if (!(abs(x0.q.norm() - Scalar(1)) <= kQuaternionNormTolerance<Scalar>)) return Status::InvalidArgument;
+    State x = x0;
+    x.q.normalize();
+    const Status s = ekf_.reset(x, P0);
     if (s != Status::Ok) return s;
     clock_ = detail::EstimatorClock{};
-    clock_.stateUs = tUs;
+    clock_.stateUs = clock_.fusedPosVelUs = clock_.fusedHeadingUs = tUs;
+    nisAverage_ = Scalar(0);
+    rejectedInRow_ = 0;
+    posVelGateOpen_ = headingGateOpen_ = false;
     return Status::Ok;
   }
 
-  /// Predicts to tUs with the process model and its input.
+  /// Predicts to tUs with the process model and its input. A jump beyond maxDt is refused
+  /// (BadTimeStep) until the next sample confirms it by continuing within maxDt: then the gap is
+  /// bridged (Bridged) or, beyond maxBridgeS, the clock re-anchored (Reanchored). A single
+  /// sample stamped far ahead is refused and leaves no trace; a real gap costs one sample.
+  /// gapInput, when given, drives the bridge's sub-steps instead of u (an estimator that knows
+  /// how uncertain its held input becomes over a gap passes it with that uncertainty).
   template <typename Process>
-  Status predict(const Process& model, const typename Process::Input& u, std::int64_t tUs, const AidingParams<Scalar>& a) {
+  Status predict(const Process& model, const typename Process::Input& u, std::int64_t tUs, const AidingParams<Scalar>& a,
+                 const typename Process::Input* gapInput = nullptr) {
     if (!ekf_.initialized()) return Status::NotInitialized;
+    if (!validTimeUs(tUs)) return Status::BadTimestamp;
     if (!model.inputFinite(u)) return Status::NonFinite;
-    Scalar dt{};
-    const Status ts = clock_.stepTo(tUs, a.maxDt, &dt);
-    if (ts != Status::Ok) return ts;
-    const Status s = ekf_.predict(model, u, dt, a.maxDt);
-    if (s == Status::Ok) clock_.stateUs = tUs;
-    return s;
+    if (tUs < clock_.stateUs) return Status::OutOfOrder;
+    if (tUs == clock_.stateUs) return Status::BadTimeStep;
+    const Scalar dt = Scalar(double(tUs - clock_.stateUs) * 1e-6);
+    if (dt <= a.maxDt) {
+      clock_.pendingUs = -1;
+      const Status s = ekf_.predict(model, u, dt, a.maxDt);
+      if (s == Status::Ok) clock_.stateUs = tUs;
+      return s;
+    }
+    const bool confirmed = clock_.pendingUs >= 0 && tUs > clock_.pendingUs &&
+                           Scalar(double(tUs - clock_.pendingUs) * 1e-6) <= a.maxDt;
+    if (!confirmed) {
+      clock_.pendingUs = tUs;
+      return Status::BadTimeStep;
+    }
+    clock_.pendingUs = -1;
+    if (dt <= a.maxBridgeS) {
+      const int n = int(dt / a.maxDt) + 1;  // sub-steps strictly below maxDt
+      Filter bridged = ekf_;
+      for (int k = 0; k < n; ++k) {
+        const Status s = bridged.predict(model, gapInput ? *gapInput : u, dt / Scalar(n), a.maxDt);
+        if (s != Status::Ok) return s;
+      }
+      ekf_ = bridged;
+      clock_.stateUs = tUs;
+      return Status::Bridged;
+    }
+    // the gap's unknown motion is in position and velocity, which the next fixes measure: their
+    // variances grow (velocity by gapAcceleration x gap, position by gapVelocity x gap, capped),
+    // nothing else does. (Inflating attitude and rate as well let the first fix throw the body
+    // rate about and the RSE diverged: measured 10 rad/s of yaw rate after a 2 s gap.)
+    using std::min;
+    const Scalar g = min(dt, a.maxBridgeS * Scalar(10));
+    const Scalar sv = a.gapAcceleration * g, sp = a.gapVelocity * g;
+    Covariance P = ekf_.covariance();
+    for (int i = 0; i < 3; ++i) {
+      P(State::kPos + i, State::kPos + i) += sp * sp;
+      P(State::kVel + i, State::kVel + i) += sv * sv;
+    }
+    const Status s = ekf_.reset(ekf_.state(), P);
+    if (s != Status::Ok) return s;
+    clock_.stateUs = tUs;
+    return Status::Reanchored;
   }
 
   /// Fuses one position + velocity fix (earth frame) stamped tUs.
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 const AidingParams<Scalar>& a, Innovation<Scalar, 6>* info) {
-    const Status adm = clock_.admit(tUs, clock_.lastPosVelUs, a.maxMeasurementAgeUs);
+    const Status adm = clock_.admit(tUs, clock_.lastPosVelUs, a);
     if (adm != Status::Ok) return adm;
     Eigen::Matrix<Scalar, 6, 1> z, sig;
     z.template head<3>() = p;
     z.template tail<3>() = v;
     sig.template head<3>().setConstant(a.positionSigma);
     sig.template tail<3>().setConstant(a.velocitySigma);
-    const Status s = ekf_.update(PositionVelocityMeasurement<State>{}, z, detail::diagonalCovariance<State, 6>(sig), info,
-                                 a.positionVelocityGate);
-    if (s == Status::Ok || s == Status::Rejected) clock_.lastPosVelUs = tUs;
+    Innovation<Scalar, 6> local;
+    Innovation<Scalar, 6>* inn = info ? info : &local;
+    const Status s = fuse(PositionVelocityMeasurement<State>{}, z, detail::diagonalCovariance<State, 6>(sig), inn,
+                          a.positionVelocityGate, tUs, clock_.fusedPosVelUs, a.gateTimeoutUs, posVelGateOpen_);
+    if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) {
+      clock_.lastPosVelUs = tUs;
+      // health evidence: the NIS per degree of freedom, gated fixes included
+      using std::min;
+      const Scalar nis = min(inn->nis / Scalar(6), Scalar(1e6));
+      nisAverage_ += a.nisAverageWeight * (nis - nisAverage_);
+      rejectedInRow_ = s == Status::Rejected ? rejectedInRow_ + 1 : 0;
+    }
     return s;
   }
 
   /// Fuses one compass heading (rad) stamped tUs.
   Status updateHeading(std::int64_t tUs, Scalar psi, const AidingParams<Scalar>& a, Innovation<Scalar, 1>* info) {
-    const Status adm = clock_.admit(tUs, clock_.lastHeadingUs, a.maxMeasurementAgeUs);
+    const Status adm = clock_.admit(tUs, clock_.lastHeadingUs, a);
     if (adm != Status::Ok) return adm;
     const Eigen::Matrix<Scalar, 1, 1> z(psi);
     const Eigen::Matrix<Scalar, 1, 1> R(a.headingSigma * a.headingSigma);
-    const Status s = ekf_.update(HeadingMeasurement<State>{}, z, R, info, a.headingGate);
-    if (s == Status::Ok || s == Status::Rejected) clock_.lastHeadingUs = tUs;
+    const Status s = fuse(HeadingMeasurement<State>{}, z, R, info, a.headingGate, tUs, clock_.fusedHeadingUs, a.gateTimeoutUs,
+                          headingGateOpen_);
+    if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) clock_.lastHeadingUs = tUs;
     return s;
   }
+
+  /// Health from the filter's own evidence (see Health and AidingParams): a speed beyond
+  /// maxSpeed or an average NIS above divergedNis is Diverged; above degradedNis, three gated
+  /// fixes in a row, or no fused fix for a gate timeout is Degraded.
+  Health health(const AidingParams<Scalar>& a) const {
+    if (!ekf_.initialized()) return Health::Diverged;
+    if (!(ekf_.state().v.norm() <= a.maxSpeed) || !(nisAverage_ <= a.divergedNis)) return Health::Diverged;
+    if (nisAverage_ > a.degradedNis || rejectedInRow_ >= 3 || clock_.stateUs - clock_.fusedPosVelUs > a.gateTimeoutUs)
+      return Health::Degraded;
+    return Health::Ok;
+  }
+  /// The position/velocity NIS per degree of freedom, averaged over fixes (about 1 when consistent).
+  Scalar averageNis() const { return nisAverage_; }
 
   const State& state() const { return ekf_.state(); }
   const Covariance& covariance() const { return ekf_.covariance(); }
@@ -121,8 +231,28 @@ template <typename State> class AidedFilter {
   bool initialized() const { return ekf_.initialized(); }
 
  private:
+  /// Gated update. After timeoutUs without a fused fix the gate opens: fixes are fused past it
+  /// (Ungated) until one passes it again.
+  template <typename Meas, int M>
+  Status fuse(const Meas& m, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
+              Innovation<Scalar, M>* info, Scalar gate, std::int64_t tUs, std::int64_t& fusedUs, std::int64_t timeoutUs,
+              bool& open) {
+    Status s = ekf_.update(m, z, R, info, gate);
+    if (s == Status::Ok) open = false;
+    if (s == Status::Rejected && (open || tUs - fusedUs > timeoutUs)) {
+      open = true;
+      s = ekf_.update(m, z, R, info, Scalar(0));
+      if (s == Status::Ok) s = Status::Ungated;
+    }
+    if (s == Status::Ok || s == Status::Ungated) fusedUs = tUs;
+    return s;
+  }
+
   Filter ekf_{};
   detail::EstimatorClock clock_{};
+  Scalar nisAverage_{0};
+  int rejectedInRow_{0};
+  bool posVelGateOpen_{false}, headingGateOpen_{false};
 };
 
 }  // namespace mars

@@ -68,6 +68,8 @@ template <typename Scalar> class ExternalEstimator {
   /// The estimate last set (or the reset state after a hand-back); valid once either happened.
   Estimate<Scalar> estimate() const { return e_; }
   bool initialized() const { return e_.valid; }
+  /// The autopilot's EKF reports its own health; here: Ok while set() keeps it valid.
+  Health health() const { return e_.valid ? Health::Ok : Health::Diverged; }
   std::int64_t timeUs() const { return e_.timeUs; }
 
   /// Whether Mars asked for the autopilot's estimator to be reset; the state and sigmas to reset

@@ -117,13 +117,39 @@ template <typename Scalar> struct RseProcessModel {
   }
 };
 
+/// The RSE's aiding defaults: as AidingParams, but its gates reject gross outliers only
+/// (position/velocity NIS 1000: a jump of metres on a consistent filter; heading NIS 100). Under model mismatch
+/// (wind acting on air-relative velocity, which the RSE does not yet model) its NIS runs far
+/// above chi-square, and the chi-square gate then rejects good fixes and starves the filter:
+/// measured in 3 m/s wind (x500, seeds 1-8), 8 of 8 hovers raised a false alarm with the 1e-6
+/// chi-square gate, 2 of 8 with this one: the same 2 as with no gate.
+template <typename Scalar> AidingParams<Scalar> rseAiding() {
+  AidingParams<Scalar> a;
+  a.positionVelocityGate = Scalar(1000);
+  a.headingGate = Scalar(100);
+  return a;
+}
+
 /// Parameters of the resilient estimator.
 template <typename Scalar, int N> struct RseParams {
   Airframe<Scalar, N> airframe{};
   TorqueCompensation<Scalar> compensation{};  ///< eq. 4, zero by default
   Scalar tachometerSigma{Scalar(2)};          ///< rad/s per rotor, propagated into the wrench covariance
+  /// A rotor speed beyond this multiple of airframe.motor.maxSpeed (or below minus the same
+  /// margin), or changing faster than the motor can (motor limits and time constants, plus 6
+  /// tachometerSigma), is replaced by the rotor's last plausible speed (Status::Substituted).
+  /// A slew beyond the bound for more than maxSubstitutions samples in a row is accepted (a
+  /// real change the bound did not foresee); the speed bound is not. 0 disables both checks.
+  Scalar plausibleSpeedFactor{Scalar(1.5)};
+  int maxSubstitutions{25};
+  Scalar maxBodyRate{Scalar(35)};             ///< rad/s: a faster body-rate estimate is Diverged
+  /// Over a gap in the tachometer stream the wrench is unknown: the bridge's sub-steps use the
+  /// held wrench with these standard deviations added (force N, per axis; torque N m, per axis).
+  /// 0: from the airframe, a quarter of its weight and a tenth of that times its arm length.
+  Scalar gapForceSigma{Scalar(0)};
+  Scalar gapTorqueSigma{Scalar(0)};
   RseProcessNoise<Scalar> processNoise{};
-  AidingParams<Scalar> aiding{};
+  AidingParams<Scalar> aiding{rseAiding<Scalar>()};
 };
 
 /// The MARS resilient state estimator for an N-rotor airframe. All calls return a Status;
@@ -142,13 +168,24 @@ template <typename Scalar, int N> class ResilientEstimator {
     model_.body = RigidBodyParams<Scalar>::fromAirframe(params.airframe);
     model_.noise = params.processNoise;
     wrench_.set(params.airframe);
+    Scalar arm(0);
+    for (const auto& r : params.airframe.rotors) arm = r.position.norm() > arm ? r.position.norm() : arm;
+    const Scalar weight = params.airframe.mass * kGravity<Scalar>;
+    const Scalar sf = params.gapForceSigma > Scalar(0) ? params.gapForceSigma : Scalar(0.25) * weight;
+    const Scalar st = params.gapTorqueSigma > Scalar(0) ? params.gapTorqueSigma : Scalar(0.0025) * weight * arm;
+    gapWrenchVariance_ << Vector3<Scalar>::Constant(sf * sf), Vector3<Scalar>::Constant(st * st);
   }
   const Params& params() const { return params_; }
 
   /// Starts the filter at time tUs from a state and covariance.
+  /// Rejects a time stamp out of range and a quaternion whose norm is not 1.
   Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) {
     const Status s = filter_.initialize(tUs, x0, P0);
-    if (s == Status::Ok) hasHeld_ = false;
+    if (s == Status::Ok) {
+      hasHeld_ = false;
+      lastOmegaUs_ = -1;
+      for (int& k : substitutions_) k = 0;
+    }
     return s;
   }
 
@@ -157,7 +194,7 @@ template <typename Scalar, int N> class ResilientEstimator {
     State x;
     x.p = e.p;
     x.v = e.v;
-    x.q = e.q.normalized();
+    x.q = e.q;  // |q| is checked, then normalised, by the filter
     x.Omega = e.Omega;
     return initialize(e.timeUs, x, covarianceFrom(s));
   }
@@ -177,17 +214,27 @@ template <typename Scalar, int N> class ResilientEstimator {
   /// forms the wrench for the next interval from omega: the near-hover model (eqs. 2-3) at the
   /// heading-frame velocity estimate, the torque compensation (eq. 4), and the tachometer noise
   /// propagated into its covariance. The first call after initialisation uses omega for both.
+  /// An implausible rotor speed is replaced by the rotor's last plausible one (see
+  /// RseParams::plausibleSpeedFactor); the call then returns Substituted.
   Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
     if (!filter_.initialized()) return Status::NotInitialized;
     if (!omega.allFinite()) return Status::NonFinite;
-    if (!hasHeld_) formInput(omega, inputs_[held_]);
-    const Status s = filter_.predict(model_, inputs_[held_], tUs, params_.aiding);
-    if (s != Status::Ok) return s;
+    RotorSpeeds<Scalar, N> w = omega;
+    int substitutions[N];
+    const bool replaced = plausible(tUs, w, substitutions);
+    if (!hasHeld_) formInput(w, inputs_[held_]);
+    RseInput<Scalar> gap = inputs_[held_];  // used only if a gap is bridged
+    gap.covariance.diagonal() += gapWrenchVariance_;
+    const Status s = filter_.predict(model_, inputs_[held_], tUs, params_.aiding, &gap);
+    if (!accepted(s)) return s;
     last_ = held_;  // the slots swap roles: no copy of the inputs
     held_ ^= 1;
-    formInput(omega, inputs_[held_]);
+    formInput(w, inputs_[held_]);
     hasHeld_ = true;
-    return Status::Ok;
+    lastOmega_ = w;
+    lastOmegaUs_ = tUs;
+    for (int i = 0; i < N; ++i) substitutions_[i] = substitutions[i];
+    return replaced && s == Status::Ok ? Status::Substituted : s;
   }
 
   /// The wrench input the rotor speeds omega give at the current estimate.
@@ -200,7 +247,7 @@ template <typename Scalar, int N> class ResilientEstimator {
   /// Predicts to tUs with a wrench the caller computed (and its covariance).
   Status predict(std::int64_t tUs, const RseInput<Scalar>& in) {
     const Status s = filter_.predict(model_, in, tUs, params_.aiding);
-    if (s == Status::Ok) {
+    if (accepted(s)) {
       last_ = held_ ^ 1;
       inputs_[last_] = in;
     }
@@ -241,6 +288,14 @@ template <typename Scalar, int N> class ResilientEstimator {
   bool hasInput() const { return hasHeld_; }
   std::int64_t timeUs() const { return filter_.timeUs(); }
   bool initialized() const { return filter_.initialized(); }
+  /// Health: the filter's own (AidedFilter::health), and Diverged beyond maxBodyRate.
+  Health health() const {
+    const Health h = filter_.health(params_.aiding);
+    if (filter_.initialized() && !(filter_.state().Omega.norm() <= params_.maxBodyRate)) return Health::Diverged;
+    return h;
+  }
+  /// The position/velocity NIS per degree of freedom, averaged over fixes.
+  Scalar averageNis() const { return filter_.averageNis(); }
 
   static Covariance covarianceFrom(const InitSigmas<Scalar>& s) {
     Eigen::Matrix<Scalar, 12, 1> sig;
@@ -269,6 +324,38 @@ template <typename Scalar, int N> class ResilientEstimator {
     }
   }
 
+  /// Replaces implausible speeds in w by the last plausible ones; counts slew substitutions.
+  bool plausible(std::int64_t tUs, RotorSpeeds<Scalar, N>& w, int* substitutions) const {
+    for (int i = 0; i < N; ++i) substitutions[i] = substitutions_[i];
+    const Scalar k = params_.plausibleSpeedFactor;
+    if (!(k > Scalar(0))) return false;
+    const MotorLimits<Scalar>& m = params_.airframe.motor;
+    const Scalar bound = k * m.maxSpeed;
+    using std::abs;
+    using std::min;
+    const Scalar dt = lastOmegaUs_ >= 0 && tUs > lastOmegaUs_ ? Scalar(double(tUs - lastOmegaUs_) * 1e-6) : Scalar(0);
+    const Scalar slew = (m.maxSpeed - m.minSpeed) / min(m.timeConstantUp, m.timeConstantDown) * dt +
+                        Scalar(6) * params_.tachometerSigma;
+    bool replaced = false;
+    for (int i = 0; i < N; ++i) {
+      const Scalar fallback = lastOmegaUs_ >= 0 ? lastOmega_(i) : params_.airframe.hoverSpeed();
+      if (!(abs(w(i)) <= bound)) {
+        w(i) = fallback;
+        replaced = true;
+      } else if (lastOmegaUs_ >= 0 && !(abs(w(i) - lastOmega_(i)) <= slew)) {
+        if (++substitutions[i] <= params_.maxSubstitutions) {
+          w(i) = lastOmega_(i);
+          replaced = true;
+        } else {
+          substitutions[i] = 0;
+        }
+      } else {
+        substitutions[i] = 0;
+      }
+    }
+    return replaced;
+  }
+
   Params params_{};
   RseProcessModel<Scalar> model_{};
   NearHoverWrenchMap<Scalar, N> wrench_{};  ///< eqs. 2-3 precomputed from params_.airframe
@@ -277,6 +364,10 @@ template <typename Scalar, int N> class ResilientEstimator {
   int held_{0};                   ///< index of currentInput()
   int last_{1};                   ///< index of lastInput()
   bool hasHeld_{false};
+  RotorSpeeds<Scalar, N> lastOmega_{RotorSpeeds<Scalar, N>::Zero()};  ///< last plausible rotor speeds
+  std::int64_t lastOmegaUs_{-1};
+  int substitutions_[N]{};  ///< slew substitutions in a row, per rotor
+  Eigen::Matrix<Scalar, 6, 1> gapWrenchVariance_{Eigen::Matrix<Scalar, 6, 1>::Zero()};
 };
 
 template <int N = 4> using ResilientEstimatord = ResilientEstimator<double, N>;

@@ -151,7 +151,7 @@ template <typename Scalar> class StandardEstimator {
   /// Predicts to tUs with one IMU sample.
   Status predict(std::int64_t tUs, const ImuSample<Scalar>& imu) {
     const Status s = filter_.predict(model_, imu, tUs, params_.aiding);
-    if (s == Status::Ok) lastImu_ = imu;
+    if (accepted(s)) lastImu_ = imu;
     return s;
   }
 
@@ -181,6 +181,8 @@ template <typename Scalar> class StandardEstimator {
   const Covariance& covariance() const { return filter_.covariance(); }
   std::int64_t timeUs() const { return filter_.timeUs(); }
   bool initialized() const { return filter_.initialized(); }
+  /// Health from the filter's own evidence (AidedFilter::health).
+  Health health() const { return filter_.health(params_.aiding); }
 
   Covariance covarianceFrom(const InitSigmas<Scalar>& s) const {
     Eigen::Matrix<Scalar, 15, 1> sig;

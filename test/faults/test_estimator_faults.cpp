@@ -1,0 +1,262 @@
+// Fault tolerance of the estimators (issue 19): gaps in every stream, time stamps at the
+// extremes and in the future, degenerate quaternions, single finite outliers, and health.
+// Each test reproduces a failure measured on 4e36add, in float and double.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <limits>
+
+#include <mars/mars.hpp>
+
+#include "../scalar_types.hpp"
+#include "../support/sim_flight.hpp"
+
+namespace {
+using namespace mars;
+
+template <typename S> class Faults : public ::testing::Test {};
+TYPED_TEST_SUITE(Faults, mars::test::Scalars);
+
+template <typename S> RseParams<S, 4> x500Rse() {
+  RseParams<S, 4> p;
+  p.airframe = x500<S>();
+  return p;
+}
+
+/// The RSE and the standard estimator flown on the simulated x500 for `seconds`; hooks may
+/// corrupt or drop each sensor sample. Returns the final position and tilt error of the RSE.
+template <typename S> struct Flight {
+  ResilientEstimator<S, 4> rse{x500Rse<S>()};
+  StandardEstimator<S> std{};
+  test::SimFlight sim{7};
+  int refused{0};  ///< calls not accepted after the first good sample following a fault
+
+  Flight() {
+    Estimate<S> e;
+    e.timeUs = sim.timeUs();
+    e.p = sim.truth().p.template cast<S>();
+    e.v = sim.truth().v.template cast<S>();
+    e.q = sim.truth().q.template cast<S>();
+    e.Omega = sim.truth().Omega.template cast<S>();
+    EXPECT_EQ(rse.initialize(e), Status::Ok);
+    ImuNavState<S> x;
+    x.p = e.p;
+    x.v = e.v;
+    x.q = e.q;
+    EXPECT_EQ(std.initialize(e.timeUs, x, std.covarianceFrom(InitSigmas<S>{})), Status::Ok);
+  }
+  /// One tick; tach/imu/gps are called unless the predicates drop them; returns the statuses.
+  template <typename Drop> void run(double seconds, Drop drop) {
+    const std::int64_t end = sim.timeUs() + std::int64_t(seconds * 1e6);
+    while (sim.timeUs() < end) {
+      const bool gpsDue = sim.tick();
+      const std::int64_t t = sim.timeUs();
+      RotorSpeeds<S, 4> w = sim.tachometers().template cast<S>();
+      Vector3<S> p = sim.gpsPosition().template cast<S>();
+      const Vector3<S> v = sim.gpsVelocity().template cast<S>();
+      const ImuSample<double> imu = sim.imu();
+      std::int64_t tt = t, tg = t;
+      const int what = drop(t, w, p, tt, tg);  // bit 0 drop tach, 1 drop imu, 2 drop gps, 8: expect refusal ok
+      if (!(what & 1)) count(rse.propagate(tt, w), what);
+      if (!(what & 2)) count(std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()}), what);
+      if (gpsDue && !(what & 4)) {
+        count(rse.updatePositionVelocity(tg, p, v), what | 16);
+        count(std.updatePositionVelocity(tg, p, v), what | 16);
+        count(rse.updateHeading(tg, S(sim.compass())), what | 16);
+        count(std.updateHeading(tg, S(sim.compass())), what | 16);
+      }
+    }
+  }
+  void count(Status s, int what) {
+    if (what & 8) return;                               // the faulty sample itself
+    if ((what & 16) && s == Status::Rejected) return;   // a gated fix is not a lock-out
+    if (!accepted(s)) ++refused;
+  }
+  double positionError() const { return (rse.state().p.template cast<double>() - sim.truth().p).norm(); }
+  double tiltError() const {
+    const Vector3<double> zt = sim.truth().q * Vector3<double>::UnitZ();
+    const Vector3<double> ze = rse.state().q.template cast<double>() * Vector3<double>::UnitZ();
+    return std::acos(std::clamp(zt.dot(ze), -1.0, 1.0));
+  }
+};
+
+constexpr int kNone = 0;
+
+// 4e36add: a tachometer gap > maxDt made every later prediction BadTimeStep until initialize().
+TYPED_TEST(Faults, EveryStreamResumesAfterAGapOfAnyLength) {
+  using S = TypeParam;
+  for (double gap : {0.104, 0.5, 2.0, 5.0}) {
+    for (int stream : {1, 2, 4, 7}) {  // tachometers, IMU, GPS/compass, all
+      Flight<S> f;
+      f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+      const std::int64_t from = f.sim.timeUs(), to = from + std::int64_t(gap * 1e6);
+      bool first = true;
+      f.run(gap + 10.0, [&](std::int64_t t, auto&, auto&, auto&, auto&) {
+        if (t < to) return stream | 8;  // during the gap the other streams may run ahead of a frozen clock
+        if (first) {  // the first sample after the gap may be refused (it confirms the jump)
+          first = false;
+          return 8;
+        }
+        return kNone;
+      });
+      EXPECT_EQ(f.refused, 0) << "gap " << gap << " s, stream " << stream;
+      EXPECT_GT(f.rse.timeUs(), to + 4000000) << "gap " << gap << " s, stream " << stream;
+      EXPECT_GT(f.std.timeUs(), to + 4000000) << "gap " << gap << " s, stream " << stream;
+      // back on track 10 s after the gap (measured worst: 0.23 m and 0.6 deg after 5 s without
+      // GPS; bridging a 5 s tachometer gap on the held wrench instead of re-anchoring left 76 deg)
+      std::printf("gap %.3f s, stream %d: RSE position error %.3f m, tilt error %.2f deg 10 s later\n", gap, stream,
+                  f.positionError(), f.tiltError() * 180 / kPi);
+      EXPECT_LT(f.positionError(), 0.5) << "gap " << gap << " s, stream " << stream;
+      EXPECT_LT(f.tiltError(), 2.0 * kPi / 180) << "gap " << gap << " s, stream " << stream;
+    }
+  }
+}
+
+// 4e36add: a fix stamped 10 s ahead was accepted and the next 100 good fixes were OutOfOrder;
+// INT64_MAX locked a sensor out for good; extreme stamps overflowed (UBSan).
+TYPED_TEST(Faults, FutureAndExtremeTimeStampsAreRefusedOnceAndLeaveNoTrace) {
+  using S = TypeParam;
+  for (std::int64_t bad : {std::int64_t(10000000), std::numeric_limits<std::int64_t>::max(),
+                           std::numeric_limits<std::int64_t>::min(), std::int64_t(-1), kMaxTimeUs + 1}) {
+    Flight<S> f;
+    f.run(2.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    int refusedBad = 0, n = 0;
+    f.run(3.0, [&](std::int64_t t, auto&, auto&, std::int64_t& tt, std::int64_t& tg) {
+      if (n++ == 50) {  // one tachometer sample and one fix with the bad stamp
+        tt = bad == 10000000 ? t + bad : bad;
+        tg = tt;
+        const RotorSpeeds<S, 4> w = f.sim.tachometers().template cast<S>();
+        refusedBad += !accepted(f.rse.propagate(tt, w));
+        refusedBad += !accepted(f.rse.updatePositionVelocity(tg, Vector3<S>::Zero(), Vector3<S>::Zero()));
+        refusedBad += !accepted(f.rse.updateHeading(tg, S(0)));
+        refusedBad += !accepted(f.std.updatePositionVelocity(tg, Vector3<S>::Zero(), Vector3<S>::Zero()));
+        tt = tg = t;
+      }
+      return kNone;
+    });
+    EXPECT_EQ(refusedBad, 4) << bad;
+    EXPECT_EQ(f.refused, 0) << bad;
+    EXPECT_LT(f.positionError(), 0.5) << bad;
+  }
+  // initialisation at the extremes
+  ResilientEstimator<S, 4> rse(x500Rse<S>());
+  EXPECT_EQ(rse.initializeStationary(std::numeric_limits<std::int64_t>::max(), Vector3<S>::Zero(), S(0)),
+            Status::BadTimestamp);
+  EXPECT_EQ(rse.initializeStationary(-5, Vector3<S>::Zero(), S(0)), Status::BadTimestamp);
+  Mars<S, 4> mars;
+  Estimate<S> e;
+  e.timeUs = kMaxTimeUs - 1000;  // the arm time would pass the limit
+  EXPECT_EQ(mars.initialize(e), Status::BadTimestamp);
+  EXPECT_FALSE(mars.armed(kMaxTimeUs));
+}
+
+// 4e36add: (0,0,0,0), and in float (1e-23,0,0,0), were accepted; |q| stayed 0.
+TYPED_TEST(Faults, DegenerateQuaternionsAreRejectedAtInitialisation) {
+  using S = TypeParam;
+  for (const Quaternion<S>& q : {Quaternion<S>(0, 0, 0, 0), Quaternion<S>(S(1e-23), 0, 0, 0), Quaternion<S>(2, 0, 0, 0),
+                                 Quaternion<S>(S(0.99), 0, 0, 0)}) {
+    Estimate<S> e;
+    e.timeUs = 1000;
+    e.q = q;
+    ResilientEstimator<S, 4> rse(x500Rse<S>());
+    EXPECT_EQ(rse.initialize(e), Status::InvalidArgument) << q.coeffs().transpose();
+    EXPECT_FALSE(rse.initialized());
+    Mars<S, 4> mars;
+    EXPECT_EQ(mars.initialize(e), Status::InvalidArgument);
+    StandardEstimator<S> std;
+    ImuNavState<S> x;
+    x.q = q;
+    EXPECT_EQ(std.initialize(1000, x, std.covarianceFrom(InitSigmas<S>{})), Status::InvalidArgument);
+  }
+  Estimate<S> e;
+  e.timeUs = 1000;
+  e.q = Quaternion<S>(S(1.0004), 0, 0, 0);  // rounding of a float quaternion: accepted, normalised
+  ResilientEstimator<S, 4> rse(x500Rse<S>());
+  ASSERT_EQ(rse.initialize(e), Status::Ok);
+  EXPECT_NEAR(double(rse.state().q.norm()), 1.0, 1e-6);
+}
+
+// 4e36add: one rotor-speed sample of 1e4 rad/s left 46 m and 2.1 rad of error 10 s later,
+// 1e6 an indefinite covariance, 1e15 (float) NonFinite for good; one GPS fix at 1e30 m or
+// 10 km away (the gate was off) tilted the RSE by 1.2-2.1 rad.
+TYPED_TEST(Faults, NoSingleFiniteOutlierLeavesTheEstimateOff) {
+  using S = TypeParam;
+  for (double value : {1e4, 1e6, 1e15, 1e30}) {
+    for (int input : {0, 1, 2}) {  // rotor speed, GPS north, GPS altitude
+      Flight<S> f;
+      f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+      bool done = false;
+      int n = 0;
+      f.run(5.0, [&](std::int64_t, RotorSpeeds<S, 4>& w, Vector3<S>& p, auto&, auto&) {
+        if (done || ++n < 10) return kNone;
+        if (input == 0) w(1) = S(value);
+        else if (input == 1) p.x() = S(value);
+        else p.z() -= S(value);
+        done = true;
+        return 8;  // the outlier's own call may return anything
+      });
+      EXPECT_LT(f.positionError(), 0.5) << value << " on input " << input;
+      EXPECT_LT(f.tiltError(), 2.0 * kPi / 180) << value << " on input " << input;
+      EXPECT_EQ(f.refused, 0) << value << " on input " << input;
+    }
+  }
+  // a 10 km GPS jump: gated (the gate is on by default)
+  Flight<S> f;
+  f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  Innovation<S, 6> info;
+  EXPECT_EQ(f.rse.updatePositionVelocity(f.sim.timeUs() + 1000, Vector3<S>(10000, 0, -10), Vector3<S>::Zero(), &info),
+            Status::Rejected);
+  EXPECT_TRUE(info.gated);
+}
+
+// A rotor speed beyond the motor's physics is replaced by its prediction, and says so.
+TYPED_TEST(Faults, ImplausibleRotorSpeedsAreSubstitutedAndFlagged) {
+  using S = TypeParam;
+  ResilientEstimator<S, 4> rse(x500Rse<S>());
+  ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed());
+  ASSERT_EQ(rse.propagate(1004000, w), Status::Ok);
+  RotorSpeeds<S, 4> bad = w;
+  bad(2) = S(1e6);
+  EXPECT_EQ(rse.propagate(1008000, bad), Status::Substituted);
+  EXPECT_EQ(rse.currentInput().u.force, rse.inputFrom(w).u.force);
+  bad(2) = w(2) + S(900);  // within the speed bound, beyond what the motor can do in 4 ms
+  EXPECT_EQ(rse.propagate(1012000, bad), Status::Substituted);
+  EXPECT_EQ(rse.propagate(1016000, w), Status::Ok);
+  // a slew the bound did not foresee, held for longer than maxSubstitutions, is accepted
+  RotorSpeeds<S, 4> step = w;
+  step(0) += S(600);
+  Status last = Status::Ok;
+  int substituted = 0;
+  for (int k = 0; k < 40; ++k) {
+    last = rse.propagate(1020000 + 4000 * k, step);
+    substituted += last == Status::Substituted;
+  }
+  EXPECT_EQ(last, Status::Ok);
+  EXPECT_EQ(substituted, rse.params().maxSubstitutions);
+}
+
+// 4e36add: over a real flight the RSE reached 1e101 rad/s with every call Ok: divergence must
+// show in health(), within a few fixes.
+TYPED_TEST(Faults, DivergenceShowsInHealth) {
+  using S = TypeParam;
+  Flight<S> f;
+  f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  EXPECT_EQ(f.rse.health(), Health::Ok) << f.rse.averageNis();
+  EXPECT_EQ(f.std.health(), Health::Ok);
+  // a wrong rotor model (a 40% thrust error on one rotor): the RSE tilts away from the truth
+  int fixes = 0;
+  std::int64_t flaggedUs = -1, beyondUs = -1;
+  f.run(4.0, [&](std::int64_t t, RotorSpeeds<S, 4>& w, auto&, auto&, auto&) {
+    w(0) *= S(1.4);
+    if (beyondUs < 0 && f.tiltError() > 30 * kPi / 180) beyondUs = t;
+    if (flaggedUs < 0 && f.rse.health() == Health::Diverged) flaggedUs = t;
+    ++fixes;
+    return kNone;
+  });
+  ASSERT_GT(beyondUs, 0) << "the fault should tilt the RSE past 30 deg";
+  ASSERT_GT(flaggedUs, 0);
+  EXPECT_LT(flaggedUs - beyondUs, 500000) << "flagged " << (flaggedUs - beyondUs) * 1e-6 << " s after 30 deg";
+}
+
+}  // namespace

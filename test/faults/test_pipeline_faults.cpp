@@ -1,0 +1,146 @@
+// Fault tolerance of the composed pipeline (issue 19): IMU silence is evidence (the alarm rises
+// within 0.05 s of a dropout and the vehicle flies on the resilient estimate), every stream
+// resumes after a gap, and the output says when an estimate cannot be trusted.
+#include <gtest/gtest.h>
+
+#include <mars/sim.hpp>
+
+#include "../support/sim_flight.hpp"
+
+namespace {
+using namespace mars;
+using namespace mars::sim;
+
+MarsParams<double, 4> x500Mars() {
+  MarsParams<double, 4> p;
+  p.resilient.airframe = x500<double>();
+  return p;
+}
+
+struct LossRun {
+  TrialResult result;
+  double firstAlarmS{-1};
+  bool backToNominal{false};
+};
+
+class Recording : public MarsComputer<4> {
+ public:
+  Recording(LossRun* out, double attackS) : MarsComputer<4>(x500Mars()), out_(out), attackS_(attackS) {}
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    MarsComputer<4>::onTachometers(tUs, w);
+    const MarsOutput<double>& o = lastOutput();
+    if (o.alarm && out_->firstAlarmS < 0) out_->firstAlarmS = double(tUs) * 1e-6;
+    if (out_->firstAlarmS > 0 && double(tUs) * 1e-6 > attackS_ && o.policy.mode == RecoveryMode::Nominal)
+      out_->backToNominal = true;
+  }
+
+ private:
+  LossRun* out_;
+  double attackS_;
+};
+
+LossRun fly(TrialConfig cfg, Mission m, double attackS) {
+  LossRun run;
+  Recording fc(&run, attackS);
+  run.result = runTrial(x500<double>(), cfg, m, fc);
+  return run;
+}
+
+AttackConfig imuLoss(double startS, double durationS, double periodS = 0, double onS = 0) {
+  AttackConfig a;
+  a.kind = AttackKind::EmiPacketDrop;
+  a.startS = startS;
+  a.durationS = durationS;
+  a.burstPeriodS = periodS;
+  a.burstOnS = onS;
+  return a;
+}
+
+// 4e36add: one 0.11 s IMU gap in hover, 3 of 8 flights survived (the alarm came after the
+// crash); 0.3 s of loss every 1 s, 1 of 8.
+TEST(PipelineFaults, ImuDropoutsRaiseTheAlarmWithin50msAndTheVehicleFliesThrough) {
+  struct Case {
+    double gapS, periodS, onS;
+  };
+  for (const Case c : {Case{0.06, 0, 0}, Case{0.11, 0, 0}, Case{0.3, 0, 0}, Case{1.0, 0, 0}, Case{5.0, 0, 0},
+                       Case{8.0, 1.0, 0.3}, Case{8.0, 1.0, 0.5}}) {
+    for (int mission = 0; mission < 2; ++mission) {
+      int survived = 0, alarmedInTime = 0, completed = 0;
+      for (int seed = 1; seed <= 10; ++seed) {
+        TrialConfig cfg;
+        cfg.seed = std::uint64_t(seed);
+        cfg.durationS = mission == 0 ? 30 : 45;
+        const double startS = mission == 0 ? 8.0 : 6.0;
+        cfg.attacks[0] = imuLoss(startS, c.gapS, c.periodS, c.onS);
+        const LossRun r = fly(cfg, mission == 0 ? Mission::hover(cfg.start, 1.0) : Mission::trackingX(cfg.start), startS);
+        survived += !r.result.crashed;
+        completed += r.result.missionComplete;
+        alarmedInTime += r.firstAlarmS >= startS && r.firstAlarmS <= startS + 0.05;
+      }
+      const char* name = mission == 0 ? "hover" : "tracking";
+      std::printf("IMU loss %.2f s (period %.1f, on %.1f), %s: survived %d/10, alarm within 0.05 s %d/10, complete %d/10\n",
+                  c.gapS, c.periodS, c.onS, name, survived, alarmedInTime, completed);
+      EXPECT_EQ(survived, 10) << name << " gap " << c.gapS << " period " << c.periodS;
+      EXPECT_EQ(alarmedInTime, 10) << name << " gap " << c.gapS << " period " << c.periodS;
+      if (mission == 1) {
+        EXPECT_EQ(completed, 10) << "gap " << c.gapS << " period " << c.periodS;
+      }
+    }
+  }
+}
+
+// 4e36add: after a 150 ms gap on all sensors 1,499 of 1,500 IMU and tachometer calls were
+// rejected, the output estimate was 6 s old and the mode stayed nominal.
+TEST(PipelineFaults, AGapOnEverySensorRaisesTheAlarmAndEveryStreamResumes) {
+  for (double gap : {0.15, 2.0}) {
+    test::SimFlight sim(3);
+    Mars<double, 4> mars(x500Mars());
+    ASSERT_EQ(mars.initialize(estimateOf(sim.timeUs(), sim.truth())), Status::Ok);
+    int refused = 0, ticks = 0;
+    bool alarmed = false, nominalAgain = false;
+    std::int64_t oldest = 0;
+    const std::int64_t gapFrom = 5000000, gapTo = gapFrom + std::int64_t(gap * 1e6);
+    while (sim.timeUs() < 15000000) {
+      const bool gps = sim.tick();
+      const std::int64_t t = sim.timeUs();
+      const bool inGap = t >= gapFrom && t < gapTo;
+      const bool justAfter = t >= gapTo && t < gapTo + 4000;  // the sample that confirms the jump
+      if (!inGap) {
+        const ImuSample<double> imu = sim.imu();
+        const Status a = mars.onImu(t, imu.gyro, imu.accel);
+        const Status b = mars.onTachometers(t, sim.tachometers());
+        if (!justAfter) refused += !accepted(a) + !accepted(b);
+        if (gps) {
+          const Status c = mars.onPositionVelocity(t, sim.gpsPosition(), sim.gpsVelocity());
+          if (!justAfter) refused += !accepted(c) && c != Status::Rejected;
+        }
+      }
+      const MarsOutput<double> o = mars.step(t);
+      if (t > gapTo + 100000) oldest = std::max(oldest, t - o.estimate.timeUs);
+      if (t >= gapFrom && t < gapFrom + 50000 && o.alarm) alarmed = true;
+      if (t > gapTo + 6000000 && o.policy.mode == RecoveryMode::Nominal) nominalAgain = true;
+      ++ticks;
+    }
+    EXPECT_EQ(refused, 0) << "gap " << gap;
+    EXPECT_TRUE(alarmed) << "gap " << gap << ": the silent IMU must raise the alarm within 0.05 s";
+    EXPECT_LE(oldest, 8000) << "gap " << gap << ": the output estimate is " << oldest * 1e-6 << " s old";
+    EXPECT_TRUE(nominalAgain) << "gap " << gap;
+  }
+}
+
+// An IMU that never delivers before arming raises nothing; silence is counted only once armed
+// and only from the last delivered sample.
+TEST(PipelineFaults, SilenceIsCountedOnlyWhenArmedAndAfterASample) {
+  Mars<double, 4> mars(x500Mars());
+  Estimate<double> e;
+  e.timeUs = 1000000;
+  e.p = Vector3<double>(0, 0, -10);
+  ASSERT_EQ(mars.initialize(e), Status::Ok);
+  const RotorSpeeds<double, 4> hover = RotorSpeeds<double, 4>::Constant(x500<double>().hoverSpeed());
+  for (std::int64_t t = 1004000; t < 6000000; t += 4000) {
+    ASSERT_TRUE(accepted(mars.onTachometers(t, hover)));
+    EXPECT_FALSE(mars.step(t).alarm) << t;  // no IMU sample yet: nothing to be silent after
+  }
+}
+
+}  // namespace
