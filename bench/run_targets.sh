@@ -17,7 +17,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 source cmake/ensure_packages.sh
-mars_ensure_packages cmake make g++ libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev gcc-arm-none-eabi \
+mars_ensure_packages cmake make g++ libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev gcc-arm-none-eabi \
       libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm g++-aarch64-linux-gnu qemu-user
 
 out=${MARS_TARGETS_DIR:-build/targets}

@@ -232,9 +232,32 @@ Error solverFailure(const ceres::Solver::Summary& sum, const char* stage) {
 
 }  // namespace
 
+/// Every sample finite and within the readers' plausible magnitudes (Samples may be built by
+/// hand, not only by the readers); the first offender is named.
+Error checkSamples(const Samples& s) {
+  auto bad = [&](std::size_t i, const char* what, double v, double limit) -> Error {
+    if (std::isfinite(v) && std::fabs(v) <= limit) return {};
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "fit sample %zu (t = %.3f s): %s = %g is not finite or beyond %g", i, s.t[i], what, v, limit);
+    return {buf};
+  };
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    for (int r = 0; r < s.rotors; ++r)
+      if (Error e = bad(i, "rotor speed", s.omega[i * std::size_t(s.rotors) + std::size_t(r)], Plausible::rotorSpeed)) return e;
+    for (int k = 0; k < 3; ++k) {
+      if (Error e = bad(i, "body rate", s.gyro[i](k), Plausible::bodyRate)) return e;
+      if (Error e = bad(i, "angular acceleration", s.gyroDot[i](k), 100 * Plausible::bodyRate / 0.01)) return e;
+      if (Error e = bad(i, "specific force", s.specificForce[i](k), Plausible::specificForce)) return e;
+      if (Error e = bad(i, "velocity", s.vEarth[i](k), Plausible::velocity)) return e;
+    }
+  }
+  return {};
+}
+
 Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOptions& opt, FitResult& out) {
   if (int(veh.rotors.size()) != s.rotors)
     return {"the vehicle has " + std::to_string(veh.rotors.size()) + " rotors, the log " + std::to_string(s.rotors)};
+  if (Error e = checkSamples(s)) return e;
   const Layout L = makeLayout(opt);
   const std::size_t n = s.size();
   const std::size_t nTrain = std::size_t(double(n) * (1 - std::clamp(opt.holdOut, 0.0, 0.5)));

@@ -1,11 +1,14 @@
 // Replay driver for a fuzz target without libFuzzer: runs the files named on the command line,
-// writes the seeds as a libFuzzer corpus (--write-seeds DIR), or (--mutations N) the target's seeds and a fixed number of deterministic mutations of them
+// writes the seeds as a libFuzzer corpus (--write-seeds DIR), or (--mutations N, 3000 without
+// arguments) runs the target's seeds and a fixed number of deterministic mutations of them
 // (bit flips, byte changes, truncation, insertion, duplication of a chunk). Any crash or
 // sanitizer report fails the test.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "fuzz_common.hpp"
 
@@ -20,20 +23,36 @@ void run(const std::string& in) { LLVMFuzzerTestOneInput(reinterpret_cast<const 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc > 2 && std::string(argv[1]) == "--write-seeds") {  // corpus for libFuzzer
+  std::string seedsDir;
+  long mutations = -1;
+  std::vector<std::string> files;
+  CLI::App app{"replays a fuzz target: files, its seeds as a corpus, or deterministic mutations of them", "mars_fuzz_replay"};
+  app.add_option("--write-seeds", seedsDir, "write the target's seeds into this directory (a libFuzzer corpus)");
+  app.add_option("--mutations", mutations, "run the seeds and this many deterministic mutations of them")->check(CLI::NonNegativeNumber);
+  app.add_option("FILES", files, "inputs to run");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 2;
+  }
+  if (!seedsDir.empty()) {  // corpus for libFuzzer
     int i = 0;
     for (const auto& s : marsFuzzSeeds()) {
-      const std::string path = std::string(argv[2]) + "/seed_" + std::to_string(i++);
+      const std::string path = seedsDir + "/seed_" + std::to_string(i++);
       std::FILE* f = std::fopen(path.c_str(), "wb");
       if (!f || std::fwrite(s.data(), 1, s.size(), f) != s.size()) return std::fprintf(stderr, "cannot write %s\n", path.c_str()), 1;
       std::fclose(f);
     }
     return 0;
   }
-  if (argc > 1 && std::string(argv[1]) != "--mutations") {
-    for (int i = 1; i < argc; ++i) {
-      std::FILE* f = std::fopen(argv[i], "rb");
-      if (!f) return std::fprintf(stderr, "cannot open %s\n", argv[i]), 1;
+  if (mutations < 0 && files.empty()) mutations = 3000;  // no arguments: the default mutation run
+  if (mutations < 0) {
+    for (const auto& file : files) {
+      std::FILE* f = std::fopen(file.c_str(), "rb");
+      if (!f) return std::fprintf(stderr, "cannot open %s\n", file.c_str()), 1;
       std::string s;
       char buf[4096];
       std::size_t n;
@@ -43,7 +62,6 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  const long mutations = argc > 2 ? std::atol(argv[2]) : 3000;
   const std::vector<std::string> seeds = marsFuzzSeeds();
   std::uint64_t rng = 0x9e3779b97f4a7c15ull;
   long runs = 0;

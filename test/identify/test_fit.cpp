@@ -223,6 +223,23 @@ TEST(IdentifySim, AGridBeyondTheMemoryLimitIsAnErrorNamingTheGap) {
   EXPECT_NE(prepareSamples(log, tiny, s).message.find("memory limit of 1 MiB"), std::string::npos);
 }
 
+// Defence behind the readers' plausibility checks: samples built by hand are checked too, and a
+// fit on an implausible value is a failure naming it, never coefficients (issue 21: a 1e308 cell
+// gave exit 0 at cost inf; without the check this one read "too little excitation").
+TEST(IdentifySim, AnImplausibleSampleIsAFailureNotAResult) {
+  FlightLog log;
+  ASSERT_FALSE(readMappedCsvText(identificationLog(), simulationMapping(4), log));
+  Samples s;
+  ASSERT_FALSE(prepareSamples(log, PrepareOptions{}, s));
+  s.specificForce[s.size() / 3].x() = 1e308;
+  VehicleModel veh;
+  vehiclePreset("x500", veh);
+  FitResult r;
+  const Error e = fitCoefficients(s, veh, FitOptions{}, r);
+  ASSERT_TRUE(e);
+  EXPECT_NE(e.message.find("specific force = 1e+308 is not finite or beyond 2000"), std::string::npos) << e.message;
+}
+
 TEST(IdentifySim, SavitzkyGolayIsExactOnQuadratics) {
   std::vector<double> ws, wd;
   savitzkyGolay(5, ws, wd);

@@ -133,29 +133,37 @@ template <typename State> class AidedFilter {
     if (tUs < clock_.stateUs) return Status::OutOfOrder;
     if (tUs == clock_.stateUs) return Status::BadTimeStep;
     const Scalar dt = Scalar(double(tUs - clock_.stateUs) * 1e-6);
-    if (dt <= a.maxDt) {
-      clock_.pendingUs = -1;
-      const Status s = ekf_.predict(model, u, dt, a.maxDt);
-      if (s == Status::Ok) clock_.stateUs = tUs;
-      return s;
-    }
-    const bool confirmed = clock_.pendingUs >= 0 && tUs > clock_.pendingUs &&
-                           Scalar(double(tUs - clock_.pendingUs) * 1e-6) <= a.maxDt;
-    if (!confirmed) {
-      clock_.pendingUs = tUs;
-      return Status::BadTimeStep;
+    int steps = 1;
+    if (dt > a.maxDt) {
+      const bool confirmed = clock_.pendingUs >= 0 && tUs > clock_.pendingUs &&
+                             Scalar(double(tUs - clock_.pendingUs) * 1e-6) <= a.maxDt;
+      if (!confirmed) {
+        clock_.pendingUs = tUs;
+        return Status::BadTimeStep;
+      }
+      if (dt <= a.maxBridgeS) steps = int(dt / a.maxDt) + 1;  // sub-steps strictly below maxDt
+      else steps = 0;                                         // re-anchor below
     }
     clock_.pendingUs = -1;
-    if (dt <= a.maxBridgeS) {
-      const int n = int(dt / a.maxDt) + 1;  // sub-steps strictly below maxDt
-      Filter bridged = ekf_;
-      for (int k = 0; k < n; ++k) {
-        const Status s = bridged.predict(model, gapInput ? *gapInput : u, dt / Scalar(n), a.maxDt);
-        if (s != Status::Ok) return s;
+    if (steps > 0) {
+      // one call site of the filter's prediction for both paths (it is inlined: a second one
+      // would double the image); a bridge is all or nothing
+      const bool bridge = steps > 1;
+      State x0{};
+      Covariance P0;
+      if (bridge) {
+        x0 = ekf_.state();
+        P0 = ekf_.covariance();
       }
-      ekf_ = bridged;
+      for (int k = 0; k < steps; ++k) {
+        const Status s = ekf_.predict(model, bridge && gapInput ? *gapInput : u, dt / Scalar(steps), a.maxDt);
+        if (s != Status::Ok) {
+          if (k > 0) ekf_.reset(x0, P0);
+          return s;
+        }
+      }
       clock_.stateUs = tUs;
-      return Status::Bridged;
+      return bridge ? Status::Bridged : Status::Ok;
     }
     // the gap's unknown motion is in position and velocity, which the next fixes measure: their
     // variances grow (velocity by gapAcceleration x gap, position by gapVelocity x gap, capped),
@@ -232,17 +240,23 @@ template <typename State> class AidedFilter {
 
  private:
   /// Gated update. After timeoutUs without a fused fix the gate opens: fixes are fused past it
-  /// (Ungated) until one passes it again.
+  /// (Ungated) until one falls within it again. One call site of the (inlined) update.
   template <typename Meas, int M>
   Status fuse(const Meas& m, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
               Innovation<Scalar, M>* info, Scalar gate, std::int64_t tUs, std::int64_t& fusedUs, std::int64_t timeoutUs,
               bool& open) {
-    Status s = ekf_.update(m, z, R, info, gate);
-    if (s == Status::Ok) open = false;
-    if (s == Status::Rejected && (open || tUs - fusedUs > timeoutUs)) {
-      open = true;
-      s = ekf_.update(m, z, R, info, Scalar(0));
-      if (s == Status::Ok) s = Status::Ungated;
+    Innovation<Scalar, M> local;
+    Innovation<Scalar, M>* inn = info ? info : &local;
+    bool ungated = open && gate > Scalar(0);
+    Status s = Status::Ok;
+    for (int pass = 0; pass < 2; ++pass) {  // a rejected fix after the timeout is tried again, ungated
+      s = ekf_.update(m, z, R, inn, ungated ? Scalar(0) : gate);
+      if (s != Status::Rejected || tUs - fusedUs <= timeoutUs) break;
+      ungated = open = true;
+    }
+    if (ungated && s == Status::Ok) {
+      open = !(inn->nis <= gate);  // closes once a fix falls within the gate
+      if (open) s = Status::Ungated;
     }
     if (s == Status::Ok || s == Status::Ungated) fusedUs = tUs;
     return s;
