@@ -7,6 +7,7 @@
 
 #include <mars/sim/dae.hpp>
 
+#include "disturbance.hpp"
 #include "jobs.hpp"
 
 namespace campaign {
@@ -359,6 +360,7 @@ inline std::vector<Job> allJobs(const Size& s) {
     const std::string cs = c;
     jobs.push_back({"realcase", cs, [cs] { return realCaseJob(cs, 7); }});
   }
+  disturbanceJobs(s, jobs);
   return jobs;
 }
 

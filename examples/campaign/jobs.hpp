@@ -30,6 +30,9 @@ struct Size {
   bool quick{true};
   int detectionSets{10}, hoverMissions{10}, trackingMissions{3};
   double estimationSeconds{1000};
+  int falseAlarmSeeds{5};        ///< per mission and wind speed
+  double falseAlarmSeconds{300};  ///< per trial (full: 4 missions x 3 winds x 5 x 300 s = 5 h)
+  int stealthSeeds{3}, windSeeds{10};
   std::string outDir{"report"};
 };
 
@@ -40,6 +43,19 @@ inline MarsParams<double, 4> marsParams() {
   MarsParams<double, 4> p;
   p.resilient.airframe = x500<double>();
   return p;
+}
+
+inline double meanOf(const std::vector<Row>& rows, const std::string& exp, const std::string& label, const std::string& key,
+                     int* count = nullptr) {
+  double s = 0;
+  int n = 0;
+  for (const Row& r : rows)
+    if (r.experiment == exp && r.label == label && r.v.count(key)) {
+      s += r.v.at(key);
+      ++n;
+    }
+  if (count) *count = n;
+  return n ? s / n : 0;
 }
 
 /// Threshold grids of the three detectors for the ROC sweep (log-spaced).

@@ -3,6 +3,7 @@
 //   mars_campaign --merge DIR1,DIR2,... [--quick] [--out DIR]         merge shard outputs, report
 // Writes DIR/trials.csv (one line per number), and unless sharding DIR/report.md,
 // DIR/summary.json and DIR/figures/*.csv (+ PNGs via /usr/bin/python3 and matplotlib).
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -60,12 +61,14 @@ int main(int argc, char** argv) {
   size.quick = false;
   int jobsN = int(std::max(1u, std::thread::hardware_concurrency()));
   int shardK = 1, shardN = 1;
-  std::string merge, shard;
+  std::string merge, shard, only;
   CLI::App app{"mars-campaign: the paper's evaluation protocol on mars::sim", "mars-campaign"};
   app.add_flag("--quick", size.quick, "the quick protocol (CI)");
   app.add_option("--out", size.outDir, "output directory")->capture_default_str();
   app.add_option("--jobs", jobsN, "worker threads")->check(CLI::Range(1, 1024))->capture_default_str();
   app.add_option("--shard", shard, "run shard K of N (K/N); merge the shards' outputs with --merge");
+  app.add_option("--only", only, "run only these experiments (EXP1,EXP2,...: estimation, detection, hover, tracking, "
+                              "realcase, falsealarm, stealth, wind); the report then covers only them");
   app.add_option("--merge", merge, "merge the trials.csv of these shard directories (DIR1,DIR2,...)");
   try {
     app.parse(argc, argv);
@@ -82,6 +85,10 @@ int main(int argc, char** argv) {
     size.hoverMissions = 2;
     size.trackingMissions = 1;
     size.estimationSeconds = 100;
+    size.falseAlarmSeeds = 1;
+    size.falseAlarmSeconds = 60;
+    size.stealthSeeds = 1;
+    size.windSeeds = 2;
   }
   std::filesystem::create_directories(size.outDir + "/figures");
   const auto t0 = std::chrono::steady_clock::now();
@@ -102,7 +109,12 @@ int main(int argc, char** argv) {
           std::filesystem::copy_file(f.path(), size.outDir + "/figures/" + f.path().filename().string(),
                                      std::filesystem::copy_options::overwrite_existing);
   } else {
-    const std::vector<Job> all = allJobs(size);
+    std::vector<Job> all = allJobs(size);
+    if (!only.empty()) {
+      const std::string list = "," + only + ",";
+      all.erase(std::remove_if(all.begin(), all.end(), [&](const Job& j) { return list.find("," + j.experiment + ",") == std::string::npos; }),
+                all.end());
+    }
     std::vector<const Job*> mine;
     for (std::size_t i = 0; i < all.size(); ++i)
       if (int(i % std::size_t(shardN)) == shardK - 1) mine.push_back(&all[i]);

@@ -7,6 +7,7 @@
 
 #include <mars/io/json.hpp>
 
+#include "disturbance_report.hpp"
 #include "experiments.hpp"
 
 namespace campaign {
@@ -51,19 +52,6 @@ inline std::pair<double, double> atFar(const Roc& r, double maxFar) {
   return {best, rt};
 }
 
-inline double meanOf(const std::vector<Row>& rows, const std::string& exp, const std::string& label, const std::string& key,
-                     int* count = nullptr) {
-  double s = 0;
-  int n = 0;
-  for (const Row& r : rows)
-    if (r.experiment == exp && r.label == label && r.v.count(key)) {
-      s += r.v.at(key);
-      ++n;
-    }
-  if (count) *count = n;
-  return n ? s / n : 0;
-}
-
 class Report {
  public:
   Report(const std::vector<Row>& rows, const Size& size, double wallS) : rows_(rows), size_(size), wall_(wallS) {}
@@ -73,17 +61,27 @@ class Report {
     md_ << "# MARS evaluation report\n\nProtocol: " << (size_.quick ? "quick" : "full") << " (" << rows_.size()
         << " trials, " << wall_ << " s wall). Every number below was produced by the run that wrote this file; "
         << "paper values are quoted beside them. Simulation: mars::sim (x500, PX4 SITL rates), not Gazebo.\n\n";
-    estimation();
-    detection(dir);
-    hover();
-    tracking();
-    realCases();
+    // every section of a full run; a run with --only has the sections of its experiments
+    if (has("estimation")) estimation();
+    if (has("detection")) detection(dir);
+    if (has("hover")) hover();
+    if (has("tracking")) tracking();
+    if (has("realcase")) realCases();
+    const Num n = [this](const std::string& k, double v) { num(k, v); };
+    if (has("falsealarm")) falseAlarmSection(rows_, md_, n);
+    if (has("stealth")) stealthSection(rows_, md_, n);
+    if (has("wind")) windSection(rows_, md_, n);
     summary_["trials"] = rows_.size();
     std::ofstream(dir + "/report.md") << md_.str();
     std::ofstream(dir + "/summary.json") << mars::io::dumpJson(summary_) << "\n";
   }
 
  private:
+  bool has(const std::string& experiment) const {
+    for (const Row& r : rows_)
+      if (r.experiment == experiment) return true;
+    return false;
+  }
   /// A summary number, to 6 significant digits (shards merged in another order agree to the last digit).
   void num(const std::string& key, double v) { summary_[key] = std::isfinite(v) ? std::stod(sig6(v)) : v; }
   static std::string sig6(double v) {

@@ -28,7 +28,6 @@ template <typename Scalar, int N> struct MarsParams {
   Scalar windowRate{Scalar(0.005)};  ///< p of the sliding window
   PolicyParams<Scalar> policy{};
   InitSigmas<Scalar> handOver{};     ///< covariance when one estimator is re-initialised from the other
-  Scalar residualBiasTauS{Scalar(1.0)};  ///< offset tracking of the residual (0 = off)
   Scalar armDelayS{Scalar(2.0)};     ///< detection starts this long after initialize(): the
                                      ///< resilient estimate must converge before it is trusted
   /// IMU silence is evidence: once armed, every expected IMU period (imuPeriodS) without a
@@ -74,8 +73,7 @@ class Mars {
   explicit Mars(const Params& p = Params{}) : Mars(p, defaultPoint(p)) {}
   Mars(const Params& p, const Point& point)
       : p_(p), rse_(p.resilient), std_(p.standard),
-        residual_(p.resilient.airframe.mass, p.resilient.airframe.drag, p.residualScale),
-        detector_(point, p.windowRate), policy_(p.policy), bias_(p.residualBiasTauS) {}
+        residual_(p.residualScale), detector_(point, p.windowRate), policy_(p.policy) {}
 
   /// Starts both estimators from a known state (e.g. after take-off, or from an external EKF).
   /// Rejects a time stamp out of range (BadTimestamp) and a quaternion whose norm is not 1.
@@ -92,7 +90,7 @@ class Mars {
     if constexpr (std::is_same_v<Standard, ExternalEstimator<Scalar>>) std_.clearResetRequest();  // not a hand-back
     detector_.reset();
     policy_.reset();
-    bias_.reset();
+    preparedRevision_ = rse_.revision() - 1;
     lastImuUs_ = -1;
     silenceCounted_ = 0;
     armAtUs_ = e.timeUs + durationUs(p_.armDelayS);
@@ -106,10 +104,18 @@ class Mars {
   Status onImu(std::int64_t tUs, const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel) {
     if (!rse_.initialized()) return Status::NotInitialized;
     if (!validTimeUs(tUs)) return Status::BadTimestamp;
-    if (rse_.hasInput()) {  // h_r needs the wrench acting now
-      ImuResidual<Scalar> r = residual_.compute(gyro, accel, rse_.estimate(), rse_.currentInput().u.force);
-      const Scalar dt = lastImuUs_ >= 0 && tUs > lastImuUs_ ? Scalar(double(tUs - lastImuUs_) * 1e-6) : Scalar(0);
-      bias_.apply(r, dt, detector_.alarm() || detector_.lastPointAnomaly());  // adapts while arming too
+    if (rse_.revision() != preparedRevision_) {  // h_r and its normaliser follow the estimate
+      residual_.prepare(rse_.imuPrediction());
+      preparedRevision_ = rse_.revision();
+    }
+    if (residual_.ready()) {  // h_r needs the wrench acting now
+      // The attitude channel compares the standard estimate (before this sample's prediction)
+      // with the resilient one while the standard estimate is trusted, i.e. in Nominal. During
+      // recovery it is known to be corrupt until the hand-back re-initialises it, and only the
+      // IMU's own residual can tell when the attack has stopped.
+      const Quaternion<Scalar> qs = std_.estimate().q;
+      const bool attitude = std_.initialized() && policy_.mode() == RecoveryMode::Nominal;
+      const ImuResidual<Scalar> r = residual_.compute(gyro, accel, attitude ? &qs : nullptr);
       lastScore_ = r.score;
       // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
       if (armed(tUs))
@@ -175,8 +181,8 @@ class Mars {
   /// Innovation of the standard estimator's last position/velocity update (baseline detectors;
   /// stays zero with ExternalEstimator).
   const Innovation<Scalar, 6>& standardInnovation() const { return stdInnovation_; }
-  /// The residual offset currently tracked out (normalised units, gyro xyz then accel xyz).
-  const Eigen::Matrix<Scalar, 6, 1>& residualBias() const { return bias_.bias(); }
+  /// h_r and the normaliser of the residual now.
+  const ResidualGenerator<Scalar>& residual() const { return residual_; }
 
  private:
   static Point defaultPoint(const Params& p) {
@@ -208,7 +214,7 @@ class Mars {
   WindowedDetector<Point, Scalar, L> detector_;
   RecoveryPolicy<Scalar> policy_;
   Innovation<Scalar, 6> stdInnovation_{};
-  ResidualBiasTracker<Scalar> bias_;
+  std::uint32_t preparedRevision_{0};  ///< rse_.revision() the residual was prepared for
   Scalar lastScore_{0};
   std::int64_t armAtUs_{0};
   std::int64_t lastImuUs_{-1};

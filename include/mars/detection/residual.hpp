@@ -1,93 +1,103 @@
 #pragma once
 /// @file Residual generation (paper Sec. III-B): r_k = Y_s,k - h_r(x_r,k), the IMU readings
-/// against what the resilient estimate implies: the gyroscope against Omega_hat, the
-/// accelerometer against the specific force of the estimated thrust, drag and attitude,
-/// h_acc = (f^B + R(q_hat)^T f_a(v_hat)) / m. Per-axis residuals are normalised by their
-/// attack-free standard deviations and folded into one scalar score.
+/// against what the resilient estimate implies (ImuPrediction: the gyroscope against Omega_hat,
+/// the accelerometer against the specific force of the estimated wrench, drag, attitude and
+/// disturbances), whitened by its predicted covariance: the RSE covariance mapped through h_r,
+/// plus a per-axis noise floor (sensor noise, vibration, fast model error); and, beyond the
+/// paper, the standard estimator's attitude against the resilient one (what a slow gyroscope
+/// offset corrupts before the vehicle drifts away), whitened the same way. Aggressive flight
+/// widens the band through the RSE's own uncertainty; nothing is learned from the IMU, so no
+/// attack can move the normaliser or the prediction (docs/detection.md).
 
 #include <cmath>
 
+#include "mars/core/cholesky.hpp"
 #include "mars/core/math.hpp"
 #include "mars/estimation/state.hpp"
-#include "mars/model/airframe.hpp"
-#include "mars/model/rotor.hpp"
 
 namespace mars {
 
-/// Attack-free standard deviation of each residual axis (sensor noise plus estimate error).
+/// Noise floor of each residual axis, added to the predicted covariance (standard deviations
+/// per sample): IMU noise and vibration, and model error faster than the RSE can follow.
 template <typename Scalar> struct ResidualScale {
   Vector3<Scalar> gyro{Vector3<Scalar>::Constant(Scalar(0.03))};  ///< rad/s
   Vector3<Scalar> accel{Vector3<Scalar>::Constant(Scalar(0.15))};  ///< m/s^2
+  /// rad per axis: the standard estimator's own attitude error and what the RSE's covariance
+  /// leaves out; 0 leaves the attitude out of the residual (the paper's 6-axis residual).
+  Scalar attitude{Scalar(0.03)};
 };
 
 template <typename Scalar> struct ImuResidual {
-  Vector3<Scalar> gyro{Vector3<Scalar>::Zero()};   ///< gyro - Omega_hat, rad/s
+  Vector3<Scalar> gyro{Vector3<Scalar>::Zero()};   ///< gyro - h_gyro, rad/s
   Vector3<Scalar> accel{Vector3<Scalar>::Zero()};  ///< accel - h_acc, m/s^2
-  Eigen::Matrix<Scalar, 6, 1> normalised{Eigen::Matrix<Scalar, 6, 1>::Zero()};  ///< per axis / scale
-  Scalar chiSquare{0};  ///< |normalised|^2, ~ chi^2(6) without attack
-  Scalar score{0};      ///< RMS of the normalised axes, ~1 without attack: the CUSUM input r_k
+  Vector3<Scalar> attitude{Vector3<Scalar>::Zero()};  ///< Log(q_r^-1 q_s), body frame, rad (0 without it)
+  Eigen::Matrix<Scalar, 6, 1> normalised{Eigen::Matrix<Scalar, 6, 1>::Zero()};  ///< L^-1 r (S = L L^T)
+  Vector3<Scalar> attitudeNormalised{Vector3<Scalar>::Zero()};
+  Scalar chiSquare{0};  ///< r^T S^-1 r over all axes, ~ chi^2(dof) without attack
+  int dof{6};           ///< 6, or 9 with the attitude
+  Scalar score{0};      ///< sqrt(chiSquare / dof), ~1 without attack: the CUSUM input r_k
 };
 
-/// h_r and the residual for one IMU sample.
+/// h_r's normaliser and the residual of each IMU sample against it.
 template <typename Scalar> class ResidualGenerator {
  public:
   ResidualGenerator() = default;
-  ResidualGenerator(Scalar mass, const BodyDrag<Scalar>& drag, const ResidualScale<Scalar>& scale)
-      : mass_(mass), drag_(drag), scale_(scale) {}
+  explicit ResidualGenerator(const ResidualScale<Scalar>& scale) : scale_(scale) {}
 
-  /// Specific force implied by the resilient estimate and its wrench, body frame (h_acc).
-  Vector3<Scalar> expectedSpecificForce(const Estimate<Scalar>& e, const Vector3<Scalar>& thrustForce) const {
-    return (thrustForce + e.q.conjugate() * drag_.force(e.v)) / mass_;
+  /// Takes a new prediction: S = its covariance + diag(floor^2), factorised once (the estimate
+  /// changes at the tachometer and fix rates; IMU samples between reuse it). Returns false, and
+  /// keeps no prediction, if it is invalid or S is not positive definite.
+  bool prepare(const ImuPrediction<Scalar>& p) {
+    ready_ = false;
+    if (!p.valid) return false;
+    Eigen::Matrix<Scalar, 6, 6> S = p.covariance;
+    for (int i = 0; i < 3; ++i) {
+      S(i, i) += scale_.gyro(i) * scale_.gyro(i);
+      S(i + 3, i + 3) += scale_.accel(i) * scale_.accel(i);
+    }
+    S = (Scalar(0.5) * (S + S.transpose())).eval();
+    if (!chol_.compute(S)) return false;
+    if (scale_.attitude > Scalar(0)) {
+      Matrix3<Scalar> Sa = Scalar(0.5) * (p.attitudeCovariance + p.attitudeCovariance.transpose());
+      Sa.diagonal().array() += scale_.attitude * scale_.attitude;
+      if (!cholAtt_.compute(Sa)) return false;
+    }
+    prediction_ = p;
+    return ready_ = true;
   }
+  bool ready() const { return ready_; }
 
-  /// Residual of a gyro/accelerometer sample against the estimate e and its body force.
-  ImuResidual<Scalar> compute(const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel, const Estimate<Scalar>& e,
-                              const Vector3<Scalar>& thrustForce) const {
+  /// Residual of one gyro/accelerometer sample against the prepared prediction, and of the
+  /// standard estimator's attitude qStandard when the attitude floor is set (else pass nullptr).
+  ImuResidual<Scalar> compute(const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel,
+                              const Quaternion<Scalar>* qStandard = nullptr) const {
     using std::sqrt;
     ImuResidual<Scalar> r;
-    r.gyro = gyro - e.Omega;
-    r.accel = accel - expectedSpecificForce(e, thrustForce);
-    r.normalised.template head<3>() = r.gyro.cwiseQuotient(scale_.gyro);
-    r.normalised.template tail<3>() = r.accel.cwiseQuotient(scale_.accel);
+    r.gyro = gyro - prediction_.gyro;
+    r.accel = accel - prediction_.accel;
+    Eigen::Matrix<Scalar, 6, 1> v;
+    v << r.gyro, r.accel;
+    r.normalised = chol_.solveLower(v);
     r.chiSquare = r.normalised.squaredNorm();
-    r.score = sqrt(r.chiSquare / Scalar(6));
+    if (qStandard && scale_.attitude > Scalar(0)) {
+      r.attitude = quatLog(Quaternion<Scalar>(prediction_.q.conjugate() * *qStandard));
+      r.attitudeNormalised = cholAtt_.solveLower(r.attitude);
+      r.chiSquare += r.attitudeNormalised.squaredNorm();
+      r.dof = 9;
+    }
+    r.score = sqrt(r.chiSquare / Scalar(r.dof));
     return r;
   }
 
+  const ImuPrediction<Scalar>& prediction() const { return prediction_; }
   const ResidualScale<Scalar>& scale() const { return scale_; }
 
  private:
-  Scalar mass_{1};
-  BodyDrag<Scalar> drag_{};
   ResidualScale<Scalar> scale_{};
-};
-
-/// Tracks slowly varying residual offsets (wind acting through the rotor drag, model mismatch)
-/// with a first-order filter of time constant tauS, so they are not mistaken for an attack. It
-/// adapts only on residuals within `gate` sigma and while no alarm is raised, so an attack is
-/// never learned away.
-template <typename Scalar> class ResidualBiasTracker {
- public:
-  explicit ResidualBiasTracker(Scalar tauS = Scalar(1), Scalar gate = Scalar(20)) : tau_(tauS), gate_(gate) {}
-
-  /// Removes the tracked offset from r (normalised units) and, if allowed, adapts it.
-  void apply(ImuResidual<Scalar>& r, Scalar dt, bool alarm) {
-    using std::sqrt;
-    const Eigen::Matrix<Scalar, 6, 1> raw = r.normalised;
-    r.normalised -= bias_;
-    r.chiSquare = r.normalised.squaredNorm();
-    r.score = sqrt(r.chiSquare / Scalar(6));
-    if (alarm || !(tau_ > Scalar(0)) || !(dt > Scalar(0)) || !raw.allFinite()) return;
-    if (r.normalised.cwiseAbs().maxCoeff() > gate_) return;
-    const Scalar a = dt / (tau_ + dt);
-    bias_ += a * (raw - bias_);
-  }
-  const Eigen::Matrix<Scalar, 6, 1>& bias() const { return bias_; }
-  void reset() { bias_.setZero(); }
-
- private:
-  Scalar tau_, gate_;
-  Eigen::Matrix<Scalar, 6, 1> bias_{Eigen::Matrix<Scalar, 6, 1>::Zero()};
+  ImuPrediction<Scalar> prediction_{};
+  SmallCholesky<Scalar, 6> chol_{};
+  SmallCholesky<Scalar, 3> cholAtt_{};
+  bool ready_{false};
 };
 
 }  // namespace mars

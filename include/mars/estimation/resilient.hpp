@@ -1,7 +1,9 @@
 #pragma once
-/// @file The resilient state estimator (RSE): an EKF over x = [p, v, q, Omega] driven by the
-/// rotor-model wrench u = [f^B, tau^B] instead of the IMU (paper Sec. III-A, appendix eqs. 8-13),
-/// fusing position/velocity (GPS or motion capture) and compass heading.
+/// @file The resilient state estimator (RSE): an EKF driven by the rotor-model wrench
+/// u = [f^B, tau^B] instead of the IMU (paper Sec. III-A, appendix eqs. 8-13), fusing
+/// position/velocity (GPS or motion capture) and compass heading. By default over
+/// [p, v, q, Omega, wind, d_f, d_tau] (RseDisturbanceModel); the paper's [p, v, q, Omega] with
+/// RseProcessModel as the third template argument.
 
 #include <cmath>
 #include <cstdint>
@@ -9,6 +11,7 @@
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
 #include "mars/estimation/aided_filter.hpp"
+#include "mars/estimation/rse_process.hpp"
 #include "mars/estimation/state.hpp"
 #include "mars/model/airframe.hpp"
 #include "mars/model/dynamics.hpp"
@@ -16,106 +19,6 @@
 #include "mars/model/wrench.hpp"
 
 namespace mars {
-
-/// Input of the RSE process model: the net wrench and its covariance (6x6, [f; tau]).
-template <typename Scalar> struct RseInput {
-  Wrench<Scalar> u{};
-  Eigen::Matrix<Scalar, 6, 6> covariance{Eigen::Matrix<Scalar, 6, 6>::Zero()};
-};
-
-/// Process noise of the RSE beyond the wrench covariance: continuous-time white-noise densities
-/// covering model mismatch (near-hover simplification, unmodelled aerodynamics).
-template <typename Scalar> struct RseProcessNoise {
-  Scalar position{Scalar(0.0005)};  ///< m/sqrt(s)
-  /// m/s^2/sqrt(Hz) per earth axis (x, y horizontal; z vertical)
-  Vector3<Scalar> acceleration{Scalar(0.01), Scalar(0.01), Scalar(0.0015)};
-  Scalar attitude{Scalar(0.0002)};  ///< rad/sqrt(s)
-  /// rad/s^2/sqrt(Hz) per body axis (roll, pitch, yaw)
-  Vector3<Scalar> angularAcceleration{Scalar(0.005), Scalar(0.005), Scalar(0.0004)};
-};
-
-/// Discrete RSE process model (explicit Euler of eqs. 8 and 9, exact exponential for q):
-///   p+ = p + dt v;  v+ = v + dt ((R f + f_a(v))/m + g);  q+ = q Exp(dt Omega);
-///   Omega+ = Omega + dt I^-1 (tau - Omega x I Omega).
-/// Templated on Scalar so the Jacobian can be checked with automatic differentiation.
-template <typename Scalar> struct RseProcessModel {
-  using State = NavState<Scalar>;
-  using Input = RseInput<Scalar>;
-  using Matrix12 = Eigen::Matrix<Scalar, 12, 12>;
-
-  RigidBodyParams<Scalar> body{};
-  RseProcessNoise<Scalar> noise{};
-
-  /// Block structure of F below (rows/columns: p, v, attitude, Omega).
-  static constexpr unsigned char kJacobianBlocks[4][4] = {{kIdentity, kScaled, kZero, kZero},
-                                                          {kZero, kGeneral, kGeneral, kZero},
-                                                          {kZero, kZero, kGeneral, kGeneral},
-                                                          {kZero, kZero, kZero, kGeneral}};
-  /// Q below: block diagonal plus the velocity-rate coupling of the wrench covariance.
-  static constexpr bool kNoiseBlocks[4][4] = {{true, false, false, false},
-                                              {false, true, false, true},
-                                              {false, false, true, false},
-                                              {false, true, false, true}};
-
-  /// A NaN or Inf anywhere in the input makes the sum non-finite (a finite input whose sum
-  /// overflows, beyond any real wrench, is rejected too): one pass instead of 42 tests.
-  bool inputFinite(const Input& in) const {
-    using std::isfinite;
-    return isfinite(in.u.force.sum() + in.u.torque.sum() + in.covariance.sum());
-  }
-
-  /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares kScaled or
-  /// kGeneral and kNoiseBlocks declares non-zero (what the filter reads); the rest is left as is.
-  State propagate(const State& x, const Input& in, Scalar dt, Matrix12* F, Matrix12* Q, bool blocksOnly = false) const {
-    const Matrix3<Scalar> R = x.q.toRotationMatrix();
-    const Vector3<Scalar> IOm = body.inertia * x.Omega;
-    const Vector3<Scalar> acc = (R * in.u.force + body.drag.force(x.v)) / body.mass + Vector3<Scalar>(0, 0, body.gravity);
-    const Vector3<Scalar> OmDot = body.inertiaInv * (in.u.torque - x.Omega.cross(IOm));
-    const Vector3<Scalar> phi = dt * x.Omega;
-    const Quaternion<Scalar> dq = quatExp(phi);
-    State y;
-    y.p = x.p + dt * x.v;
-    y.v = x.v + dt * acc;
-    y.q = (x.q * dq).normalized();
-    y.Omega = x.Omega + dt * OmDot;
-    if (F) {
-      const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
-      if (!blocksOnly) F->setIdentity();
-      F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
-      F->template block<3, 3>(State::kVel, State::kVel) = I3 + (dt / body.mass) * body.drag.jacobian(x.v);
-      // -(dt/m) R [f]x, column by column ([f]x e_j = f x e_j)
-      const Scalar s = -dt / body.mass;
-      const Vector3<Scalar>& f = in.u.force;
-      auto Fva = F->template block<3, 3>(State::kVel, State::kAtt);
-      Fva.col(0) = s * (f.z() * R.col(1) - f.y() * R.col(2));
-      Fva.col(1) = s * (f.x() * R.col(2) - f.z() * R.col(0));
-      Fva.col(2) = s * (f.y() * R.col(0) - f.x() * R.col(1));
-      F->template block<3, 3>(State::kAtt, State::kAtt) = dq.toRotationMatrix().transpose();
-      F->template block<3, 3>(State::kAtt, State::kRate) = dt * rightJacobian(phi);
-      F->template block<3, 3>(State::kRate, State::kRate) = I3 + dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
-    }
-    if (Q) {
-      if (!blocksOnly) Q->setZero();
-      // Wrench uncertainty enters through dv = dt R df / m and dOmega = dt I^-1 dtau:
-      // Q_u = B C B^T with B = diag(dt R / m, dt I^-1), block by block.
-      // (R C_ff R^T, I^-1 C_tt I^-T, R C_ft I^-T scaled once at the end)
-      const Scalar sf = dt / body.mass;
-      const Matrix3<Scalar>& Ii = body.inertiaInv;
-      const Matrix3<Scalar> RC = R.lazyProduct(in.covariance.template block<3, 3>(0, 0));
-      const Matrix3<Scalar> IC = Ii.lazyProduct(in.covariance.template block<3, 3>(3, 3));
-      const Matrix3<Scalar> RCft = R.lazyProduct(in.covariance.template block<3, 3>(0, 3));
-      Q->template block<3, 3>(State::kVel, State::kVel) = (sf * sf) * RC.lazyProduct(R.transpose());
-      Q->template block<3, 3>(State::kRate, State::kRate) = (dt * dt) * IC.lazyProduct(Ii.transpose());
-      Q->template block<3, 3>(State::kRate, State::kVel) = (sf * dt) * Ii.lazyProduct(RCft.transpose());
-      Q->template block<3, 3>(State::kVel, State::kRate) = Q->template block<3, 3>(State::kRate, State::kVel).transpose();
-      Q->template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
-      Q->template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
-      Q->template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
-      Q->template block<3, 3>(State::kAtt, State::kAtt) = (noise.attitude * noise.attitude * dt) * Matrix3<Scalar>::Identity();
-    }
-    return y;
-  }
-};
 
 /// The RSE's aiding defaults: as AidingParams, but its gates reject gross outliers only
 /// (position/velocity NIS 1000: a jump of metres on a consistent filter; heading NIS 100). Under model mismatch
@@ -149,16 +52,28 @@ template <typename Scalar, int N> struct RseParams {
   Scalar gapForceSigma{Scalar(0)};
   Scalar gapTorqueSigma{Scalar(0)};
   RseProcessNoise<Scalar> processNoise{};
+  RseDisturbanceNoise<Scalar> disturbance{};  ///< unknown inputs (disturbance-aware model only)
+  /// Disturbance-aware model: the wrench from the full rotor model (eq. 1) at the RSE's own
+  /// attitude and body rate (body-frame air velocity; hub velocities Omega x CA_i, the yaw
+  /// damping of the rotor drag), instead of eq. (2) at the heading-frame velocity. The paper's
+  /// model is near-hover (eq. 2) always.
+  bool fullRotorModel{true};
+  /// Disturbance-aware model: scale of the hold uncertainty of the wrench (see holdUncertainty;
+  /// 0 = off).
+  Scalar holdUncertainty{Scalar(1)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
 };
 
-/// The MARS resilient state estimator for an N-rotor airframe. All calls return a Status;
-/// anything but Ok leaves state, covariance and clock untouched. Time stamps in microseconds.
-template <typename Scalar, int N> class ResilientEstimator {
+/// The MARS resilient state estimator for an N-rotor airframe; Model is RseDisturbanceModel
+/// (default) or the paper's RseProcessModel. All calls return a Status; anything but Ok leaves
+/// state, covariance and clock untouched. Time stamps in microseconds.
+template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> class ResilientEstimator {
  public:
-  using State = NavState<Scalar>;
+  using ProcessModel = Model;
+  using State = typename Model::State;
   using Covariance = typename AidedFilter<State>::Covariance;
   using Params = RseParams<Scalar, N>;
+  static constexpr bool kDisturbance = Model::kDisturbance;
 
   explicit ResilientEstimator(const Params& params = Params{}) { setParams(params); }
 
@@ -170,6 +85,8 @@ template <typename Scalar, int N> class ResilientEstimator {
     wrench_.set(params.airframe);
     Scalar arm(0);
     for (const auto& r : params.airframe.rotors) arm = r.position.norm() > arm ? r.position.norm() : arm;
+    disturbance_ = params.disturbance.withDefaults(params.airframe.mass, arm);
+    if constexpr (kDisturbance) model_.disturbance = disturbance_;
     const Scalar weight = params.airframe.mass * kGravity<Scalar>;
     const Scalar sf = params.gapForceSigma > Scalar(0) ? params.gapForceSigma : Scalar(0.25) * weight;
     const Scalar st = params.gapTorqueSigma > Scalar(0) ? params.gapTorqueSigma : Scalar(0.0025) * weight * arm;
@@ -185,6 +102,7 @@ template <typename Scalar, int N> class ResilientEstimator {
       hasHeld_ = false;
       lastOmegaUs_ = -1;
       for (int& k : substitutions_) k = 0;
+      ++revision_;
     }
     return s;
   }
@@ -227,9 +145,11 @@ template <typename Scalar, int N> class ResilientEstimator {
     gap.covariance.diagonal() += gapWrenchVariance_;
     const Status s = filter_.predict(model_, inputs_[held_], tUs, params_.aiding, &gap);
     if (!accepted(s)) return s;
+    ++revision_;
     last_ = held_;  // the slots swap roles: no copy of the inputs
     held_ ^= 1;
     formInput(w, inputs_[held_]);
+    if constexpr (kDisturbance) holdUncertainty(inputs_[last_], inputs_[held_]);
     hasHeld_ = true;
     lastOmega_ = w;
     lastOmegaUs_ = tUs;
@@ -248,6 +168,7 @@ template <typename Scalar, int N> class ResilientEstimator {
   Status predict(std::int64_t tUs, const RseInput<Scalar>& in) {
     const Status s = filter_.predict(model_, in, tUs, params_.aiding);
     if (accepted(s)) {
+      ++revision_;
       last_ = held_ ^ 1;
       inputs_[last_] = in;
     }
@@ -257,12 +178,16 @@ template <typename Scalar, int N> class ResilientEstimator {
   /// Fuses one position + velocity fix (earth frame) stamped tUs.
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
-    return filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
+    const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
+    if (accepted(s)) ++revision_;
+    return s;
   }
 
   /// Fuses one compass heading (rad) stamped tUs.
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
-    return filter_.updateHeading(tUs, psi, params_.aiding, info);
+    const Status s = filter_.updateHeading(tUs, psi, params_.aiding, info);
+    if (accepted(s)) ++revision_;
+    return s;
   }
 
   /// The current estimate (q, Omega, p, v) at the state time.
@@ -297,11 +222,90 @@ template <typename Scalar, int N> class ResilientEstimator {
   /// The position/velocity NIS per degree of freedom, averaged over fixes.
   Scalar averageNis() const { return filter_.averageNis(); }
 
-  static Covariance covarianceFrom(const InitSigmas<Scalar>& s) {
-    Eigen::Matrix<Scalar, 12, 1> sig;
-    sig << Vector3<Scalar>::Constant(s.position), Vector3<Scalar>::Constant(s.velocity),
+  /// Initial covariance: the sigmas for p, v, attitude and Omega; the disturbance states
+  /// start at their initial standard deviations (RseDisturbanceNoise).
+  Covariance covarianceFrom(const InitSigmas<Scalar>& s) const {
+    Eigen::Matrix<Scalar, State::DoF, 1> sig;
+    sig.template head<12>() << Vector3<Scalar>::Constant(s.position), Vector3<Scalar>::Constant(s.velocity),
         Vector3<Scalar>::Constant(s.attitude), Vector3<Scalar>::Constant(s.rate);
-    return detail::diagonalCovariance<State, 12>(sig);
+    if constexpr (kDisturbance) sig.template tail<9>() = disturbance_.initialSigma();
+    return detail::diagonalCovariance<State, State::DoF>(sig);
+  }
+
+  /// Counts accepted changes of the estimate (initialisation, predictions, updates): what
+  /// depends on the estimate alone (ImuPrediction) need be formed again only when it changes.
+  std::uint32_t revision() const { return revision_; }
+
+  /// Estimated wind (earth frame, m/s), force (body, N) and torque (body, N m) disturbances;
+  /// zero for the paper's model.
+  Vector3<Scalar> wind() const {
+    if constexpr (kDisturbance) return filter_.state().wind;
+    else return Vector3<Scalar>::Zero();
+  }
+  Vector3<Scalar> forceDisturbance() const {
+    if constexpr (kDisturbance) return filter_.state().force;
+    else return Vector3<Scalar>::Zero();
+  }
+  Vector3<Scalar> torqueDisturbance() const {
+    if constexpr (kDisturbance) return filter_.state().torque;
+    else return Vector3<Scalar>::Zero();
+  }
+
+  /// h_r (Sec. III-B) from the current estimate and the wrench acting now, and its covariance
+  /// H P H^T plus the wrench's force covariance / m^2. h_gyro = Omega; h_acc = (f + d_f +
+  /// R^T f_a(a)) / m with f the held wrench at the current air velocity a (disturbance model), or
+  /// (f + R^T f_a(v)) / m (paper). Invalid before the first tachometer sample.
+  ImuPrediction<Scalar> imuPrediction() const {
+    ImuPrediction<Scalar> out;
+    if (!filter_.initialized() || !hasHeld_) return out;
+    const State& x = filter_.state();
+    const RseInput<Scalar>& in = inputs_[held_];
+    const Scalar m = params_.airframe.mass;
+    const Matrix3<Scalar> Rt = x.q.toRotationMatrix().transpose();
+    Vector3<Scalar> a = x.v, f = in.u.force;
+    Matrix3<Scalar> Hv = Matrix3<Scalar>::Zero();  // d h_acc / d v
+    if constexpr (kDisturbance) {
+      a = Model::airVelocity(x);
+      f += in.velocityJacobian.template topRows<3>() * (a - in.airVelocity) + x.force;
+      Hv = in.velocityJacobian.template topRows<3>() / m;
+    }
+    const Vector3<Scalar> drag = Rt * params_.airframe.drag.force(a);
+    out.gyro = x.Omega;
+    out.accel = (f + drag) / m;
+    Hv += Rt * params_.airframe.drag.jacobian(a) / m;
+    const Matrix3<Scalar> Ha = skew(Vector3<Scalar>(drag / m));  // d(R^T f_a)/d theta = [R^T f_a]x
+    // accelerometer rows: blocks (attitude Ha, velocity Hv, wind -Hv P, force I/m)
+    constexpr int kB = State::DoF / 3;
+    Matrix3<Scalar> H[kB];
+    bool nz[kB];
+    for (int b = 0; b < kB; ++b) nz[b] = false;
+    H[State::kAtt / 3] = Ha, nz[State::kAtt / 3] = true;
+    H[State::kVel / 3] = Hv, nz[State::kVel / 3] = true;
+    if constexpr (kDisturbance) {
+      Matrix3<Scalar> Hw = -Hv;
+      Hw.col(2).setZero();
+      H[State::kWind / 3] = Hw, nz[State::kWind / 3] = true;
+      H[State::kForce / 3] = Matrix3<Scalar>::Identity() / m, nz[State::kForce / 3] = true;
+    }
+    const Covariance& P = filter_.covariance();
+    constexpr int r = State::kRate;
+    Matrix3<Scalar> Saa = Matrix3<Scalar>::Zero(), Sga = Matrix3<Scalar>::Zero();
+    for (int i = 0; i < kB; ++i) {
+      if (!nz[i]) continue;
+      Matrix3<Scalar> HP = Matrix3<Scalar>::Zero();  // sum_j H_j P_ji, then (.) H_i^T
+      for (int j = 0; j < kB; ++j)
+        if (nz[j]) HP += H[j] * P.template block<3, 3>(3 * j, 3 * i);
+      Saa += HP * H[i].transpose();
+      Sga += P.template block<3, 3>(r, 3 * i) * H[i].transpose();
+    }
+    out.covariance.template block<3, 3>(0, 0) = P.template block<3, 3>(r, r);
+    out.covariance.template block<3, 3>(0, 3) = Sga;
+    out.covariance.template block<3, 3>(3, 0) = Sga.transpose();
+    out.covariance.template block<3, 3>(3, 3) = Saa + in.covariance.template block<3, 3>(0, 0) / (m * m);
+    out.q = x.q;
+    out.attitudeCovariance = P.template block<3, 3>(State::kAtt, State::kAtt);
+    out.valid = out.gyro.allFinite() && out.accel.allFinite() && out.covariance.allFinite() && out.attitudeCovariance.allFinite();
+    return out;
   }
 
  private:
@@ -310,9 +314,36 @@ template <typename Scalar, int N> class ResilientEstimator {
     const State& x = filter_.state();
     Scalar c, s;
     headingCosSin(x.q, c, s);
-    const Vector3<Scalar> vH = earthToHeading(x.v, c, s);
+    Vector3<Scalar> air = x.v;
+    if constexpr (kDisturbance) air = Model::airVelocity(x);
+    const Vector3<Scalar> vH = earthToHeading(air, c, s);
     Eigen::Matrix<Scalar, 6, N> G;
-    in.u = wrench_(omega, vH, G);
+    if constexpr (kDisturbance) {
+      if (params_.fullRotorModel) {
+        // eq. (1) at the RSE's own attitude and rate: body-frame air velocity R^T a
+        const Matrix3<Scalar> Rt = x.q.toRotationMatrix().transpose();
+        in.u = wrench_(omega, Vector3<Scalar>(Rt * air), x.Omega, G);
+        in.velocityJacobian = wrench_.velocityJacobian(omega) * Rt;  // d[f; tau]/d a
+        in.rateJacobian = wrench_.rateJacobian(omega);
+      } else {
+        // eq. (2) at the heading-frame air velocity, R_z^T = d vH / d a
+        in.u = wrench_(omega, vH, G);
+        const Eigen::Matrix<Scalar, 6, 3> JH = wrench_.velocityJacobian(omega);
+        in.velocityJacobian.col(0) = c * JH.col(0) - s * JH.col(1);
+        in.velocityJacobian.col(1) = s * JH.col(0) + c * JH.col(1);
+        in.velocityJacobian.col(2) = JH.col(2);
+        in.rateJacobian.setZero();
+      }
+      // eq. (4) acts on the heading-frame velocity: d(K_cp vH)/d a = K_cp R_z^T
+      const Matrix3<Scalar>& K = params_.compensation.Kcp;
+      in.velocityJacobian.template block<3, 1>(3, 0) += c * K.col(0) - s * K.col(1);
+      in.velocityJacobian.template block<3, 1>(3, 1) += s * K.col(0) + c * K.col(1);
+      in.velocityJacobian.template block<3, 1>(3, 2) += K.col(2);
+      in.airVelocity = air;
+      in.rate = x.Omega;
+    } else {
+      in.u = wrench_(omega, vH, G);
+    }
     in.u.torque = params_.compensation.apply(in.u.torque, vH);
     // covariance sigma^2 G G^T column by column (sum_i G(j, i) G.col(i)): exactly symmetric,
     // as both triangles sum the same products in the same order
@@ -322,6 +353,18 @@ template <typename Scalar, int N> class ResilientEstimator {
       for (int i = 1; i < N; ++i) cj += G(j, i) * G.col(i);
       in.covariance.col(j) = var * cj;
     }
+  }
+
+  /// The wrench is held between tachometer samples while the rotors keep changing: the held
+  /// value is off by up to the change the next sample will show, taken as the last change du,
+  /// uniformly distributed over the interval: covariance += du du^T / 3 (widens the residual's
+  /// band and the rate uncertainty in aggressive flight, nothing in hover).
+  void holdUncertainty(const RseInput<Scalar>& previous, RseInput<Scalar>& next) const {
+    if (!(params_.holdUncertainty > Scalar(0))) return;
+    Eigen::Matrix<Scalar, 6, 1> du;
+    du << next.u.force - previous.u.force, next.u.torque - previous.u.torque;
+    du *= params_.holdUncertainty;
+    for (int j = 0; j < 6; ++j) next.covariance.col(j) += (du(j) / Scalar(3)) * du;
   }
 
   /// Replaces implausible speeds in w by the last plausible ones; counts slew substitutions.
@@ -357,7 +400,8 @@ template <typename Scalar, int N> class ResilientEstimator {
   }
 
   Params params_{};
-  RseProcessModel<Scalar> model_{};
+  Model model_{};
+  RseDisturbanceNoise<Scalar> disturbance_{};  ///< params_.disturbance with the airframe defaults
   NearHoverWrenchMap<Scalar, N> wrench_{};  ///< eqs. 2-3 precomputed from params_.airframe
   AidedFilter<State> filter_{};
   RseInput<Scalar> inputs_[2]{};  ///< the held input and the one last used, by index
@@ -368,7 +412,11 @@ template <typename Scalar, int N> class ResilientEstimator {
   std::int64_t lastOmegaUs_{-1};
   int substitutions_[N]{};  ///< slew substitutions in a row, per rotor
   Eigen::Matrix<Scalar, 6, 1> gapWrenchVariance_{Eigen::Matrix<Scalar, 6, 1>::Zero()};
+  std::uint32_t revision_{0};
 };
+
+/// The paper's 12-state RSE ([p, v, q, Omega]: no wind or disturbance states).
+template <typename Scalar, int N> using PaperResilientEstimator = ResilientEstimator<Scalar, N, RseProcessModel<Scalar>>;
 
 template <int N = 4> using ResilientEstimatord = ResilientEstimator<double, N>;
 template <int N = 4> using ResilientEstimatorf = ResilientEstimator<float, N>;

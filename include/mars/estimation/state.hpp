@@ -47,6 +47,53 @@ template <typename Scalar_> struct NavState {
   }
 };
 
+/// State of the disturbance-aware resilient estimator: the paper's [p, v, q, Omega] plus three
+/// unknown inputs that would otherwise end up in the attitude and the residual:
+/// wind (earth-frame air-mass velocity; only its horizontal part acts, see RseDisturbanceModel),
+/// a body-frame force and a body-frame torque disturbance (model error, centre-of-mass offset).
+template <typename Scalar_> struct DisturbedNavState {
+  using Scalar = Scalar_;
+  static constexpr int DoF = 21;
+  static constexpr int kPos = 0, kVel = 3, kAtt = 6, kRate = 9, kWind = 12, kForce = 15, kTorque = 18;
+  using Tangent = Eigen::Matrix<Scalar, DoF, 1>;
+
+  Vector3<Scalar> p{Vector3<Scalar>::Zero()};      ///< position, NED, m
+  Vector3<Scalar> v{Vector3<Scalar>::Zero()};      ///< velocity, NED, m/s
+  Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};  ///< body -> earth
+  Vector3<Scalar> Omega{Vector3<Scalar>::Zero()};  ///< body rate, FRD, rad/s
+  Vector3<Scalar> wind{Vector3<Scalar>::Zero()};   ///< air-mass velocity, NED, m/s
+  Vector3<Scalar> force{Vector3<Scalar>::Zero()};  ///< force disturbance, body FRD, N
+  Vector3<Scalar> torque{Vector3<Scalar>::Zero()}; ///< torque disturbance about the centre of mass, body FRD, N m
+
+  DisturbedNavState plus(const Tangent& d) const {
+    DisturbedNavState y;
+    y.p = p + d.template segment<3>(kPos);
+    y.v = v + d.template segment<3>(kVel);
+    y.q = (q * quatExp(d.template segment<3>(kAtt))).normalized();
+    y.Omega = Omega + d.template segment<3>(kRate);
+    y.wind = wind + d.template segment<3>(kWind);
+    y.force = force + d.template segment<3>(kForce);
+    y.torque = torque + d.template segment<3>(kTorque);
+    return y;
+  }
+  Tangent minus(const DisturbedNavState& o) const {
+    Tangent d;
+    d.template segment<3>(kPos) = p - o.p;
+    d.template segment<3>(kVel) = v - o.v;
+    d.template segment<3>(kAtt) = quatLog(Quaternion<Scalar>(o.q.conjugate() * q));
+    d.template segment<3>(kRate) = Omega - o.Omega;
+    d.template segment<3>(kWind) = wind - o.wind;
+    d.template segment<3>(kForce) = force - o.force;
+    d.template segment<3>(kTorque) = torque - o.torque;
+    return d;
+  }
+  /// No NaN or Inf (one sum, as NavState::allFinite).
+  bool allFinite() const {
+    using std::isfinite;
+    return isfinite((p.sum() + v.sum()) + (q.coeffs().sum() + Omega.sum()) + (wind.sum() + force.sum() + torque.sum()));
+  }
+};
+
 /// State of the IMU-driven standard estimator: [p, v, q, gyro bias, accelerometer bias].
 template <typename Scalar_> struct ImuNavState {
   using Scalar = Scalar_;
@@ -93,6 +140,18 @@ template <typename Scalar> struct Estimate {
   Vector3<Scalar> v{Vector3<Scalar>::Zero()};
   Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};
   Vector3<Scalar> Omega{Vector3<Scalar>::Zero()};
+  bool valid{false};
+};
+
+/// What the resilient estimate predicts the IMU reads now (h_r of Sec. III-B) and how
+/// uncertain that prediction is: the RSE covariance mapped through h_r plus the wrench
+/// uncertainty (6x6, [gyro; accelerometer]). Independent of the IMU by construction.
+template <typename Scalar> struct ImuPrediction {
+  Vector3<Scalar> gyro{Vector3<Scalar>::Zero()};   ///< Omega_hat, rad/s
+  Vector3<Scalar> accel{Vector3<Scalar>::Zero()};  ///< specific force h_acc, body FRD, m/s^2
+  Eigen::Matrix<Scalar, 6, 6> covariance{Eigen::Matrix<Scalar, 6, 6>::Zero()};
+  Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};  ///< attitude estimate, body -> earth
+  Matrix3<Scalar> attitudeCovariance{Matrix3<Scalar>::Zero()};  ///< of its body-frame error, rad^2
   bool valid{false};
 };
 

@@ -41,8 +41,39 @@ template <typename Scalar, int N> class NearHoverWrenchMap {
         col << w.force, g.position.cross(w.force) + w.torque;  // about the centre of mass (eq. 3)
         if (j < 3) H_.col(3 * i + j) = col;
         else q_.col(i) = col;
+        if (j < 3) {  // eq. (1)'s body-rate part: hub velocity Omega x CA_i and the Omega terms, Omega = e_j
+          const Vector3<Scalar> e = Vector3<Scalar>::Unit(j);
+          const Wrench<Scalar> r = rotorFull(linear, g, Scalar(1), Vector3<Scalar>(e.cross(g.position)), e);
+          HOmega_.col(3 * i + j) << r.force, g.position.cross(r.force) + r.torque;
+        }
       }
     }
+  }
+
+  /// The full model's wrench (eqs. 1 and 3) at rotor speeds omega, air velocity vC and body rate
+  /// Omega (body axes): the near-hover terms above plus those linear in Omega (hub velocities
+  /// Omega x CA_i, lambda2/4 and mu2/4); writes the speed Jacobian G.
+  Wrench<Scalar> operator()(const NonDeduced<RotorSpeeds<Scalar, N>>& omega, const NonDeduced<Vector3<Scalar>>& vC,
+                            const NonDeduced<Vector3<Scalar>>& Omega, Eigen::Matrix<Scalar, 6, N>& G) const {
+    Vector6 W = Vector6::Zero();
+    for (int i = 0; i < N; ++i) {
+      const Scalar w = omega(i);
+      const Vector6 h = vC.x() * H_.col(3 * i) + vC.y() * H_.col(3 * i + 1) + vC.z() * H_.col(3 * i + 2) +
+                        Omega.x() * HOmega_.col(3 * i) + Omega.y() * HOmega_.col(3 * i + 1) + Omega.z() * HOmega_.col(3 * i + 2);
+      G.col(i) = h + (Scalar(2) * w) * q_.col(i);
+      W += w * (h + w * q_.col(i));
+    }
+    Wrench<Scalar> out;
+    out.force = W.template head<3>();
+    out.torque = W.template tail<3>();
+    return out;
+  }
+
+  /// Sensitivity of the full model's wrench to the body rate at rotor speeds omega (6x3).
+  Eigen::Matrix<Scalar, 6, 3> rateJacobian(const NonDeduced<RotorSpeeds<Scalar, N>>& omega) const {
+    Eigen::Matrix<Scalar, 6, 3> J = omega(0) * HOmega_.template middleCols<3>(0);
+    for (int i = 1; i < N; ++i) J += omega(i) * HOmega_.template middleCols<3>(3 * i);
+    return J;
   }
 
   /// Net wrench at rotor speeds omega (rad/s) and air velocity vC (body axes, m/s); writes the
@@ -62,9 +93,18 @@ template <typename Scalar, int N> class NearHoverWrenchMap {
     return out;
   }
 
+  /// Sensitivity of the net wrench to the air velocity at rotor speeds omega: dW/dvC =
+  /// sum_i omega_i H_i (6x3, body axes; the wrench is linear in vC at fixed speeds).
+  Eigen::Matrix<Scalar, 6, 3> velocityJacobian(const NonDeduced<RotorSpeeds<Scalar, N>>& omega) const {
+    Eigen::Matrix<Scalar, 6, 3> J = omega(0) * H_.template middleCols<3>(0);
+    for (int i = 1; i < N; ++i) J += omega(i) * H_.template middleCols<3>(3 * i);
+    return J;
+  }
+
  private:
   Eigen::Matrix<Scalar, 6, 3 * N> H_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< [H_1 ... H_N]
   Eigen::Matrix<Scalar, 6, N> q_{Eigen::Matrix<Scalar, 6, N>::Zero()};           ///< [q_1 ... q_N]
+  Eigen::Matrix<Scalar, 6, 3 * N> HOmega_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< body-rate part of eq. (1)
 };
 
 template <int N = 4> using NearHoverWrenchMapd = NearHoverWrenchMap<double, N>;

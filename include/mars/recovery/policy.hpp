@@ -1,8 +1,11 @@
 #pragma once
 /// @file The multi-stage recovery policy (paper Sec. III-C, Fig. 4) as a state machine:
-///   Nominal --alarm--> Braking --speed below brakeSpeed--> NearHoverRestore
-///   --speed and tilt under thresholds for dwellS--> RecoveredFlight
+///   Nominal --alarm--> Braking --speed below brakeSpeed, or maxBrakeS--> NearHoverRestore
+///   --speed, body rate and tilt under thresholds for dwellS, or maxRestoreS--> RecoveredFlight
 ///   --alarm clear for clearHoldS--> Nominal.
+/// Every resilient stage has a bounded duration, so no condition the estimate cannot meet (a
+/// wind-trim tilt, a noisy speed) can hold the vehicle in it: near hover is judged by the
+/// convergence of velocity and body rate, the tilt only by a generous bound (hoverTilt).
 /// It reads only the system alarm and the resilient estimate, and says which estimate feeds the
 /// controller, what the mission must do, and which events happened this step.
 
@@ -44,14 +47,21 @@ enum RecoveryEvent : std::uint8_t {
   kEventHoverRestored = 1 << 2,   ///< NearHoverRestore -> RecoveredFlight
   kEventAlarmCleared = 1 << 3,    ///< alarm fell (any resilient mode)
   kEventBackToNominal = 1 << 4,   ///< RecoveredFlight -> Nominal
-  kEventAlarmReasserted = 1 << 5  ///< alarm rose again during recovery
+  kEventAlarmReasserted = 1 << 5,  ///< alarm rose again during recovery
+  kEventBrakeTimeout = 1 << 6,     ///< Braking ended by maxBrakeS, not by the speed
+  kEventRestoreTimeout = 1 << 7    ///< NearHoverRestore ended by maxRestoreS, not by convergence
 };
 
 template <typename Scalar> struct PolicyParams {
   Scalar brakeSpeed{Scalar(0.5)};     ///< m/s: braking is over below this speed
   Scalar hoverSpeed{Scalar(0.3)};     ///< m/s: near-hover speed threshold
-  Scalar hoverTilt{Scalar(0.1)};      ///< rad: near-hover tilt threshold
+  Scalar hoverRate{Scalar(0.3)};      ///< rad/s: near-hover body-rate threshold
+  /// rad: near-hover tilt bound. Generous: in steady wind the trim tilt is not zero (6 m/s on
+  /// the x500: about 0.1 rad), and the RSE's tilt is the least certain of its states.
+  Scalar hoverTilt{Scalar(0.35)};
   Scalar dwellS{Scalar(1.0)};         ///< s the near-hover condition must hold
+  Scalar maxBrakeS{Scalar(5.0)};      ///< s: Braking ends after this at the latest
+  Scalar maxRestoreS{Scalar(8.0)};    ///< s: NearHoverRestore ends after this at the latest
   Scalar clearHoldS{Scalar(2.0)};     ///< s the alarm must stay clear before Nominal
   int nominalRateHz{250};             ///< rate loop in standard mode
   int resilientRateHz{200};           ///< rate loop in resilient modes (paper: 200 Hz)
@@ -77,6 +87,7 @@ template <typename Scalar> class RecoveryPolicy {
     const Vector3<Scalar> zb = resilient.q * Vector3<Scalar>::UnitZ();
     const Scalar c = zb.z() > Scalar(1) ? Scalar(1) : (zb.z() < Scalar(-1) ? Scalar(-1) : zb.z());
     const Scalar tilt = acos(c);
+    const Scalar rate = resilient.Omega.norm();
     if (alarm && !lastAlarm_ && mode_ != RecoveryMode::Nominal) ev |= kEventAlarmReasserted;
     if (!alarm && lastAlarm_) {
       ev |= kEventAlarmCleared;
@@ -87,27 +98,36 @@ template <typename Scalar> class RecoveryPolicy {
       case RecoveryMode::Nominal:
         if (alarm) {
           mode_ = RecoveryMode::Braking;
+          modeSinceUs_ = tUs;
           ev |= kEventAlarmRaised;
         }
         break;
-      case RecoveryMode::Braking:
-        if (speed < p_.brakeSpeed) {
+      case RecoveryMode::Braking: {
+        const bool timeout = !(seconds(tUs - modeSinceUs_) < p_.maxBrakeS);
+        if (speed < p_.brakeSpeed || timeout) {
           mode_ = RecoveryMode::NearHoverRestore;
+          modeSinceUs_ = tUs;
           hoverSinceUs_ = -1;
           ev |= kEventBrakingDone;
+          if (!(speed < p_.brakeSpeed)) ev |= kEventBrakeTimeout;
         }
         break;
-      case RecoveryMode::NearHoverRestore:
-        if (speed < p_.hoverSpeed && tilt < p_.hoverTilt) {
+      }
+      case RecoveryMode::NearHoverRestore: {
+        const bool near = speed < p_.hoverSpeed && rate < p_.hoverRate && tilt < p_.hoverTilt;
+        if (near) {
           if (hoverSinceUs_ < 0) hoverSinceUs_ = tUs;
-          if (seconds(tUs - hoverSinceUs_) >= p_.dwellS) {
-            mode_ = RecoveryMode::RecoveredFlight;
-            ev |= kEventHoverRestored;
-          }
         } else {
           hoverSinceUs_ = -1;
         }
+        const bool settled = near && seconds(tUs - hoverSinceUs_) >= p_.dwellS;
+        if (settled || !(seconds(tUs - modeSinceUs_) < p_.maxRestoreS)) {
+          mode_ = RecoveryMode::RecoveredFlight;
+          ev |= kEventHoverRestored;
+          if (!settled) ev |= kEventRestoreTimeout;
+        }
         break;
+      }
       case RecoveryMode::RecoveredFlight:
         if (!alarm && seconds(tUs - clearSinceUs_) >= p_.clearHoldS) {
           mode_ = RecoveryMode::Nominal;
@@ -132,6 +152,7 @@ template <typename Scalar> class RecoveryPolicy {
     lastAlarm_ = false;
     hoverSinceUs_ = -1;
     clearSinceUs_ = 0;
+    modeSinceUs_ = 0;
   }
   const PolicyParams<Scalar>& params() const { return p_; }
 
@@ -142,6 +163,7 @@ template <typename Scalar> class RecoveryPolicy {
   bool lastAlarm_{false};
   std::int64_t hoverSinceUs_{-1};
   std::int64_t clearSinceUs_{0};
+  std::int64_t modeSinceUs_{0};  ///< when the current resilient stage began
 };
 
 }  // namespace mars

@@ -26,7 +26,8 @@ enum class AttackKind : unsigned char {
   EmiSaturation,      ///< readings driven to the full-scale limits
   EmiPacketHold,      ///< packets lost: the last good sample is repeated
   EmiPacketDrop,      ///< packets lost: no sample is delivered
-  EmiBitFlip          ///< random bits of the 16-bit raw sample flipped
+  EmiBitFlip,         ///< random bits of the 16-bit raw sample flipped
+  BiasRamp            ///< stealthy: an additive offset on one axis growing at biasSlope per second
 };
 
 inline const char* toString(AttackKind k) {
@@ -39,6 +40,7 @@ inline const char* toString(AttackKind k) {
     case AttackKind::EmiPacketHold: return "EMI-PacketHold";
     case AttackKind::EmiPacketDrop: return "EMI-PacketDrop";
     case AttackKind::EmiBitFlip: return "EMI-BitFlip";
+    case AttackKind::BiasRamp: return "bias-ramp";
   }
   return "?";
 }
@@ -65,6 +67,19 @@ struct AttackConfig {
   double k{1.0};            ///< Step/Ramp scaling factor
   double rampSeconds{10.0};
   double bitFlipProbability{0.05};  ///< per sample and axis
+  int biasAxis{0};          ///< BiasRamp: 0-2 gyro x, y, z; 3-5 accelerometer x, y, z (body FRD)
+  double biasSlope{0.01};   ///< BiasRamp: rad/s per s (gyro) or m/s^2 per s (accelerometer)
+
+  /// A slowly growing additive bias on one IMU axis (BiasRamp) from startS.
+  static AttackConfig biasRamp(int axis, double slope, double startS, double durationS = 1e9) {
+    AttackConfig c;
+    c.kind = AttackKind::BiasRamp;
+    c.biasAxis = axis;
+    c.biasSlope = slope;
+    c.startS = startS;
+    c.durationS = durationS;
+    return c;
+  }
 
   /// The paper's four attack profiles (Table 9) starting at startS.
   static AttackConfig paper(AttackKind kind, double startS, double durationS = 1e9) {
@@ -148,6 +163,12 @@ class AttackInjector {
           if (c_.onGyro) r.gyro(i) = flip(r.gyro(i), p_.gyroRange);
         }
         break;
+      case AttackKind::BiasRamp: {
+        const double b = c_.biasSlope * (double(r.timeUs) * 1e-6 - c_.startS);
+        if (c_.biasAxis >= 0 && c_.biasAxis < 3) r.gyro(c_.biasAxis) += b;
+        else if (c_.biasAxis >= 3 && c_.biasAxis < 6) r.accel(c_.biasAxis - 3) += b;
+        break;
+      }
     }
     return true;
   }

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 
 #include "mars/core/math.hpp"
 #include "mars/recovery/policy.hpp"
@@ -72,6 +73,29 @@ class Mission {
       p += legs[i];
       m.add(p);
       m.wpYaw_[std::size_t(m.count_ - 1)] = yaws[i];
+    }
+    m.perWaypointYaw_ = true;
+    m.cruise_ = cruise;
+    m.acceptRadius_ = 0.5;
+    return m;
+  }
+
+  /// count random way-points within +-radiusM (horizontal) and +-2 m (vertical) of p0, deterministic
+  /// from seed, flown at cruise; with yawSteps each way-point also has a random heading.
+  static Mission randomWaypoints(const Vector3<double>& p0, std::uint64_t seed, int count = 12, double radiusM = 10.0,
+                                 double cruise = 2.0, bool yawSteps = true) {
+    Mission m;
+    m.start_ = p0;
+    std::uint64_t s = seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull;
+    auto uniform = [&s] {  // splitmix64 -> [0, 1)
+      std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+      return double((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+    };
+    for (int i = 0; i < std::min(count, kMaxWaypoints); ++i) {
+      m.add(p0 + Vector3<double>(radiusM * (2 * uniform() - 1), radiusM * (2 * uniform() - 1), 2.0 * (2 * uniform() - 1)));
+      m.wpYaw_[std::size_t(m.count_ - 1)] = yawSteps ? kPi * (2 * uniform() - 1) : 0.0;
     }
     m.perWaypointYaw_ = true;
     m.cruise_ = cruise;
