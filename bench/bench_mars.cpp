@@ -59,16 +59,17 @@ template <typename S> void BM_RotorWrenchFull(benchmark::State& st) {
   rate(st);
 }
 
-template <typename S> ResilientEstimator<S, 4> rse() {
+/// The RSE, disturbance-aware (21 states, default) or the paper's (Rse = PaperResilientEstimator).
+template <typename S, typename Rse = ResilientEstimator<S, 4>> Rse rse() {
   RseParams<S, 4> p;
   p.airframe = af<S>();
-  ResilientEstimator<S, 4> r(p);
+  Rse r(p);
   r.initializeStationary(0, Vector3<S>(0, 0, -5), S(0.1));
   return r;
 }
 
-template <typename S> void BM_RsePredict(benchmark::State& st) {
-  auto r = rse<S>();
+template <typename S, typename Rse = ResilientEstimator<S, 4>> void BM_RsePredict(benchmark::State& st) {
+  auto r = rse<S, Rse>();
   const RotorSpeeds<S, 4> w = hoverW<S>();
   std::int64_t t = 0;
   for (auto _ : st) {
@@ -77,8 +78,8 @@ template <typename S> void BM_RsePredict(benchmark::State& st) {
   }
   rate(st);
 }
-template <typename S> void BM_RseGpsUpdate(benchmark::State& st) {
-  auto r = rse<S>();
+template <typename S, typename Rse = ResilientEstimator<S, 4>> void BM_RseGpsUpdate(benchmark::State& st) {
+  auto r = rse<S, Rse>();
   const Vector3<S> p(0, 0, -5), v = Vector3<S>::Zero();
   std::int64_t t = 0;
   for (auto _ : st) {
@@ -97,17 +98,29 @@ template <typename S> void BM_RseCompassUpdate(benchmark::State& st) {
   rate(st);
 }
 
+/// Per IMU sample: the residual against the prepared prediction (with the attitude channel),
+/// CUSUM and window.
 template <typename S> void BM_ResidualDetectorWindow(benchmark::State& st) {
-  const auto a = af<S>();
-  ResidualGenerator<S> g(a.mass, a.drag, ResidualScale<S>{});
+  auto r = rse<S>();
+  r.propagate(4000, hoverW<S>());
+  ResidualGenerator<S> g{ResidualScale<S>{}};
+  g.prepare(r.imuPrediction());
   WindowedDetector<Cusum<S>, S, 250> d(Cusum<S>{}, S(0.005));
-  Estimate<S> e;
-  Vector3<S> gyro(S(0.01), S(0), S(0)), acc(S(0), S(0), -kGravity<S>), f(S(0), S(0), -a.mass * kGravity<S>);
+  Vector3<S> gyro(S(0.01), S(0), S(0)), acc(S(0), S(0), -kGravity<S>);
+  const Quaternion<S> qs = Quaternion<S>::Identity();
   for (auto _ : st) {
     benchmark::DoNotOptimize(gyro);
-    const ImuResidual<S> r = g.compute(gyro, acc, e, f);
-    benchmark::DoNotOptimize(d.update(r.score));
+    const ImuResidual<S> res = g.compute(gyro, acc, &qs);
+    benchmark::DoNotOptimize(d.update(res.score));
   }
+  rate(st);
+}
+/// Per change of the resilient estimate: h_r, its covariance and the factorisations.
+template <typename S> void BM_ResidualPrepare(benchmark::State& st) {
+  auto r = rse<S>();
+  r.propagate(4000, hoverW<S>());
+  ResidualGenerator<S> g{ResidualScale<S>{}};
+  for (auto _ : st) benchmark::DoNotOptimize(g.prepare(r.imuPrediction()));
   rate(st);
 }
 template <typename S> void BM_Policy(benchmark::State& st) {
@@ -183,14 +196,18 @@ BENCHMARK_TEMPLATE(BM_RotorWrenchFull, float);
 BENCHMARK_TEMPLATE(BM_RotorWrenchFull, double);
 BENCHMARK_TEMPLATE(BM_RsePredict, float);
 BENCHMARK_TEMPLATE(BM_RsePredict, double);
+BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>)->Name("BM_PaperRsePredict<double>");
 BENCHMARK(BM_ReferenceDynamicRsePredict);
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, float);
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double);
+BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double, PaperResilientEstimator<double, 4>)->Name("BM_PaperRseGpsUpdate<double>");
 BENCHMARK(BM_ReferenceDynamicRseGpsUpdate);
 BENCHMARK_TEMPLATE(BM_RseCompassUpdate, float);
 BENCHMARK_TEMPLATE(BM_RseCompassUpdate, double);
 BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, float);
 BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, double);
+BENCHMARK_TEMPLATE(BM_ResidualPrepare, float);
+BENCHMARK_TEMPLATE(BM_ResidualPrepare, double);
 BENCHMARK_TEMPLATE(BM_Policy, float);
 BENCHMARK_TEMPLATE(BM_Policy, double);
 BENCHMARK_TEMPLATE(BM_MarsControlStep, float);

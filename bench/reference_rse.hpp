@@ -16,7 +16,7 @@ class ReferenceRse {
   explicit ReferenceRse(const RseParams<double, 4>& params) : prm_(params), body_(RigidBodyParams<double>::fromAirframe(params.airframe)) {
     x_ = Eigen::VectorXd::Zero(13);
     x_(6) = 1.0;  // q = (w, x, y, z) at 6..9
-    P_ = ResilientEstimator<double, 4>::covarianceFrom(InitSigmas<double>{});
+    P_ = PaperResilientEstimator<double, 4>(params).covarianceFrom(InitSigmas<double>{});
   }
   explicit ReferenceRse(const Quadrotor<double>& af) : ReferenceRse(withAirframe(af)) {}
 

@@ -19,3 +19,12 @@ endforeach()
 expect(realcase_crashed_emi_bursts LE 0)
 expect(realcase_alarms_wind LE 0)                # no false alarm in 3 m/s wind with gusts
 expect(trials GE 70)
+# issue 18: clean flight in wind, stealthy bias ramps, the paper's attacks in wind
+expect(falsealarm_alarms LE 0)                   # no false alarm over the mission mix at 0, 3 and 6 m/s
+expect(falsealarm_crashed LE 0)
+expect(stealth_failures LE 0)                    # every ramp caught before 1 m of deviation, or harmless
+expect(stealth_undetected_crashes LE 0)
+expect(wind_survived_hover_AR-DoS GE 1)          # AR-DoS in 3 m/s wind with turbulence
+expect(wind_back_to_nominal_hover_AR-DoS GE 1)   # and back to the IMU after it
+expect(wind_position_rmse_hover_AR-DoS LE 0.15)
+expect(wind_complete_tracking_AR-DoS GE 1)

@@ -84,21 +84,45 @@ TYPED_TEST(Detectors, AnyPointDetectorComposesWithAWindow) {
   EXPECT_FALSE(a.alarm());
 }
 
-TYPED_TEST(Detectors, ResidualIsZeroWhenTheImuAgreesWithTheEstimate) {
+TYPED_TEST(Detectors, ResidualIsWhitenedByThePredictedCovariance) {
   using S = TypeParam;
-  const auto af = x500<S>();
-  ResidualGenerator<S> g(af.mass, af.drag, ResidualScale<S>{});
-  Estimate<S> e;
-  e.q = quatFromEuler(S(0.1), S(-0.05), S(0.7));
-  e.Omega = Vector3<S>(S(0.2), S(-0.1), S(0.05));
-  const Vector3<S> thrust(0, 0, -af.mass * kGravity<S>);
-  const Vector3<S> f = g.expectedSpecificForce(e, thrust);
-  EXPECT_NEAR(f.z(), -kGravity<S>, S(1e-5));
-  const ImuResidual<S> r0 = g.compute(e.Omega, f, e, thrust);
+  ResidualGenerator<S> g{ResidualScale<S>{}};
+  ImuPrediction<S> p;
+  EXPECT_FALSE(g.prepare(p));  // an invalid prediction is refused
+  EXPECT_FALSE(g.ready());
+  p.valid = true;
+  p.gyro = Vector3<S>(S(0.2), S(-0.1), S(0.05));
+  p.accel = Vector3<S>(0, 0, -kGravity<S>);
+  ASSERT_TRUE(g.prepare(p));
+  const ImuResidual<S> r0 = g.compute(p.gyro, p.accel);
   EXPECT_LT(r0.score, S(1e-5));
-  const ImuResidual<S> r1 = g.compute(Vector3<S>(e.Omega + Vector3<S>(S(0.3), 0, 0)), f, e, thrust);
+  EXPECT_EQ(r0.dof, 6);
+  // no estimate uncertainty: only the floor, 0.3 rad/s = 10 sigma
+  const ImuResidual<S> r1 = g.compute(Vector3<S>(p.gyro + Vector3<S>(S(0.3), 0, 0)), p.accel);
   EXPECT_NEAR(r1.gyro.x(), S(0.3), S(1e-6));
-  EXPECT_NEAR(r1.chiSquare, S(100), S(1e-2));  // 0.3 / 0.03 = 10 sigma
+  EXPECT_NEAR(r1.chiSquare, S(100), S(1e-2));
   EXPECT_NEAR(r1.score, std::sqrt(S(100) / S(6)), S(1e-3));
+  // a body rate the estimator is unsure of (0.3 rad/s sigma) widens the band: sigma^2 0.09 + 0.0009
+  p.covariance(0, 0) = S(0.09);
+  ASSERT_TRUE(g.prepare(p));
+  const ImuResidual<S> r2 = g.compute(Vector3<S>(p.gyro + Vector3<S>(S(0.3), 0, 0)), p.accel);
+  EXPECT_NEAR(r2.chiSquare, S(0.09) / S(0.0909), S(1e-3));
+  // the tilt channel: the standard estimate 0.06 rad off in roll against a 0.03 floor
+  p.covariance(0, 0) = S(0);
+  ASSERT_TRUE(g.prepare(p));
+  const Quaternion<S> qs = p.q * quatExp(Vector3<S>(S(0.06), 0, 0));
+  const ImuResidual<S> r3 = g.compute(p.gyro, p.accel, &qs);
+  EXPECT_EQ(r3.dof, 8);
+  EXPECT_NEAR(r3.attitude.x(), S(0.06), S(1e-5));
+  EXPECT_NEAR(r3.chiSquare, S(4), S(1e-3));
+  // correlated errors are whitened jointly: an accelerometer error the attitude error explains
+  // (cross-covariance) costs less than the two apart
+  p.attitudeCovariance = Matrix3<S>::Identity() * S(0.0009);
+  p.covariance.template block<3, 3>(3, 3) = Matrix3<S>::Identity() * S(0.0081);
+  p.attitudeCross.template bottomRows<3>() = Matrix3<S>::Identity() * S(0.0027);  // correlation 1
+  ASSERT_TRUE(g.prepare(p));
+  const ImuResidual<S> r4 = g.compute(p.gyro, Vector3<S>(p.accel + Vector3<S>(S(0.18), 0, 0)), &qs);
+  const S apart = (S(0.18) * S(0.18)) / (S(0.0081) + S(0.0225)) + S(0.0036) / S(0.0018);
+  EXPECT_LT(r4.chiSquare, apart);
 }
 }  // namespace

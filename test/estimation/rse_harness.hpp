@@ -20,23 +20,23 @@ struct RseRunStats {
   double rateRmse() const { return std::sqrt(rateSq / (3.0 * samples)); }
 };
 
-template <typename S> struct RseRun {
+template <typename S, typename Estimator = ResilientEstimator<S, 4>> struct RseRun {
   SimFlight flight;
-  ResilientEstimator<S, 4> rse;
+  Estimator rse;
 
   RseRun(unsigned seed, const RseParams<S, 4>& params = x500RseParams<S>()) : flight(seed), rse(params) {}
 
   /// Initialises from the truth, rotated by an attitude error (rad, body rotation vector).
   Status start(const Vector3<double>& attitudeError = Vector3<double>::Zero(), double attSigma = 0.05) {
     const auto& x = flight.truth();
-    typename ResilientEstimator<S, 4>::State s;
+    typename Estimator::State s;
     s.p = x.p.cast<S>();
     s.v = x.v.cast<S>();
     s.q = (x.q * quatExp(attitudeError)).normalized().template cast<S>();
     s.Omega = x.Omega.cast<S>();
     InitSigmas<S> sig;
     sig.attitude = S(attSigma);
-    return rse.initialize(flight.timeUs(), s, ResilientEstimator<S, 4>::covarianceFrom(sig));
+    return rse.initialize(flight.timeUs(), s, rse.covarianceFrom(sig));
   }
 
   /// One control tick: flight, tachometer step, then GPS and compass when due.

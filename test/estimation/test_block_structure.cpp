@@ -198,4 +198,38 @@ TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
       detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data())));
 }
 
+
+TYPED_TEST(BlockStructure, DisturbanceJacobianHasTheDeclaredBlocksAndPropagationMatchesDense) {
+  using S = TypeParam;
+  RseDisturbanceModel<S> m;
+  m.body.mass = S(2);
+  m.body.inertia = Vector3<S>(S(0.02), S(0.02), S(0.04)).asDiagonal();
+  m.body.inertiaInv = m.body.inertia.inverse();
+  m.body.drag.kdx = m.body.drag.kdy = S(0.1);
+  m.disturbance = RseDisturbanceNoise<S>{}.withDefaults(S(2), S(0.25));
+  DisturbedNavState<S> x;
+  x.v = Vector3<S>(S(1), S(-2), S(0.5));
+  x.q = Quaternion<S>(Eigen::AngleAxis<S>(S(0.3), Vector3<S>(S(1), S(2), S(3)).normalized()));
+  x.Omega = Vector3<S>(S(0.4), S(-0.2), S(0.9));
+  x.wind = Vector3<S>(S(3), S(-1), S(0));
+  x.force = Vector3<S>(S(0.1), S(0.2), S(-0.3));
+  x.torque = Vector3<S>(S(0.01), S(-0.02), S(0.005));
+  RseInput<S> u;
+  u.u.force = Vector3<S>(S(0.2), S(-0.1), S(-19.6));
+  u.u.torque = Vector3<S>(S(0.01), S(0.02), S(-0.003));
+  u.velocityJacobian.setConstant(S(0.05));
+  u.rateJacobian.setConstant(S(0.01));
+  Eigen::Matrix<S, 21, 21> F, Q;
+  m.propagate(x, u, S(0.004), &F, &Q);
+  expectPattern(F, RseDisturbanceModel<S>::kJacobianBlocks, 7);
+
+  Ekf<DisturbedNavState<S>> ekf;
+  const Eigen::Matrix<S, 21, 21> P0 = randomSpd<S, 21>(5);
+  ASSERT_EQ(ekf.reset(x, P0), Status::Ok);
+  ASSERT_EQ(ekf.predict(m, u, S(0.004)), Status::Ok);
+  Eigen::Matrix<S, 21, 21> dense = F.lazyProduct(P0).eval().lazyProduct(F.transpose());
+  dense += Q;
+  EXPECT_LT((ekf.covariance() - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
+  EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
+}
 }  // namespace

@@ -93,6 +93,70 @@ TEST(Jacobians, RseProcessModelMatchesAutoDiff) {
   }
 }
 
+template <typename T> DisturbedNavState<T> castDisturbed(const DisturbedNavState<double>& x) {
+  DisturbedNavState<T> y;
+  y.p = x.p.cast<T>();
+  y.v = x.v.cast<T>();
+  y.q = x.q.cast<T>();
+  y.Omega = x.Omega.cast<T>();
+  y.wind = x.wind.cast<T>();
+  y.force = x.force.cast<T>();
+  y.torque = x.torque.cast<T>();
+  return y;
+}
+
+// The disturbance-aware model, with every input term non-zero: the wrench's air-velocity and
+// body-rate sensitivities, body drag, wind, force and torque disturbances.
+TEST(Jacobians, RseDisturbanceModelMatchesAutoDiff) {
+  Random rnd;
+  auto af = x500<double>();
+  af.drag = {0.3, 0.25, 0.4, 0.05};
+  RseDisturbanceModel<double> model;
+  model.body = RigidBodyParams<double>::fromAirframe(af);
+  model.disturbance = RseDisturbanceNoise<double>{}.withDefaults(af.mass, 0.25);
+  RseDisturbanceModel<AD<21>> modelAD;
+  modelAD.body = castBody<AD<21>>(model.body);
+  modelAD.disturbance.windTimeS = AD<21>(model.disturbance.windTimeS);
+  modelAD.disturbance.forceTimeS = AD<21>(model.disturbance.forceTimeS);
+  modelAD.disturbance.torqueTimeS = AD<21>(model.disturbance.torqueTimeS);
+  for (int trial = 0; trial < 20; ++trial) {
+    DisturbedNavState<double> x;
+    x.p = rnd.vec(10);
+    x.v = rnd.vec(5);
+    x.q = rnd.quat();
+    x.Omega = rnd.vec(3);
+    x.wind = rnd.vec(4);
+    x.force = rnd.vec(1);
+    x.torque = rnd.vec(0.05);
+    RseInput<double> in;
+    in.u.force = Vector3<double>(0.5, -0.3, -19.6) + rnd.vec(1);
+    in.u.torque = rnd.vec(0.2);
+    for (int c = 0; c < 3; ++c) {
+      in.velocityJacobian.col(c) << rnd.vec(0.3), rnd.vec(0.02);
+      in.rateJacobian.col(c) << rnd.vec(0.1), rnd.vec(0.01);
+    }
+    in.airVelocity = rnd.vec(3);
+    in.rate = rnd.vec(1);
+    const double dt = 0.004 + 0.01 * std::abs(rnd.u(rnd.g));
+    Eigen::Matrix<double, 21, 21> F, Q;
+    model.propagate(x, in, dt, &F, &Q);
+
+    RseInput<AD<21>> inAD;
+    inAD.u.force = in.u.force.cast<AD<21>>();
+    inAD.u.torque = in.u.torque.cast<AD<21>>();
+    inAD.covariance.setZero();
+    inAD.velocityJacobian = in.velocityJacobian.cast<AD<21>>();
+    inAD.rateJacobian = in.rateJacobian.cast<AD<21>>();
+    inAD.airVelocity = in.airVelocity.cast<AD<21>>();
+    inAD.rate = in.rate.cast<AD<21>>();
+    const DisturbedNavState<AD<21>> xAD = castDisturbed<AD<21>>(x);
+    const DisturbedNavState<AD<21>> y0 = modelAD.propagate(xAD, inAD, AD<21>(dt), nullptr, nullptr);
+    const DisturbedNavState<AD<21>> y1 = modelAD.propagate(xAD.plus(seeds<double, 21>()), inAD, AD<21>(dt), nullptr, nullptr);
+    const Eigen::Matrix<double, 21, 21> Fad = jacobianOf<decltype(y1.minus(y0)), 21, 21>(y1.minus(y0));
+    EXPECT_LT((F - Fad).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial << "\n" << (F - Fad);
+  }
+}
+
 TEST(Jacobians, ImuProcessModelMatchesAutoDiff) {
   Random rnd;
   ImuProcessModel<double> model;

@@ -16,7 +16,7 @@ TEST(ReferenceRse, MatchesTheFixedSizeEstimatorStepForStep) {
   prm.airframe.drag.kdx = prm.airframe.drag.kdy = 0.2;
   prm.compensation = TorqueCompensation<double>::diagonal(Vector3<double>(0.02, -0.03, 0.0), Vector3<double>(1e-3, 0, 0));
   prm.aiding.positionVelocityGate = prm.aiding.headingGate = 0;  // the synthetic fixes follow no dynamics; the reference has no gate
-  ResilientEstimator<double, 4> rse(prm);
+  PaperResilientEstimator<double, 4> rse(prm);  // the reference is the paper's 12-state filter
   ASSERT_EQ(rse.initializeStationary(0, Vector3<double>::Zero(), 0.0), Status::Ok);
   bench::ReferenceRse ref(prm);
   const double h = prm.airframe.hoverSpeed();

@@ -156,7 +156,20 @@ TYPED_TEST(Robust, OneHourRunKeepsCovarianceSpdAndQuaternionUnit) {
   EXPECT_EQ(worstAsym, S(0));
   EXPECT_LT(worstQ, S(1e-5));
   EXPECT_LT(rse.state().p.norm(), S(5.5));
-  EXPECT_LT(rse.covariance().diagonal().maxCoeff(), S(1));
+  // navigation states well inside 1; the disturbance states no larger than they started
+  EXPECT_LT(rse.covariance().diagonal().template head<12>().maxCoeff(), S(1));
+  // the disturbance states bounded by the larger of their initial and stationary variances
+  const auto P0 = rse.covarianceFrom(InitSigmas<S>{});
+  S arm(0);
+  for (const auto& r : rse.params().airframe.rotors) arm = std::max(arm, S(r.position.norm()));
+  const auto dn = rse.params().disturbance.withDefaults(rse.params().airframe.mass, arm);
+  Eigen::Matrix<S, 9, 1> q, T;
+  q << dn.wind, dn.force, dn.torque;
+  T << Vector3<S>::Constant(dn.windTimeS), Vector3<S>::Constant(dn.forceTimeS), Vector3<S>::Constant(dn.torqueTimeS);
+  for (int i = 12; i < rse.covariance().rows(); ++i) {
+    const S stationary = q(i - 12) * q(i - 12) * T(i - 12) / S(2);
+    EXPECT_LE(rse.covariance()(i, i), S(1.01) * std::max(P0(i, i), stationary)) << i;
+  }
 }
 
 TYPED_TEST(Robust, StandardEstimatorOneHourRunStaysSpd) {

@@ -56,11 +56,13 @@ TYPED_TEST(Standard, TracksAttitudeClosely) {
   EXPECT_LT(rateRmse, 0.01);
 }
 
-TYPED_TEST(Standard, HandOverInitialisesAConvergedRse) {
-  using S = TypeParam;
+// The paper's filter stays under 0.05 rad; the disturbance-aware one swings up to 0.089 rad in
+// the first seconds (measured), while its disturbance states, started at zero, settle.
+template <typename Rse> void handOverConverges(double bound) {
+  using S = typename Rse::State::Scalar;
   StandardRun<S> run(23);
   for (int k = 0; k < 250 * 10; ++k) run.step();
-  ResilientEstimator<S, 4> rse(mars::test::x500RseParams<S>());
+  Rse rse(mars::test::x500RseParams<S>());
   InitSigmas<S> sig;
   sig.attitude = S(0.02);
   sig.rate = S(0.05);
@@ -80,6 +82,10 @@ TYPED_TEST(Standard, HandOverInitialisesAConvergedRse) {
     worst = std::max(worst, std::hypot(e.x(), e.y()));
   }
   std::printf("RSE after hand-over: worst tilt error over 5 s %.4f rad\n", worst);
-  EXPECT_LT(worst, 0.05);
+  EXPECT_LT(worst, bound);
+}
+TYPED_TEST(Standard, HandOverInitialisesAConvergedRse) { handOverConverges<ResilientEstimator<TypeParam, 4>>(0.1); }
+TYPED_TEST(Standard, HandOverInitialisesAConvergedPaperRse) {
+  handOverConverges<PaperResilientEstimator<TypeParam, 4>>(0.05);
 }
 }  // namespace

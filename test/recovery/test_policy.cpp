@@ -26,7 +26,7 @@ PolicyOutput run(RecoveryPolicy<double>& p, const Step& s) {
 }
 
 void runTable(const std::vector<Step>& table) {
-  RecoveryPolicy<double> p;  // brake 0.5 m/s, hover 0.3 m/s and 0.1 rad for 1 s, clear hold 2 s
+  RecoveryPolicy<double> p;  // brake 0.5 m/s (5 s at most), hover 0.3 m/s, 0.3 rad/s and 0.35 rad for 1 s (8 s at most), clear hold 2 s
   for (const Step& s : table) {
     const PolicyOutput o = run(p, s);
     EXPECT_EQ(o.mode, s.expect) << "t=" << s.t;
@@ -63,10 +63,40 @@ TEST(RecoveryPolicy, DwellRestartsWhenNearHoverIsLost) {
       {0.0, true, 0.2, 0.0, M::Braking, kEventAlarmRaised},
       {0.1, true, 0.2, 0.0, M::NearHoverRestore, kEventBrakingDone},
       {0.2, true, 0.2, 0.0, M::NearHoverRestore, kEventNone},
-      {0.9, true, 0.2, 0.2, M::NearHoverRestore, kEventNone},  // tilt too large: dwell restarts
+      {0.9, true, 0.2, 0.4, M::NearHoverRestore, kEventNone},  // tilt beyond hoverTilt: dwell restarts
       {1.0, true, 0.2, 0.0, M::NearHoverRestore, kEventNone},
       {1.9, true, 0.2, 0.0, M::NearHoverRestore, kEventNone},
       {2.0, true, 0.2, 0.0, M::RecoveredFlight, kEventHoverRestored},
+  });
+}
+
+// Steady wind: the trim tilt (0.2 rad here) is far from level, and near hover is still judged
+// by velocity and body rate converging: restored after the 1 s dwell.
+TEST(RecoveryPolicy, WindTrimTiltStillRestores) {
+  runTable({
+      {0.0, true, 0.2, 0.2, M::Braking, kEventAlarmRaised},
+      {0.1, true, 0.2, 0.2, M::NearHoverRestore, kEventBrakingDone},
+      {0.2, true, 0.1, 0.2, M::NearHoverRestore, kEventNone},
+      {1.2, true, 0.1, 0.2, M::RecoveredFlight, kEventHoverRestored},
+  });
+}
+
+// Gusts keep the speed above brakeSpeed: braking ends after maxBrakeS (5 s) all the same.
+TEST(RecoveryPolicy, BrakingEndsAfterMaxBrakeS) {
+  runTable({
+      {0.0, true, 1.0, 0.1, M::Braking, kEventAlarmRaised},
+      {4.9, true, 1.0, 0.1, M::Braking, kEventNone},
+      {5.0, true, 1.0, 0.1, M::NearHoverRestore, std::uint8_t(kEventBrakingDone | kEventBrakeTimeout)},
+  });
+}
+
+// The speed never settles under hoverSpeed: the restore stage ends after maxRestoreS (8 s).
+TEST(RecoveryPolicy, RestoreEndsAfterMaxRestoreS) {
+  runTable({
+      {0.0, true, 0.4, 0.1, M::Braking, kEventAlarmRaised},
+      {0.1, true, 0.4, 0.1, M::NearHoverRestore, kEventBrakingDone},
+      {8.0, true, 0.4, 0.1, M::NearHoverRestore, kEventNone},
+      {8.1, true, 0.4, 0.1, M::RecoveredFlight, std::uint8_t(kEventHoverRestored | kEventRestoreTimeout)},
   });
 }
 

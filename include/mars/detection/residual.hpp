@@ -4,8 +4,9 @@
 /// the accelerometer against the specific force of the estimated wrench, drag, attitude and
 /// disturbances), whitened by its predicted covariance: the RSE covariance mapped through h_r,
 /// plus a per-axis noise floor (sensor noise, vibration, fast model error); and, beyond the
-/// paper, the standard estimator's attitude against the resilient one (what a slow gyroscope
-/// offset corrupts before the vehicle drifts away), whitened the same way. Aggressive flight
+/// paper, the standard estimator's tilt (roll and pitch) against the resilient one (what a slow
+/// gyroscope offset corrupts before the vehicle drifts away; heading is left out, as both
+/// estimators may drift in yaw together without a compass), whitened jointly. Aggressive flight
 /// widens the band through the RSE's own uncertainty; nothing is learned from the IMU, so no
 /// attack can move the normaliser or the prediction (docs/detection.md).
 
@@ -22,19 +23,20 @@ namespace mars {
 template <typename Scalar> struct ResidualScale {
   Vector3<Scalar> gyro{Vector3<Scalar>::Constant(Scalar(0.03))};  ///< rad/s
   Vector3<Scalar> accel{Vector3<Scalar>::Constant(Scalar(0.15))};  ///< m/s^2
-  /// rad per axis: the standard estimator's own attitude error and what the RSE's covariance
-  /// leaves out; 0 leaves the attitude out of the residual (the paper's 6-axis residual).
+  /// rad per tilt axis: the standard estimator's own attitude error and what the RSE's
+  /// covariance leaves out; 0 leaves the tilt out of the residual (the paper's 6-axis residual).
   Scalar attitude{Scalar(0.03)};
 };
 
 template <typename Scalar> struct ImuResidual {
   Vector3<Scalar> gyro{Vector3<Scalar>::Zero()};   ///< gyro - h_gyro, rad/s
   Vector3<Scalar> accel{Vector3<Scalar>::Zero()};  ///< accel - h_acc, m/s^2
-  Vector3<Scalar> attitude{Vector3<Scalar>::Zero()};  ///< Log(q_r^-1 q_s), body frame, rad (0 without it)
+  /// Log(q_r^-1 q_s), body frame, rad (0 without it); x and y (the tilt) enter the residual
+  Vector3<Scalar> attitude{Vector3<Scalar>::Zero()};
   Eigen::Matrix<Scalar, 6, 1> normalised{Eigen::Matrix<Scalar, 6, 1>::Zero()};  ///< L^-1 r (S = L L^T)
-  Vector3<Scalar> attitudeNormalised{Vector3<Scalar>::Zero()};
+  Eigen::Matrix<Scalar, 2, 1> attitudeNormalised{Eigen::Matrix<Scalar, 2, 1>::Zero()};
   Scalar chiSquare{0};  ///< r^T S^-1 r over all axes, ~ chi^2(dof) without attack
-  int dof{6};           ///< 6, or 9 with the attitude
+  int dof{6};           ///< 6, or 8 with the tilt
   Scalar score{0};      ///< sqrt(chiSquare / dof), ~1 without attack: the CUSUM input r_k
 };
 
@@ -58,9 +60,18 @@ template <typename Scalar> class ResidualGenerator {
     S = (Scalar(0.5) * (S + S.transpose())).eval();
     if (!chol_.compute(S)) return false;
     if (scale_.attitude > Scalar(0)) {
-      Matrix3<Scalar> Sa = Scalar(0.5) * (p.attitudeCovariance + p.attitudeCovariance.transpose());
-      Sa.diagonal().array() += scale_.attitude * scale_.attitude;
-      if (!cholAtt_.compute(Sa)) return false;
+      // joint [gyro; accel; tilt]: the tilt error is correlated with the accelerometer
+      // prediction (tilt and wind are told apart only slowly), so the eight are whitened together
+      Eigen::Matrix<Scalar, 8, 8> S8;
+      S8.template topLeftCorner<6, 6>() = S;
+      S8.template topRightCorner<6, 2>() = p.attitudeCross.template leftCols<2>();
+      S8.template bottomLeftCorner<2, 6>() = p.attitudeCross.template leftCols<2>().transpose();
+      S8.template bottomRightCorner<2, 2>() =
+          Scalar(0.5) * (p.attitudeCovariance.template topLeftCorner<2, 2>() +
+                         p.attitudeCovariance.template topLeftCorner<2, 2>().transpose());
+      S8(6, 6) += scale_.attitude * scale_.attitude;
+      S8(7, 7) += scale_.attitude * scale_.attitude;
+      if (!chol8_.compute(S8)) return false;
     }
     prediction_ = p;
     return ready_ = true;
@@ -77,13 +88,18 @@ template <typename Scalar> class ResidualGenerator {
     r.accel = accel - prediction_.accel;
     Eigen::Matrix<Scalar, 6, 1> v;
     v << r.gyro, r.accel;
-    r.normalised = chol_.solveLower(v);
-    r.chiSquare = r.normalised.squaredNorm();
     if (qStandard && scale_.attitude > Scalar(0)) {
       r.attitude = quatLog(Quaternion<Scalar>(prediction_.q.conjugate() * *qStandard));
-      r.attitudeNormalised = cholAtt_.solveLower(r.attitude);
-      r.chiSquare += r.attitudeNormalised.squaredNorm();
-      r.dof = 9;
+      Eigen::Matrix<Scalar, 8, 1> v8;
+      v8 << v, r.attitude.template head<2>();
+      const Eigen::Matrix<Scalar, 8, 1> w = chol8_.solveLower(v8);
+      r.normalised = w.template head<6>();
+      r.attitudeNormalised = w.template tail<2>();
+      r.chiSquare = w.squaredNorm();
+      r.dof = 8;
+    } else {
+      r.normalised = chol_.solveLower(v);
+      r.chiSquare = r.normalised.squaredNorm();
     }
     r.score = sqrt(r.chiSquare / Scalar(r.dof));
     return r;
@@ -96,7 +112,7 @@ template <typename Scalar> class ResidualGenerator {
   ResidualScale<Scalar> scale_{};
   ImuPrediction<Scalar> prediction_{};
   SmallCholesky<Scalar, 6> chol_{};
-  SmallCholesky<Scalar, 3> cholAtt_{};
+  SmallCholesky<Scalar, 8> chol8_{};
   bool ready_{false};
 };
 

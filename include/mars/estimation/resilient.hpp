@@ -297,7 +297,9 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
         if (nz[j]) HP += H[j] * P.template block<3, 3>(3 * j, 3 * i);
       Saa += HP * H[i].transpose();
       Sga += P.template block<3, 3>(r, 3 * i) * H[i].transpose();
+      if (i == State::kAtt / 3) out.attitudeCross.template bottomRows<3>() = HP;
     }
+    out.attitudeCross.template topRows<3>() = P.template block<3, 3>(r, State::kAtt);
     out.covariance.template block<3, 3>(0, 0) = P.template block<3, 3>(r, r);
     out.covariance.template block<3, 3>(0, 3) = Sga;
     out.covariance.template block<3, 3>(3, 0) = Sga.transpose();

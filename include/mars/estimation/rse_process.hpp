@@ -150,11 +150,11 @@ template <typename Scalar> struct RseDisturbanceNoise {
   RseDisturbanceNoise withDefaults(Scalar mass, Scalar arm) const {
     RseDisturbanceNoise n = *this;
     const Scalar W = mass * kGravity<Scalar>;
-    const Vector3<Scalar> w(Scalar(0.1), Scalar(0.1), Scalar(0.001)), w0(Scalar(5), Scalar(5), Scalar(0.01));
+    const Vector3<Scalar> w(Scalar(0.1), Scalar(0.1), Scalar(0.001)), w0(Scalar(2), Scalar(2), Scalar(0.01));
     const Vector3<Scalar> f(Scalar(0.002) * W, Scalar(0.002) * W, Scalar(0.01) * W);
     const Vector3<Scalar> f0(Scalar(0.02) * W, Scalar(0.02) * W, Scalar(0.05) * W);
     const Vector3<Scalar> t = Vector3<Scalar>::Constant(Scalar(0.0002) * W * arm);
-    const Vector3<Scalar> t0 = Vector3<Scalar>::Constant(Scalar(0.02) * W * arm);
+    const Vector3<Scalar> t0 = Vector3<Scalar>::Constant(Scalar(0.005) * W * arm);
     const auto fill = [](Vector3<Scalar>& v, const Vector3<Scalar>& d) {
       for (int i = 0; i < 3; ++i)
         if (!(v(i) > Scalar(0))) v(i) = d(i);

@@ -152,6 +152,8 @@ template <typename Scalar> struct ImuPrediction {
   Eigen::Matrix<Scalar, 6, 6> covariance{Eigen::Matrix<Scalar, 6, 6>::Zero()};
   Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};  ///< attitude estimate, body -> earth
   Matrix3<Scalar> attitudeCovariance{Matrix3<Scalar>::Zero()};  ///< of its body-frame error, rad^2
+  /// Cross-covariance of the predicted readings [gyro; accel] with the attitude error (6x3).
+  Eigen::Matrix<Scalar, 6, 3> attitudeCross{Eigen::Matrix<Scalar, 6, 3>::Zero()};
   bool valid{false};
 };
 
