@@ -36,6 +36,39 @@ template <typename Scalar> struct RseProcessNoise {
   Vector3<Scalar> angularAcceleration{Scalar(0.005), Scalar(0.005), Scalar(0.0004)};
 };
 
+namespace detail {
+/// F(v, attitude) = s R [f]x, column by column ([f]x e_j = f x e_j), s = -dt/m.
+template <typename State, typename Matrix, typename Scalar>
+void velocityAttitudeBlock(Matrix& F, const Matrix3<Scalar>& R, const Vector3<Scalar>& f, Scalar s) {
+  auto Fva = F.template block<3, 3>(State::kVel, State::kAtt);
+  Fva.col(0) = s * (f.z() * R.col(1) - f.y() * R.col(2));
+  Fva.col(1) = s * (f.x() * R.col(2) - f.z() * R.col(0));
+  Fva.col(2) = s * (f.y() * R.col(0) - f.x() * R.col(1));
+}
+
+/// The navigation blocks of Q, shared by both RSE models. Wrench uncertainty enters through
+/// dv = dt R df / m and dOmega = dt I^-1 dtau: Q_u = B C B^T with B = diag(dt R / m, dt I^-1),
+/// block by block (R C_ff R^T, I^-1 C_tt I^-T, R C_ft I^-T scaled once at the end); then the
+/// model-mismatch densities.
+template <typename State, typename Matrix, typename Scalar>
+void navigationNoise(Matrix& Q, const Matrix3<Scalar>& R, const RseInput<Scalar>& in, const RigidBodyParams<Scalar>& body,
+                     const RseProcessNoise<Scalar>& noise, Scalar dt) {
+  const Scalar sf = dt / body.mass;
+  const Matrix3<Scalar>& Ii = body.inertiaInv;
+  const Matrix3<Scalar> RC = R.lazyProduct(in.covariance.template block<3, 3>(0, 0));
+  const Matrix3<Scalar> IC = Ii.lazyProduct(in.covariance.template block<3, 3>(3, 3));
+  const Matrix3<Scalar> RCft = R.lazyProduct(in.covariance.template block<3, 3>(0, 3));
+  Q.template block<3, 3>(State::kVel, State::kVel) = (sf * sf) * RC.lazyProduct(R.transpose());
+  Q.template block<3, 3>(State::kRate, State::kRate) = (dt * dt) * IC.lazyProduct(Ii.transpose());
+  Q.template block<3, 3>(State::kRate, State::kVel) = (sf * dt) * Ii.lazyProduct(RCft.transpose());
+  Q.template block<3, 3>(State::kVel, State::kRate) = Q.template block<3, 3>(State::kRate, State::kVel).transpose();
+  Q.template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
+  Q.template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
+  Q.template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
+  Q.template block<3, 3>(State::kAtt, State::kAtt) = (noise.attitude * noise.attitude * dt) * Matrix3<Scalar>::Identity();
+}
+}  // namespace detail
+
 /// Discrete RSE process model (explicit Euler of eqs. 8 and 9, exact exponential for q):
 ///   p+ = p + dt v;  v+ = v + dt ((R f + f_a(v))/m + g);  q+ = q Exp(dt Omega);
 ///   Omega+ = Omega + dt I^-1 (tau - Omega x I Omega).
@@ -86,35 +119,14 @@ template <typename Scalar> struct RseProcessModel {
       if (!blocksOnly) F->setIdentity();
       F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
       F->template block<3, 3>(State::kVel, State::kVel) = I3 + (dt / body.mass) * body.drag.jacobian(x.v);
-      // -(dt/m) R [f]x, column by column ([f]x e_j = f x e_j)
-      const Scalar s = -dt / body.mass;
-      const Vector3<Scalar>& f = in.u.force;
-      auto Fva = F->template block<3, 3>(State::kVel, State::kAtt);
-      Fva.col(0) = s * (f.z() * R.col(1) - f.y() * R.col(2));
-      Fva.col(1) = s * (f.x() * R.col(2) - f.z() * R.col(0));
-      Fva.col(2) = s * (f.y() * R.col(0) - f.x() * R.col(1));
+      detail::velocityAttitudeBlock<State>(*F, R, in.u.force, Scalar(-dt / body.mass));
       F->template block<3, 3>(State::kAtt, State::kAtt) = dq.toRotationMatrix().transpose();
       F->template block<3, 3>(State::kAtt, State::kRate) = dt * rightJacobian(phi);
       F->template block<3, 3>(State::kRate, State::kRate) = I3 + dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
     }
     if (Q) {
       if (!blocksOnly) Q->setZero();
-      // Wrench uncertainty enters through dv = dt R df / m and dOmega = dt I^-1 dtau:
-      // Q_u = B C B^T with B = diag(dt R / m, dt I^-1), block by block.
-      // (R C_ff R^T, I^-1 C_tt I^-T, R C_ft I^-T scaled once at the end)
-      const Scalar sf = dt / body.mass;
-      const Matrix3<Scalar>& Ii = body.inertiaInv;
-      const Matrix3<Scalar> RC = R.lazyProduct(in.covariance.template block<3, 3>(0, 0));
-      const Matrix3<Scalar> IC = Ii.lazyProduct(in.covariance.template block<3, 3>(3, 3));
-      const Matrix3<Scalar> RCft = R.lazyProduct(in.covariance.template block<3, 3>(0, 3));
-      Q->template block<3, 3>(State::kVel, State::kVel) = (sf * sf) * RC.lazyProduct(R.transpose());
-      Q->template block<3, 3>(State::kRate, State::kRate) = (dt * dt) * IC.lazyProduct(Ii.transpose());
-      Q->template block<3, 3>(State::kRate, State::kVel) = (sf * dt) * Ii.lazyProduct(RCft.transpose());
-      Q->template block<3, 3>(State::kVel, State::kRate) = Q->template block<3, 3>(State::kRate, State::kVel).transpose();
-      Q->template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
-      Q->template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
-      Q->template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
-      Q->template block<3, 3>(State::kAtt, State::kAtt) = (noise.attitude * noise.attitude * dt) * Matrix3<Scalar>::Identity();
+      detail::navigationNoise<State>(*Q, R, in, body, noise, dt);
     }
     return y;
   }
@@ -252,10 +264,7 @@ template <typename Scalar> struct RseDisturbanceModel {
       Mt *= dt;
       F->template block<3, 3>(State::kPos, State::kVel) = dt * I3;
       F->template block<3, 3>(State::kVel, State::kVel) = I3 + Mv;
-      auto Fva = F->template block<3, 3>(State::kVel, State::kAtt);  // -(dt/m) R [f]x
-      Fva.col(0) = -sm * (f.z() * R.col(1) - f.y() * R.col(2));
-      Fva.col(1) = -sm * (f.x() * R.col(2) - f.z() * R.col(0));
-      Fva.col(2) = -sm * (f.y() * R.col(0) - f.x() * R.col(1));
+      detail::velocityAttitudeBlock<State>(*F, R, f, Scalar(-sm));
       auto Fvw = F->template block<3, 3>(State::kVel, State::kWind);
       Fvw.col(0) = -Mv.col(0);
       Fvw.col(1) = -Mv.col(1);
@@ -279,19 +288,7 @@ template <typename Scalar> struct RseDisturbanceModel {
     }
     if (Q) {
       if (!blocksOnly) Q->setZero();
-      const Scalar sf = dt / body.mass;
-      const Matrix3<Scalar>& Ii = body.inertiaInv;
-      const Matrix3<Scalar> RC = R.lazyProduct(in.covariance.template block<3, 3>(0, 0));
-      const Matrix3<Scalar> IC = Ii.lazyProduct(in.covariance.template block<3, 3>(3, 3));
-      const Matrix3<Scalar> RCft = R.lazyProduct(in.covariance.template block<3, 3>(0, 3));
-      Q->template block<3, 3>(State::kVel, State::kVel) = (sf * sf) * RC.lazyProduct(R.transpose());
-      Q->template block<3, 3>(State::kRate, State::kRate) = (dt * dt) * IC.lazyProduct(Ii.transpose());
-      Q->template block<3, 3>(State::kRate, State::kVel) = (sf * dt) * Ii.lazyProduct(RCft.transpose());
-      Q->template block<3, 3>(State::kVel, State::kRate) = Q->template block<3, 3>(State::kRate, State::kVel).transpose();
-      Q->template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
-      Q->template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
-      Q->template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
-      Q->template block<3, 3>(State::kAtt, State::kAtt) = (noise.attitude * noise.attitude * dt) * Matrix3<Scalar>::Identity();
+      detail::navigationNoise<State>(*Q, R, in, body, noise, dt);
       Q->template block<3, 3>(State::kWind, State::kWind) = (dt * disturbance.wind.cwiseAbs2()).asDiagonal();
       Q->template block<3, 3>(State::kForce, State::kForce) = (dt * disturbance.force.cwiseAbs2()).asDiagonal();
       Q->template block<3, 3>(State::kTorque, State::kTorque) = (dt * disturbance.torque.cwiseAbs2()).asDiagonal();

@@ -50,58 +50,58 @@ template <typename Scalar, int N> class NearHoverWrenchMap {
     }
   }
 
+  /// Net wrench at rotor speeds omega (rad/s) and air velocity vC (body axes, m/s); writes the
+  /// speed Jacobian G (column i = dW/domega_i, rows [f; tau]).
+  Wrench<Scalar> operator()(const NonDeduced<RotorSpeeds<Scalar, N>>& omega, const NonDeduced<Vector3<Scalar>>& vC,
+                            Eigen::Matrix<Scalar, 6, N>& G) const {
+    return evaluate<false>(omega, vC, Vector3<Scalar>::Zero(), G);
+  }
+
   /// The full model's wrench (eqs. 1 and 3) at rotor speeds omega, air velocity vC and body rate
   /// Omega (body axes): the near-hover terms above plus those linear in Omega (hub velocities
   /// Omega x CA_i, lambda2/4 and mu2/4); writes the speed Jacobian G.
   Wrench<Scalar> operator()(const NonDeduced<RotorSpeeds<Scalar, N>>& omega, const NonDeduced<Vector3<Scalar>>& vC,
                             const NonDeduced<Vector3<Scalar>>& Omega, Eigen::Matrix<Scalar, 6, N>& G) const {
-    Vector6 W = Vector6::Zero();
-    for (int i = 0; i < N; ++i) {
-      const Scalar w = omega(i);
-      const Vector6 h = vC.x() * H_.col(3 * i) + vC.y() * H_.col(3 * i + 1) + vC.z() * H_.col(3 * i + 2) +
-                        Omega.x() * HOmega_.col(3 * i) + Omega.y() * HOmega_.col(3 * i + 1) + Omega.z() * HOmega_.col(3 * i + 2);
-      G.col(i) = h + (Scalar(2) * w) * q_.col(i);
-      W += w * (h + w * q_.col(i));
-    }
-    Wrench<Scalar> out;
-    out.force = W.template head<3>();
-    out.torque = W.template tail<3>();
-    return out;
-  }
-
-  /// Sensitivity of the full model's wrench to the body rate at rotor speeds omega (6x3).
-  Eigen::Matrix<Scalar, 6, 3> rateJacobian(const NonDeduced<RotorSpeeds<Scalar, N>>& omega) const {
-    Eigen::Matrix<Scalar, 6, 3> J = omega(0) * HOmega_.template middleCols<3>(0);
-    for (int i = 1; i < N; ++i) J += omega(i) * HOmega_.template middleCols<3>(3 * i);
-    return J;
-  }
-
-  /// Net wrench at rotor speeds omega (rad/s) and air velocity vC (body axes, m/s); writes the
-  /// speed Jacobian G (column i = dW/domega_i, rows [f; tau]).
-  Wrench<Scalar> operator()(const NonDeduced<RotorSpeeds<Scalar, N>>& omega, const NonDeduced<Vector3<Scalar>>& vC,
-                            Eigen::Matrix<Scalar, 6, N>& G) const {
-    Vector6 W = Vector6::Zero();
-    for (int i = 0; i < N; ++i) {
-      const Scalar w = omega(i);
-      const Vector6 h = vC.x() * H_.col(3 * i) + vC.y() * H_.col(3 * i + 1) + vC.z() * H_.col(3 * i + 2);
-      G.col(i) = h + (Scalar(2) * w) * q_.col(i);
-      W += w * (h + w * q_.col(i));
-    }
-    Wrench<Scalar> out;
-    out.force = W.template head<3>();
-    out.torque = W.template tail<3>();
-    return out;
+    return evaluate<true>(omega, vC, Omega, G);
   }
 
   /// Sensitivity of the net wrench to the air velocity at rotor speeds omega: dW/dvC =
   /// sum_i omega_i H_i (6x3, body axes; the wrench is linear in vC at fixed speeds).
   Eigen::Matrix<Scalar, 6, 3> velocityJacobian(const NonDeduced<RotorSpeeds<Scalar, N>>& omega) const {
-    Eigen::Matrix<Scalar, 6, 3> J = omega(0) * H_.template middleCols<3>(0);
-    for (int i = 1; i < N; ++i) J += omega(i) * H_.template middleCols<3>(3 * i);
-    return J;
+    return weighted(H_, omega);
+  }
+
+  /// Sensitivity of the full model's wrench to the body rate at rotor speeds omega (6x3).
+  Eigen::Matrix<Scalar, 6, 3> rateJacobian(const NonDeduced<RotorSpeeds<Scalar, N>>& omega) const {
+    return weighted(HOmega_, omega);
   }
 
  private:
+  /// sum_i omega_i (h_i + omega_i q_i) with h_i = H_i vC (+ HOmega_i Omega with kRate), and G.
+  template <bool kRate>
+  Wrench<Scalar> evaluate(const RotorSpeeds<Scalar, N>& omega, const Vector3<Scalar>& vC, const Vector3<Scalar>& Omega,
+                          Eigen::Matrix<Scalar, 6, N>& G) const {
+    Vector6 W = Vector6::Zero();
+    for (int i = 0; i < N; ++i) {
+      const Scalar w = omega(i);
+      Vector6 h = vC.x() * H_.col(3 * i) + vC.y() * H_.col(3 * i + 1) + vC.z() * H_.col(3 * i + 2);
+      if constexpr (kRate)
+        h += Omega.x() * HOmega_.col(3 * i) + Omega.y() * HOmega_.col(3 * i + 1) + Omega.z() * HOmega_.col(3 * i + 2);
+      G.col(i) = h + (Scalar(2) * w) * q_.col(i);
+      W += w * (h + w * q_.col(i));
+    }
+    Wrench<Scalar> out;
+    out.force = W.template head<3>();
+    out.torque = W.template tail<3>();
+    return out;
+  }
+  /// sum_i omega_i M_i over the 6x3 blocks of M.
+  static Eigen::Matrix<Scalar, 6, 3> weighted(const Eigen::Matrix<Scalar, 6, 3 * N>& M, const RotorSpeeds<Scalar, N>& omega) {
+    Eigen::Matrix<Scalar, 6, 3> J = omega(0) * M.template middleCols<3>(0);
+    for (int i = 1; i < N; ++i) J += omega(i) * M.template middleCols<3>(3 * i);
+    return J;
+  }
+
   Eigen::Matrix<Scalar, 6, 3 * N> H_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< [H_1 ... H_N]
   Eigen::Matrix<Scalar, 6, N> q_{Eigen::Matrix<Scalar, 6, N>::Zero()};           ///< [q_1 ... q_N]
   Eigen::Matrix<Scalar, 6, 3 * N> HOmega_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< body-rate part of eq. (1)
