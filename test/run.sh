@@ -34,11 +34,11 @@ cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COM
 cmake --build build/clang-asan -j"$jobs"
 lap "clang-asan build"
 # Under the sanitizers the numerics run 10-20x slower. Left to the Release run: the long-horizon
-# and Monte Carlo tests (one-hour runs of both builds of the EKF, NEES/NIS band), the closed-loop
+# and Monte Carlo tests (one-hour runs of both builds of the EKF, NEES/NIS band of both RSE models), the closed-loop
 # IMU-dropout sweep (140 trials, 177 s here; PipelineFaults' other tests run the same paths), the
 # quick campaign's claims and its shard/merge check (campaign_quick runs a quarter of its trials
 # here, MARS_CAMPAIGN_TEST_SHARD): they repeat code paths the shorter tests here already run.
-long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\.MonteCarlo.*|PipelineFaults\.ImuDropouts.*)$'
+long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\..*|PipelineFaults\.ImuDropouts.*)$'
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/clang-asan -j"$jobs" --timeout 900 -E "$long"
 lap "clang-asan tests"
