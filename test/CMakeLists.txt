@@ -24,7 +24,7 @@ function(mars_add_gtest name)
   set_target_properties(${name} PROPERTIES UNITY_BUILD ON)
   target_link_libraries(${name} PRIVATE mars::mars GTest::gtest_main)
   target_compile_options(${name} PRIVATE -Wall -Wextra)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${arg_PREFIX}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${arg_PREFIX}" PROPERTIES LABELS unit)
 endfunction()
 
 mars_add_gtest(test_core core/test_math.cpp)
@@ -61,6 +61,7 @@ if(TARGET mars::io)  # mars/io/*.hpp (nlohmann-json), also without exceptions
 endif()
 target_compile_options(test_headers_standalone PRIVATE ${MARS_STRICT_FLAGS})
 add_test(NAME headers_standalone_no_exceptions COMMAND test_headers_standalone)
+set_tests_properties(headers_standalone_no_exceptions PROPERTIES LABELS unit)
 
 # Install into a temporary prefix, then build and run a separate consumer project.
 if(NOT CMAKE_CROSSCOMPILING)
@@ -71,7 +72,7 @@ add_test(NAME install_and_consume
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_check
     -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
-set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)
+set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300 LABELS integration)
 endif()
 
 mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_consistency.cpp
@@ -108,12 +109,12 @@ if(TARGET mars_campaign)
     set(_shard --shard ${MARS_CAMPAIGN_TEST_SHARD})
   endif()
   add_test(NAME campaign_quick COMMAND mars_campaign --quick ${_shard} --out ${CMAKE_CURRENT_BINARY_DIR}/campaign_quick)
-  set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900 FIXTURES_SETUP campaign)
+  set_tests_properties(campaign_quick PROPERTIES TIMEOUT 900 FIXTURES_SETUP campaign LABELS campaign)
 endif()
 if(TARGET mars_campaign AND NOT MARS_CAMPAIGN_TEST_SHARD)
   add_test(NAME campaign_quick_claims COMMAND ${CMAKE_COMMAND}
     -DSUMMARY=${CMAKE_CURRENT_BINARY_DIR}/campaign_quick/summary.json -P ${CMAKE_CURRENT_SOURCE_DIR}/campaign/check_summary.cmake)
-  set_tests_properties(campaign_quick_claims PROPERTIES FIXTURES_REQUIRED campaign)
+  set_tests_properties(campaign_quick_claims PROPERTIES FIXTURES_REQUIRED campaign LABELS campaign)
 
   # Sharding: two shards merged give the same summary.json as one run.
   set(_c ${CMAKE_CURRENT_BINARY_DIR})
@@ -122,7 +123,7 @@ if(TARGET mars_campaign AND NOT MARS_CAMPAIGN_TEST_SHARD)
      $<TARGET_FILE:mars_campaign> --quick --shard 2/2 --out ${_c}/shard2 && \
      $<TARGET_FILE:mars_campaign> --quick --merge ${_c}/shard1,${_c}/shard2 --out ${_c}/merged && \
      ${CMAKE_COMMAND} -E compare_files ${_c}/merged/summary.json ${_c}/campaign_quick/summary.json")
-  set_tests_properties(campaign_shards PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED campaign)
+  set_tests_properties(campaign_shards PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED campaign LABELS campaign)
 endif()
 
 # mars-identify: readers (no Ceres), fit, command line, fuzz replays.
@@ -140,6 +141,7 @@ if(TARGET mars_identify_fit)
 
   foreach(target ulog csv json)
     add_test(NAME fuzz_replay_${target} COMMAND mars_fuzz_replay_${target} --mutations 4000)
+    set_tests_properties(fuzz_replay_${target} PROPERTIES LABELS identify)
   endforeach()
 
   if(TARGET mars_sim_trial)
@@ -169,5 +171,6 @@ if(TARGET mars_identify_fit)
     add_test(NAME identify_cli_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/identify/hostile_cli.sh
       $<TARGET_FILE:mars-identify> ${_d}/ident.csv ${CMAKE_CURRENT_BINARY_DIR}/identify_hostile ${_memory_limit})
     set_tests_properties(identify_cli_hostile PROPERTIES FIXTURES_REQUIRED identify_log)
+    set_tests_properties(identify_cli_sim identify_cli_bad_input identify_cli_hostile PROPERTIES LABELS identify)
   endif()
 endif()

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs missing Debian packages, then builds and runs the whole suite twice:
 # GCC (Release) and Clang with AddressSanitizer + UndefinedBehaviorSanitizer (with 15 s libFuzzer
-# runs of the log readers), then the target CPUs: the Cortex-M7 firmware (-O2) under
+# runs of the log readers; unit tests and tools only), then the target CPUs: the Cortex-M7 firmware (-O2) under
 # qemu-system-arm and the aarch64 unit tests under qemu-user (bench/run_targets.sh; run it alone
 # for the -O2 and -O3 report). Prints the seconds each phase took.
 set -euo pipefail
@@ -26,19 +26,25 @@ lap "gcc-release tests"
 
 echo "== Clang, ASan + UBSan =="
 san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
-# line tables are all a sanitizer report needs: full debug info costs a fifth more compile time
+# Line tables are all a sanitizer report needs (full debug info costs a fifth more compile time).
+# Left out of this build: the campaign, the demos and the header-by-header compile check (the GCC
+# build has them; each costs about a minute of compile time here and adds no code the unit
+# tests do not run).
 cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_CXX_FLAGS="$san" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" -DCMAKE_EXE_LINKER_FLAGS="$san" \
   -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_FUZZERS=ON -DMARS_FUZZ_SECONDS=15 -DMARS_BUILD_BENCHMARKS=OFF \
-  -DMARS_CAMPAIGN_TEST_SHARD=1/4 >/dev/null
+  -DMARS_BUILD_CAMPAIGN=OFF -DMARS_BUILD_DEMOS=OFF -DMARS_TEST_EACH_HEADER=OFF >/dev/null
 cmake --build build/clang-asan -j"$jobs"
 lap "clang-asan build"
-# Under the sanitizers the numerics run 10-20x slower. Left to the Release run: the long-horizon
-# and Monte Carlo tests (one-hour runs of both builds of the EKF, NEES/NIS band of both RSE models), the closed-loop
-# IMU-dropout sweep (140 trials, 177 s here; PipelineFaults' other tests run the same paths), the
-# quick campaign's claims and its shard/merge check (campaign_quick runs a quarter of its trials
-# here, MARS_CAMPAIGN_TEST_SHARD): they repeat code paths the shorter tests here already run.
-long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\..*|PipelineFaults\.ImuDropouts.*)$'
+# Under the sanitizers the numerics run 10-50x slower. Left to the Release run: tests that repeat
+# one code path many times to make a statistical claim (the one-hour runs of both builds of the
+# EKF, the NEES/NIS Monte Carlo of both RSE models, the closed-loop 10-of-10 hover trials and the
+# IMU-dropout sweep, the DAE training, the full identification fits of the simulated x500 through
+# CSV and ULog); their single-trial neighbours run here (MarsClosedLoop.ReturnsToNominal*,
+# Tracking*, PipelineFaults.*, IdentifySim.CoefficientFile*, the fuzzers and identify_cli_*).
+long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\..*|PipelineFaults\.ImuDropouts.*'
+long+='|MarsClosedLoop\.(HoverSurvivesEachAttackInTenOfTenTrials|NoFalseAlarmInTenAttackFreeHovers)|Dae\.Trains.*'
+long+='|IdentifySim\.(UlogPathMatchesTheCsvPath|FullModelRecoversTheX500Coefficients|NearHoverModelMeetsTheAccuracyTargets))$'
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/clang-asan -j"$jobs" --timeout 900 -E "$long"
 lap "clang-asan tests"
