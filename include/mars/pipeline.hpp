@@ -9,7 +9,9 @@
 #include <limits>
 #include <type_traits>
 
+#include "mars/concepts.hpp"
 #include "mars/core/time.hpp"
+#include "mars/detection/chi_square.hpp"
 #include "mars/detection/cusum.hpp"
 #include "mars/detection/residual.hpp"
 #include "mars/detection/window.hpp"
@@ -59,13 +61,18 @@ template <typename Scalar> struct MarsOutput {
   MarsHealth health{};
 };
 
-/// MARS for an N-rotor vehicle; Point is any point detector (Cusum, TwoSidedCusum,
-/// ChiSquareDetector...), L the sliding-window length in IMU samples, and Standard the
+/// MARS for an N-rotor vehicle; Point is any point detector that consumes the IMU residual's
+/// score or chi-square (Cusum, ChiSquareDetector, or one of yours: mars/concepts.hpp), fed the
+/// statistic its kInput names; L the sliding-window length in IMU samples, and Standard the
 /// IMU-driven estimator of normal flight: the bundled StandardEstimator, or
 /// ExternalEstimator when the autopilot's own EKF plays that part (fed with standard().set()).
 template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250,
           typename Standard = StandardEstimator<Scalar>>
 class Mars {
+  static_assert(isPointDetector<Point, Scalar>, "Point must meet the point-detector contract (mars/concepts.hpp)");
+  static_assert(isImuResidualDetector<Point, Scalar>,
+                "Point must consume DetectorInput::Score or ChiSquare: the IMU residual has no signed statistic");
+
  public:
   using Params = MarsParams<Scalar, N>;
 
@@ -118,8 +125,7 @@ class Mars {
       const ImuResidual<Scalar> r = residual_.compute(gyro, accel, attitude ? &qs : nullptr);
       lastScore_ = r.score;
       // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
-      if (armed(tUs))
-        detector_.update(gyro.allFinite() && accel.allFinite() ? r.score : std::numeric_limits<Scalar>::quiet_NaN());
+      if (armed(tUs)) feed(gyro.allFinite() && accel.allFinite() ? &r : nullptr);
     }
     if (tUs > lastImuUs_) {
       lastImuUs_ = tUs;
@@ -196,8 +202,13 @@ class Mars {
     if (periodUs <= 0) return;
     const std::int64_t missed = (tUs - lastImuUs_) / periodUs - std::int64_t(p_.imuSilencePeriods);
     // at most one window's worth per tick: the window cannot hold more
-    for (int k = 0; silenceCounted_ < missed && k < L; ++k, ++silenceCounted_)
-      detector_.update(std::numeric_limits<Scalar>::quiet_NaN());
+    for (int k = 0; silenceCounted_ < missed && k < L; ++k, ++silenceCounted_) feed(nullptr);
+  }
+  /// The point detector's statistic of r (Point::kInput); nullptr: a NaN (an anomaly).
+  void feed(const ImuResidual<Scalar>* r) {
+    constexpr Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
+    if constexpr (Point::kInput == DetectorInput::ChiSquare) detector_.update(r ? r->chiSquare : nan, r ? r->dof : 6);
+    else detector_.update(r ? r->score : nan);
   }
   static ImuNavState<Scalar> imuStateFrom(const Estimate<Scalar>& e) {
     ImuNavState<Scalar> s;

@@ -48,6 +48,22 @@ TYPED_TEST(Detectors, ChiSquareThreshold) {
   EXPECT_TRUE(d.update(S(NAN)));
 }
 
+TYPED_TEST(Detectors, ChiSquareThresholdFollowsTheDegreesOfFreedom) {
+  using S = TypeParam;
+  // 99.9% quantiles: chi2(6) 22.458, chi2(8) 26.124, chi2(3) 16.266, chi2(12) 32.909
+  ChiSquareDetector<S> d(typename ChiSquareDetector<S>::Params{S(22.458), 6});
+  EXPECT_EQ(d.thresholdFor(6), S(22.458));
+  EXPECT_NEAR(d.thresholdFor(8), S(26.124), S(0.02 * 26.124));  // Wilson-Hilferty, within 2%
+  EXPECT_NEAR(d.thresholdFor(3), S(16.266), S(0.02 * 16.266));
+  EXPECT_NEAR(d.thresholdFor(12), S(32.909), S(0.02 * 32.909));
+  EXPECT_FALSE(d.update(S(25), 8));  // above the 6-dof threshold, below the 8-dof one
+  EXPECT_TRUE(d.update(S(25), 6));
+  EXPECT_TRUE(d.update(S(NAN), 8));
+  EXPECT_FALSE(d.update(S(25), 8));  // the cached threshold follows dof back and forth
+  static_assert(ChiSquareDetector<S>::kInput == DetectorInput::ChiSquare);
+  static_assert(Cusum<S>::kInput == DetectorInput::Score);
+}
+
 TYPED_TEST(Detectors, SlidingWindowRateAndAlarm) {
   using S = TypeParam;
   SlidingWindow<S, 200> w(S(0.005));  // alarm above 1 anomaly in 200

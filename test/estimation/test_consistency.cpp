@@ -62,7 +62,9 @@ template <typename Rse> void monteCarlo(bool pessimisticAllowed) {
     const double fraction = double(inside) / n;
     std::printf("%s: time-averaged %.2f (dof %d), band [%.2f, %.2f], %.1f%% of epochs inside\n", name, mean, dof, lo,
                 hi, 100.0 * fraction);
-    if (!(nees && pessimisticAllowed)) EXPECT_GT(mean, lo) << name;
+    if (!(nees && pessimisticAllowed)) {
+      EXPECT_GT(mean, lo) << name;
+    }
     EXPECT_LT(mean, hi) << name;
     if (nees && pessimisticAllowed) return;
     // Secondary guard against inconsistent episodes. Nominally 95%, but neighbouring epochs are

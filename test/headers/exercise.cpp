@@ -48,7 +48,8 @@ template <typename S> int exercisePipeline() {
   p.resilient.airframe = x500<S>();
   Mars<S, 4> m(p);
   Mars<S, 4, ChiSquareDetector<S>, 100> chi(p, ChiSquareDetector<S>{});
-  Mars<S, 4, TwoSidedCusum<S>, 64> two(p, TwoSidedCusum<S>{});
+  static_assert(!isImuResidualDetector<TwoSidedCusum<S>, S> && isPointDetector<TwoSidedCusum<S>, S>);
+  Mars<S, 4, ChiSquareDetector<S>, 64> two(p, ChiSquareDetector<S>{});
   Mars<S, 4, Cusum<S>, 250, ExternalEstimator<S>> ext(p);
   Estimate<S> e;
   int bad = int(m.initialize(e)) + int(chi.initialize(e)) + int(two.initialize(e)) + int(ext.initialize(e));

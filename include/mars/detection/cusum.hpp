@@ -1,10 +1,9 @@
 #pragma once
-/// @file CUSUM point detectors. Every point detector has the same small interface:
-///   bool update(Scalar r);   // feeds one residual, returns the point anomaly alpha_k
-///   Scalar statistic() const;
-///   void reset();
+/// @file CUSUM point detectors (the point-detector contract is in mars/concepts.hpp).
 
 #include <limits>
+
+#include "mars/detection/input.hpp"
 
 namespace mars {
 
@@ -12,6 +11,7 @@ namespace mars {
 /// S_k is reset to 0 on an anomaly. As in the paper the statistic uses the previous residual.
 template <typename Scalar> class Cusum {
  public:
+  static constexpr DetectorInput kInput = DetectorInput::Score;
   struct Params {
     Scalar b{Scalar(1.5)};       ///< drift: the residual level tolerated without accumulation
     Scalar lambda{Scalar(6)};    ///< threshold
@@ -43,8 +43,12 @@ template <typename Scalar> class Cusum {
 
 /// Two-sided CUSUM on a signed residual (detects shifts of either sign):
 /// S+ = max(0, S+ + r - b), S- = max(0, S- - r - b); anomaly when either exceeds lambda.
+/// For a signed, zero-mean residual (one axis, an innovation): the IMU residual's score and
+/// chi-square are non-negative and sit below their band in clean flight, where the lower side
+/// would accumulate, so Mars does not accept it (DetectorInput::Signed).
 template <typename Scalar> class TwoSidedCusum {
  public:
+  static constexpr DetectorInput kInput = DetectorInput::Signed;
   struct Params {
     Scalar b{Scalar(0.5)};
     Scalar lambda{Scalar(5)};

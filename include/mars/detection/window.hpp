@@ -45,8 +45,9 @@ template <typename Point, typename Scalar, int L> class WindowedDetector {
   WindowedDetector() = default;
   WindowedDetector(const Point& point, Scalar p) : point_(point), window_(p) {}
 
-  bool update(Scalar r) {
-    lastPoint_ = point_.update(r);
+  /// Feeds the point detector (its update's arguments: a value, or chi-square and dof).
+  template <typename... Args> bool update(Args... args) {
+    lastPoint_ = point_.update(args...);
     return window_.push(lastPoint_);
   }
   bool alarm() const { return window_.alarm(); }
