@@ -85,12 +85,11 @@ constexpr int kNone = 0;
 // 4e36add: a tachometer gap > maxDt made every later prediction BadTimeStep until initialize().
 TYPED_TEST(Faults, EveryStreamResumesAfterAGapOfAnyLength) {
   using S = TypeParam;
-  for (double gap : {0.104, 0.5, 2.0, 5.0}) {
+  for (double gap : {0.104, 0.5, 2.0, 3.0, 5.0, 8.0}) {
     for (int stream : {1, 2, 4, 7}) {  // tachometers, IMU, GPS/compass, all
-      // KNOWN REGRESSION (issue 18's 21-state RSE): 5 s without GPS and compass, tachometers
-      // running, leaves 36 deg of tilt error 10 s later (the paper's 12-state filter: 0.6 deg).
-      // The other gaps of that stream, and 5 s on every stream at once, still pass.
-      if (gap == 5.0 && stream == 4) continue;
+      // 9964884 (the 21-state RSE): 5 s without GPS and compass, tachometers running, left 36 deg
+      // of tilt error 10 s later, explained by a 22 m/s wind and a 4.5 N force disturbance; the
+      // attitude is now re-acquired level once its tilt sigma passes 0.7 rad (after about 3 s here).
       Flight<S> f;
       f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
       const std::int64_t from = f.sim.timeUs(), to = from + std::int64_t(gap * 1e6);
@@ -114,6 +113,44 @@ TYPED_TEST(Faults, EveryStreamResumesAfterAGapOfAnyLength) {
       EXPECT_LT(f.tiltError(), 2.0 * kPi / 180) << "gap " << gap << " s, stream " << stream;
     }
   }
+}
+
+// After a long loss of aiding the attitude is lost (tilt sigma beyond reacquireTiltSigma) and the
+// covariance bounds nothing: a fix 10 km off passes the gate of the lost filter. A fix restarts
+// the filter only when the next one confirms it: the outlier restarts nothing, two good ones
+// re-acquire (Reanchored, once).
+TYPED_TEST(Faults, ALostAttitudeIsReacquiredByAGoodFixNotByAnOutlier) {
+  using S = TypeParam;
+  Flight<S> f;
+  f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  EXPECT_FALSE(f.rse.attitudeLost());
+  f.run(6.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return 4; });  // no GPS, no compass
+  ASSERT_TRUE(f.rse.attitudeLost());
+  const std::int64_t t = f.rse.timeUs();
+  const Vector3<S> far = f.sim.gpsPosition().template cast<S>() + Vector3<S>(S(10000), S(0), S(0));
+  EXPECT_EQ(f.rse.updatePositionVelocity(t, far, Vector3<S>::Zero()), Status::Rejected);
+  EXPECT_TRUE(f.rse.attitudeLost());
+  f.run(10.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  EXPECT_FALSE(f.rse.attitudeLost());
+  EXPECT_EQ(f.refused, 0);
+  EXPECT_LT(f.positionError(), 0.5);
+  EXPECT_LT(f.tiltError(), 2.0 * kPi / 180);
+  // the first good fix after the loss says so
+  Flight<S> g;
+  g.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  g.run(6.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return 4; });
+  const Status first = g.rse.updatePositionVelocity(g.rse.timeUs(), g.sim.gpsPosition().template cast<S>(),
+                                                    g.sim.gpsVelocity().template cast<S>());
+  EXPECT_EQ(first, Status::Rejected);  // held, awaiting confirmation
+  g.run(0.2, [](std::int64_t, auto&, auto&, auto&, auto&) { return 4; });
+  const Status second = g.rse.updatePositionVelocity(g.rse.timeUs(), g.sim.gpsPosition().template cast<S>(),
+                                                     g.sim.gpsVelocity().template cast<S>());
+  EXPECT_EQ(second, Status::Reanchored);
+  EXPECT_FALSE(g.rse.attitudeLost());
+  // the heading of a lost filter is as lost as its tilt; it keeps its variance, so the compass
+  // fix that follows corrects it in one step
+  EXPECT_TRUE(accepted(g.rse.updateHeading(g.rse.timeUs(), S(g.sim.compass()))));
+  EXPECT_NEAR(yawOf(g.rse.state().q), S(yawOf(g.sim.truth().q)), S(0.1));
 }
 
 // 4e36add: a fix stamped 10 s ahead was accepted and the next 100 good fixes were OutOfOrder;

@@ -61,6 +61,14 @@ template <typename Scalar, int N> struct RseParams {
   /// Disturbance-aware model: scale of the hold uncertainty of the wrench (see holdUncertainty;
   /// 0 = off).
   Scalar holdUncertainty{Scalar(1)};
+  /// Re-acquisition: while the tilt's standard deviation exceeds reacquireTiltSigma (rad; it
+  /// grows without aiding), the attitude counts as lost, and the next accepted position fix
+  /// restarts the filter level at the fused position and velocity, body rate zero, heading and
+  /// disturbance estimates kept, with the `reacquire` sigmas (Status::Reanchored). A linearised
+  /// update cannot follow a tilt error of tens of degrees: with the disturbance states it
+  /// settles on a wrong tilt that a wind and a force disturbance explain. 0: never.
+  Scalar reacquireTiltSigma{Scalar(0.7)};
+  InitSigmas<Scalar> reacquire{Scalar(0.5), Scalar(0.5), Scalar(0.3), Scalar(0.5)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
 };
 
@@ -101,6 +109,7 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     if (s == Status::Ok) {
       hasHeld_ = false;
       lastOmegaUs_ = -1;
+      candidateUs_ = -1;
       for (int& k : substitutions_) k = 0;
       ++revision_;
     }
@@ -175,12 +184,42 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     return s;
   }
 
-  /// Fuses one position + velocity fix (earth frame) stamped tUs.
+  /// Fuses one position + velocity fix (earth frame) stamped tUs; re-acquires a lost attitude
+  /// (RseParams::reacquireTiltSigma) from an accepted fix, returning Reanchored.
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
+    if (!attitudeLost()) {
+      const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
+      if (accepted(s)) ++revision_;
+      return s;
+    }
+    // Lost: the covariance no longer bounds anything (a fix kilometres off passes its gate), so
+    // a fix restarts the filter only when the next one confirms it (consistent position and
+    // velocity); until then each is held as the candidate and Rejected.
+    if (!confirmsCandidate(tUs, p, v)) {
+      candidateUs_ = tUs;
+      candidateP_ = p;
+      candidateV_ = v;
+      return Status::Rejected;
+    }
+    candidateUs_ = -1;
+    // the restart keeps the disturbances as they were before this update (a linearised update
+    // with tens of degrees of tilt error drives them far off)
+    const State before = filter_.state();
+    const Covariance P0 = filter_.covariance();
     const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
-    if (accepted(s)) ++revision_;
-    return s;
+    if (!accepted(s)) return s;
+    ++revision_;
+    return reacquire(before, P0);
+  }
+
+  /// The tilt's standard deviation is beyond RseParams::reacquireTiltSigma.
+  bool attitudeLost() const {
+    if (!filter_.initialized() || !(params_.reacquireTiltSigma > Scalar(0))) return false;
+    const Covariance& P = filter_.covariance();
+    constexpr int a = State::kAtt;
+    const Scalar tilt = P(a, a) + P(a + 1, a + 1);
+    return !(tilt <= params_.reacquireTiltSigma * params_.reacquireTiltSigma);
   }
 
   /// Fuses one compass heading (rad) stamped tUs.
@@ -312,6 +351,34 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
 
  private:
   /// Writes inputFrom(omega) into in (formed in place: no copy of the 6x6 covariance).
+  /// The fix (tUs, p, v) continues the held candidate: at most 1 s later, position within
+  /// 1 m + 1 m/s * dt of the candidate's extrapolation, velocity within 1 m/s + 10 m/s^2 * dt.
+  bool confirmsCandidate(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) const {
+    if (candidateUs_ < 0 || tUs <= candidateUs_ || tUs - candidateUs_ > 1000000) return false;
+    const Scalar dt = Scalar(tUs - candidateUs_) * Scalar(1e-6);
+    const Vector3<Scalar> dp = p - (candidateP_ + Scalar(0.5) * (candidateV_ + v) * dt);
+    return dp.norm() <= Scalar(1) + dt && (v - candidateV_).norm() <= Scalar(1) + Scalar(10) * dt;
+  }
+
+  /// Restarts level at the fused position and velocity, with the heading, its variance and the
+  /// disturbances of `before` / P0 (see RseParams::reacquireTiltSigma).
+  Status reacquire(const State& before, const Covariance& P0) {
+    State x = before;
+    x.p = filter_.state().p;
+    x.v = filter_.state().v;
+    x.q = quatFromEuler(Scalar(0), Scalar(0), yawOf(before.q));
+    x.Omega.setZero();
+    Covariance P = covarianceFrom(params_.reacquire);
+    constexpr int yaw = State::kAtt + 2;
+    if (P0(yaw, yaw) > P(yaw, yaw)) P(yaw, yaw) = P0(yaw, yaw);  // the heading fix follows
+    if constexpr (kDisturbance) {
+      constexpr int d = State::kWind, n = State::DoF - State::kWind;
+      P.template block<n, n>(d, d) = P0.template block<n, n>(d, d);
+    }
+    const Status s = initialize(filter_.timeUs(), x, P);
+    return s == Status::Ok ? Status::Reanchored : s;
+  }
+
   void formInput(const RotorSpeeds<Scalar, N>& omega, RseInput<Scalar>& in) const {
     const State& x = filter_.state();
     Scalar c, s;
@@ -414,6 +481,9 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   std::int64_t lastOmegaUs_{-1};
   int substitutions_[N]{};  ///< slew substitutions in a row, per rotor
   Eigen::Matrix<Scalar, 6, 1> gapWrenchVariance_{Eigen::Matrix<Scalar, 6, 1>::Zero()};
+  std::int64_t candidateUs_{-1};  ///< re-acquisition: the fix awaiting confirmation (-1: none)
+  Vector3<Scalar> candidateP_{Vector3<Scalar>::Zero()};
+  Vector3<Scalar> candidateV_{Vector3<Scalar>::Zero()};
   std::uint32_t revision_{0};
 };
 
