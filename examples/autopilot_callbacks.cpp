@@ -1,8 +1,8 @@
 // How an autopilot feeds MARS: sensor drivers call one entry point each, the control loop calls
 // step() once per tick and uses the estimate, the mission override and the rate-loop frequency
 // it returns. Here the "hardware" is mars::sim (plant, sensors, an acoustic attack from t = 5 s);
-// on a flight controller the same four callbacks are wired to the IMU, ESC-telemetry, GPS and
-// magnetometer drivers. MARS runs in float, as it would on a Cortex-M7.
+// on a flight controller the same callbacks are wired to the IMU, ESC-telemetry, GPS and
+// magnetometer drivers and to the mixer's output. MARS runs in float, as it would on a Cortex-M7.
 #include <cstdio>
 
 #include <mars/mars.hpp>
@@ -30,6 +30,10 @@ class Autopilot {
     mars_.onPositionVelocity(t, mars::Vector3<float>(p[0], p[1], p[2]), mars::Vector3<float>(v[0], v[1], v[2]));
   }
   void onHeading(std::int64_t t, float psi) { mars_.onHeading(t, psi); }
+  // --- mixer output: the rotor-speed set-points sent to the ESCs (tachometer fault checks) ---
+  void onMotorCommands(std::int64_t t, const float radS[4]) {
+    mars_.onMotorCommands(t, mars::RotorSpeeds<float, 4>(radS[0], radS[1], radS[2], radS[3]));
+  }
 
   // --- control loop ---
   mars::MarsOutput<float> controlTick(std::int64_t t) {
@@ -104,7 +108,12 @@ int main() {
     e.Omega = out.estimate.Omega.cast<double>();
     if (k % 20 == 0) ctrl.positionStep(e, sp0, 0.02);
     const int div = 1000 / out.policy.rateLoopHz;
-    if (k % div == 0) plant.command(ctrl.attitudeRateStep(e, div * 1e-3));
+    if (k % div == 0) {
+      plant.command(ctrl.attitudeRateStep(e, div * 1e-3));
+      float cmd[4];
+      for (int i = 0; i < 4; ++i) cmd[i] = float(plant.commandedSpeeds()(i));
+      ap.onMotorCommands(t, cmd);
+    }
     plant.step(1000);
     if (plant.crashed()) {
       std::printf("crashed: %s at %.2f s\n", toString(plant.crashCause()), plant.crashTimeUs() * 1e-6);

@@ -30,9 +30,12 @@ endfunction()
 mars_add_gtest(test_core core/test_math.cpp)
 mars_add_gtest(test_model model/test_rotor.cpp model/test_airframe.cpp model/test_dynamics.cpp)
 mars_add_gtest(test_no_malloc test_no_malloc.cpp)
-# Fault tolerance (issue 19): gaps, time stamps, outliers, IMU silence, health.
-mars_add_gtest(test_faults faults/test_estimator_faults.cpp faults/test_pipeline_faults.cpp)
+# Fault tolerance (issue 19): gaps, time stamps, outliers, IMU silence, health, failed tachometers.
+mars_add_gtest(test_faults faults/test_estimator_faults.cpp faults/test_pipeline_faults.cpp
+               faults/test_tachometer_faults.cpp)
 target_link_libraries(test_faults PRIVATE mars::sim)
+get_filename_component(_mars_shared ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+target_compile_definitions(test_faults PRIVATE MARS_SHARED_DIR="${_mars_shared}")
 
 # Every public header compiles on its own, with strict warnings, no exceptions and no RTTI, and
 # the templates are instantiated for float and double (test/headers/exercise.cpp).

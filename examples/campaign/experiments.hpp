@@ -8,6 +8,7 @@
 #include <mars/sim/dae.hpp>
 
 #include "disturbance.hpp"
+#include "faults.hpp"
 #include "jobs.hpp"
 
 namespace campaign {
@@ -361,6 +362,7 @@ inline std::vector<Job> allJobs(const Size& s) {
     jobs.push_back({"realcase", cs, [cs] { return realCaseJob(cs, 7); }});
   }
   disturbanceJobs(s, jobs);
+  faultJobs(s, jobs);
   return jobs;
 }
 

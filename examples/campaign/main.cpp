@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
   app.add_option("--jobs", jobsN, "worker threads")->check(CLI::Range(1, 1024))->capture_default_str();
   app.add_option("--shard", shard, "run shard K of N (K/N); merge the shards' outputs with --merge");
   app.add_option("--only", only, "run only these experiments (EXP1,EXP2,...: estimation, detection, hover, tracking, "
-                              "realcase, falsealarm, stealth, wind); the report then covers only them");
+                              "realcase, falsealarm, stealth, wind, faults); the report then covers only them");
   app.add_option("--merge", merge, "merge the trials.csv of these shard directories (DIR1,DIR2,...)");
   try {
     app.parse(argc, argv);

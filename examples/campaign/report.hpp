@@ -8,6 +8,7 @@
 #include <mars/io/json.hpp>
 
 #include "disturbance_report.hpp"
+#include "faults_report.hpp"
 #include "experiments.hpp"
 
 namespace campaign {
@@ -71,6 +72,7 @@ class Report {
     if (has("falsealarm")) falseAlarmSection(rows_, md_, n);
     if (has("stealth")) stealthSection(rows_, md_, n);
     if (has("wind")) windSection(rows_, md_, n);
+    if (has("faults")) faultSection(rows_, md_, n);
     summary_["trials"] = rows_.size();
     std::ofstream(dir + "/report.md") << md_.str();
     std::ofstream(dir + "/summary.json") << mars::io::dumpJson(summary_) << "\n";

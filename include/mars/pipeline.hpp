@@ -18,6 +18,7 @@
 #include "mars/estimation/external.hpp"
 #include "mars/estimation/resilient.hpp"
 #include "mars/estimation/standard.hpp"
+#include "mars/estimation/tachometer_monitor.hpp"
 #include "mars/recovery/policy.hpp"
 
 namespace mars {
@@ -37,6 +38,12 @@ template <typename Scalar, int N> struct MarsParams {
   /// dropout raises the alarm. Set imuPeriodS to the IMU's real period (or longer).
   Scalar imuPeriodS{Scalar(0.004)};
   int imuSilencePeriods{3};
+  /// Tachometer checks against the motor commands (onMotorCommands); its tachometerSigma is
+  /// taken from resilient.tachometerSigma. Without commands the tachometers are used as read.
+  TachometerMonitorParams<Scalar> tachometers{};
+  /// With commands flowing and no tachometer sample for this long, the resilient estimator is
+  /// driven by the motor model's speeds at each command (a lost tachometer stream).
+  Scalar tachometerTimeoutS{Scalar(0.05)};
 };
 
 /// Both estimators' health after a control tick, and what the pipeline did about it.
@@ -48,6 +55,10 @@ struct MarsHealth {
   /// The estimate handed to the controller is Diverged and the other is not Ok: the autopilot
   /// must act (land, or its own failsafe); MARS cannot give it a trustworthy state.
   bool failsafe{false};
+  /// Degraded while a tachometer is faulted or the stream is silent: those rotors' speeds come
+  /// from the motor model (TachometerMonitor); bit i of tachometerFaults is rotor i.
+  Health tachometers{Health::Ok};
+  std::uint32_t tachometerFaults{0};
 };
 
 /// Everything the controller and the logs need after one control tick.
@@ -80,7 +91,11 @@ class Mars {
   explicit Mars(const Params& p = Params{}) : Mars(p, defaultPoint(p)) {}
   Mars(const Params& p, const Point& point)
       : p_(p), rse_(p.resilient), std_(p.standard),
-        residual_(p.residualScale), detector_(point, p.windowRate), policy_(p.policy) {}
+        residual_(p.residualScale), detector_(point, p.windowRate), policy_(p.policy) {
+    TachometerMonitorParams<Scalar> tp = p.tachometers;
+    tp.tachometerSigma = p.resilient.tachometerSigma;
+    tach_.configure(p.resilient.airframe.motor, tp);
+  }
 
   /// Starts both estimators from a known state (e.g. after take-off, or from an external EKF).
   /// Rejects a time stamp out of range (BadTimestamp) and a quaternion whose norm is not 1.
@@ -100,6 +115,8 @@ class Mars {
     preparedRevision_ = rse_.revision() - 1;
     lastImuUs_ = -1;
     silenceCounted_ = 0;
+    lastTachUs_ = -1;
+    initUs_ = e.timeUs;
     armAtUs_ = e.timeUs + durationUs(p_.armDelayS);
     return Status::Ok;
   }
@@ -133,8 +150,36 @@ class Mars {
     }
     return std_.predict(tUs, ImuSample<Scalar>{gyro, accel});
   }
-  /// Tachometer sample (rad/s): resilient-estimator prediction.
-  Status onTachometers(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) { return rse_.propagate(tUs, omega); }
+  /// Tachometer sample (rad/s; NaN for a rotor whose reading is missing): checked against the
+  /// motor model when commands flow (a faulted rotor takes the model speed: Substituted), then
+  /// the resilient-estimator prediction.
+  Status onTachometers(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
+    if (!rse_.initialized()) return Status::NotInitialized;
+    if (!validTimeUs(tUs)) return Status::BadTimestamp;
+    // refused here, before the monitor counts the sample, as the estimator would refuse it
+    if (tUs < rse_.timeUs()) return Status::OutOfOrder;
+    if (tUs == rse_.timeUs()) return Status::BadTimeStep;
+    RotorSpeeds<Scalar, N> w = omega, sigma;
+    TachometerVerdict verdict = TachometerVerdict::Unchecked;
+    const Status c = tach_.check(tUs, w, sigma, &verdict);
+    if (c != Status::Ok) return c;
+    const bool model = verdict == TachometerVerdict::Substituted;
+    const Status s = model ? rse_.propagate(tUs, w, sigma) : rse_.propagate(tUs, w);
+    if (accepted(s)) lastTachUs_ = tUs;
+    return s == Status::Ok && model ? Status::Substituted : s;
+  }
+  /// Rotor-speed commands (rad/s, what the mixer sent the ESCs): the motor model behind the
+  /// tachometer checks. While the tachometer stream is silent (tachometerTimeoutS), the
+  /// resilient estimator is predicted with the model's speeds; that prediction's status is
+  /// returned if it was refused.
+  Status onMotorCommands(std::int64_t tUs, const RotorSpeeds<Scalar, N>& cmd) {
+    const Status c = tach_.command(tUs, cmd);
+    if (c != Status::Ok || !tachometersSilent(tUs)) return c;
+    RotorSpeeds<Scalar, N> w, sigma;
+    if (!tach_.predict(tUs, w, sigma)) return c;
+    const Status s = rse_.propagate(tUs, w, sigma);
+    return accepted(s) ? c : s;
+  }
   /// Position/velocity fix: both estimators.
   Status onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     const Status a = rse_.updatePositionVelocity(tUs, p, v);
@@ -175,8 +220,19 @@ class Mars {
     out.health.switchedEstimate = useResilient != onResilient;
     out.health.failsafe = chosen == Health::Diverged && other != Health::Ok;
     out.estimate = useResilient ? resilient : std_.estimate();
+    out.health.tachometerFaults = tach_.faultMask();
+    if (tachometersSilent(tUs) && tach_.fresh(tUs)) out.health.tachometerFaults = ~std::uint32_t(0) >> (32 - N);
+    out.health.tachometers = out.health.tachometerFaults ? Health::Degraded : Health::Ok;
     return out;
   }
+
+  /// No tachometer sample for tachometerTimeoutS (since initialize() or the last sample).
+  bool tachometersSilent(std::int64_t tUs) const {
+    if (!rse_.initialized() || !validTimeUs(tUs)) return false;
+    const std::int64_t since = lastTachUs_ >= 0 ? lastTachUs_ : initUs_;
+    return tUs > since && tUs - since > durationUs(p_.tachometerTimeoutS);
+  }
+  const TachometerMonitor<Scalar, N>& tachometers() const { return tach_; }
 
   const ResilientEstimator<Scalar, N>& resilient() const { return rse_; }
   const Standard& standard() const { return std_; }
@@ -224,12 +280,15 @@ class Mars {
   ResidualGenerator<Scalar> residual_;
   WindowedDetector<Point, Scalar, L> detector_;
   RecoveryPolicy<Scalar> policy_;
+  TachometerMonitor<Scalar, N> tach_{};
   Innovation<Scalar, 6> stdInnovation_{};
   std::uint32_t preparedRevision_{0};  ///< rse_.revision() the residual was prepared for
   Scalar lastScore_{0};
   std::int64_t armAtUs_{0};
   std::int64_t lastImuUs_{-1};
   std::int64_t silenceCounted_{0};  ///< silent IMU periods already fed to the detector
+  std::int64_t lastTachUs_{-1};      ///< last accepted tachometer sample (-1: none since initialize)
+  std::int64_t initUs_{0};
 };
 
 template <int N = 4> using Marsd = Mars<double, N>;

@@ -28,3 +28,10 @@ expect(wind_survived_hover_AR-DoS GE 1)          # AR-DoS in 3 m/s wind with tur
 expect(wind_back_to_nominal_hover_AR-DoS GE 1)   # and back to the IMU after it
 expect(wind_position_rmse_hover_AR-DoS LE 0.15)
 expect(wind_complete_tracking_AR-DoS GE 1)
+# issue 19: sensor faults
+expect(faults_imu_min_survived GE 1)             # single IMU gaps 0.05-5 s, periodic losses to 50% duty
+expect(faults_imu_worst_alarm_delay_s LE 0.05)   # the alarm within 0.05 s of a gap longer than 0.05 s
+expect(faults_imu_missed_alarms LE 0)
+expect(faults_tach_min_survived GE 1)            # one tachometer zero, stuck, noisy or lost, per rotor
+expect(faults_hexa_tach_min_survived GE 1)
+expect(faults_tach_alarms_healthy_imu LE 0)      # and no hand-over to a wrong estimate

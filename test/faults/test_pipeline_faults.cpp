@@ -46,16 +46,6 @@ LossRun fly(TrialConfig cfg, Mission m, double attackS) {
   return run;
 }
 
-AttackConfig imuLoss(double startS, double durationS, double periodS = 0, double onS = 0) {
-  AttackConfig a;
-  a.kind = AttackKind::EmiPacketDrop;
-  a.startS = startS;
-  a.durationS = durationS;
-  a.burstPeriodS = periodS;
-  a.burstOnS = onS;
-  return a;
-}
-
 // 4e36add: one 0.11 s IMU gap in hover, 3 of 8 flights survived (the alarm came after the
 // crash); 0.3 s of loss every 1 s, 1 of 8.
 TEST(PipelineFaults, ImuDropoutsRaiseTheAlarmWithin50msAndTheVehicleFliesThrough) {
@@ -71,7 +61,7 @@ TEST(PipelineFaults, ImuDropoutsRaiseTheAlarmWithin50msAndTheVehicleFliesThrough
         cfg.seed = std::uint64_t(seed);
         cfg.durationS = mission == 0 ? 30 : 45;
         const double startS = mission == 0 ? 8.0 : 6.0;
-        cfg.attacks[0] = imuLoss(startS, c.gapS, c.periodS, c.onS);
+        cfg.attacks[0] = AttackConfig::imuLoss(startS, c.gapS, c.periodS, c.onS);
         const LossRun r = fly(cfg, mission == 0 ? Mission::hover(cfg.start, 1.0) : Mission::trackingX(cfg.start), startS);
         survived += !r.result.crashed;
         completed += r.result.missionComplete;

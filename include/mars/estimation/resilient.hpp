@@ -143,13 +143,22 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   /// propagated into its covariance. The first call after initialisation uses omega for both.
   /// An implausible rotor speed is replaced by the rotor's last plausible one (see
   /// RseParams::plausibleSpeedFactor); the call then returns Substituted.
-  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
+  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) { return propagate(tUs, omega, nullptr); }
+  /// The same with a standard deviation per rotor (rad/s) in place of RseParams::tachometerSigma,
+  /// e.g. a rotor whose speed comes from the motor model (TachometerMonitor).
+  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>& sigma) {
+    if (!(sigma.allFinite() && sigma.minCoeff() >= Scalar(0))) return Status::InvalidArgument;
+    return propagate(tUs, omega, &sigma);
+  }
+
+ private:
+  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma) {
     if (!filter_.initialized()) return Status::NotInitialized;
     if (!omega.allFinite()) return Status::NonFinite;
     RotorSpeeds<Scalar, N> w = omega;
     int substitutions[N];
     const bool replaced = plausible(tUs, w, substitutions);
-    if (!hasHeld_) formInput(w, inputs_[held_]);
+    if (!hasHeld_) formInput(w, inputs_[held_], sigma);
     RseInput<Scalar> gap = inputs_[held_];  // used only if a gap is bridged
     gap.covariance.diagonal() += gapWrenchVariance_;
     const Status s = filter_.predict(model_, inputs_[held_], tUs, params_.aiding, &gap);
@@ -157,7 +166,7 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     ++revision_;
     last_ = held_;  // the slots swap roles: no copy of the inputs
     held_ ^= 1;
-    formInput(w, inputs_[held_]);
+    formInput(w, inputs_[held_], sigma);
     if constexpr (kDisturbance) holdUncertainty(inputs_[last_], inputs_[held_]);
     hasHeld_ = true;
     lastOmega_ = w;
@@ -165,6 +174,8 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     for (int i = 0; i < N; ++i) substitutions_[i] = substitutions[i];
     return replaced && s == Status::Ok ? Status::Substituted : s;
   }
+
+ public:
 
   /// The wrench input the rotor speeds omega give at the current estimate.
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
@@ -379,7 +390,9 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     return s == Status::Ok ? Status::Reanchored : s;
   }
 
-  void formInput(const RotorSpeeds<Scalar, N>& omega, RseInput<Scalar>& in) const {
+  /// sigma: per-rotor standard deviations (nullptr: RseParams::tachometerSigma for all).
+  void formInput(const RotorSpeeds<Scalar, N>& omega, RseInput<Scalar>& in,
+                 const RotorSpeeds<Scalar, N>* sigma = nullptr) const {
     const State& x = filter_.state();
     Scalar c, s;
     headingCosSin(x.q, c, s);
@@ -416,6 +429,15 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     in.u.torque = params_.compensation.apply(in.u.torque, vH);
     // covariance sigma^2 G G^T column by column (sum_i G(j, i) G.col(i)): exactly symmetric,
     // as both triangles sum the same products in the same order
+    if (sigma) {  // the same with G's columns scaled by the rotors' sigmas
+      for (int i = 0; i < N; ++i) G.col(i) *= (*sigma)(i);
+      for (int j = 0; j < 6; ++j) {
+        Eigen::Matrix<Scalar, 6, 1> cj = G(j, 0) * G.col(0);
+        for (int i = 1; i < N; ++i) cj += G(j, i) * G.col(i);
+        in.covariance.col(j) = cj;
+      }
+      return;
+    }
     const Scalar var = params_.tachometerSigma * params_.tachometerSigma;
     for (int j = 0; j < 6; ++j) {
       Eigen::Matrix<Scalar, 6, 1> cj = G(j, 0) * G.col(0);

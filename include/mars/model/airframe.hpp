@@ -38,6 +38,15 @@ template <typename Scalar> struct MotorLimits {
   Scalar maxSpeed{1000};      ///< rad/s
   Scalar timeConstantUp{0.0125};    ///< s, spinning up
   Scalar timeConstantDown{0.025};   ///< s, spinning down
+  /// Clamps a speed command to [minSpeed, maxSpeed].
+  Scalar clamp(Scalar cmd) const { return cmd < minSpeed ? minSpeed : cmd > maxSpeed ? maxSpeed : cmd; }
+  /// Exact first-order step over dt seconds of a rotor at omega towards the (clamped) command.
+  Scalar step(Scalar omega, Scalar cmd, Scalar dt) const {
+    using std::exp;
+    const Scalar c = clamp(cmd);
+    const Scalar tau = c > omega ? timeConstantUp : timeConstantDown;
+    return c + (omega - c) * exp(-dt / tau);
+  }
   template <typename Other> MotorLimits<Other> cast() const {
     return {Other(minSpeed), Other(maxSpeed), Other(timeConstantUp), Other(timeConstantDown)};
   }

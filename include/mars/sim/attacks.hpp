@@ -81,6 +81,17 @@ struct AttackConfig {
     return c;
   }
 
+  /// EMI packet loss from startS: one gap of durationS, or (periodS > 0) onS of every periodS.
+  static AttackConfig imuLoss(double startS, double durationS, double periodS = 0, double onS = 0) {
+    AttackConfig c;
+    c.kind = AttackKind::EmiPacketDrop;
+    c.startS = startS;
+    c.durationS = durationS;
+    c.burstPeriodS = periodS;
+    c.burstOnS = onS;
+    return c;
+  }
+
   /// The paper's four attack profiles (Table 9) starting at startS.
   static AttackConfig paper(AttackKind kind, double startS, double durationS = 1e9) {
     AttackConfig c;

@@ -51,6 +51,8 @@ template <int N> class FlightComputer {
   /// IMU sample (after any attack); delivered is false when EMI dropped the packet.
   virtual void onImu(const ImuReading& r, bool delivered) { (void)r; (void)delivered; }
   virtual void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) { (void)tUs; (void)w; }
+  /// The rotor-speed commands the controller sent the motors at tUs (after each rate-loop step).
+  virtual void onMotorCommands(std::int64_t tUs, const RotorSpeeds<double, N>& cmd) { (void)tUs; (void)cmd; }
   virtual void onGps(const GpsFix& f) { (void)f; }
   virtual void onCompass(std::int64_t tUs, double psi) { (void)tUs; (void)psi; }
   /// The estimate the controller uses now.

@@ -25,6 +25,9 @@ template <int N, typename Point = Cusum<double>, int L = 250> class MarsComputer
     now_ = tUs;
     out_ = mars_.step(tUs);  // one MARS step per control-rate sample
   }
+  void onMotorCommands(std::int64_t tUs, const RotorSpeeds<double, N>& cmd) override {
+    if (useCommands_) mars_.onMotorCommands(tUs, cmd);
+  }
   void onGps(const GpsFix& f) override { mars_.onPositionVelocity(f.timeUs, f.p, f.v); }
   void onCompass(std::int64_t tUs, double psi) override { mars_.onHeading(tUs, psi); }
 
@@ -39,12 +42,15 @@ template <int N, typename Point = Cusum<double>, int L = 250> class MarsComputer
   Estimate<double> resilientEstimate() const override { return mars_.resilient().estimate(); }
 
   const Pipeline& pipeline() const { return mars_; }
+  /// Whether the motor commands reach MARS (its tachometer checks); on by default.
+  void useMotorCommands(bool on) { useCommands_ = on; }
   const MarsOutput<double>& lastOutput() const { return out_; }
 
  private:
   Pipeline mars_;
   MarsOutput<double> out_{};
   std::int64_t now_{0};
+  bool useCommands_{true};
 };
 
 }  // namespace mars::sim

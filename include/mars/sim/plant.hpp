@@ -56,7 +56,7 @@ template <int N> class Plant {
 
   /// Rotor-speed command (rad/s), clamped to the motor limits.
   void command(const RotorSpeeds<S, N>& w) {
-    for (int i = 0; i < N; ++i) cmd_(i) = std::clamp(w(i), af_.motor.minSpeed, af_.motor.maxSpeed);
+    for (int i = 0; i < N; ++i) cmd_(i) = af_.motor.clamp(w(i));
   }
 
   /// Advances by dtUs microseconds: motors (exact first-order step), then RK4 on the body.
@@ -66,10 +66,7 @@ template <int N> class Plant {
       return;
     }
     const S dt = S(dtUs) * 1e-6;
-    for (int i = 0; i < N; ++i) {
-      const S tau = cmd_(i) > omega_(i) ? af_.motor.timeConstantUp : af_.motor.timeConstantDown;
-      omega_(i) = cmd_(i) + (omega_(i) - cmd_(i)) * std::exp(-dt / tau);
-    }
+    for (int i = 0; i < N; ++i) omega_(i) = af_.motor.step(omega_(i), cmd_(i), dt);
     const S altitude = -x_.p.z();
     wind_.step(dt, altitude, (x_.v - wind_.velocity()).norm());
     const Vector3<S> w = wind_.velocity();

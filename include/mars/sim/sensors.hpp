@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "mars/core/math.hpp"
 #include "mars/model/wrench.hpp"
@@ -118,6 +119,53 @@ template <int N> class Tachometers {
  private:
   SensorProfile p_;
   Rng rng_;
+};
+
+/// A failed tachometer on one rotor (not an attack: the motor keeps spinning as commanded).
+enum class TachometerFaultKind : unsigned char {
+  None,
+  Zero,   ///< reads 0
+  Stuck,  ///< keeps the reading it had when the fault began
+  Noisy,  ///< adds white noise of noiseSigma
+  Lost    ///< no reading (NaN: the driver marks the rotor's value missing)
+};
+
+struct TachometerFault {
+  TachometerFaultKind kind{TachometerFaultKind::None};
+  int rotor{0};             ///< index, PX4 numbering from 0
+  double startS{0};
+  double durationS{1e9};
+  double noiseSigma{100.0};  ///< rad/s (Noisy)
+
+  static TachometerFault at(TachometerFaultKind kind, int rotor, double startS, double durationS = 1e9) {
+    TachometerFault f;
+    f.kind = kind;
+    f.rotor = rotor;
+    f.startS = startS;
+    f.durationS = durationS;
+    return f;
+  }
+
+  bool active(std::int64_t tUs) const {
+    const double t = double(tUs) * 1e-6;
+    return kind != TachometerFaultKind::None && t >= startS && t < startS + durationS;
+  }
+  /// Applies the fault to one tachometer sample at tUs (rng: the noise source).
+  template <int N> void apply(std::int64_t tUs, RotorSpeeds<double, N>& w, Rng& rng) {
+    if (rotor < 0 || rotor >= N || !active(tUs)) {
+      held = std::numeric_limits<double>::quiet_NaN();
+      return;
+    }
+    if (std::isnan(held)) held = w(rotor);
+    switch (kind) {
+      case TachometerFaultKind::Zero: w(rotor) = 0; break;
+      case TachometerFaultKind::Stuck: w(rotor) = held; break;
+      case TachometerFaultKind::Noisy: w(rotor) = std::max(0.0, w(rotor) + noiseSigma * rng.gauss()); break;
+      case TachometerFaultKind::Lost: w(rotor) = std::numeric_limits<double>::quiet_NaN(); break;
+      case TachometerFaultKind::None: break;
+    }
+  }
+  double held{std::numeric_limits<double>::quiet_NaN()};  ///< Stuck: the reading at onset
 };
 
 struct GpsFix {

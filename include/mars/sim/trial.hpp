@@ -16,6 +16,17 @@
 
 namespace mars::sim {
 
+/// A window without GPS and/or compass samples at the flight computer (jamming, occlusion).
+struct AidingOutage {
+  double startS{0};
+  double durationS{0};  ///< 0: none
+  bool gps{true}, compass{true};
+  bool active(std::int64_t tUs) const {
+    const double t = double(tUs) * 1e-6;
+    return durationS > 0 && t >= startS && t < startS + durationS;
+  }
+};
+
 struct TrialConfig {
   static constexpr int kMaxAttacks = 4;
   SensorProfile sensors{SensorProfile::sitl()};
@@ -23,6 +34,8 @@ struct TrialConfig {
   CrashRule crash{};
   ControllerGains gains{};
   std::array<AttackConfig, kMaxAttacks> attacks{};  ///< kind None = unused slot
+  TachometerFault tachometerFault{};               ///< kind None = healthy tachometers
+  AidingOutage outage{};                           ///< durationS 0 = none
   double durationS{60};
   std::uint64_t seed{1};
   Vector3<double> start{0, 0, -10};  ///< initial hover point (NED)
@@ -58,6 +71,8 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
       AttackInjector(cfg.attacks[0], sp, substream(cfg.seed, 10)), AttackInjector(cfg.attacks[1], sp, substream(cfg.seed, 11)),
       AttackInjector(cfg.attacks[2], sp, substream(cfg.seed, 12)), AttackInjector(cfg.attacks[3], sp, substream(cfg.seed, 13))};
   CascadeController<N> ctrl(af, cfg.gains);
+  TachometerFault tachFault = cfg.tachometerFault;
+  Rng tachFaultRng(substream(cfg.seed, 6));
 
   RigidBodyState<double> x0;
   x0.p = cfg.start;
@@ -103,19 +118,23 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
     }
     if (k % tachDiv == 0) {
       row.tach = tach.sample(plant.rotorSpeeds());
+      tachFault.apply(t, row.tach, tachFaultRng);
       fc.onTachometers(t, row.tach);
     }
     if (k % gpsDiv == 0) gps.measure(t, plant.state().p, plant.state().v);
     GpsFix fix;
     while (gps.poll(t, &fix)) {
+      if (cfg.outage.gps && cfg.outage.active(t)) continue;
       fc.onGps(fix);
       row.gps = fix;
       row.gpsFresh = true;
     }
     if (k % magDiv == 0) {
       row.compass = compass.sample(plant.state().q);
-      row.compassFresh = true;
-      fc.onCompass(t, row.compass);
+      if (!(cfg.outage.compass && cfg.outage.active(t))) {
+        row.compassFresh = true;
+        fc.onCompass(t, row.compass);
+      }
     }
     const int rateDiv = sp.divisor(fc.rateLoopHz());
     if (k % posDiv == 0 || k % rateDiv == 0) fc.onTruth(plant.state(), plant.rotorSpeeds());
@@ -128,6 +147,7 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
     if (k % rateDiv == 0) {
       const Estimate<double> e = fc.estimate();
       plant.command(ctrl.attitudeRateStep(e, double(rateDiv) / sp.baseHz));
+      fc.onMotorCommands(t, plant.commandedSpeeds());
       if (!plant.crashed()) {
         const Vector3<double> err = plant.state().p - setp.p;
         errSq += err.squaredNorm();

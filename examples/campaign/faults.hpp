@@ -1,0 +1,164 @@
+#pragma once
+// Campaign jobs of sensor faults (issue 19): IMU gaps and periodic losses, a failed tachometer
+// per rotor (quadrotor and hexarotor, healthy IMU and under attack), GPS/compass outages during
+// resilient flight (how long the resilient attitude holds), and compass loss.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "disturbance.hpp"
+
+namespace campaign {
+
+/// MARS with the truth beside it for the fault trials: first alarm after fromS, whether a
+/// tachometer was flagged, and the resilient estimator's tilt error (max after fromS, and the
+/// first time after `errorFromS` it exceeds 5 deg).
+template <int N> class FaultWatch : public MarsComputer<N> {
+ public:
+  FaultWatch(const MarsParams<double, N>& p, double fromS, double errorFromS)
+      : MarsComputer<N>(p), fromS_(fromS), errorFromS_(errorFromS) {}
+  void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, N>&) override { x_ = x; }
+  void onTachometers(std::int64_t t, const RotorSpeeds<double, N>& w) override {
+    MarsComputer<N>::onTachometers(t, w);
+    const MarsOutput<double>& out = this->lastOutput();
+    const double ts = double(t) * 1e-6;
+    nominal += (out.policy.events & kEventBackToNominal) != 0 && ts > fromS_;
+    if (ts < fromS_) return;
+    if (out.alarm && firstAlarmS < 0) firstAlarmS = ts;
+    if (out.health.tachometerFaults && flaggedS < 0) flaggedS = ts;
+    failsafe = failsafe || out.health.failsafe;
+    const Vector3<double> zr = this->pipeline().resilient().estimate().q * Vector3<double>::UnitZ();
+    const Vector3<double> zt = x_.q * Vector3<double>::UnitZ();
+    const double err = std::acos(std::clamp(zr.dot(zt), -1.0, 1.0)) * 180.0 / kPi;
+    maxTiltErrDeg = std::max(maxTiltErrDeg, err);
+    if (ts >= errorFromS_ && err > 5.0 && tiltErrAbove5S < 0) tiltErrAbove5S = ts - errorFromS_;
+  }
+  int nominal{0};
+  bool failsafe{false};
+  double firstAlarmS{-1}, flaggedS{-1}, maxTiltErrDeg{0}, tiltErrAbove5S{-1};
+
+ private:
+  double fromS_, errorFromS_;
+  RigidBodyState<double> x_{};
+};
+
+template <int N> MarsParams<double, N> marsParamsFor(const Airframe<double, N>& af) {
+  MarsParams<double, N> p;
+  p.resilient.airframe = af;
+  return p;
+}
+
+template <int N>
+Row faultRow(const std::string& label, const TrialResult& r, const FaultWatch<N>& fc, double faultS) {
+  Row row;
+  row.experiment = "faults";
+  row.label = label;
+  row.v["survived"] = !r.crashed;
+  row.v["complete"] = r.missionComplete;
+  row.v["alarm"] = fc.firstAlarmS >= 0;
+  row.v["alarm_delay_s"] = fc.firstAlarmS >= 0 ? fc.firstAlarmS - faultS : -1;
+  row.v["flagged"] = fc.flaggedS >= 0;
+  row.v["flag_delay_s"] = fc.flaggedS >= 0 ? fc.flaggedS - faultS : -1;
+  row.v["back_to_nominal"] = fc.nominal > 0;
+  row.v["failsafe"] = fc.failsafe;
+  row.v["max_rse_tilt_err_deg"] = fc.maxTiltErrDeg;
+  row.v["rse_tilt_ok_s"] = fc.tiltErrAbove5S;  // -1: never above 5 deg
+  return row;
+}
+
+/// IMU packet loss from 10 s: a single gap (periodS 0) or onS of every periodS for 8 s.
+inline Row imuGapJob(const std::string& mission, double gapS, double periodS, double onS, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  cfg.durationS = mission == "hover" ? 30 : 40;
+  cfg.attacks[0] = periodS > 0 ? AttackConfig::imuLoss(10.0, 8.0, periodS, onS) : AttackConfig::imuLoss(10.0, gapS);
+  Mission m = missionOf(mission, cfg.start, seed);
+  FaultWatch<4> fc(marsParams(), 10.0, 1e9);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  const std::string what = periodS > 0 ? "loss " + sig(onS / periodS * 100) + "%" : "gap " + sig(gapS) + " s";
+  return faultRow(mission + "/imu " + what, r, fc, 10.0);
+}
+
+inline const char* faultName(TachometerFaultKind k) {
+  switch (k) {
+    case TachometerFaultKind::Zero: return "zero";
+    case TachometerFaultKind::Stuck: return "stuck";
+    case TachometerFaultKind::Noisy: return "noisy";
+    case TachometerFaultKind::Lost: return "lost";
+    case TachometerFaultKind::None: break;
+  }
+  return "none";
+}
+
+/// One tachometer failing at 6 s (20 s flight), optionally with AR-DoS on the IMU from 5 s to 15 s.
+template <int N>
+Row tachometerJob(const Airframe<double, N>& af, const std::string& vehicle, const std::string& mission,
+                  TachometerFaultKind kind, int rotor, bool attack, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  cfg.durationS = 20;
+  cfg.tachometerFault = TachometerFault::at(kind, rotor, 6.0);
+  if (attack) cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, 5.0, 10.0);
+  Mission m = missionOf(mission, cfg.start, seed);
+  FaultWatch<N> fc(marsParamsFor(af), attack ? 5.0 : 6.0, 6.0);
+  const TrialResult r = runTrial(af, cfg, m, fc);
+  return faultRow(vehicle + " " + mission + (attack ? " AR-DoS" : "") + "/tachometer " + faultName(kind), r, fc, 6.0);
+}
+
+/// Resilient flight without aiding: AR-DoS from 10 s for 40 s (hover), GPS and compass (or the
+/// compass alone) lost from 12 s for outageS.
+inline Row outageJob(double outageS, bool compassOnly, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  cfg.durationS = 12.0 + outageS + 10.0;
+  cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, 10.0, 40.0);
+  cfg.outage.startS = 12.0;
+  cfg.outage.durationS = outageS;
+  cfg.outage.gps = !compassOnly;
+  Mission m = Mission::hover(cfg.start, 1.0);
+  FaultWatch<4> fc(marsParams(), 12.0, 12.0);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  return faultRow(std::string(compassOnly ? "compass" : "gps+compass") + " out " + sig(outageS) + " s", r, fc, 12.0);
+}
+
+inline const double kImuGaps[] = {0.05, 0.1, 0.3, 1.0, 5.0};
+inline const double kImuDuty[] = {0.1, 0.3, 0.5};
+inline const TachometerFaultKind kTachFaults[] = {TachometerFaultKind::Zero, TachometerFaultKind::Stuck,
+                                                  TachometerFaultKind::Noisy, TachometerFaultKind::Lost};
+inline const double kOutages[] = {1, 2, 3, 5, 10, 20, 30};
+
+inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
+  const int seeds = s.quick ? 1 : 10;
+  for (const char* mission : {"hover", "tracking"}) {
+    const std::string ms = mission;
+    for (double g : kImuGaps)
+      for (int i = 1; i <= seeds; ++i)
+        jobs.push_back({"faults", ms, [ms, g, i] { return imuGapJob(ms, g, 0, 0, std::uint64_t(800 + i)); }});
+    for (double d : kImuDuty)
+      for (int i = 1; i <= seeds; ++i)
+        jobs.push_back({"faults", ms, [ms, d, i] { return imuGapJob(ms, 0, 1.0, d, std::uint64_t(800 + i)); }});
+  }
+  // every rotor in turn: seed i fails rotor (i - 1) mod N
+  const int quadSeeds = s.quick ? 4 : 12;
+  for (const char* mission : {"hover", "tracking"})
+    for (TachometerFaultKind k : kTachFaults)
+      for (int i = 1; i <= quadSeeds; ++i) {
+        const std::string ms = mission;
+        jobs.push_back({"faults", "tach", [ms, k, i] { return tachometerJob(x500<double>(), "quad", ms, k, (i - 1) % 4, false, std::uint64_t(900 + i)); }});
+      }
+  for (TachometerFaultKind k : {TachometerFaultKind::Zero, TachometerFaultKind::Lost})
+    for (int i = 1; i <= quadSeeds; ++i)
+      jobs.push_back({"faults", "tach", [k, i] { return tachometerJob(x500<double>(), "quad", "hover", k, (i - 1) % 4, true, std::uint64_t(900 + i)); }});
+  for (TachometerFaultKind k : kTachFaults)
+    for (int i = 1; i <= (s.quick ? 6 : 12); ++i)
+      jobs.push_back({"faults", "tach", [k, i] { return tachometerJob(hexaX<double>(), "hexa", "hover", k, (i - 1) % 6, false, std::uint64_t(950 + i)); }});
+  for (double d : kOutages) {
+    if (s.quick && d > 5) continue;
+    for (int i = 1; i <= (s.quick ? 1 : 5); ++i) {
+      jobs.push_back({"faults", "outage", [d, i] { return outageJob(d, false, std::uint64_t(990 + i)); }});
+      jobs.push_back({"faults", "outage", [d, i] { return outageJob(d, true, std::uint64_t(990 + i)); }});
+    }
+  }
+}
+
+}  // namespace campaign

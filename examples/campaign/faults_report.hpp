@@ -1,0 +1,85 @@
+#pragma once
+// Report section of the fault experiments (faults.hpp).
+#include <algorithm>
+#include <map>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "disturbance_report.hpp"
+#include "faults.hpp"
+
+namespace campaign {
+
+inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const Num& num) {
+  // groups in the order they first appear
+  std::vector<std::string> labels;
+  for (const Row& r : rows)
+    if (r.experiment == "faults" && std::find(labels.begin(), labels.end(), r.label) == labels.end()) labels.push_back(r.label);
+  md << "## Sensor faults\n\nIMU: EMI packet loss from 10 s (one gap, or the share of every second for 8 s), x500, hover 30 s "
+        "or the 10 m tracking mission. Tachometer: one rotor's reading zero, stuck at its last value, noisy (100 rad/s) or "
+        "missing (NaN) from 6 s of 20 s, rotor (seed - 1) mod N, with the motor commands given to MARS; \"AR-DoS\": the IMU "
+        "attacked from 5 s to 15 s as well. Outage: AR-DoS from 10 s, GPS and compass (or the compass alone) lost from 12 s, "
+        "hover on the resilient estimate. Alarm delay from the fault's start; RSE tilt error against the truth; \"held\": "
+        "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if it "
+        "never did).\n\n"
+     << "| case | trials | survived | complete | alarm | alarm delay max, s | tachometer flagged | flag delay max, s | back to "
+        "IMU | max RSE tilt error, deg | held, s |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  double imuMinSurvived = 1, imuWorstDelay = 0, tachMinSurvived = 1, tachAlarms = 0, tachUnflagged = 0, outageMinHeld = 1e9;
+  double hexaMinSurvived = 1, imuMissed = 0;
+  for (const std::string& l : labels) {
+    int n = 0;
+    const double surv = meanOf(rows, "faults", l, "survived", &n);
+    double delayMax = -1, flagMax = -1, tiltMax = 0, held = 1e9;
+    bool everAbove = false;
+    for (const Row& r : rows) {
+      if (r.experiment != "faults" || r.label != l) continue;
+      delayMax = std::max(delayMax, r.v.at("alarm_delay_s"));
+      flagMax = std::max(flagMax, r.v.at("flag_delay_s"));
+      tiltMax = std::max(tiltMax, r.v.at("max_rse_tilt_err_deg"));
+      if (r.v.at("rse_tilt_ok_s") >= 0) {
+        everAbove = true;
+        held = std::min(held, r.v.at("rse_tilt_ok_s"));
+      }
+    }
+    const double alarm = meanOf(rows, "faults", l, "alarm"), flagged = meanOf(rows, "faults", l, "flagged");
+    const bool isTach = l.find("tachometer") != std::string::npos, isOutage = l.find(" out ") != std::string::npos;
+    const bool isImu = l.find("/imu ") != std::string::npos;
+    md << "| " << l << " | " << n << " | " << sig(surv) << " | " << sig(meanOf(rows, "faults", l, "complete")) << " | " << sig(alarm)
+       << " | " << (delayMax >= 0 ? sig(delayMax) : "-") << " | " << (isTach ? sig(flagged) : "-") << " | "
+       << (isTach && flagMax >= 0 ? sig(flagMax) : "-") << " | " << sig(meanOf(rows, "faults", l, "back_to_nominal")) << " | "
+       << sig(tiltMax) << " | " << (isOutage ? (everAbove ? sig(held) : "-") : "") << " |\n";
+    if (isImu) {
+      imuMinSurvived = std::min(imuMinSurvived, surv);
+      if (l.find("gap 0.05 s") == std::string::npos) {  // the alarm is due within 0.05 s of a longer gap
+        imuWorstDelay = std::max(imuWorstDelay, delayMax);
+        imuMissed += (1.0 - alarm) * n;
+      }
+    }
+    if (isTach) {
+      const bool hexa = l.rfind("hexa", 0) == 0;
+      if (hexa) hexaMinSurvived = std::min(hexaMinSurvived, surv);
+      else tachMinSurvived = std::min(tachMinSurvived, surv);
+      if (l.find("AR-DoS") == std::string::npos) tachAlarms += alarm * n;
+      tachUnflagged += (1.0 - flagged) * n;
+    }
+    if (isOutage && l.rfind("gps", 0) == 0 && everAbove) {
+      const double d = std::stod(l.substr(l.find(" out ") + 5));
+      if (held < d) outageMinHeld = std::min(outageMinHeld, held);
+    }
+  }
+  md << "\nA tachometer stuck at its value while the rotor barely changes is harmless and may go unflagged; a flagged "
+        "rotor flies on the motor model until its tachometer agrees again for 1 s (docs/fault-tolerance.md).\n\n";
+  num("faults_imu_min_survived", imuMinSurvived);
+  num("faults_imu_worst_alarm_delay_s", imuWorstDelay);  // gaps longer than 0.05 s
+  num("faults_imu_missed_alarms", imuMissed);
+  num("faults_tach_min_survived", tachMinSurvived);
+  num("faults_hexa_tach_min_survived", hexaMinSurvived);
+  num("faults_tach_alarms_healthy_imu", tachAlarms);
+  num("faults_tach_unflagged", tachUnflagged);
+  // the shortest time the RSE tilt stayed within 5 deg of the truth in a GPS+compass outage it
+  // did not outlast (-1: it held through every outage)
+  num("faults_outage_endurance_s", outageMinHeld < 1e9 ? outageMinHeld : -1);
+}
+
+}  // namespace campaign
