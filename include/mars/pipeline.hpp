@@ -123,6 +123,9 @@ class Mars {
 
   /// Whether the detector is running (initialize() plus armDelayS).
   bool armed(std::int64_t tUs) const { return rse_.initialized() && tUs >= armAtUs_; }
+  /// Armed, and the resilient attitude is not lost (ResilientEstimator::attitudeLost(): without
+  /// fixes its tilt is unknown, and a residual against it says nothing about the IMU).
+  bool detecting(std::int64_t tUs) const { return armed(tUs) && !rse_.attitudeLost(); }
 
   /// IMU sample: standard-estimator prediction, then residual and detection (Alg. 1).
   Status onImu(std::int64_t tUs, const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel) {
@@ -142,7 +145,7 @@ class Mars {
       const ImuResidual<Scalar> r = residual_.compute(gyro, accel, attitude ? &qs : nullptr);
       lastScore_ = r.score;
       // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
-      if (armed(tUs)) feed(gyro.allFinite() && accel.allFinite() ? &r : nullptr);
+      if (detecting(tUs)) feed(gyro.allFinite() && accel.allFinite() ? &r : nullptr);
     }
     if (tUs > lastImuUs_) {
       lastImuUs_ = tUs;
@@ -180,9 +183,14 @@ class Mars {
     const Status s = rse_.propagate(tUs, w, sigma);
     return accepted(s) ? c : s;
   }
-  /// Position/velocity fix: both estimators.
+  /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
+  /// attitude (Reanchored), detection restarts armDelayS later, as after initialize().
   Status onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     const Status a = rse_.updatePositionVelocity(tUs, p, v);
+    if (a == Status::Reanchored && tUs <= kMaxTimeUs - durationUs(p_.armDelayS)) {
+      const std::int64_t rearm = tUs + durationUs(p_.armDelayS);
+      armAtUs_ = rearm > armAtUs_ ? rearm : armAtUs_;
+    }
     const Status b = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
     return a != Status::Ok ? a : b;
   }
@@ -253,7 +261,7 @@ class Mars {
   }
   /// Point anomalies for IMU silence (see MarsParams::imuPeriodS), counted once per period.
   void countImuSilence(std::int64_t tUs) {
-    if (lastImuUs_ < 0 || !armed(tUs) || !validTimeUs(tUs) || tUs <= lastImuUs_) return;
+    if (lastImuUs_ < 0 || !detecting(tUs) || !validTimeUs(tUs) || tUs <= lastImuUs_) return;
     const std::int64_t periodUs = durationUs(p_.imuPeriodS);
     if (periodUs <= 0) return;
     const std::int64_t missed = (tUs - lastImuUs_) / periodUs - std::int64_t(p_.imuSilencePeriods);

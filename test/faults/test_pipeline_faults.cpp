@@ -134,3 +134,22 @@ TEST(PipelineFaults, SilenceIsCountedOnlyWhenArmedAndAfterASample) {
 }
 
 }  // namespace
+
+// c70d1ad: GPS and compass lost for 20 s in normal flight (healthy IMU, hover): the resilient
+// attitude is lost after about 5 s, its residual then alarms and the policy hands the controller
+// the lost estimate: 5 of 5 crashed 0.3 s after the alarm. A lost attitude is Diverged and
+// suspends detection until a re-acquisition plus armDelayS.
+TEST(PipelineFaults, AGpsOutageInNormalFlightRaisesNoAlarmAndTheVehicleFliesOn) {
+  for (const double outageS : {5.0, 20.0}) {
+    for (int seed = 1; seed <= 3; ++seed) {
+      TrialConfig cfg;
+      cfg.seed = std::uint64_t(990 + seed);
+      cfg.durationS = 12.0 + outageS + 8.0;
+      cfg.outage.startS = 12.0;
+      cfg.outage.durationS = outageS;
+      const LossRun r = fly(cfg, Mission::hover(cfg.start, 1.0), 12.0);
+      EXPECT_FALSE(r.result.crashed) << outageS << " s, seed " << seed;
+      EXPECT_LT(r.firstAlarmS, 0) << outageS << " s, seed " << seed << ": alarm at " << r.firstAlarmS;
+    }
+  }
+}

@@ -263,10 +263,12 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   bool hasInput() const { return hasHeld_; }
   std::int64_t timeUs() const { return filter_.timeUs(); }
   bool initialized() const { return filter_.initialized(); }
-  /// Health: the filter's own (AidedFilter::health), and Diverged beyond maxBodyRate.
+  /// Health: the filter's own (AidedFilter::health); Diverged beyond maxBodyRate and while the
+  /// attitude is lost (attitudeLost()).
   Health health() const {
     const Health h = filter_.health(params_.aiding);
     if (filter_.initialized() && !(filter_.state().Omega.norm() <= params_.maxBodyRate)) return Health::Diverged;
+    if (attitudeLost()) return Health::Diverged;  // without fixes the attitude is unknown: do not fly on it
     return h;
   }
   /// The position/velocity NIS per degree of freedom, averaged over fixes.
