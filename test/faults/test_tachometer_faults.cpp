@@ -142,8 +142,12 @@ TYPED_TEST(TachometerMonitorTest, ARecoveredTachometerIsTrustedAgainAfterRecover
     const double t = double(b.tUs) * 1e-6;
     if (t >= 2.0 && t < 3.0) w(1) = 0;
     ASSERT_EQ(m.check(b.tUs, w, sigma), Status::Ok);
-    if (t >= 2.0 && t < 3.0) EXPECT_TRUE(m.modelMask() & 2u) << t;
-    if (t >= 2.02 && t < 3.0) EXPECT_TRUE(m.faultMask() & 2u) << t;
+    if (t >= 2.0 && t < 3.0) {
+      EXPECT_TRUE(m.modelMask() & 2u) << t;
+    }
+    if (t >= 2.02 && t < 3.0) {
+      EXPECT_TRUE(m.faultMask() & 2u) << t;
+    }
     if (t >= 3.0 && clearedS < 0 && m.faultMask() == 0) clearedS = t;
   }
   ASSERT_GT(clearedS, 0);
