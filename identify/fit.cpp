@@ -15,8 +15,8 @@ namespace {
 
 /// Which entry of the stage-1 parameter vector holds which coefficient (-1: not fitted).
 struct Layout {
-  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, sx{-1}, sy{-1}, ba{-1}, cg{-1};
-  int size{0};
+  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, jr{-1}, sx{-1}, sy{-1}, ba{-1}, cg{-1};
+  int size{0}, flights{1};
   std::vector<std::string> names, units;
   void add(int& slot, const char* name, const char* unit) {
     slot = size++;
@@ -25,8 +25,9 @@ struct Layout {
   }
 };
 
-Layout makeLayout(const FitOptions& o) {
+Layout makeLayout(const FitOptions& o, int flights) {
   Layout L;
+  L.flights = std::max(1, flights);
   L.add(L.a, "a", "N/(rad/s)^2");
   L.add(L.l1, "lambda1", "N s/m/(rad/s)");
   L.add(L.l3, "lambda3", "N s/m/(rad/s)");
@@ -41,6 +42,7 @@ Layout makeLayout(const FitOptions& o) {
     L.add(L.m2, "mu2", "N m s/(rad/s)");
     L.add(L.m4, "mu4", "N m s/(rad/s)");
   }
+  if (o.rotorInertia) L.add(L.jr, "rotor_inertia", "kg m^2");
   if (o.fitInertia) {
     L.add(L.sx, "inertia_scale_x", "1");
     L.add(L.sy, "inertia_scale_y", "1");
@@ -49,9 +51,14 @@ Layout makeLayout(const FitOptions& o) {
     // x and y only: a z bias trades against a (thrust varies little around hover), and rotor-speed
     // noise and lag would pull the slope a down in exchange for an offset. Its uncertainty is
     // added to a's standard error instead (see fitCoefficients).
-    int y = 0;
-    L.add(L.ba, "accel_bias_x", "m/s^2");
-    L.add(y, "accel_bias_y", "m/s^2");
+    // one x/y pair per flight: a nuisance of each log, the rotor coefficients are shared
+    for (int f = 0; f < L.flights; ++f) {
+      int x = 0, y = 0;
+      const std::string sfx = L.flights > 1 ? "_" + std::to_string(f + 1) : "";
+      L.add(x, ("accel_bias_x" + sfx).c_str(), "m/s^2");
+      L.add(y, ("accel_bias_y" + sfx).c_str(), "m/s^2");
+      if (f == 0) L.ba = x;
+    }
   }
   if (o.fitCenterOfMass) {
     int y = 0;
@@ -78,11 +85,12 @@ template <typename T> RotorCoefficients<T> coefficientsOf(const Layout& L, const
   return c;
 }
 
-/// Net wrench of the model for one sample, eq. (3), with eq. (1) or eq. (2) per rotor.
+/// Net wrench of the model for one sample, eq. (3), with eq. (1) or eq. (2) per rotor, plus the
+/// rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i when omegaDot is given.
 template <typename T>
 void netWrench(const RotorCoefficients<T>& c, const VehicleModel& veh, const double* omega, const Vector3<double>& v,
                const Vector3<double>& Omega, bool full, Vector3<T>& F, Vector3<T>& M,
-               const Vector3<T>& com = Vector3<T>::Zero()) {
+               const Vector3<T>& com = Vector3<T>::Zero(), const double* omegaDot = nullptr, T jr = T(0)) {
   F.setZero();
   M.setZero();
   const Vector3<T> vT = v.cast<T>(), wT = Omega.cast<T>();
@@ -93,6 +101,7 @@ void netWrench(const RotorCoefficients<T>& c, const VehicleModel& veh, const dou
                              : rotorNearHover(c, g, T(omega[i]), vT);
     F += w.force;
     M += g.position.cross(w.force) + w.torque;
+    if (omegaDot) M -= g.normal * (g.epsilon * jr * T(omegaDot[i]));
   }
 }
 
@@ -121,10 +130,13 @@ struct WrenchResidual {
     for (int k = 0; k < L->size; ++k) th[k] = p[k] * T(scale[k]);
     Vector3<T> F, M;
     const Vector3<T> com = L->cg >= 0 ? Vector3<T>(th[L->cg], th[L->cg + 1], T(0)) : Vector3<T>::Zero();
-    netWrench(coefficientsOf(*L, th), *veh, &s->omega[i * std::size_t(s->rotors)], s->vBody[i], s->gyro[i], full, F, M, com);
+    const std::size_t o = i * std::size_t(s->rotors);
+    netWrench(coefficientsOf(*L, th), *veh, &s->omega[o], s->vBody[i], s->gyro[i], full, F, M, com,
+              L->jr >= 0 ? &s->omegaDot[o] : nullptr, L->jr >= 0 ? th[L->jr] : T(0));
     if (!torque) {
+      const int bias = L->ba >= 0 ? L->ba + 2 * (i < s->flight.size() ? s->flight[i] : 0) : -1;
       for (int k = 0; k < 3; ++k) {
-        const T fk = (T(s->specificForce[i](k)) - (L->ba >= 0 && k < 2 ? th[L->ba + k] : T(0))) * T(veh->massKg);
+        const T fk = (T(s->specificForce[i](k)) - (bias >= 0 && k < 2 ? th[bias + k] : T(0))) * T(veh->massKg);
         r[k] = (fk - F(k)) / T(sigma(k));
       }
     } else {
@@ -137,13 +149,13 @@ struct WrenchResidual {
   }
 };
 
-/// Gaussian prior on the accelerometer bias: r = b_acc / sigma.
+/// Gaussian prior on the accelerometer biases (x/y of every flight): r = b_acc / sigma.
 struct BiasPrior {
-  int first;
+  int first, count;
   const double* scale;
   double sigma;
   template <typename T> bool operator()(T const* const* p, T* r) const {
-    for (int k = 0; k < 2; ++k) r[k] = p[0][first + k] * T(scale[first + k] / sigma);
+    for (int k = 0; k < count; ++k) r[k] = p[0][first + k] * T(scale[first + k] / sigma);
     return true;
   }
 };
@@ -202,6 +214,31 @@ double integratedAutocorrelation(const std::vector<double>& r) {
 struct Stats {
   double rms{0}, r2{0}, sd{0};
 };
+
+/// What the fitted model predicts for one sample: force, rotor-model torque (with J_r), the torque
+/// inferred from the motion, and the near-hover torque with the compensation (as the RSE uses it).
+struct Prediction {
+  Vector3<double> F, M, tauMeas, tauComp;
+};
+Prediction predictSample(const io::CoefficientSet& cs, double jr, const VehicleModel& veh, const Samples& s, std::size_t i,
+                         bool full) {
+  Prediction p;
+  const std::size_t o = i * std::size_t(s.rotors);
+  const bool haveDot = s.omegaDot.size() == s.omega.size();
+  netWrench(cs.rotor, veh, &s.omega[o], s.vBody[i], s.gyro[i], full, p.F, p.M, cs.comOffset,
+            haveDot && jr != 0 ? &s.omegaDot[o] : nullptr, jr);
+  const Matrix3<double> I = cs.inertia.isZero() ? veh.inertia : cs.inertia;
+  p.tauMeas = I * s.gyroDot[i] + s.gyro[i].cross(I * s.gyro[i]);
+  RotorCoefficients<double> nh = cs.rotor;
+  nh.lambda2 = nh.lambda4 = nh.mu2 = nh.mu4 = 0;
+  Vector3<double> Fn, Mn;
+  netWrench(nh, veh, &s.omega[o], s.vHeading[i], s.gyro[i], false, Fn, Mn, cs.comOffset);
+  p.tauComp = cs.compensation.apply(Mn, s.vHeading[i]);
+  return p;
+}
+
+constexpr const char* kChannelNames[9] = {"force_x",  "force_y",       "force_z",       "torque_x",     "torque_y",
+                                          "torque_z", "torque_x+comp", "torque_y+comp", "torque_z+comp"};
 Stats stats(const std::vector<double>& meas, const std::vector<double>& fit) {
   Stats s;
   if (meas.empty()) return s;
@@ -258,9 +295,27 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   if (int(veh.rotors.size()) != s.rotors)
     return {"the vehicle has " + std::to_string(veh.rotors.size()) + " rotors, the log " + std::to_string(s.rotors)};
   if (Error e = checkSamples(s)) return e;
-  const Layout L = makeLayout(opt);
+  if (opt.rotorInertia && s.omegaDot.size() != s.omega.size())
+    return {"the samples carry no rotor acceleration (omegaDot): fit without the rotor inertia"};
+  int flights = 1;
+  for (int f : s.flight) flights = std::max(flights, f + 1);
+  const Layout L = makeLayout(opt, flights);
   const std::size_t n = s.size();
-  const std::size_t nTrain = std::size_t(double(n) * (1 - std::clamp(opt.holdOut, 0.0, 0.5)));
+  // Held out: every k-th block of about one second (k = 1/holdOut), spread over the whole flight, so
+  // that the validation sees every kind of manoeuvre (the last part of a flight is often a calm hover).
+  std::vector<char> isTest(n, 0);
+  std::vector<std::size_t> trainIdx;
+  {
+    const double hold = std::clamp(opt.holdOut, 0.0, 0.5);
+    const std::size_t block =
+        std::max<std::size_t>(1, std::size_t(std::lround(s.gridHz / std::max(1, s.decimation))));  // samples per second
+    const std::size_t period = hold > 0 ? std::max<std::size_t>(2, std::size_t(std::lround(1.0 / hold))) : 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      isTest[i] = period > 0 && (i / block) % period == period - 1;
+      if (!isTest[i]) trainIdx.push_back(i);
+    }
+  }
+  const std::size_t nTrain = trainIdx.size();
   if (nTrain < std::size_t(4 * L.size) || nTrain < 40)
     return {"too few samples for the fit (" + std::to_string(nTrain) + " training samples)"};
   FitResult res;
@@ -278,21 +333,22 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   Eigen::VectorXd r0(6 * nTrain);
   {
     std::vector<double> zero(std::size_t(L.size), 0.0), e(std::size_t(L.size), 0.0);
-    for (std::size_t i = 0; i < nTrain; ++i) {
+    for (std::size_t j = 0; j < nTrain; ++j) {
+      const std::size_t i = trainIdx[j];
       double base[6], col[6];
       residualAt(i, zero.data(), false, ones, base);
       residualAt(i, zero.data(), true, ones, base + 3);
-      for (int k = 0; k < 6; ++k) r0(long(6 * i) + k) = base[k];
+      for (int k = 0; k < 6; ++k) r0(long(6 * j) + k) = base[k];
       for (int c = 0; c < L.size; ++c) {
         if (L.cg >= 0 && (c == L.cg || c == L.cg + 1)) {  // bilinear (offset x force): 0 here, Ceres refines
-          for (int k = 0; k < 6; ++k) J(long(6 * i) + k, c) = 0;
+          for (int k = 0; k < 6; ++k) J(long(6 * j) + k, c) = 0;
           continue;
         }
         std::fill(e.begin(), e.end(), 0.0);
         e[std::size_t(c)] = 1;
         residualAt(i, e.data(), false, ones, col);
         residualAt(i, e.data(), true, ones, col + 3);
-        for (int k = 0; k < 6; ++k) J(long(6 * i) + k, c) = col[k] - base[k];
+        for (int k = 0; k < 6; ++k) J(long(6 * j) + k, c) = col[k] - base[k];
       }
     }
   }
@@ -303,7 +359,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     Eigen::VectorXd wts(6 * nTrain);
     for (std::size_t i = 0; i < nTrain; ++i)
       for (int k = 0; k < 6; ++k) wts(long(6 * i) + k) = 1.0 / (k < 3 ? sigF(k) : sigT(k - 3));
-    const long nb = L.ba >= 0 ? 2 : 0;  // prior rows: bias / sigma_bias
+    const long nb = L.ba >= 0 ? 2 * L.flights : 0;  // prior rows: bias / sigma_bias
     Eigen::MatrixXd Jw = Eigen::MatrixXd::Zero(J.rows() + nb, L.size);
     Eigen::VectorXd rw = Eigen::VectorXd::Zero(J.rows() + nb);
     Jw.topRows(J.rows()) = wts.asDiagonal() * J;
@@ -332,7 +388,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       for (int k = 0; k < 6; ++k) wts(long(6 * i) + k) = 1.0 / (k < 3 ? sigF(k) : sigT(k - 3));
     Eigen::VectorXd colNorm = (wts.asDiagonal() * J).colwise().norm().transpose();
     if (L.ba >= 0)
-      for (int k = 0; k < 2; ++k) colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
+      for (int k = 0; k < 2 * L.flights; ++k) colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
     for (int c = 0; c < L.size; ++c) scale[std::size_t(c)] = std::max(std::fabs(theta(c)), 1.0 / colNorm(c));
     for (int k = 0; k < 2 && L.cg >= 0; ++k) scale[std::size_t(L.cg + k)] = 0.01;  // m
   }
@@ -342,7 +398,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   for (int c = 0; c < L.size; ++c) p[std::size_t(c)] = theta(c) / scale[std::size_t(c)];
   ceres::Problem::Options po;
   ceres::Problem problem(po);
-  for (std::size_t i = 0; i < nTrain; ++i)
+  for (std::size_t i : trainIdx)
     for (bool torque : {false, true}) {
       auto* cost = new ceres::DynamicAutoDiffCostFunction<DynamicWrenchResidual, 4>(new DynamicWrenchResidual{
           WrenchResidual{&L, &veh, &s, i, opt.fullModel, torque, torque ? sigT : sigF, scale.data()}});
@@ -351,14 +407,16 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       problem.AddResidualBlock(cost, new ceres::HuberLoss(opt.huberDelta), p.data());
     }
   if (L.ba >= 0) {
-    auto* prior = new ceres::DynamicAutoDiffCostFunction<BiasPrior, 4>(new BiasPrior{L.ba, scale.data(), opt.accelBiasSigma});
+    auto* prior = new ceres::DynamicAutoDiffCostFunction<BiasPrior, 4>(
+        new BiasPrior{L.ba, 2 * L.flights, scale.data(), opt.accelBiasSigma});
     prior->AddParameterBlock(L.size);
-    prior->SetNumResiduals(2);
+    prior->SetNumResiduals(2 * L.flights);
     problem.AddResidualBlock(prior, nullptr, p.data());
   }
   problem.SetParameterLowerBound(p.data(), L.a, 0.0);
   problem.SetParameterLowerBound(p.data(), L.b, 0.0);
   problem.SetParameterLowerBound(p.data(), L.l1, 0.0);
+  if (L.jr >= 0) problem.SetParameterLowerBound(p.data(), L.jr, 0.0);
   for (int k : {L.sx, L.sy})
     if (k >= 0) {
       problem.SetParameterLowerBound(p.data(), k, 0.1 / scale[std::size_t(k)]);
@@ -370,55 +428,138 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   so.function_tolerance = 1e-12;
   so.parameter_tolerance = 1e-12;
   so.num_threads = 1;
-  ceres::Solver::Summary sum;
-  ceres::Solve(so, &problem, &sum);
-  res.solverReport = "stage 1 (rotor model): " + sum.BriefReport() + "\n";
-  if (Error e = solverFailure(sum, "stage 1 (rotor model)")) return e;
-
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::DENSE_SVD;
   co.min_reciprocal_condition_number = 1e-12;
   co.null_space_rank = 0;
-  ceres::Covariance cov(co);
-  std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
-  if (!cov.Compute(blocks, &problem))
-    return {"too little excitation for a well-conditioned fit: the information matrix of the rotor coefficients is "
-            "rank deficient (fly forward and sideways, climb and yaw; or fit fewer coefficients)"};
-  std::vector<double> C(std::size_t(L.size * L.size));
-  cov.GetCovarianceBlock(p.data(), p.data(), C.data());
-
-  // residual autocorrelation -> covariance inflation
-  std::vector<double> thetaHat(std::size_t(L.size));
-  for (int c = 0; c < L.size; ++c) thetaHat[std::size_t(c)] = p[std::size_t(c)] * scale[std::size_t(c)];
+  std::vector<double> C(std::size_t(L.size * L.size)), thetaHat(std::size_t(L.size));
+  std::vector<int> held;  // parameter indices held at their null value (or, for the offset, the balance point)
   double inflation = 1;
-  {
-    std::vector<std::vector<double>> ch(6);
-    for (std::size_t i = 0; i < nTrain; ++i) {
-      double r[6];
-      residualAt(i, thetaHat.data(), false, sigF, r);
-      residualAt(i, thetaHat.data(), true, sigT, r + 3);
-      for (int k = 0; k < 6; ++k) ch[std::size_t(k)].push_back(r[k]);
+  // The centre of mass from the hover balance: in quasi-static flight (small rate, angular
+  // acceleration and load factor) the rotor torques cancel, sum_i (CA_i - c) x a omega_i^2 k = 0,
+  // so c = sum omega_i^2 CA_i / sum omega_i^2 (x, y). Fitted freely, the offset trades against
+  // model errors that scale with thrust and leaves a constant hover torque.
+  if (L.cg >= 0 && opt.comFromHoverBalance) {
+    Vector3<double> num = Vector3<double>::Zero();
+    double den = 0;
+    std::size_t count = 0;
+    for (std::size_t i : trainIdx) {
+      if (s.gyro[i].norm() > 0.3 || s.gyroDot[i].norm() > 3.0 || std::fabs(s.specificForce[i].norm() - kGravity<double>) > 1.5)
+        continue;
+      for (int r = 0; r < s.rotors; ++r) {
+        const double w2 = s.omega[i * std::size_t(s.rotors) + std::size_t(r)] * s.omega[i * std::size_t(s.rotors) + std::size_t(r)];
+        num += w2 * veh.rotors[std::size_t(r)].position;
+        den += w2;
+      }
+      ++count;
     }
-    for (const auto& c : ch) inflation = std::max(inflation, integratedAutocorrelation(c));
+    if (count >= 20 && den > 0) {
+      const Vector3<double> c = num / den;
+      p[std::size_t(L.cg)] = c.x() / scale[std::size_t(L.cg)];
+      p[std::size_t(L.cg + 1)] = c.y() / scale[std::size_t(L.cg + 1)];
+      held.push_back(L.cg);
+      held.push_back(L.cg + 1);
+      problem.SetManifold(p.data(), new ceres::SubsetManifold(L.size, held));
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "centre-of-mass offset from the hover balance of %zu quasi-static samples: (%.4f, %.4f) m",
+                    count, c.x(), c.y());
+      res.notes.push_back(buf);
+    } else {
+      res.warnings.push_back("fewer than 20 quasi-static samples for the hover balance: the centre-of-mass offset is fitted");
+    }
+  }
+  // Solve, then hold what the data cannot determine at its null value and solve again (at most
+  // once more per holdable parameter): a weak lambda1 or inertia scale is a warning, not a failure.
+  for (int pass = 0;; ++pass) {
+    ceres::Solver::Summary sum;
+    ceres::Solve(so, &problem, &sum);
+    res.solverReport += "stage 1 (rotor model" + std::string(pass ? ", weak coefficients held" : "") + "): " +
+                        sum.BriefReport() + "\n";
+    if (Error e = solverFailure(sum, "stage 1 (rotor model)")) return e;
+    ceres::Covariance cov(co);
+    std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
+    if (!cov.Compute(blocks, &problem))
+      return {"too little excitation for a well-conditioned fit: the information matrix of the rotor coefficients is "
+              "rank deficient (fly forward and sideways, climb and yaw; or fit fewer coefficients)"};
+    cov.GetCovarianceBlock(p.data(), p.data(), C.data());
+    for (int c = 0; c < L.size; ++c) thetaHat[std::size_t(c)] = p[std::size_t(c)] * scale[std::size_t(c)];
+    // residual autocorrelation -> covariance inflation
+    inflation = 1;
+    {
+      std::vector<std::vector<double>> ch(6);
+      for (std::size_t i : trainIdx) {
+        double r[6];
+        residualAt(i, thetaHat.data(), false, sigF, r);
+        residualAt(i, thetaHat.data(), true, sigT, r + 3);
+        for (int k = 0; k < 6; ++k) ch[std::size_t(k)].push_back(r[k]);
+      }
+      for (const auto& c : ch) inflation = std::max(inflation, integratedAutocorrelation(c));
+    }
+    auto relError = [&](int c) {
+      return std::sqrt(std::max(0.0, C[std::size_t(c * L.size + c)] * inflation)) * scale[std::size_t(c)] /
+             std::max(std::fabs(thetaHat[std::size_t(c)]), 1e-300);
+    };
+    {
+      const double rel = relError(L.a);
+      if (rel > 0.05) {
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "too little excitation: a = %.4g has a relative standard error of %.0f%% (limit 5%%); the thrust "
+                      "is not determined (climb and descend, change the thrust)",
+                      thetaHat[std::size_t(L.a)], 100 * rel);
+        return {buf};
+      }
+    }
+    struct Holdable {
+      int index;
+      double maxRel, nullValue;
+      const char* hint;
+    };
+    std::vector<int> add;
+    for (const Holdable& h : {Holdable{L.l1, 0.5, 0.0, "forward/sideways speed"}, Holdable{L.sx, 0.2, 1.0, "rolls"},
+                              Holdable{L.sy, 0.2, 1.0, "pitches"}, Holdable{L.jr, 0.5, 0.0, "yaw steps"}}) {
+      if (h.index < 0 || std::find(held.begin(), held.end(), h.index) != held.end()) continue;
+      const double rel = relError(h.index);
+      if (!(rel > h.maxRel)) continue;
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "too little excitation for %s (%.4g, relative standard error %.0f%%, limit %.0f%%): %s at %g (fly %s "
+                    "to determine it)",
+                    L.names[std::size_t(h.index)].c_str(), thetaHat[std::size_t(h.index)], 100 * rel, 100 * h.maxRel,
+                    opt.allowWeak ? "kept (--allow-weak)" : "held", opt.allowWeak ? thetaHat[std::size_t(h.index)] : h.nullValue,
+                    h.hint);
+      res.warnings.push_back(buf);
+      if (opt.allowWeak) continue;
+      p[std::size_t(h.index)] = h.nullValue / scale[std::size_t(h.index)];
+      add.push_back(h.index);
+    }
+    if (add.empty()) break;
+    held.insert(held.end(), add.begin(), add.end());
+    problem.SetManifold(p.data(), new ceres::SubsetManifold(L.size, held));
   }
   res.inflation = inflation;
 
   const RotorCoefficients<double> rc = coefficientsOf(L, thetaHat.data());
   const Vector3<double> comHat = L.cg >= 0 ? Vector3<double>(thetaHat[std::size_t(L.cg)], thetaHat[std::size_t(L.cg + 1)], 0)
                                            : Vector3<double>::Zero();
-  const Vector3<double> accelBias =
-      L.ba >= 0 ? Vector3<double>(thetaHat[std::size_t(L.ba)], thetaHat[std::size_t(L.ba + 1)], 0) : Vector3<double>::Zero();
+  const double jrHat = L.jr >= 0 ? thetaHat[std::size_t(L.jr)] : 0.0;
+  auto accelBiasOf = [&](std::size_t i) {
+    if (L.ba < 0) return Vector3<double>::Zero().eval();
+    const std::size_t b = std::size_t(L.ba + 2 * (i < s.flight.size() ? s.flight[i] : 0));
+    return Vector3<double>(thetaHat[b], thetaHat[b + 1], 0);
+  };
   const double sxHat = L.sx >= 0 ? thetaHat[std::size_t(L.sx)] : 1.0, syHat = L.sy >= 0 ? thetaHat[std::size_t(L.sy)] : 1.0;
   for (int c = 0; c < L.size; ++c) {
     FitParameter fp;
     fp.name = L.names[std::size_t(c)];
     fp.unit = L.units[std::size_t(c)];
     fp.value = thetaHat[std::size_t(c)];
-    fp.stdError = std::sqrt(std::max(0.0, C[std::size_t(c * L.size + c)] * inflation)) * scale[std::size_t(c)];
+    fp.fitted = std::find(held.begin(), held.end(), c) == held.end();
+    fp.stdError = fp.fitted ? std::sqrt(std::max(0.0, C[std::size_t(c * L.size + c)] * inflation)) * scale[std::size_t(c)] : 0.0;
     if (veh.perUnitMass && fp.unit != "1" && fp.unit != "m/s^2" && fp.unit != "m") fp.unit += " per kg";
     if (c == L.a && opt.accelBias) {  // an unknown accelerometer z bias of accelBiasSigma scales a
       double fz = 0;
-      for (std::size_t i = 0; i < nTrain; ++i) fz += s.specificForce[i].z();
+      for (std::size_t i : trainIdx) fz += s.specificForce[i].z();
       fz = std::fabs(fz / double(nTrain));
       if (fz > 0) fp.stdError = std::hypot(fp.stdError, fp.value * opt.accelBiasSigma / fz);
     }
@@ -442,7 +583,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   Vector3<double> sigC;
   {
     std::vector<std::vector<double>> ch(3);
-    for (std::size_t i = 0; i < nTrain; ++i) {
+    for (std::size_t i : trainIdx) {
       const Vector3<double> d = tauMeas(i) - tauNh(i);
       for (int k = 0; k < 3; ++k) ch[std::size_t(k)].push_back(d(k));
     }
@@ -451,7 +592,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   const int nK = opt.diagonalKcp ? 3 : 9;
   std::vector<double> K(std::size_t(nK), 0.0), tb(3, 0.0);
   ceres::Problem problem2(po);
-  for (std::size_t i = 0; i < nTrain; ++i) {
+  for (std::size_t i : trainIdx) {
     CompensationResidual* f = new CompensationResidual{tauMeas(i) - tauNh(i), s.vHeading[i], sigC, opt.diagonalKcp};
     ceres::CostFunction* cost = opt.diagonalKcp
                                     ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 3, 3>(f))
@@ -470,7 +611,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     cov2.GetCovarianceBlock(K.data(), K.data(), CK.data());
     cov2.GetCovarianceBlock(tb.data(), tb.data(), CT.data());
     std::vector<std::vector<double>> ch(3);
-    for (std::size_t i = 0; i < nTrain; ++i) {
+    for (std::size_t i : trainIdx) {
       double r[3];
       CompensationResidual{tauMeas(i) - tauNh(i), s.vHeading[i], sigC, opt.diagonalKcp}(K.data(), tb.data(), r);
       for (int k = 0; k < 3; ++k) ch[std::size_t(k)].push_back(r[k]);
@@ -503,70 +644,6 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     res.parameters.push_back(fp);
   }
 
-  // -- held-out evaluation and the plotted series --
-  std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9);
-  for (std::size_t i = 0; i < n; ++i) {
-    Vector3<double> F, M;
-    netWrench(rc, veh, &s.omega[i * std::size_t(s.rotors)], s.vBody[i], s.gyro[i], opt.fullModel, F, M, comHat);
-    const Vector3<double> fm = (s.specificForce[i] - accelBias) * veh.massKg, tm = tauMeas(i);
-    const Vector3<double> tc = comp.apply(tauNh(i), s.vHeading[i]);
-    const bool test = i >= nTrain;
-    auto& mv = test ? measTe : measTr;
-    auto& fv = test ? fitTe : fitTr;
-    for (int k = 0; k < 3; ++k) {
-      mv[std::size_t(k)].push_back(fm(k));
-      fv[std::size_t(k)].push_back(F(k));
-      mv[std::size_t(3 + k)].push_back(tm(k));
-      fv[std::size_t(3 + k)].push_back(M(k));
-      mv[std::size_t(6 + k)].push_back(tm(k));
-      fv[std::size_t(6 + k)].push_back(tc(k));
-    }
-    FitSeriesRow row;
-    row.t = s.t[i];
-    row.test = test;
-    row.thrustMeas = -fm.z();
-    row.thrustFit = -F.z();
-    row.torqueMeas = tm;
-    row.torqueFit = M;
-    row.torqueComp = tc;
-    res.series.push_back(row);
-  }
-  const char* names[9] = {"force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z",
-                          "torque_x+comp", "torque_y+comp", "torque_z+comp"};
-  for (int k = 0; k < 9; ++k) {
-    ChannelFit cf;
-    cf.name = names[k];
-    cf.unit = k < 3 ? "N" : "N m";
-    if (veh.perUnitMass) cf.unit += " per kg";
-    cf.rmsTrain = stats(measTr[std::size_t(k)], fitTr[std::size_t(k)]).rms;
-    const Stats st = stats(measTe[std::size_t(k)], fitTe[std::size_t(k)]);
-    cf.rmsTest = st.rms;
-    cf.r2Test = st.r2;
-    cf.stdTest = st.sd;
-    res.channels.push_back(cf);
-  }
-
-  // -- excitation: key parameters must be determined --
-  struct Limit {
-    const char* name;
-    double maxRel;
-  };
-  for (const Limit& lim : {Limit{"a", 0.05}, Limit{"b", 0.25}, Limit{"lambda1", 0.5}, Limit{"inertia_scale_x", 0.2},
-                           Limit{"inertia_scale_y", 0.2}}) {
-    const FitParameter* fp = res.find(lim.name);
-    if (!fp) continue;
-    const double rel = fp->stdError / std::max(std::fabs(fp->value), 1e-300);
-    if (rel > lim.maxRel) {
-      char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "too little excitation: %s = %.4g has a relative standard error of %.0f%% (limit %.0f%%); fly a "
-                    "richer manoeuvre (forward/sideways speed for lambda1, yaw changes for b, rolls for the inertia)",
-                    lim.name, fp->value, 100 * rel, 100 * lim.maxRel);
-      if (!opt.allowWeak) return {buf};
-      res.warnings.push_back(buf);
-    }
-  }
-
   io::CoefficientSet& cs = res.coefficients;
   cs.model = opt.fullModel ? "full" : "near-hover";
   cs.perUnitMass = veh.perUnitMass;
@@ -575,8 +652,135 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   cs.rotor = rc;
   cs.compensation = comp;
   cs.comOffset = comHat;
+  res.rotorInertia = jrHat;
+  cs.rotorInertia = jrHat;
+  res.accelBias = accelBiasOf(0);
+
+  // -- training and held-out evaluation, the plotted series --
+  std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Prediction pr = predictSample(cs, jrHat, veh, s, i, opt.fullModel);
+    const Vector3<double> fm = (s.specificForce[i] - accelBiasOf(i)) * veh.massKg;
+    const bool test = isTest[i] != 0;
+    auto& mv = test ? measTe : measTr;
+    auto& fv = test ? fitTe : fitTr;
+    for (int k = 0; k < 3; ++k) {
+      mv[std::size_t(k)].push_back(fm(k));
+      fv[std::size_t(k)].push_back(pr.F(k));
+      mv[std::size_t(3 + k)].push_back(pr.tauMeas(k));
+      fv[std::size_t(3 + k)].push_back(pr.M(k));
+      mv[std::size_t(6 + k)].push_back(pr.tauMeas(k));
+      fv[std::size_t(6 + k)].push_back(pr.tauComp(k));
+    }
+    FitSeriesRow row;
+    row.t = s.t[i];
+    row.test = test;
+    row.thrustMeas = -fm.z();
+    row.thrustFit = -pr.F.z();
+    row.torqueMeas = pr.tauMeas;
+    row.torqueFit = pr.M;
+    row.torqueComp = pr.tauComp;
+    res.series.push_back(row);
+  }
+  for (int k = 0; k < 9; ++k) {
+    ChannelFit cf;
+    cf.name = kChannelNames[k];
+    cf.unit = k < 3 ? "N" : "N m";
+    if (veh.perUnitMass) cf.unit += " per kg";
+    const Stats tr = stats(measTr[std::size_t(k)], fitTr[std::size_t(k)]);
+    cf.rmsTrain = tr.rms;
+    cf.r2Train = tr.r2;
+    const Stats st = stats(measTe[std::size_t(k)], fitTe[std::size_t(k)]);
+    cf.rmsTest = st.rms;
+    cf.r2Test = st.r2;
+    cf.stdTest = st.sd;
+    res.channels.push_back(cf);
+  }
+
+  // -- a weak b is kept (it is still the best estimate of the yaw torque) and reported --
+  if (const FitParameter* fp = res.find("b")) {
+    const double rel = fp->stdError / std::max(std::fabs(fp->value), 1e-300);
+    if (rel > 0.25) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "b = %.4g has a relative standard error of %.0f%% (limit 25%%): the yaw torque is poorly determined "
+                    "(fly yaw changes)",
+                    fp->value, 100 * rel);
+      res.warnings.push_back(buf);
+    }
+  }
+  // -- usable: the thrust must be explained on the samples it was not fitted on (or, with none held out, on the
+  //    training samples) to within maxThrustRmsFraction of the mean thrust. Not R^2: a held-out second of calm
+  //    hover has almost no thrust variance, and its R^2 says nothing about the fit. --
+  {
+    const ChannelFit& fz = res.channels[2];
+    double meanThrust = 0;
+    for (std::size_t i = 0; i < n; ++i) meanThrust += std::fabs(res.series[i].thrustMeas);
+    meanThrust /= double(std::max<std::size_t>(1, n));
+    const bool held = res.testSamples > 0;
+    const double rms = held ? fz.rmsTest : fz.rmsTrain;
+    if (!(rms <= opt.maxThrustRmsFraction * meanThrust)) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "too little excitation or a wrong model: the %s thrust RMS error is %.3g, %.0f%% of the mean thrust "
+                    "(a usable fit needs at most %.0f%%); check the rotor-speed units and the motor order, or fly a richer "
+                    "manoeuvre (climbs and descents, forward/sideways speed, yaw changes)",
+                    held ? "held-out" : "training", rms, 100 * rms / std::max(meanThrust, 1e-300), 100 * opt.maxThrustRmsFraction);
+      if (!opt.allowWeak) return {buf};
+      res.warnings.push_back(buf);
+    }
+  }
   out = std::move(res);
   return {};
+}
+
+std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const VehicleModel& veh, const FitOptions& opt) {
+  std::vector<ChannelFit> out;
+  if (int(veh.rotors.size()) != s.rotors || s.size() == 0) return out;
+  int flights = 1;
+  for (int f : s.flight) flights = std::max(flights, f + 1);
+  std::vector<Prediction> pr(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i)
+    pr[i] = predictSample(fit.coefficients, fit.rotorInertia, veh, s, i, opt.fullModel);
+  // per-flight x/y accelerometer bias (nuisance): the mean force residual
+  std::vector<Vector3<double>> bias(std::size_t(flights), Vector3<double>::Zero());
+  std::vector<double> count(std::size_t(flights), 0.0);
+  if (opt.accelBias) {
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const std::size_t f = std::size_t(i < s.flight.size() ? s.flight[i] : 0);
+      bias[f] += s.specificForce[i] - pr[i].F / veh.massKg;
+      count[f] += 1;
+    }
+    for (std::size_t f = 0; f < bias.size(); ++f) {
+      bias[f] /= std::max(1.0, count[f]);
+      bias[f].z() = 0;
+    }
+  }
+  std::vector<std::vector<double>> meas(9), model(9);
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const std::size_t f = std::size_t(i < s.flight.size() ? s.flight[i] : 0);
+    const Vector3<double> fm = (s.specificForce[i] - bias[f]) * veh.massKg;
+    for (int k = 0; k < 3; ++k) {
+      meas[std::size_t(k)].push_back(fm(k));
+      model[std::size_t(k)].push_back(pr[i].F(k));
+      meas[std::size_t(3 + k)].push_back(pr[i].tauMeas(k));
+      model[std::size_t(3 + k)].push_back(pr[i].M(k));
+      meas[std::size_t(6 + k)].push_back(pr[i].tauMeas(k));
+      model[std::size_t(6 + k)].push_back(pr[i].tauComp(k));
+    }
+  }
+  for (int k = 0; k < 9; ++k) {
+    ChannelFit cf;
+    cf.name = kChannelNames[k];
+    cf.unit = k < 3 ? "N" : "N m";
+    if (veh.perUnitMass) cf.unit += " per kg";
+    const Stats st = stats(meas[std::size_t(k)], model[std::size_t(k)]);
+    cf.rmsTest = st.rms;
+    cf.r2Test = st.r2;
+    cf.stdTest = st.sd;
+    out.push_back(cf);
+  }
+  return out;
 }
 
 }  // namespace mars::identify

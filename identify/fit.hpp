@@ -14,7 +14,7 @@
 /// near-hover model leaves unexplained, evaluated the way the resilient estimator uses it
 /// (heading-frame velocity v_H), as K_cp v_H + tau_b. Residuals are weighted by robust per-axis
 /// scales; standard errors come from ceres::Covariance, inflated by the residuals' integrated
-/// autocorrelation time (the samples are not independent). The last part of the log is held out.
+/// autocorrelation time (the samples are not independent). One second in every 1/holdOut is held out.
 
 #include <string>
 #include <vector>
@@ -30,24 +30,27 @@ struct FitOptions {
   bool accelBias{true};       ///< fit a constant x/y accelerometer bias (nuisance) under a Gaussian prior
   double accelBiasSigma{0.02};  ///< prior standard deviation of the bias, m/s^2; for z (not fitted) it enters a's error
   bool fitInertia{false};     ///< fit roll and pitch inertia scale factors s_x, s_y
-  bool fitCenterOfMass{true}; ///< fit the centre of mass's x/y offset from the geometry's origin (m)
-  bool diagonalKcp{false};    ///< the paper's per-axis K_cp instead of a full 3x3
-  double holdOut{0.2};        ///< fraction of the samples (at the end) kept for validation
+  bool fitCenterOfMass{true}; ///< estimate the centre of mass's x/y offset from the geometry's origin (m)
+  bool comFromHoverBalance{false};  ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
+  bool rotorInertia{true};    ///< fit the rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i (yaw)
+  bool diagonalKcp{true};     ///< the paper's per-axis K_cp (default); false: a full 3x3
+  double holdOut{0.2};        ///< fraction kept for validation: every (1/holdOut)-th one-second block
   double huberDelta{3.0};     ///< Huber threshold, in units of the robust residual scale
-  bool allowWeak{false};      ///< write results even when a key parameter is poorly determined
+  bool allowWeak{false};      ///< keep a poorly determined coefficient at its fitted value instead of holding it
+  double maxThrustRmsFraction{0.15};  ///< usable: held-out thrust RMS error at most this fraction of the mean thrust
 };
 
 /// One fitted (or held) parameter.
 struct FitParameter {
   std::string name, unit;
   double value{0}, stdError{0};
-  bool fitted{true};
+  bool fitted{true};  ///< false: held at its null value (too little excitation), standard error 0
 };
 
-/// Held-out quality of one channel.
+/// Quality of one channel on the training samples and on the held-out samples.
 struct ChannelFit {
   std::string name, unit;
-  double rmsTrain{0}, rmsTest{0}, r2Test{0}, stdTest{0};
+  double rmsTrain{0}, r2Train{0}, rmsTest{0}, r2Test{0}, stdTest{0};
 };
 
 /// One sample of the fitted-against-measured series (for the plot).
@@ -64,10 +67,13 @@ struct FitResult {
   std::vector<FitParameter> parameters;  ///< rotor, inertia scales, compensation
   std::vector<ChannelFit> channels;      ///< fx, fy, fz, tau_x, tau_y, tau_z (rotor model), tau_* compensated
   std::vector<FitSeriesRow> series;
+  double rotorInertia{0};                ///< J_r (kg m^2, per kg for a per-unit-mass vehicle); 0 when not fitted
+  Vector3<double> accelBias{Vector3<double>::Zero()};  ///< the first flight's x/y accelerometer bias
   std::size_t trainSamples{0}, testSamples{0};
   double inflation{1};                   ///< covariance inflation (integrated autocorrelation time)
   std::string solverReport;              ///< Ceres' brief reports of both stages
   std::vector<std::string> warnings;
+  std::vector<std::string> notes;        ///< how held quantities were set (reported, not warnings)
   const FitParameter* find(const std::string& name) const {
     for (const auto& p : parameters)
       if (p.name == name) return &p;
@@ -75,8 +81,16 @@ struct FitResult {
   }
 };
 
-/// Runs both stages. Errors: too few samples, rank-deficient information (too little
-/// excitation), a key parameter (a, b, lambda1, inertia scales) too poorly determined.
+/// Runs both stages. A poorly determined lambda1 or inertia scale is held at its null value (0, 1)
+/// and the fit repeated; a poorly determined b is kept with a warning. Errors: too few samples,
+/// rank-deficient information, a poorly determined a, a held-out thrust RMS error above
+/// maxThrustRmsFraction of the mean thrust. Samples of several flights (Samples::flight) share
+/// the rotor coefficients; each flight has its own accelerometer bias.
 Error fitCoefficients(const Samples& s, const VehicleModel& vehicle, const FitOptions& opt, FitResult& out);
+
+/// Scores a fitted set on samples it was not fitted on (another flight): channels as in
+/// FitResult::channels, every sample counted as held out. The x/y accelerometer bias of those
+/// flights is a nuisance: the mean force residual per flight is removed from force_x/force_y.
+std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const VehicleModel& vehicle, const FitOptions& opt);
 
 }  // namespace mars::identify

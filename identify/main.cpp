@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -72,8 +73,9 @@ int fail(const std::string& msg) {
 
 int main(int argc, char** argv) {
   using namespace mars::identify;
-  std::string logPath, mappingPath, vehicleArg = "x500", outPath = "mars_coefficients.json", reportDir;
-  std::string model = "full", kcp = "full";
+  std::vector<std::string> logPaths;
+  std::string mappingPath, vehicleArg = "x500", outPath = "mars_coefficients.json", reportDir;
+  std::string model = "full", kcp = "diagonal";
   PrepareOptions prep;
   FitOptions fit;
   ReadOptions read;
@@ -83,7 +85,10 @@ int main(int argc, char** argv) {
   CLI::App app{"mars-identify: fits the rotor model (eqs. 1-3) and the torque compensation (eq. 4) to a logged flight.\n"
                "exit status: 0 fitted, 1 bad input or failed fit (nothing written), 2 usage error",
                "mars-identify"};
-  app.add_option("LOG", logPath, ".ulg (PX4 ULog), or .csv (a mars simulation log, or any CSV with --mapping)")->required();
+  app.add_option("LOG", logPaths,
+                 ".ulg (PX4 ULog), or .csv (a mars simulation log, or any CSV with --mapping); several logs of one "
+                 "vehicle are fitted together and validated leave-one-flight-out")
+      ->required();
   app.add_option("--mapping", mappingPath, "column mapping (JSON) for a generic CSV (see identify/mappings/)");
   app.add_option("--vehicle", vehicleArg, "x500, iris, hexa-x, octo-x, or a vehicle JSON; the mapping's vehicle wins")
       ->capture_default_str();
@@ -92,16 +97,22 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--no-accel-bias", noAccelBias, "do not fit a constant accelerometer bias");
   app.add_flag("--no-com", noCom, "do not fit the centre of mass's x/y offset");
+  app.add_flag("--com-from-hover", fit.comFromHoverBalance,
+               "take that offset from the rotor-speed balance of the quasi-static samples and hold it");
   app.add_option("--accel-bias-prior", fit.accelBiasSigma, "prior standard deviation of that bias, m/s^2")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_flag("--fit-inertia", fit.fitInertia, "also fit roll and pitch inertia scale factors");
-  app.add_option("--kcp", kcp, "K_cp as a 3x3 matrix or per axis as in the paper")
+  bool noRotorInertia = false;
+  app.add_flag("--no-rotor-inertia", noRotorInertia, "do not fit the rotor-inertia reaction torque J_r domega/dt");
+  app.add_option("--kcp", kcp, "K_cp per axis as in the paper, or a full 3x3 matrix")
       ->check(CLI::IsMember({"full", "diagonal"}))
       ->capture_default_str();
   app.add_option("--t0", prep.t0, "fit only from this log time, s");
   app.add_option("--t1", prep.t1, "fit only up to this log time, s");
-  app.add_option("--holdout", fit.holdOut, "fraction held out at the end for validation")
+  app.add_option("--holdout", fit.holdOut,
+                 "fraction held out for validation, one second in every 1/FRACTION (default 0.2 for one log, 0 for several: they are "
+                 "validated leave-one-flight-out)")
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();
   app.add_option("--window", prep.windowS, "smoothing/differentiation window, s")
@@ -114,7 +125,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-memory", memoryMiB, "memory for the log's streams, and again for the resampling grid, MiB")
       ->check(CLI::Range(16.0, 1048576.0))
       ->capture_default_str();
-  app.add_flag("--allow-weak", fit.allowWeak, "write results even when a key parameter is poorly determined");
+  app.add_flag("--allow-weak", fit.allowWeak,
+               "keep poorly determined coefficients at their fitted values (default: held at 0, inertia scales at 1) "
+               "and write a fit whose held-out thrust error is above the usable limit (15% of the mean thrust)");
   app.add_option("--out", outPath, "coefficient file")->capture_default_str();
   app.add_option("--report", reportDir, "report directory (default: next to --out, <name>_report)");
   app.add_flag("--no-plot", noPlot, "skip fit.png");
@@ -127,6 +140,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   fit.fullModel = model == "full";
+  fit.rotorInertia = !noRotorInertia;
+  if (logPaths.size() > 1 && app.count("--holdout") == 0) fit.holdOut = 0;
   fit.diagonalKcp = kcp == "diagonal";
   fit.accelBias = !noAccelBias;
   fit.fitCenterOfMass = !noCom;
@@ -145,41 +160,69 @@ int main(int argc, char** argv) {
     if (Error e = parseVehicle(v, vehicle)) return fail(vehicleArg + ": " + e.message);
   }
 
-  // log
-  FlightLog log;
-  const bool ulog = fs::path(logPath).extension() == ".ulg";
-  if (ulog) {
-    ULogFile u;
-    if (Error e = u.parseFile(logPath, read.maxBytes)) return fail(e.message);
-    if (Error e = flightLogFromULog(u, int(vehicle.rotors.size()), log)) return fail(logPath + ": " + e.message);
-    log.source = logPath + " (ULog)";
-  } else {
-    CsvMapping map;
-    if (!mappingPath.empty()) {
-      std::string text;
-      if (Error e = readFileText(mappingPath, text)) return fail(e.message);
-      if (Error e = parseMapping(text, map)) return fail(mappingPath + ": " + e.message);
-      if (map.hasVehicle) vehicle = map.vehicle;
-    }
-    if (Error e = readCsvFile(logPath, mappingPath.empty() ? nullptr : &map, log, read)) return fail(e.message);
+  // logs: each read, resampled and cut on its own, then appended as one more flight
+  CsvMapping map;
+  if (!mappingPath.empty()) {
+    std::string text;
+    if (Error e = readFileText(mappingPath, text)) return fail(e.message);
+    if (Error e = parseMapping(text, map)) return fail(mappingPath + ": " + e.message);
+    if (map.hasVehicle) vehicle = map.vehicle;
   }
-  if (log.rotorSpeed.dim != int(vehicle.rotors.size()))
-    return fail("the log has " + std::to_string(log.rotorSpeed.dim) + " rotor speeds, the vehicle " + vehicle.name +
-                " has " + std::to_string(vehicle.rotors.size()) + " rotors");
-  for (const auto& w : log.warnings) std::fprintf(stderr, "mars-identify: warning: %s\n", w.c_str());
-
   Samples samples;
-  if (Error e = prepareSamples(log, prep, samples)) return fail(logPath + ": " + e.message);
-  const std::string source = log.source;
-  log = FlightLog{};  // the streams are resampled: free them before the fit
+  std::vector<std::string> sources;
+  for (const std::string& logPath : logPaths) {
+    FlightLog log;
+    const bool ulog = fs::path(logPath).extension() == ".ulg";
+    if (ulog) {
+      ULogFile u;
+      if (Error e = u.parseFile(logPath, read.maxBytes)) return fail(e.message);
+      if (Error e = flightLogFromULog(u, int(vehicle.rotors.size()), log)) return fail(logPath + ": " + e.message);
+      log.source = logPath + " (ULog)";
+    } else if (Error e = readCsvFile(logPath, mappingPath.empty() ? nullptr : &map, log, read)) {
+      return fail(e.message);
+    }
+    if (log.rotorSpeed.dim != int(vehicle.rotors.size()))
+      return fail(logPath + ": the log has " + std::to_string(log.rotorSpeed.dim) + " rotor speeds, the vehicle " +
+                  vehicle.name + " has " + std::to_string(vehicle.rotors.size()) + " rotors");
+    for (const auto& w : log.warnings) std::fprintf(stderr, "mars-identify: warning: %s: %s\n", logPath.c_str(), w.c_str());
+    Samples one;
+    if (Error e = prepareSamples(log, prep, one)) return fail(logPath + ": " + e.message);
+    if (Error e = appendSamples(samples, one)) return fail(logPath + ": " + e.message);
+    sources.push_back(log.source);
+  }
+  std::string source = sources[0];
+  for (std::size_t k = 1; k < sources.size(); ++k) source += ", " + sources[k];
+
+  // leave one flight out: the test of a coefficient set is a flight it was not fitted on
+  std::vector<FlightScore> crossFlight;
+  if (samples.flights > 1) {
+    FitOptions lofo = fit;
+    lofo.holdOut = 0;
+    for (int k = 0; k < samples.flights; ++k) {
+      FitResult part;
+      if (Error e = fitCoefficients(selectFlights(samples, k, true), vehicle, lofo, part))
+        return fail("the fit without " + logPaths[std::size_t(k)] + ": " + e.message);
+      for (const auto& w : part.warnings)
+        std::fprintf(stderr, "mars-identify: warning: fit without %s: %s\n", logPaths[std::size_t(k)].c_str(), w.c_str());
+      FlightScore fsc;
+      fsc.log = logPaths[std::size_t(k)];
+      const Samples mine = selectFlights(samples, k, false);
+      fsc.samples = mine.size();
+      fsc.channels = scoreFit(part, mine, vehicle, lofo);
+      for (std::size_t c = 0; c < fsc.channels.size() && c < part.channels.size(); ++c)
+        fsc.channels[c].r2Train = part.channels[c].r2Train;
+      crossFlight.push_back(std::move(fsc));
+    }
+  }
   FitResult result;
-  if (Error e = fitCoefficients(samples, vehicle, fit, result)) return fail(logPath + ": " + e.message);
+  if (Error e = fitCoefficients(samples, vehicle, fit, result)) return fail(source + ": " + e.message);
+  for (const auto& w : result.warnings) std::fprintf(stderr, "mars-identify: warning: %s\n", w.c_str());
 
   // outputs: the report directory and the coefficient file, all or nothing
-  const std::string text = fitReport(result, samples, source, vehicle, fit);
+  const std::string text = fitReport(result, samples, source, vehicle, fit, crossFlight);
   OutputSet outputs;
   outputs.directory(report, {{"report.md", text}, {"fit_series.csv", seriesCsv(result)}});
-  outputs.file(out, coefficientJson(result, source, vehicle));
+  outputs.file(out, coefficientJson(result, source, vehicle, crossFlight));
   bool plotted = false;
   const std::string script = noPlot ? std::string() : plotScript();
   if (!noPlot)

@@ -78,10 +78,10 @@ std::vector<double> filter(const std::vector<double>& x, int dim, const std::vec
 }  // namespace
 
 std::size_t gridBytesPerSample(int rotors) {
-  // t, omega and its smoothed copy, gyro (raw, smoothed, derivative), velocity (raw, smoothed,
+  // t, omega and its smoothed and differentiated copies, gyro (raw, smoothed, derivative), velocity (raw, smoothed,
   // derivative), quaternion (resampled and its stream copy), force and raw accel, mean and its
   // sorted copy, two selection flags
-  return sizeof(double) * std::size_t(1 + 2 * rotors + 9 + 9 + 8 + 6 + 2) + 2;
+  return sizeof(double) * std::size_t(1 + 3 * rotors + 9 + 9 + 8 + 6 + 2) + 2;
 }
 
 /// The largest gap between consecutive samples of s, and where it starts.
@@ -156,7 +156,8 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   if (n < std::size_t(4 * h + 2)) return {"the log is shorter than two smoothing windows"};
   std::vector<double> ws, wd;
   savitzkyGolay(h, ws, wd);
-  const std::vector<double> omegaS = filter(omega, N, ws, 1.0), gyroS = filter(gyro, 3, ws, 1.0),
+  const std::vector<double> omegaS = filter(omega, N, ws, 1.0), omegaD = filter(omega, N, wd, 1.0 / dt),
+                            gyroS = filter(gyro, 3, ws, 1.0),
                             gyroD = filter(gyro, 3, wd, 1.0 / dt), velS = filter(vel, 3, ws, 1.0);
   std::vector<double> force(3 * n);
   if (haveAccel) {
@@ -216,7 +217,11 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   for (std::size_t i = 0; i < n; ++i) {
     if (!kept[i] || (i % std::size_t(h)) != 0) continue;
     s.t.push_back(tg[i]);
-    for (int r = 0; r < N; ++r) s.omega.push_back(omegaS[i * std::size_t(N) + std::size_t(r)]);
+    for (int r = 0; r < N; ++r) {
+      s.omega.push_back(omegaS[i * std::size_t(N) + std::size_t(r)]);
+      s.omegaDot.push_back(omegaD[i * std::size_t(N) + std::size_t(r)]);
+    }
+    s.flight.push_back(0);
     s.gyro.emplace_back(gyroS[3 * i], gyroS[3 * i + 1], gyroS[3 * i + 2]);
     s.gyroDot.emplace_back(gyroD[3 * i], gyroD[3 * i + 1], gyroD[3 * i + 2]);
     s.specificForce.emplace_back(force[3 * i], force[3 * i + 1], force[3 * i + 2]);
@@ -228,6 +233,63 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   }
   out = std::move(s);
   return {};
+}
+
+Error appendSamples(Samples& into, const Samples& more) {
+  if (into.size() == 0) {
+    into = more;
+    return {};
+  }
+  if (more.rotors != into.rotors)
+    return {"the logs have different rotor counts (" + std::to_string(into.rotors) + " and " + std::to_string(more.rotors) + ")"};
+  const int base = into.flights;
+  auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+  cat(into.t, more.t);
+  cat(into.omega, more.omega);
+  cat(into.omegaDot, more.omegaDot);
+  for (int f : more.flight) into.flight.push_back(base + f);
+  cat(into.gyro, more.gyro);
+  cat(into.gyroDot, more.gyroDot);
+  cat(into.specificForce, more.specificForce);
+  cat(into.vBody, more.vBody);
+  cat(into.vHeading, more.vHeading);
+  cat(into.vEarth, more.vEarth);
+  cat(into.q, more.q);
+  into.airSeconds += more.airSeconds;
+  into.flights = base + more.flights;
+  return {};
+}
+
+Samples selectFlights(const Samples& s, int flight, bool except) {
+  Samples o;
+  o.rotors = s.rotors;
+  o.gridHz = s.gridHz;
+  o.decimation = s.decimation;
+  std::vector<int> renumber(std::size_t(std::max(1, s.flights)), -1);
+  int next = 0;
+  const std::size_t N = std::size_t(s.rotors);
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const int f = i < s.flight.size() ? s.flight[i] : 0;
+    if ((f == flight) == except) continue;
+    int& r = renumber[std::size_t(f)];
+    if (r < 0) r = next++;
+    o.t.push_back(s.t[i]);
+    for (std::size_t k = 0; k < N; ++k) {
+      o.omega.push_back(s.omega[i * N + k]);
+      o.omegaDot.push_back(i * N + k < s.omegaDot.size() ? s.omegaDot[i * N + k] : 0.0);
+    }
+    o.flight.push_back(r);
+    o.gyro.push_back(s.gyro[i]);
+    o.gyroDot.push_back(s.gyroDot[i]);
+    o.specificForce.push_back(s.specificForce[i]);
+    o.vBody.push_back(s.vBody[i]);
+    o.vHeading.push_back(s.vHeading[i]);
+    o.vEarth.push_back(s.vEarth[i]);
+    o.q.push_back(s.q[i]);
+  }
+  o.flights = std::max(1, next);
+  o.airSeconds = s.gridHz > 0 ? double(o.size() * std::size_t(std::max(1, s.decimation))) / s.gridHz : 0;
+  return o;
 }
 
 }  // namespace mars::identify

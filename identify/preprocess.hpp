@@ -32,13 +32,23 @@ struct Samples {
   int decimation{1};
   std::vector<double> t;
   std::vector<double> omega;                      ///< t.size() x rotors, rad/s
+  std::vector<double> omegaDot;                   ///< t.size() x rotors, rad/s^2 (same smoothing)
+  std::vector<int> flight;                        ///< which log each sample comes from (0 for one log)
   std::vector<Vector3<double>> gyro, gyroDot;     ///< rad/s, rad/s^2
   std::vector<Vector3<double>> specificForce;     ///< m/s^2
   std::vector<Vector3<double>> vBody, vHeading, vEarth;  ///< m/s
   std::vector<Quaternion<double>> q;
   double airSeconds{0};
+  int flights{1};                                 ///< number of logs (1 + the largest flight index)
   std::size_t size() const { return t.size(); }
 };
+
+/// Appends `more` (one or several logs) to `into` as further flights (indices continue); both must have
+/// the same rotor count.
+Error appendSamples(Samples& into, const Samples& more);
+
+/// The samples of one flight, or of every flight but one (`except`): for leave-one-flight-out.
+Samples selectFlights(const Samples& s, int flight, bool except);
 
 /// Bytes the grid needs per sample for a vehicle with this many rotors (every resampled and
 /// filtered signal, and the in-air selection's working arrays).

@@ -7,7 +7,8 @@
 ///     "per_unit_mass": false,            // true: every force/moment coefficient is per kg
 ///     "mass_kg": 2.0, "inertia_kg_m2": [Ixx, Iyy, Izz] or 3x3 rows,
 ///     "com_offset_m": [x, y, z],          // centre of mass relative to the geometry's origin
-///     "rotor": { "a":…, "b":…, "lambda1":…, …, "mu4":… },      // SI, see RotorCoefficients
+///     "rotor": { "a":…, "b":…, "lambda1":…, …, "mu4":…,        // SI, see RotorCoefficients
+///                "rotor_inertia": J_r },  // kg m^2: reaction torque -eps_i J_r domega_i/dt k_i (optional, 0)
 ///     "compensation": { "Kcp": [[…],[…],[…]] or [kx, ky, kz], "tau_b": [x, y, z] },
 ///     "std_error": { same names as rotor/compensation, optional },
 ///     "fit": { free-form provenance, optional } }
@@ -31,6 +32,7 @@ struct CoefficientSet {
   Matrix3<double> inertia{Matrix3<double>::Zero()};      ///< inertia the fit assumed or found (0: unknown)
   Vector3<double> comOffset{Vector3<double>::Zero()};    ///< centre of mass from the rotor geometry's origin, m
   RotorCoefficients<double> rotor{};
+  double rotorInertia{0};  ///< J_r, kg m^2 (per kg when perUnitMass); not yet used by the estimators
   TorqueCompensation<double> compensation{};
 };
 
@@ -126,11 +128,12 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   const Json* rotor = member(root, "rotor");
   if (!rotor || !rotor->is_object()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
   for (const auto& m : rotor->items()) {
-    double* f = detail::rotorField(c.rotor, m.key());
+    double* f = m.key() == "rotor_inertia" ? &c.rotorInertia : detail::rotorField(c.rotor, m.key());
     if (!f) continue;
     if (!finiteNumber(m.value(), *f)) return detail::fail(err, "coefficient file: rotor." + m.key() + " is not a finite number");
   }
   if (!(c.rotor.a > 0)) return detail::fail(err, "coefficient file: rotor.a must be positive");
+  if (c.rotorInertia < 0) return detail::fail(err, "coefficient file: rotor.rotor_inertia must be >= 0");
   if (const Json* comp = member(root, "compensation")) {
     if (!comp->is_object()) return detail::fail(err, "coefficient file: \"compensation\" must be an object");
     if (const Json* k = member(*comp, "Kcp"))
@@ -171,6 +174,7 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   Json rotor = Json::object();
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) rotor[name] = *detail::rotorField(r, name);
+  rotor["rotor_inertia"] = c.rotorInertia;
   root["rotor"] = std::move(rotor);
   root["compensation"] = {{"Kcp", detail::matrixJson(c.compensation.Kcp)},
                           {"tau_b", detail::vectorJson(c.compensation.tauB)}};
