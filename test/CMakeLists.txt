@@ -175,6 +175,11 @@ if(TARGET mars_identify_fit)
     add_test(NAME identify_cli_hostile COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/identify/hostile_cli.sh
       $<TARGET_FILE:mars-identify> ${_d}/ident.csv ${CMAKE_CURRENT_BINARY_DIR}/identify_hostile ${_memory_limit})
     set_tests_properties(identify_cli_hostile PROPERTIES FIXTURES_REQUIRED identify_log)
-    set_tests_properties(identify_cli_sim identify_cli_bad_input identify_cli_hostile PROPERTIES LABELS identify)
+    # the real-flight commands of docs/identify.md on the shared flights (skipped when absent)
+    add_test(NAME identify_cli_real_flights COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/identify/real_flights_cli.sh
+      $<TARGET_FILE:mars-identify> ${PROJECT_SOURCE_DIR} ${MARS_SHARED_DIR} ${CMAKE_CURRENT_BINARY_DIR}/identify_real)
+    set_tests_properties(identify_cli_real_flights PROPERTIES SKIP_RETURN_CODE 77)
+    set_tests_properties(identify_cli_sim identify_cli_bad_input identify_cli_hostile identify_cli_real_flights
+      PROPERTIES LABELS identify)
   endif()
 endif()

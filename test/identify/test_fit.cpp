@@ -182,10 +182,41 @@ TEST(IdentifySim, UlogPathMatchesTheCsvPath) {
   EXPECT_LT(rel(ru.coefficients.rotor.lambda1, rc.coefficients.rotor.lambda1), 0.05);
 }
 
-TEST(IdentifySim, HoverOnlyIsTooLittleExcitation) {
+// Issue 20: a coefficient the data cannot determine is held with a warning, not a failed run.
+TEST(IdentifySim, HoverOnlyHoldsWhatItCannotDetermineAndWarns) {
   const Fitted f = fitText(simulatedLog(false, 30), FitOptions{});
-  ASSERT_TRUE(f.error);
-  EXPECT_NE(f.error.message.find("too little excitation"), std::string::npos) << f.error.message;
+  ASSERT_FALSE(f.error) << f.error.message;
+  // every coefficient is either determined within its limit, held at its null value, or (b) warned about
+  for (const auto& p : f.result.parameters)
+    if (!p.fitted) {
+      EXPECT_TRUE(p.value == 0.0 || p.value == 1.0) << p.name;
+      EXPECT_EQ(p.stdError, 0.0) << p.name;
+    }
+  const FitParameter* b = f.result.find("b");
+  ASSERT_NE(b, nullptr);
+  bool warnedB = false;
+  for (const auto& w : f.result.warnings) warnedB |= w.find("b = ") == 0;
+  EXPECT_EQ(warnedB, b->stdError > 0.25 * b->value);
+  EXPECT_FALSE(f.result.warnings.empty());  // hover never determines everything
+  EXPECT_LT(rel(f.result.coefficients.rotor.a, x500<double>().rotor.a), 0.02);  // hover pins the thrust down
+}
+
+TEST(IdentifySim, RotorSpeedsThatCannotExplainTheThrustAreNotAUsableFit) {
+  // a wrong scale and one rotor reading garbage half the time: the thrust check fails the run
+  std::string csv = simulatedLog(true, 40);
+  FlightLog log;
+  ASSERT_FALSE(readMappedCsvText(csv, simulationMapping(4), log));
+  for (double& w : log.rotorSpeed.v) w *= 0.3;  // a wrong unit: thrust cannot be explained by a omega^2 and a bias
+  for (std::size_t i = 0; i < log.rotorSpeed.size(); ++i)
+    if ((i / 200) % 2) log.rotorSpeed.v[i * 4] *= 2.0;  // and one rotor reading garbage half the time
+  VehicleModel veh;
+  vehiclePreset("x500", veh);
+  Samples s;
+  ASSERT_FALSE(prepareSamples(log, PrepareOptions{}, s));
+  FitResult r;
+  const Error e = fitCoefficients(s, veh, FitOptions{}, r);
+  ASSERT_TRUE(e);
+  EXPECT_NE(e.message.find("thrust"), std::string::npos) << e.message;
 }
 
 TEST(IdentifySim, NoFlightAndShortLogsAreErrors) {
@@ -253,37 +284,65 @@ TEST(IdentifySim, SavitzkyGolayIsExactOnQuadratics) {
   EXPECT_NEAR(d, 0.5, 1e-12);
 }
 
-/// The real 5-inch flight (../shared/data/indiflight-okt24, not part of this repository).
-TEST(IdentifyRealFlight, IndiflightThroughTheGenericCsvPath) {
-  const std::string path = MARS_SHARED_DIR "/data/indiflight-okt24/flight.csv";
+/// The real 5-inch flights (../shared/data/indiflight-okt24 and -okt25, not part of this
+/// repository): fitted on one, scored on the other, both directions (issue 20).
+Samples realFlight(const char* name, const VehicleModel** vehicle) {
+  static CsvMapping map;
+  static bool mapped = false;
+  Samples s;
+  const std::string path = std::string(MARS_SHARED_DIR "/data/") + name + "/flight.csv";
   if (std::FILE* f = std::fopen(path.c_str(), "rb")) std::fclose(f);
-  else GTEST_SKIP() << "absent: " << path;
-  std::string mapText;
-  ASSERT_FALSE(readFileText(MARS_SOURCE_DIR "/identify/mappings/indiflight.json", mapText));
-  CsvMapping map;
-  ASSERT_FALSE(parseMapping(mapText, map));
+  else return s;
+  if (!mapped) {
+    std::string mapText;
+    EXPECT_FALSE(readFileText(MARS_SOURCE_DIR "/identify/mappings/indiflight.json", mapText));
+    EXPECT_FALSE(parseMapping(mapText, map));
+    mapped = true;
+  }
+  *vehicle = &map.vehicle;
   FlightLog log;
   const Error re = readCsvFile(path, &map, log);
-  ASSERT_FALSE(re) << re.message;
+  EXPECT_FALSE(re) << re.message;
   PrepareOptions prep;
-  prep.t0 = 6.0;            // after the take-off punch from the ground
-  prep.rotorDelayS = 0.02;  // DShot telemetry lags the gyro (best held-out torque fit)
-  Samples s;
-  ASSERT_FALSE(prepareSamples(log, prep, s));
+  prep.rotorDelayS = 0.015;  // DShot telemetry lags the gyro (best cross-flight torque fit of 0..0.02 s)
+  const Error pe = prepareSamples(log, prep, s);
+  EXPECT_FALSE(pe) << pe.message;
+  return s;
+}
+
+TEST(IdentifyRealFlight, FittedOnOneFlightExplainsTheOther) {
+  const VehicleModel* veh = nullptr;
+  const Samples a = realFlight("indiflight-okt24", &veh), b = realFlight("indiflight-okt25", &veh);
+  if (a.size() == 0 || b.size() == 0) GTEST_SKIP() << "absent: " MARS_SHARED_DIR "/data/indiflight-okt2{4,5}";
   FitOptions opt;
   opt.fitInertia = true;
-  opt.allowWeak = true;  // 7 s of flight do not pin b (yaw) down: reported as a warning
-  FitResult r;
-  const Error fe = fitCoefficients(s, map.vehicle, opt, r);
-  ASSERT_FALSE(fe) << fe.message;
-  // SOURCE.md: acc_z = -k sum(omega^2) with k about 1.96e-6 -> a per kg
-  EXPECT_NEAR(r.coefficients.rotor.a, 1.96e-6, 0.1e-6);
-  EXPECT_TRUE(r.coefficients.perUnitMass);
-  for (const auto& ch : r.channels) {
-    if (ch.name == "force_z") { EXPECT_GT(ch.r2Test, 0.4); }
-    if (ch.name == "torque_x") { EXPECT_GT(ch.r2Test, 0.8); }
+  opt.holdOut = 0;
+  for (int dir = 0; dir < 2; ++dir) {
+    const Samples& train = dir ? b : a;
+    const Samples& test = dir ? a : b;
+    FitResult r;
+    const Error fe = fitCoefficients(train, *veh, opt, r);  // no --allow-weak: weak coefficients are held, not fatal
+    ASSERT_FALSE(fe) << fe.message;
+    EXPECT_TRUE(r.coefficients.perUnitMass);
+    // SOURCE.md: acc_z = -k sum(omega^2), k about 1.96e-6 -> a per kg
+    EXPECT_NEAR(r.coefficients.rotor.a, 1.96e-6, 0.1e-6);
+    EXPECT_GT(r.rotorInertia, 0.0);  // spin-up reaction torque found in yaw
+    const std::vector<ChannelFit> v = scoreFit(r, test, *veh, opt);
+    ASSERT_EQ(v.size(), 9u);
+    // measured (2026-12-17): thrust 0.990 / 0.993, roll 0.51 / 0.71, pitch -0.19 / -1.0, yaw 0.82 / 0.53
+    EXPECT_GE(v[2].r2Test, 0.97) << "thrust, direction " << dir;
+    EXPECT_GE(v[3].r2Test, 0.4) << "roll torque, direction " << dir;
+    EXPECT_GE(v[5].r2Test, 0.4) << "yaw torque, direction " << dir;
   }
-  EXPECT_FALSE(r.warnings.empty());
+  // both flights together: the shared coefficients, one accelerometer bias per flight
+  Samples both = a;
+  ASSERT_FALSE(appendSamples(both, b));
+  EXPECT_EQ(both.flights, 2);
+  FitResult r;
+  ASSERT_FALSE(fitCoefficients(both, *veh, opt, r));
+  EXPECT_NE(r.find("accel_bias_x_2"), nullptr);
+  EXPECT_EQ(selectFlights(both, 1, false).size(), b.size());
+  EXPECT_EQ(selectFlights(both, 1, true).size(), a.size());
 }
 
 }  // namespace
