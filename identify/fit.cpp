@@ -15,7 +15,7 @@ namespace {
 
 /// Which entry of the stage-1 parameter vector holds which coefficient (-1: not fitted).
 struct Layout {
-  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, jr{-1}, sx{-1}, sy{-1}, ba{-1}, cg{-1};
+  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, m5{-1}, jr{-1}, kx{-1}, sx{-1}, sy{-1}, ba{-1}, cg{-1};
   int size{0}, flights{1};
   std::vector<std::string> names, units;
   void add(int& slot, const char* name, const char* unit) {
@@ -42,11 +42,13 @@ Layout makeLayout(const FitOptions& o, int flights) {
     L.add(L.m2, "mu2", "N m s/(rad/s)");
     L.add(L.m4, "mu4", "N m s/(rad/s)");
   }
+  if (o.flappingMoment) L.add(L.m5, "mu5", "N s/(rad/s)");
   if (o.rotorInertia) L.add(L.jr, "rotor_inertia", "kg m^2");
   if (o.fitInertia) {
     L.add(L.sx, "inertia_scale_x", "1");
     L.add(L.sy, "inertia_scale_y", "1");
   }
+  if (o.fitArmRatio) L.add(L.kx, "arm_scale_x", "1");
   if (o.accelBias) {
     // x and y only: a z bias trades against a (thrust varies little around hover), and rotor-speed
     // noise and lag would pull the slope a down in exchange for an offset. Its uncertainty is
@@ -90,18 +92,24 @@ template <typename T> RotorCoefficients<T> coefficientsOf(const Layout& L, const
 template <typename T>
 void netWrench(const RotorCoefficients<T>& c, const VehicleModel& veh, const double* omega, const Vector3<double>& v,
                const Vector3<double>& Omega, bool full, Vector3<T>& F, Vector3<T>& M,
-               const Vector3<T>& com = Vector3<T>::Zero(), const double* omegaDot = nullptr, T jr = T(0)) {
+               const Vector3<T>& com = Vector3<T>::Zero(), const double* omegaDot = nullptr, T jr = T(0), T mu5 = T(0),
+               T kx = T(1)) {
   F.setZero();
   M.setZero();
   const Vector3<T> vT = v.cast<T>(), wT = Omega.cast<T>();
   for (std::size_t i = 0; i < veh.rotors.size(); ++i) {
     RotorGeometry<T> g = veh.rotors[i].cast<T>();
-    g.position -= com;  // CA_i measured from the fitted centre of mass
+    g.position.x() *= kx;  // a stretched frame: the x arms differ from the nominal geometry
+    g.position -= com;     // CA_i measured from the fitted centre of mass
     const Wrench<T> w = full ? rotorFull(c, g, T(omega[i]), Vector3<T>(vT + wT.cross(g.position)), wT)
                              : rotorNearHover(c, g, T(omega[i]), vT);
     F += w.force;
     M += g.position.cross(w.force) + w.torque;
     if (omegaDot) M -= g.normal * (g.epsilon * jr * T(omegaDot[i]));
+    if (mu5 != T(0)) {
+      const Vector3<T> vA = full ? Vector3<T>(vT + wT.cross(g.position)) : vT;
+      M -= T(omega[i]) * mu5 * vA.cross(g.normal);
+    }
   }
 }
 
@@ -124,6 +132,11 @@ struct WrenchResidual {
   bool full, torque;
   Vector3<double> sigma;
   const double* scale;  ///< physical value = p * scale
+  /// Torque rows divided by the inertia scale: (tau_meas(s) - M)/s = I0 dOmega/dt + (gyroscopic(s) - M)/s, so the
+  /// noise of the differentiated gyro stays on the measured side. Undivided, s multiplies that noise and the fit
+  /// shrinks s (regression dilution: on the real 5-inch flights the pitch gain came out twice too large).
+  /// False only in the linear start, where the residual must be linear in s.
+  bool perInertiaScale{true};
 
   template <typename T> bool operator()(const T* p, T* r) const {
     T th[32];
@@ -132,7 +145,8 @@ struct WrenchResidual {
     const Vector3<T> com = L->cg >= 0 ? Vector3<T>(th[L->cg], th[L->cg + 1], T(0)) : Vector3<T>::Zero();
     const std::size_t o = i * std::size_t(s->rotors);
     netWrench(coefficientsOf(*L, th), *veh, &s->omega[o], s->vBody[i], s->gyro[i], full, F, M, com,
-              L->jr >= 0 ? &s->omegaDot[o] : nullptr, L->jr >= 0 ? th[L->jr] : T(0));
+              L->jr >= 0 ? &s->omegaDot[o] : nullptr, L->jr >= 0 ? th[L->jr] : T(0), L->m5 >= 0 ? th[L->m5] : T(0),
+              L->kx >= 0 ? th[L->kx] : T(1));
     if (!torque) {
       const int bias = L->ba >= 0 ? L->ba + 2 * (i < s->flight.size() ? s->flight[i] : 0) : -1;
       for (int k = 0; k < 3; ++k) {
@@ -141,9 +155,13 @@ struct WrenchResidual {
       }
     } else {
       const T one(1);
-      const Vector3<T> tm = measuredTorque(veh->inertia, s->gyro[i], s->gyroDot[i], L->sx >= 0 ? th[L->sx] : one,
-                                           L->sy >= 0 ? th[L->sy] : one);
+      const T sx = L->sx >= 0 ? th[L->sx] : one, sy = L->sy >= 0 ? th[L->sy] : one;
+      const Vector3<T> tm = measuredTorque(veh->inertia, s->gyro[i], s->gyroDot[i], sx, sy);
       for (int k = 0; k < 3; ++k) r[k] = (tm(k) - M(k)) / T(sigma(k));
+      if (perInertiaScale && L->sx >= 0) {
+        r[0] /= sx;
+        r[1] /= sy;
+      }
     }
     return true;
   }
@@ -220,19 +238,19 @@ struct Stats {
 struct Prediction {
   Vector3<double> F, M, tauMeas, tauComp;
 };
-Prediction predictSample(const io::CoefficientSet& cs, double jr, const VehicleModel& veh, const Samples& s, std::size_t i,
-                         bool full) {
+Prediction predictSample(const io::CoefficientSet& cs, double jr, double mu5, double kx, const VehicleModel& veh,
+                         const Samples& s, std::size_t i, bool full) {
   Prediction p;
   const std::size_t o = i * std::size_t(s.rotors);
   const bool haveDot = s.omegaDot.size() == s.omega.size();
   netWrench(cs.rotor, veh, &s.omega[o], s.vBody[i], s.gyro[i], full, p.F, p.M, cs.comOffset,
-            haveDot && jr != 0 ? &s.omegaDot[o] : nullptr, jr);
+            haveDot && jr != 0 ? &s.omegaDot[o] : nullptr, jr, mu5, kx);
   const Matrix3<double> I = cs.inertia.isZero() ? veh.inertia : cs.inertia;
   p.tauMeas = I * s.gyroDot[i] + s.gyro[i].cross(I * s.gyro[i]);
   RotorCoefficients<double> nh = cs.rotor;
   nh.lambda2 = nh.lambda4 = nh.mu2 = nh.mu4 = 0;
   Vector3<double> Fn, Mn;
-  netWrench(nh, veh, &s.omega[o], s.vHeading[i], s.gyro[i], false, Fn, Mn, cs.comOffset);
+  netWrench(nh, veh, &s.omega[o], s.vHeading[i], s.gyro[i], false, Fn, Mn, cs.comOffset, nullptr, 0.0, 0.0, kx);
   p.tauComp = cs.compensation.apply(Mn, s.vHeading[i]);
   return p;
 }
@@ -324,8 +342,9 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
 
   // -- initial linear least squares (the model is linear in its coefficients) --
   std::vector<double> unitScale(std::size_t(L.size), 1.0);
-  auto residualAt = [&](std::size_t i, const double* p, bool torque, const Vector3<double>& sig, double* r) {
-    WrenchResidual w{&L, &veh, &s, i, opt.fullModel, torque, sig, unitScale.data()};
+  auto residualAt = [&](std::size_t i, const double* p, bool torque, const Vector3<double>& sig, double* r,
+                        bool linear = false) {
+    WrenchResidual w{&L, &veh, &s, i, opt.fullModel, torque, sig, unitScale.data(), !linear};
     w(p, r);
   };
   const Vector3<double> ones = Vector3<double>::Ones();
@@ -333,21 +352,22 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   Eigen::VectorXd r0(6 * nTrain);
   {
     std::vector<double> zero(std::size_t(L.size), 0.0), e(std::size_t(L.size), 0.0);
+    if (L.kx >= 0) zero[std::size_t(L.kx)] = 1;  // the arm scale multiplies the thrust: held at 1 here
     for (std::size_t j = 0; j < nTrain; ++j) {
       const std::size_t i = trainIdx[j];
       double base[6], col[6];
-      residualAt(i, zero.data(), false, ones, base);
-      residualAt(i, zero.data(), true, ones, base + 3);
+      residualAt(i, zero.data(), false, ones, base, true);
+      residualAt(i, zero.data(), true, ones, base + 3, true);
       for (int k = 0; k < 6; ++k) r0(long(6 * j) + k) = base[k];
       for (int c = 0; c < L.size; ++c) {
-        if (L.cg >= 0 && (c == L.cg || c == L.cg + 1)) {  // bilinear (offset x force): 0 here, Ceres refines
+        if ((L.cg >= 0 && (c == L.cg || c == L.cg + 1)) || c == L.kx) {  // bilinear (x force): Ceres refines
           for (int k = 0; k < 6; ++k) J(long(6 * j) + k, c) = 0;
           continue;
         }
-        std::fill(e.begin(), e.end(), 0.0);
+        e = zero;
         e[std::size_t(c)] = 1;
-        residualAt(i, e.data(), false, ones, col);
-        residualAt(i, e.data(), true, ones, col + 3);
+        residualAt(i, e.data(), false, ones, col, true);
+        residualAt(i, e.data(), true, ones, col + 3, true);
         for (int k = 0; k < 6; ++k) J(long(6 * j) + k, c) = col[k] - base[k];
       }
     }
@@ -367,6 +387,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     for (long k = 0; k < nb; ++k) Jw(J.rows() + k, L.ba + k) = 1.0 / opt.accelBiasSigma;
     Eigen::VectorXd colNorm = Jw.colwise().norm().transpose();
     for (int k = 0; k < 2 && L.cg >= 0; ++k) colNorm(L.cg + k) = 1;  // zero columns: offsets start at 0
+    if (L.kx >= 0) colNorm(L.kx) = 1;
     for (int c = 0; c < L.size; ++c)
       if (!(colNorm(c) > 0)) return {"too little excitation: parameter " + L.names[std::size_t(c)] + " has no effect on the data"};
     const Eigen::MatrixXd Jn = Jw * colNorm.cwiseInverse().asDiagonal();
@@ -378,6 +399,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       (k < 3 ? sigF(k) : sigT(k - 3)) = robustScale(ch);
     }
   }
+  if (L.kx >= 0) theta(L.kx) = 1;
   if (!(theta(L.a) > 0)) return {"the fit finds no positive thrust coefficient: check rotor speed units and the motor order"};
 
   // parameter scales: the larger of the value and its linear-fit standard error
@@ -391,6 +413,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       for (int k = 0; k < 2 * L.flights; ++k) colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
     for (int c = 0; c < L.size; ++c) scale[std::size_t(c)] = std::max(std::fabs(theta(c)), 1.0 / colNorm(c));
     for (int k = 0; k < 2 && L.cg >= 0; ++k) scale[std::size_t(L.cg + k)] = 0.01;  // m
+    if (L.kx >= 0) scale[std::size_t(L.kx)] = 1;
   }
 
   // -- stage 1 in Ceres: Huber loss, bounds --
@@ -510,24 +533,34 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
         return {buf};
       }
     }
+    // A model term the data cannot tell from zero (within 2 standard errors) is held there: the
+    // simpler model predicts other flights better than a fitted noise term. A scale of the nominal
+    // vehicle (inertia, arm length) is a property that surely differs from 1: it is held at 1 only
+    // when the data do not determine it (relative standard error above 50%).
     struct Holdable {
       int index;
-      double maxRel, nullValue;
+      double nullValue;
       const char* hint;
+      bool scaleFactor{false};
     };
     std::vector<int> add;
-    for (const Holdable& h : {Holdable{L.l1, 0.5, 0.0, "forward/sideways speed"}, Holdable{L.sx, 0.2, 1.0, "rolls"},
-                              Holdable{L.sy, 0.2, 1.0, "pitches"}, Holdable{L.jr, 0.5, 0.0, "yaw steps"}}) {
+    for (const Holdable& h :
+         {Holdable{L.l1, 0.0, "forward/sideways speed"}, Holdable{L.l2, 0.0, "rolls and pitches"},
+          Holdable{L.l3, 0.0, "forward/sideways speed"}, Holdable{L.l4, 0.0, "rolls and pitches"},
+          Holdable{L.m1, 0.0, "forward/sideways speed"}, Holdable{L.m2, 0.0, "rolls and pitches"},
+          Holdable{L.m3, 0.0, "forward/sideways speed"}, Holdable{L.m4, 0.0, "rolls and pitches"},
+          Holdable{L.m5, 0.0, "forward/sideways speed"}, Holdable{L.jr, 0.0, "yaw steps"},
+          Holdable{L.sx, 1.0, "rolls", true}, Holdable{L.sy, 1.0, "pitches", true},
+          Holdable{L.kx, 1.0, "pitches and rolls", true}}) {
       if (h.index < 0 || std::find(held.begin(), held.end(), h.index) != held.end()) continue;
-      const double rel = relError(h.index);
-      if (!(rel > h.maxRel)) continue;
+      const double value = thetaHat[std::size_t(h.index)];
+      const double se = relError(h.index) * std::max(std::fabs(value), 1e-300);
+      if (h.scaleFactor ? !(se > 0.5 * std::fabs(value)) : !(std::fabs(value - h.nullValue) < se)) continue;
       char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "too little excitation for %s (%.4g, relative standard error %.0f%%, limit %.0f%%): %s at %g (fly %s "
-                    "to determine it)",
-                    L.names[std::size_t(h.index)].c_str(), thetaHat[std::size_t(h.index)], 100 * rel, 100 * h.maxRel,
-                    opt.allowWeak ? "kept (--allow-weak)" : "held", opt.allowWeak ? thetaHat[std::size_t(h.index)] : h.nullValue,
-                    h.hint);
+      std::snprintf(buf, sizeof buf, "%s = %.4g +- %.2g is %s: %s at %g (fly %s to determine it)",
+                    L.names[std::size_t(h.index)].c_str(), value, se,
+                    h.scaleFactor ? "not determined (relative standard error above 50%)" : "not distinguishable from 0",
+                    opt.allowWeak ? "kept (--allow-weak)" : "held", h.nullValue, h.hint);
       res.warnings.push_back(buf);
       if (opt.allowWeak) continue;
       p[std::size_t(h.index)] = h.nullValue / scale[std::size_t(h.index)];
@@ -543,6 +576,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   const Vector3<double> comHat = L.cg >= 0 ? Vector3<double>(thetaHat[std::size_t(L.cg)], thetaHat[std::size_t(L.cg + 1)], 0)
                                            : Vector3<double>::Zero();
   const double jrHat = L.jr >= 0 ? thetaHat[std::size_t(L.jr)] : 0.0;
+  const double kxHat = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
   auto accelBiasOf = [&](std::size_t i) {
     if (L.ba < 0) return Vector3<double>::Zero().eval();
     const std::size_t b = std::size_t(L.ba + 2 * (i < s.flight.size() ? s.flight[i] : 0));
@@ -577,7 +611,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   };
   auto tauNh = [&](std::size_t i) {
     Vector3<double> F, M;
-    netWrench(nh, veh, &s.omega[i * std::size_t(s.rotors)], s.vHeading[i], s.gyro[i], false, F, M, comHat);
+    netWrench(nh, veh, &s.omega[i * std::size_t(s.rotors)], s.vHeading[i], s.gyro[i], false, F, M, comHat, nullptr, 0.0,
+              0.0, kxHat);
     return M;
   };
   Vector3<double> sigC;
@@ -653,13 +688,15 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   cs.compensation = comp;
   cs.comOffset = comHat;
   res.rotorInertia = jrHat;
+  res.mu5 = L.m5 >= 0 ? thetaHat[std::size_t(L.m5)] : 0.0;
+  res.armScaleX = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
   cs.rotorInertia = jrHat;
   res.accelBias = accelBiasOf(0);
 
   // -- training and held-out evaluation, the plotted series --
   std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9);
   for (std::size_t i = 0; i < n; ++i) {
-    const Prediction pr = predictSample(cs, jrHat, veh, s, i, opt.fullModel);
+    const Prediction pr = predictSample(cs, jrHat, res.mu5, res.armScaleX, veh, s, i, opt.fullModel);
     const Vector3<double> fm = (s.specificForce[i] - accelBiasOf(i)) * veh.massKg;
     const bool test = isTest[i] != 0;
     auto& mv = test ? measTe : measTr;
@@ -741,7 +778,7 @@ std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const V
   for (int f : s.flight) flights = std::max(flights, f + 1);
   std::vector<Prediction> pr(s.size());
   for (std::size_t i = 0; i < s.size(); ++i)
-    pr[i] = predictSample(fit.coefficients, fit.rotorInertia, veh, s, i, opt.fullModel);
+    pr[i] = predictSample(fit.coefficients, fit.rotorInertia, fit.mu5, fit.armScaleX, veh, s, i, opt.fullModel);
   // per-flight x/y accelerometer bias (nuisance): the mean force residual
   std::vector<Vector3<double>> bias(std::size_t(flights), Vector3<double>::Zero());
   std::vector<double> count(std::size_t(flights), 0.0);

@@ -32,6 +32,8 @@ struct FitOptions {
   bool fitInertia{false};     ///< fit roll and pitch inertia scale factors s_x, s_y
   bool fitCenterOfMass{true}; ///< estimate the centre of mass's x/y offset from the geometry's origin (m)
   bool comFromHoverBalance{false};  ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
+  bool flappingMoment{true};  ///< fit mu5: a spin-independent moment -omega mu5 (v_A x k_i) (blade flapping)
+  bool fitArmRatio{true};     ///< fit a scale of the rotors' x positions (stretched frames)
   bool rotorInertia{true};    ///< fit the rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i (yaw)
   bool diagonalKcp{true};     ///< the paper's per-axis K_cp (default); false: a full 3x3
   double holdOut{0.2};        ///< fraction kept for validation: every (1/holdOut)-th one-second block
@@ -67,6 +69,8 @@ struct FitResult {
   std::vector<FitParameter> parameters;  ///< rotor, inertia scales, compensation
   std::vector<ChannelFit> channels;      ///< fx, fy, fz, tau_x, tau_y, tau_z (rotor model), tau_* compensated
   std::vector<FitSeriesRow> series;
+  double armScaleX{1};                   ///< fitted scale of the rotors' x positions (1: the nominal geometry)
+  double mu5{0};                         ///< spin-independent flapping moment coefficient; 0 when not fitted
   double rotorInertia{0};                ///< J_r (kg m^2, per kg for a per-unit-mass vehicle); 0 when not fitted
   Vector3<double> accelBias{Vector3<double>::Zero()};  ///< the first flight's x/y accelerometer bias
   std::size_t trainSamples{0}, testSamples{0};
