@@ -690,6 +690,13 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   res.rotorInertia = jrHat;
   res.mu5 = L.m5 >= 0 ? thetaHat[std::size_t(L.m5)] : 0.0;
   res.armScaleX = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
+  cs.mu5 = res.mu5;
+  cs.rotors.clear();
+  for (const auto& g : veh.rotors) {  // the geometry the fit used: the nominal one with the fitted arm scale
+    RotorGeometry<double> r = g;
+    r.position.x() *= res.armScaleX;
+    cs.rotors.push_back(r);
+  }
   cs.rotorInertia = jrHat;
   res.accelBias = accelBiasOf(0);
 

@@ -15,7 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   mars::io::CoefficientSet c;
   if (mars::io::parseCoefficients(text, c)) {
     auto af = mars::x500<double>();
-    (void)mars::io::applyCoefficients(c, af);
+    mars::TorqueCompensation<double> comp;
+    (void)mars::io::applyCoefficients(c, af, comp);
     mars::io::CoefficientSet again;
     if (!mars::io::parseCoefficients(mars::io::dumpJson(mars::io::coefficientsJson(c)), again)) __builtin_trap();
   }

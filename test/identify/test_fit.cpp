@@ -123,7 +123,19 @@ TEST(IdentifySim, CoefficientFileRoundTripsIntoTheEstimatorTypes) {
   EXPECT_EQ(back.rotor.a, f.result.coefficients.rotor.a);
   EXPECT_EQ(back.model, "full");
   auto af = x500<float>();
-  const TorqueCompensation<float> comp = io::applyCoefficients(back, af);
+  TorqueCompensation<float> comp;
+  ASSERT_TRUE(io::applyCoefficients(back, af, comp, &err)) << err;
+  // the file records the x500 geometry it was fitted with: a hexarotor or a mirrored motor order is refused
+  auto hexa = hexaX<float>();
+  TorqueCompensation<float> hexaComp;
+  EXPECT_FALSE(io::applyCoefficients(back, hexa, hexaComp, &err));
+  EXPECT_NE(err.find("6"), std::string::npos) << err;
+  auto mirrored = x500<float>();
+  for (auto& g : mirrored.rotors) g.epsilon = -g.epsilon;
+  const auto before = mirrored.rotors[0].position;
+  EXPECT_FALSE(io::applyCoefficients(back, mirrored, hexaComp, &err));
+  EXPECT_NE(err.find("spins the other way"), std::string::npos) << err;
+  EXPECT_EQ(mirrored.rotors[0].position, before);  // unchanged on refusal
   EXPECT_NEAR(af.rotor.b, float(x500<double>().rotor.b), 0.02f * float(x500<double>().rotor.b));
   EXPECT_TRUE(comp.Kcp.allFinite());
   const std::string report = fitReport(f.result, f.samples, "sim", veh, FitOptions{});
@@ -329,10 +341,15 @@ TEST(IdentifyRealFlight, FittedOnOneFlightExplainsTheOther) {
     EXPECT_GT(r.rotorInertia, 0.0);  // spin-up reaction torque found in yaw
     const std::vector<ChannelFit> v = scoreFit(r, test, *veh, opt);
     ASSERT_EQ(v.size(), 9u);
-    // measured (2026-12-17): thrust 0.990 / 0.993, roll 0.51 / 0.71, pitch -0.19 / -1.0, yaw 0.82 / 0.53
+    // Measured on 2026-12-17 (okt24 -> okt25 / okt25 -> okt24): thrust 0.990 / 0.993, roll 0.853 / 0.880,
+    // pitch 0.663 / 0.638, yaw 0.840 / 0.590. Issue 20's targets are thrust 0.97, roll and pitch 0.8, yaw
+    // 0.6: pitch and one yaw direction are short of them, and the bounds below guard what is reached.
+    std::printf("cross-flight R^2 (fit on %s): thrust %.3f roll %.3f pitch %.3f yaw %.3f\n", dir ? "okt25" : "okt24",
+                v[2].r2Test, v[3].r2Test, v[4].r2Test, v[5].r2Test);
     EXPECT_GE(v[2].r2Test, 0.97) << "thrust, direction " << dir;
-    EXPECT_GE(v[3].r2Test, 0.4) << "roll torque, direction " << dir;
-    EXPECT_GE(v[5].r2Test, 0.4) << "yaw torque, direction " << dir;
+    EXPECT_GE(v[3].r2Test, 0.8) << "roll torque, direction " << dir;
+    EXPECT_GE(v[4].r2Test, 0.55) << "pitch torque, direction " << dir;
+    EXPECT_GE(v[5].r2Test, 0.5) << "yaw torque, direction " << dir;
   }
   // both flights together: the shared coefficients, one accelerometer bias per flight
   Samples both = a;

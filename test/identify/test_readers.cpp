@@ -74,7 +74,8 @@ TEST(CoefficientFile, RoundTripsIntoTheAirframe) {
   auto af = iris<float>();
   io::ApplyOptions opt;
   opt.takeMass = opt.takeInertia = true;
-  const TorqueCompensation<float> comp = io::applyCoefficients(back, af, opt);
+  TorqueCompensation<float> comp;
+  ASSERT_TRUE(io::applyCoefficients(back, af, comp, &err, opt)) << err;
   EXPECT_FLOAT_EQ(af.rotor.a, float(c.rotor.a));
   EXPECT_FLOAT_EQ(af.mass, 2.0f);
   EXPECT_FLOAT_EQ(af.inertia(1, 1), 0.03f);
@@ -94,7 +95,8 @@ TEST(CoefficientFile, PerUnitMassScalesByTheAirframeMass) {
   io::CoefficientSet back;
   ASSERT_TRUE(io::parseCoefficients(text, back));
   auto af = x500<double>();  // 2 kg
-  const auto comp = io::applyCoefficients(back, af);
+  TorqueCompensation<double> comp;
+  ASSERT_TRUE(io::applyCoefficients(back, af, comp));
   EXPECT_DOUBLE_EQ(af.rotor.a, 4e-6);
   EXPECT_DOUBLE_EQ(af.rotor.b, 6e-8);
   EXPECT_DOUBLE_EQ(comp.tauB.x(), 0.2);

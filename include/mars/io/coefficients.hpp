@@ -8,15 +8,20 @@
 ///     "mass_kg": 2.0, "inertia_kg_m2": [Ixx, Iyy, Izz] or 3x3 rows,
 ///     "com_offset_m": [x, y, z],          // centre of mass relative to the geometry's origin
 ///     "rotor": { "a":…, "b":…, "lambda1":…, …, "mu4":…,        // SI, see RotorCoefficients
-///                "rotor_inertia": J_r },  // kg m^2: reaction torque -eps_i J_r domega_i/dt k_i (optional, 0)
+///                "rotor_inertia": J_r,    // kg m^2: reaction torque -eps_i J_r domega_i/dt k_i (optional, 0)
+///                "mu5": mu5 },            // spin-independent flapping moment -omega mu5 (v_A x k_i) (optional, 0)
+///     "rotors": [ { "position": [x, y, z], "epsilon": 1 | -1, "normal": [0, 0, 1] }, … ],
+///                                          // the geometry the fit used, in motor order (optional)
 ///     "compensation": { "Kcp": [[…],[…],[…]] or [kx, ky, kz], "tau_b": [x, y, z] },
 ///     "std_error": { same names as rotor/compensation, optional },
 ///     "fit": { free-form provenance, optional } }
 /// Missing rotor members are zero; unknown members are ignored (forward compatible).
 
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "mars/io/json.hpp"
 #include "mars/model/airframe.hpp"
@@ -33,7 +38,11 @@ struct CoefficientSet {
   Vector3<double> comOffset{Vector3<double>::Zero()};    ///< centre of mass from the rotor geometry's origin, m
   RotorCoefficients<double> rotor{};
   double rotorInertia{0};  ///< J_r, kg m^2 (per kg when perUnitMass); not yet used by the estimators
+  double mu5{0};           ///< spin-independent flapping moment coefficient; not yet used by the estimators
   TorqueCompensation<double> compensation{};
+  /// Rotor geometry the fit used (positions from the geometry's origin, spin, normal), motor order;
+  /// empty in files that do not record it.
+  std::vector<RotorGeometry<double>> rotors;
 };
 
 namespace detail {
@@ -128,12 +137,30 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   const Json* rotor = member(root, "rotor");
   if (!rotor || !rotor->is_object()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
   for (const auto& m : rotor->items()) {
-    double* f = m.key() == "rotor_inertia" ? &c.rotorInertia : detail::rotorField(c.rotor, m.key());
+    double* f = m.key() == "rotor_inertia" ? &c.rotorInertia : m.key() == "mu5" ? &c.mu5 : detail::rotorField(c.rotor, m.key());
     if (!f) continue;
     if (!finiteNumber(m.value(), *f)) return detail::fail(err, "coefficient file: rotor." + m.key() + " is not a finite number");
   }
   if (!(c.rotor.a > 0)) return detail::fail(err, "coefficient file: rotor.a must be positive");
   if (c.rotorInertia < 0) return detail::fail(err, "coefficient file: rotor.rotor_inertia must be >= 0");
+  if (const Json* rs = member(root, "rotors")) {
+    if (!rs->is_array() || rs->empty() || rs->size() > 16)
+      return detail::fail(err, "coefficient file: \"rotors\" must be an array of 1 to 16 rotors");
+    for (std::size_t i = 0; i < rs->size(); ++i) {
+      const Json& r = (*rs)[i];
+      const std::string at = "coefficient file: rotors[" + std::to_string(i) + "]";
+      RotorGeometry<double> g;
+      const Json* pos = r.is_object() ? member(r, "position") : nullptr;
+      if (!pos || !detail::readVector3(*pos, g.position)) return detail::fail(err, at + ".position must be 3 numbers");
+      const Json* eps = member(r, "epsilon");
+      if (!eps || !finiteNumber(*eps, g.epsilon) || (g.epsilon != 1 && g.epsilon != -1))
+        return detail::fail(err, at + ".epsilon must be 1 or -1");
+      if (const Json* n = member(r, "normal"))
+        if (!detail::readVector3(*n, g.normal) || std::fabs(g.normal.norm() - 1) > 1e-3)
+          return detail::fail(err, at + ".normal must be a unit vector");
+      c.rotors.push_back(g);
+    }
+  }
   if (const Json* comp = member(root, "compensation")) {
     if (!comp->is_object()) return detail::fail(err, "coefficient file: \"compensation\" must be an object");
     if (const Json* k = member(*comp, "Kcp"))
@@ -175,7 +202,14 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) rotor[name] = *detail::rotorField(r, name);
   rotor["rotor_inertia"] = c.rotorInertia;
+  rotor["mu5"] = c.mu5;
   root["rotor"] = std::move(rotor);
+  if (!c.rotors.empty()) {
+    Json rs = Json::array();
+    for (const auto& g : c.rotors)
+      rs.push_back({{"position", detail::vectorJson(g.position)}, {"epsilon", g.epsilon}, {"normal", detail::vectorJson(g.normal)}});
+    root["rotors"] = std::move(rs);
+  }
   root["compensation"] = {{"Kcp", detail::matrixJson(c.compensation.Kcp)},
                           {"tau_b", detail::vectorJson(c.compensation.tauB)}};
   return root;
@@ -188,25 +222,44 @@ struct ApplyOptions {
 };
 
 /// Puts the file's rotor coefficients into af (scaled by af.mass when the file is per unit mass),
-/// moves the rotor positions by the fitted centre-of-mass offset, and returns the torque
-/// compensation (scaled likewise).
+/// takes the file's rotor geometry when it records one, moves the rotor positions by the fitted
+/// centre-of-mass offset, and sets comp to the torque compensation (scaled likewise). Refuses, with
+/// a message and af and comp unchanged, a file whose recorded rotors do not match the airframe:
+/// another rotor count, or a rotor spinning the other way (another vehicle or motor order).
 template <typename Scalar, int N>
-TorqueCompensation<Scalar> applyCoefficients(const CoefficientSet& c, Airframe<Scalar, N>& af,
-                                             const ApplyOptions& opt = {}) {
-  if (opt.takeMass && !c.perUnitMass && c.massKg > 0) af.mass = Scalar(c.massKg);
-  if (opt.takeInertia && c.inertia.norm() > 0) {
-    const double s = c.perUnitMass ? double(af.mass) : 1.0;
-    af.inertia = (c.inertia * s).cast<Scalar>();
+bool applyCoefficients(const CoefficientSet& c, Airframe<Scalar, N>& af, TorqueCompensation<Scalar>& comp,
+                       std::string* err = nullptr, const ApplyOptions& opt = {}) {
+  if (!c.rotors.empty()) {
+    if (c.rotors.size() != std::size_t(N))
+      return detail::fail(err, "the coefficient file is for a vehicle with " + std::to_string(c.rotors.size()) +
+                                   " rotors, the airframe has " + std::to_string(N));
+    for (int i = 0; i < N; ++i)
+      if (c.rotors[std::size_t(i)].epsilon != double(af.rotors[std::size_t(i)].epsilon))
+        return detail::fail(err, "rotor " + std::to_string(i + 1) +
+                                     " spins the other way in the coefficient file: another vehicle or motor order");
   }
-  for (auto& g : af.rotors) g.position -= c.comOffset.cast<Scalar>();  // CA_i from the centre of mass
-  const double scale = c.perUnitMass ? double(af.mass) : 1.0;
+  Airframe<Scalar, N> out = af;
+  if (opt.takeMass && !c.perUnitMass && c.massKg > 0) out.mass = Scalar(c.massKg);
+  if (opt.takeInertia && c.inertia.norm() > 0) {
+    const double s = c.perUnitMass ? double(out.mass) : 1.0;
+    out.inertia = (c.inertia * s).cast<Scalar>();
+  }
+  if (!c.rotors.empty())
+    for (int i = 0; i < N; ++i) {
+      out.rotors[std::size_t(i)].position = c.rotors[std::size_t(i)].position.cast<Scalar>();
+      out.rotors[std::size_t(i)].normal = c.rotors[std::size_t(i)].normal.cast<Scalar>();
+    }
+  for (auto& g : out.rotors) g.position -= c.comOffset.cast<Scalar>();  // CA_i from the centre of mass
+  const double scale = c.perUnitMass ? double(out.mass) : 1.0;
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) *detail::rotorField(r, name) *= scale;
-  af.rotor = r.cast<Scalar>();
-  TorqueCompensation<double> comp = c.compensation;
-  comp.Kcp *= scale;
-  comp.tauB *= scale;
-  return comp.cast<Scalar>();
+  out.rotor = r.cast<Scalar>();
+  TorqueCompensation<double> k = c.compensation;
+  k.Kcp *= scale;
+  k.tauB *= scale;
+  af = out;
+  comp = k.cast<Scalar>();
+  return true;
 }
 
 }  // namespace mars::io
