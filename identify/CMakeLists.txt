@@ -21,7 +21,15 @@ target_compile_definitions(mars-identify PRIVATE
   MARS_IDENTIFY_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mars")
 target_compile_options(mars-identify PRIVATE -Wall -Wextra)
 
-install(TARGETS mars-identify RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# mars-replay: the MARS pipeline offline over real logs (the same readers)
+add_library(mars_replay STATIC replay_core.cpp)
+target_link_libraries(mars_replay PUBLIC mars_identify_io mars::mars mars::sim)
+target_compile_options(mars_replay PRIVATE -Wall -Wextra)
+add_executable(mars-replay replay.cpp)
+target_link_libraries(mars-replay PRIVATE mars_replay CLI11::CLI11)
+target_compile_options(mars-replay PRIVATE -Wall -Wextra)
+
+install(TARGETS mars-identify mars-replay RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES plot_fit.py DESTINATION ${CMAKE_INSTALL_DATADIR}/mars)
 install(DIRECTORY mappings/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mars/mappings)
 

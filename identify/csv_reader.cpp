@@ -34,7 +34,7 @@ bool unitScale(std::string_view unit, double& scale) {
   static const std::pair<const char*, double> kUnits[] = {
       {"s", 1.0},          {"ms", 1e-3},        {"us", 1e-6},        {"rad/s", 1.0},      {"rpm", 2 * kPi / 60},
       {"deg/s", kPi / 180}, {"m/s^2", 1.0}, {"g", 9.80665},   {"m/s", 1.0},        {"cm/s", 1e-2},
-      {"mm/s", 1e-3},      {"1", 1.0}};
+      {"mm/s", 1e-3},      {"m", 1.0},          {"cm", 1e-2},        {"mm", 1e-3},        {"1", 1.0}};
   for (const auto& u : kUnits)
     if (unit == u.first) {
       scale = u.second;
@@ -176,6 +176,7 @@ Error parseMapping(std::string_view json, CsvMapping& out) {
   if ((e = parseGroup(root, "accel", 3, false, m.accel))) return e;
   if ((e = parseGroup(root, "velocity", 3, true, m.velocity))) return e;
   if ((e = parseGroup(root, "attitude", 4, true, m.attitude))) return e;
+  if ((e = parseGroup(root, "position", 3, false, m.position))) return e;
   if (const io::Json* o = member(*member(root, "attitude"), "order")) {
     if (!isString(o, "wxyz", "xyzw")) return {"mapping: attitude.order must be \"wxyz\" or \"xyzw\""};
     m.attitudeXyzw = *o == "xyzw";
@@ -207,6 +208,7 @@ CsvMapping simulationMapping(int rotors) {
   m.accel.columns = {"acc_x", "acc_y", "acc_z"};
   m.velocity.columns = {"est_vx", "est_vy", "est_vz"};
   m.attitude.columns = {"est_qw", "est_qx", "est_qy", "est_qz"};
+  m.position.columns = {"est_px", "est_py", "est_pz"};
   return m;
 }
 
@@ -341,7 +343,8 @@ Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, F
                                {&map.gyro, "gyro", Plausible::bodyRate, {}},
                                {&map.accel, "accel", Plausible::specificForce, {}},
                                {&map.velocity, "velocity", Plausible::velocity, {}},
-                               {&map.attitude, "attitude", 0, {}}};
+                               {&map.attitude, "attitude", 0, {}},
+                               {&map.position, "position", Plausible::position, {}}};
   for (auto& b : groups) {
     for (const auto& c : b.g->columns) {
       const auto it = index.find(c);
@@ -352,12 +355,12 @@ Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, F
   const int nRot = int(map.rotorSpeed.columns.size());
   FlightLog log;
   log.rotorSpeed.dim = nRot;
-  log.gyro.dim = log.accel.dim = log.velocity.dim = 3;
+  log.gyro.dim = log.accel.dim = log.velocity.dim = log.position.dim = 3;
   log.attitude.dim = 4;
-  const std::size_t rowBytes = sizeof(double) * std::size_t(5 + nRot + 3 + 3 + 3 + 4);
+  const std::size_t rowBytes = sizeof(double) * std::size_t(5 + nRot + 3 + 3 + 3 + 4 + 3);
   const Matrix3<double> Rb = map.bodyFlu ? fluToFrd() : Matrix3<double>::Identity();
   const Matrix3<double> Re = map.earthEnu ? enuToNed() : Matrix3<double>::Identity();
-  std::array<std::array<double, kMaxRotors>, 6> g{};
+  std::array<std::array<double, kMaxRotors>, 7> g{};
   long nonFinite = 0, implausible = 0;
   std::string firstDropped;
   std::string_view line;
@@ -420,6 +423,10 @@ Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, F
     }
     const Vector3<double> vel = Re * Vector3<double>(g[4][0], g[4][1], g[4][2]);
     log.velocity.push(t, vel.data());
+    if (!map.position.columns.empty()) {
+      const Vector3<double> pos = Re * Vector3<double>(g[6][0], g[6][1], g[6][2]);
+      log.position.push(t, pos.data());
+    }
     Quaternion<double> q = map.attitudeXyzw ? Quaternion<double>(g[5][3], g[5][0], g[5][1], g[5][2])
                                             : Quaternion<double>(g[5][0], g[5][1], g[5][2], g[5][3]);
     if (!(q.norm() > 0.5 && q.norm() < 1.5))

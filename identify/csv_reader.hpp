@@ -9,11 +9,12 @@
 ///     "gyro":        { "columns": [...], "unit": "rad/s" },
 ///     "accel":       { "columns": [...], "unit": "m/s^2" },     // optional
 ///     "velocity":    { "columns": [...], "unit": "m/s" },
+///     "position":    { "columns": [...], "unit": "m" },          // optional (mars-replay)
 ///     "attitude":    { "columns": [w, x, y, z] },               // or "order": "xyzw"
 ///     "body_frame": "FRD" | "FLU", "earth_frame": "NED" | "ENU",
 ///     "vehicle": { see parseVehicle() } }                     // optional
 /// Units: "scale" (a number multiplying the column) or "unit", one of s, ms, us, rad/s, rpm, deg/s,
-/// m/s^2, g, m/s, cm/s, mm/s.
+/// m/s^2, g, m/s, cm/s, mm/s, m, cm, mm.
 
 #include <string>
 #include <string_view>
@@ -30,7 +31,7 @@ struct ColumnGroup {
 };
 
 struct CsvMapping {
-  ColumnGroup time, rotorSpeed, gyro, accel, velocity, attitude;
+  ColumnGroup time, rotorSpeed, gyro, accel, velocity, attitude, position;  ///< position optional
   bool attitudeXyzw{false};
   bool bodyFlu{false};   ///< body axes forward-left-up (ROS) instead of FRD
   bool earthEnu{false};  ///< earth axes east-north-up instead of NED

@@ -21,6 +21,7 @@ struct Plausible {
   static constexpr double bodyRate = 100;       ///< rad/s (5,700 deg/s; gyros saturate near 35)
   static constexpr double specificForce = 2000; ///< m/s^2 (200 g; accelerometers saturate near 32 g)
   static constexpr double velocity = 300;       ///< m/s
+  static constexpr double position = 1e7;       ///< m (beyond any local frame)
 };
 /// Memory a run may use for a log's streams and for the resampling grid, each (bytes).
 inline constexpr std::size_t kDefaultMemoryBudget = std::size_t(384) << 20;
@@ -66,6 +67,7 @@ struct FlightLog {
   Stream accel;            ///< specific force, m/s^2 (may be empty: velocity is differentiated)
   Stream velocity;         ///< earth-frame velocity, m/s
   Stream attitude;         ///< quaternion w, x, y, z
+  Stream position;         ///< earth-frame position, m (optional: mars-replay needs it, the fit does not)
   std::vector<std::string> warnings;
 };
 

@@ -457,6 +457,10 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
   const ULogSubscription* lp = u.find("vehicle_local_position");
   if (!lp) return {"ULog: topic vehicle_local_position (velocity) missing"};
   if ((e = topicStream(u, *lp, {"vx", "vy", "vz"}, 1.0, Plausible::velocity, log.velocity, log.warnings))) return e;
+  if (Error pe = topicStream(u, *lp, {"x", "y", "z"}, 1.0, Plausible::position, log.position, log.warnings)) {
+    log.position = Stream{};  // optional: the fit does not need it, mars-replay says so
+    log.warnings.push_back("vehicle_local_position: no position (" + pe.message + ")");
+  }
   const ULogSubscription* att = u.find("vehicle_attitude");
   if (!att) return {"ULog: topic vehicle_attitude missing"};
   if ((e = topicStream(u, *att, {"q[0]", "q[1]", "q[2]", "q[3]"}, 1.0, 1.5, log.attitude, log.warnings))) return e;

@@ -1,0 +1,63 @@
+#pragma once
+/// @file mars-replay's core: the MARS pipeline (Mars<double, N>) fed from a FlightLog in time
+/// order, scored against the log's own attitude (the on-board estimate, or motion capture when
+/// the mapping names it), and its report. Used by the mars-replay command and by the tests.
+///
+/// Feeding: every gyro sample is an IMU sample (the accelerometer interpolated onto it), followed
+/// by one control tick (Mars::step); the tachometers are fed as logged, before the IMU sample
+/// they precede; position, velocity and the heading (the yaw of the log's attitude) at
+/// ReplayOptions::aidingHz. The replay runs from the first to the last sample with the mean rotor
+/// speed above 30% of its 95th percentile (0.3 s after take-off): the rotor model has no ground contact. The resilient estimator
+/// starts from the log's state at the first in-air sample.
+
+#include <string>
+#include <vector>
+
+#include <mars/io/coefficients.hpp>
+
+#include "flight_log.hpp"
+
+namespace mars::identify {
+
+struct ReplayOptions {
+  double aidingHz{50};          ///< position/velocity and heading fixes per second
+  std::string attack{"none"};   ///< none, ar-dos, side-swing, switching, emi (mars::sim attacks)
+  double injectAfterS{4};       ///< attack start after the replay's start, s
+  double injectForS{2};         ///< attack duration, s
+  double nearHoverTiltDeg{20};  ///< near hover: reference tilt below this
+  double alarmTiltDeg{30};      ///< "no alarm while the tilt is under" this (attack-free check)
+  double divergedTiltDeg{30};   ///< a tilt error above this must be flagged Diverged ...
+  double flagWithinS{0.5};      ///< ... within this long
+};
+
+/// What one replay measured (angles in degrees, times in seconds from the replay's start).
+struct ReplayResult {
+  std::string log;
+  double startS{0}, endS{0};                 ///< log time of the replayed segment
+  std::size_t ticks{0};
+  double tiltErrRmsNearHover{0};             ///< RSE tilt error, RMS over near-hover ticks
+  double tiltErrP95{0}, tiltErrMax{0};       ///< over the whole replay
+  double rateErrRms{0};                      ///< |Omega_RSE - gyro|, rad/s
+  double nearHoverFraction{0};
+  double firstTiltErr10S{-1}, firstTiltErr30S{-1};  ///< first time above 10 / 30 deg (-1: never)
+  int alarmsUnderTilt{0};                    ///< system alarms raised while the reference tilt < alarmTiltDeg
+  int alarmsTotal{0};
+  double firstAlarmS{-1};
+  double attackStartS{-1};                   ///< with --inject
+  double alarmLatencyS{-1};                  ///< first alarm at or after the attack start, minus it (-1: none)
+  int divergenceEpisodes{0};                 ///< times the tilt error crossed divergedTiltDeg
+  int divergenceFlagged{0};                  ///< of those, health Diverged within flagWithinS
+  double worstFlagDelayS{0};
+  double modeSeconds[4]{0, 0, 0, 0};         ///< time in nominal, braking, near-hover restore, recovered flight
+  std::string csv;                           ///< per tick
+};
+
+/// Runs MARS over the log's in-air part. Errors: no position stream, no flight, a
+/// coefficient file for another vehicle.
+Error replayFlight(const FlightLog& log, const VehicleModel& vehicle, const io::CoefficientSet& c, const ReplayOptions& opt,
+                   ReplayResult& out);
+
+/// Markdown report over several replays.
+std::string replayReport(const std::vector<ReplayResult>& r, const ReplayOptions& opt, const std::string& coefficientFile);
+
+}  // namespace mars::identify

@@ -1,0 +1,273 @@
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <mars/mars.hpp>
+#include <mars/sim/attacks.hpp>
+
+#include "replay.hpp"
+
+namespace mars::identify {
+
+namespace {
+
+constexpr double kRad2Deg = 180.0 / kPi;
+
+/// Linear interpolation of stream s at time t from row hint on (hint advanced; t non-decreasing).
+void sampleAt(const Stream& s, double t, std::size_t& hint, double* out) {
+  while (hint + 1 < s.size() && s.t[hint + 1] <= t) ++hint;
+  const std::size_t a = hint, b = std::min(hint + 1, s.size() - 1);
+  const double w = (b == a || s.t[b] <= s.t[a]) ? 0.0 : std::clamp((t - s.t[a]) / (s.t[b] - s.t[a]), 0.0, 1.0);
+  for (int k = 0; k < s.dim; ++k) out[k] = (1 - w) * s.at(a, k) + w * s.at(b, k);
+}
+
+std::int64_t toUs(double t) { return std::int64_t(std::llround(t * 1e6)); }
+
+double tiltOf(const Quaternion<double>& q) {
+  const Vector3<double> z = q * Vector3<double>::UnitZ();
+  return std::acos(std::clamp(z.z(), -1.0, 1.0)) * kRad2Deg;
+}
+/// Angle between the body z axes of two attitudes (deg): the tilt error, heading aside.
+double tiltError(const Quaternion<double>& a, const Quaternion<double>& b) {
+  const Vector3<double> za = a * Vector3<double>::UnitZ(), zb = b * Vector3<double>::UnitZ();
+  return std::acos(std::clamp(za.dot(zb), -1.0, 1.0)) * kRad2Deg;
+}
+
+sim::AttackKind attackKind(const std::string& name) {
+  if (name == "ar-dos") return sim::AttackKind::AcousticDoS;
+  if (name == "side-swing") return sim::AttackKind::AcousticSideSwing;
+  if (name == "switching") return sim::AttackKind::AcousticSwitch;
+  if (name == "emi") return sim::AttackKind::EmiPacketDrop;
+  return sim::AttackKind::None;
+}
+
+template <int N>
+Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSet& c, const ReplayOptions& opt,
+          ReplayResult& out) {
+  // the airframe: the vehicle description, the file's coefficients and geometry on top
+  Airframe<double, N> af;
+  af.mass = veh.perUnitMass ? 1.0 : veh.massKg;  // per-kg coefficients: a 1 kg vehicle has the same dynamics
+  af.inertia = veh.inertia;
+  for (int i = 0; i < N; ++i) af.rotors[std::size_t(i)] = veh.rotors[std::size_t(i)];
+  double maxSpeed = 0;
+  for (double w : log.rotorSpeed.v) maxSpeed = std::max(maxSpeed, w);
+  af.motor.maxSpeed = std::max(1.0, 1.1 * maxSpeed);
+  MarsParams<double, N> p;
+  io::ApplyOptions ao;
+  ao.takeInertia = true;
+  std::string err;
+  if (!io::applyCoefficients(c, af, p.resilient.compensation, &err, ao)) return {err};
+  p.resilient.airframe = af;
+
+  // the first in-air segment
+  const Stream& W = log.rotorSpeed;
+  std::vector<double> mean(W.size(), 0.0);
+  for (std::size_t i = 0; i < W.size(); ++i) {
+    for (int r = 0; r < N; ++r) mean[i] += W.at(i, r) / N;
+  }
+  std::vector<double> sorted = mean;
+  std::sort(sorted.begin(), sorted.end());
+  const double p95 = sorted.empty() ? 0 : sorted[std::min(sorted.size() - 1, std::size_t(0.95 * double(sorted.size())))];
+  std::size_t i0 = 0;
+  while (i0 < W.size() && !(mean[i0] > 0.3 * p95)) ++i0;
+  // to the last in-air sample: dips below the threshold in between are manoeuvres (flips, drops), not landings
+  std::size_t i1 = W.size();
+  while (i1 > i0 && !(mean[i1 - 1] > 0.3 * p95)) --i1;
+  if (i0 >= W.size() || i1 - i0 < 10 || !(p95 > 1)) return {"no in-air segment (the rotors never reach 30% of their 95th percentile)"};
+  // leave 0.3 s after take-off for the rotors and the on-board estimate to settle
+  const double tStart = W.t[i0] + 0.3, tEnd = W.t[i1 - 1];
+  if (!(tEnd > tStart + 1.0)) return {"the in-air segment is shorter than 1.3 s"};
+  out.startS = tStart;
+  out.endS = tEnd;
+
+  Mars<double, N> mars(p);
+  std::size_t hv = 0, hp = 0, hq = 0, ha = 0;
+  auto stateAt = [&](double t, Vector3<double>& pos, Vector3<double>& vel, Quaternion<double>& q) {
+    double v3[3], p3[3], q4[4];
+    sampleAt(log.velocity, t, hv, v3);
+    sampleAt(log.position, t, hp, p3);
+    sampleAt(log.attitude, t, hq, q4);
+    pos = Vector3<double>(p3[0], p3[1], p3[2]);
+    vel = Vector3<double>(v3[0], v3[1], v3[2]);
+    q = Quaternion<double>(q4[0], q4[1], q4[2], q4[3]).normalized();
+  };
+  // start
+  std::size_t ig = 0;
+  while (ig < log.gyro.size() && log.gyro.t[ig] < tStart) ++ig;
+  if (ig >= log.gyro.size()) return {"no gyro samples in the air"};
+  {
+    Estimate<double> e0;
+    Quaternion<double> q;
+    stateAt(log.gyro.t[ig], e0.p, e0.v, q);
+    e0.q = q;
+    e0.Omega = Vector3<double>(log.gyro.at(ig, 0), log.gyro.at(ig, 1), log.gyro.at(ig, 2));
+    e0.timeUs = toUs(log.gyro.t[ig]);
+    e0.valid = true;
+    const Status s = mars.initialize(e0);
+    if (s != Status::Ok) return {std::string("the pipeline refused the initial state: ") + toString(s)};
+  }
+  std::size_t iw = 0;
+  while (iw < W.size() && W.t[iw] <= log.gyro.t[ig]) ++iw;
+  double lastFix = -1e300;
+  const double fixPeriod = 1.0 / opt.aidingHz;
+  const sim::AttackKind kind = attackKind(opt.attack);
+  sim::AttackConfig ac = sim::AttackConfig::paper(kind, tStart + opt.injectAfterS, opt.injectForS);
+  sim::AttackInjector attack(ac, sim::SensorProfile::sitl(), 11);
+  if (kind != sim::AttackKind::None) out.attackStartS = opt.injectAfterS;
+
+  std::string& csv = out.csv;
+  csv = "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
+        "rse_health,std_health,attack\n";
+  std::vector<double> errAll, errHover;
+  double rateSq = 0;
+  bool prevAlarm = false, above30 = false;
+  double above30Since = 0;
+  bool flaggedThisEpisode = false;
+  std::int64_t index = 0;
+  double prevT = log.gyro.t[ig];
+  for (; ig < log.gyro.size() && log.gyro.t[ig] <= tEnd; ++ig) {
+    const double t = log.gyro.t[ig];
+    const std::int64_t tu = toUs(t);
+    for (; iw < W.size() && W.t[iw] <= t; ++iw) {
+      RotorSpeeds<double, N> w;
+      for (int r = 0; r < N; ++r) w(r) = W.at(iw, r);
+      (void)mars.onTachometers(toUs(W.t[iw]), w);  // a refused sample is the pipeline's business: counted in health
+    }
+    Vector3<double> pos, vel;
+    Quaternion<double> qRef;
+    stateAt(t, pos, vel, qRef);
+    if (t >= lastFix + fixPeriod) {
+      (void)mars.onPositionVelocity(tu, pos, vel);
+      (void)mars.onHeading(tu, yawOf(qRef));
+      lastFix = t;
+    }
+    sim::ImuReading imu;
+    imu.timeUs = tu;
+    imu.index = index++;
+    imu.gyro = Vector3<double>(log.gyro.at(ig, 0), log.gyro.at(ig, 1), log.gyro.at(ig, 2));
+    if (!log.accel.empty()) {
+      double a3[3];
+      sampleAt(log.accel, t, ha, a3);
+      imu.accel = Vector3<double>(a3[0], a3[1], a3[2]);
+    } else {
+      imu.accel = qRef.conjugate() * Vector3<double>(0, 0, -kGravity<double>);
+    }
+    const bool attacked = attack.active(tu);
+    const bool delivered = attacked ? attack.apply(imu) : true;
+    if (delivered) (void)mars.onImu(tu, imu.gyro, imu.accel);
+    const MarsOutput<double> o = mars.step(tu);
+
+    const double rel = t - tStart;
+    const Estimate<double> rse = mars.resilient().estimate();
+    const Estimate<double> stdE = mars.standard().estimate();
+    const double refTilt = tiltOf(qRef);
+    const double err = tiltError(rse.q, qRef), errStd = tiltError(stdE.q, qRef);
+    const Vector3<double> gyroTrue(log.gyro.at(ig, 0), log.gyro.at(ig, 1), log.gyro.at(ig, 2));
+    const double rateErr = (rse.Omega - gyroTrue).norm();
+    errAll.push_back(err);
+    if (refTilt < opt.nearHoverTiltDeg) errHover.push_back(err);
+    rateSq += rateErr * rateErr;
+    if (err > 10 && out.firstTiltErr10S < 0) out.firstTiltErr10S = rel;
+    if (err > 30 && out.firstTiltErr30S < 0) out.firstTiltErr30S = rel;
+    const bool diverged = o.health.resilient == Health::Diverged;
+    if (err > opt.divergedTiltDeg && !above30) {
+      above30 = true;
+      above30Since = rel;
+      flaggedThisEpisode = false;
+      ++out.divergenceEpisodes;
+    }
+    if (above30 && diverged && !flaggedThisEpisode) {
+      flaggedThisEpisode = true;
+      if (rel - above30Since <= opt.flagWithinS) ++out.divergenceFlagged;
+      out.worstFlagDelayS = std::max(out.worstFlagDelayS, rel - above30Since);
+    }
+    if (above30 && !flaggedThisEpisode && rel - above30Since > opt.flagWithinS)
+      out.worstFlagDelayS = std::max(out.worstFlagDelayS, rel - above30Since);
+    if (err < opt.divergedTiltDeg) above30 = false;
+    if (o.alarm && !prevAlarm) {
+      ++out.alarmsTotal;
+      if (refTilt < opt.alarmTiltDeg) ++out.alarmsUnderTilt;
+      if (out.firstAlarmS < 0) out.firstAlarmS = rel;
+      if (out.attackStartS >= 0 && out.alarmLatencyS < 0 && rel >= out.attackStartS - 1e-9)
+        out.alarmLatencyS = rel - out.attackStartS;
+    }
+    prevAlarm = o.alarm;
+    out.modeSeconds[int(o.policy.mode) & 3] += t - prevT;
+    prevT = t;
+    char buf[320];
+    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d\n", t, refTilt, err, errStd, rateErr,
+                  o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm), int(o.policy.mode),
+                  int(o.health.resilient), int(o.health.standard), int(attacked));
+    csv += buf;
+  }
+  out.ticks = errAll.size();
+  if (out.ticks == 0) return {"nothing replayed"};
+  auto rms = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x * x;
+    return v.empty() ? 0.0 : std::sqrt(s / double(v.size()));
+  };
+  out.tiltErrRmsNearHover = rms(errHover);
+  out.nearHoverFraction = double(errHover.size()) / double(out.ticks);
+  std::vector<double> e = errAll;
+  std::sort(e.begin(), e.end());
+  out.tiltErrP95 = e[std::min(e.size() - 1, std::size_t(0.95 * double(e.size())))];
+  out.tiltErrMax = e.back();
+  out.rateErrRms = std::sqrt(rateSq / double(out.ticks));
+  return {};
+}
+
+}  // namespace
+
+Error replayFlight(const FlightLog& log, const VehicleModel& vehicle, const io::CoefficientSet& c, const ReplayOptions& opt,
+                   ReplayResult& out) {
+  if (log.position.empty())
+    return {"the log has no position stream (a mapping needs \"position\"; a ULog vehicle_local_position x, y, z)"};
+  if (log.gyro.empty() || log.velocity.empty() || log.attitude.empty()) return {"the log lacks gyro, velocity or attitude"};
+  if (int(vehicle.rotors.size()) != log.rotorSpeed.dim)
+    return {"the vehicle has " + std::to_string(vehicle.rotors.size()) + " rotors, the log " +
+            std::to_string(log.rotorSpeed.dim)};
+  out = ReplayResult{};
+  switch (log.rotorSpeed.dim) {
+    case 4: return run<4>(log, vehicle, c, opt, out);
+    case 6: return run<6>(log, vehicle, c, opt, out);
+    case 8: return run<8>(log, vehicle, c, opt, out);
+    default: return {"mars-replay runs 4, 6 or 8 rotors; the log has " + std::to_string(log.rotorSpeed.dim)};
+  }
+}
+
+std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOptions& opt, const std::string& coefficientFile) {
+  std::string o = "# mars-replay report\n\n";
+  char buf[600];
+  std::snprintf(buf, sizeof buf,
+                "Coefficients: `%s`. Aiding (position, velocity, heading) at %.0f Hz; attack: %s. Tilt error: the angle "
+                "between the resilient estimate's body z axis and the log's attitude; near hover: reference tilt under "
+                "%.0f deg.\n\n",
+                coefficientFile.c_str(), opt.aidingHz, opt.attack.c_str(), opt.nearHoverTiltDeg);
+  o += buf;
+  o += "| log | replayed s | tilt err RMS near hover (share) | p95 | max | rate err RMS rad/s | first >10 deg | first >30 deg "
+       "| >30 deg episodes flagged Diverged within 0.5 s | alarms (tilt < 30 deg) | ";
+  o += opt.attack == "none" ? "first alarm s |\n" : "alarm latency s |\n";
+  o += "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& r : rs) {
+    std::snprintf(buf, sizeof buf, "| `%s` | %.2f-%.2f | %.2f (%.0f%%) | %.2f | %.1f | %.3f | %s | %s | %d of %d (worst %.2f s) | %d (%d) | %s |\n",
+                  r.log.c_str(), r.startS, r.endS, r.tiltErrRmsNearHover, 100 * r.nearHoverFraction, r.tiltErrP95,
+                  r.tiltErrMax, r.rateErrRms, r.firstTiltErr10S < 0 ? "never" : std::to_string(r.firstTiltErr10S).substr(0, 5).c_str(),
+                  r.firstTiltErr30S < 0 ? "never" : std::to_string(r.firstTiltErr30S).substr(0, 5).c_str(),
+                  r.divergenceFlagged, r.divergenceEpisodes, r.worstFlagDelayS, r.alarmsTotal, r.alarmsUnderTilt,
+                  opt.attack == "none" ? (r.firstAlarmS < 0 ? "none" : std::to_string(r.firstAlarmS).substr(0, 5).c_str())
+                                       : (r.alarmLatencyS < 0 ? "not detected" : std::to_string(r.alarmLatencyS).substr(0, 5).c_str()));
+    o += buf;
+  }
+  o += "\nTime per mode (s): nominal / braking / near-hover restore / recovered flight\n\n";
+  for (const auto& r : rs) {
+    std::snprintf(buf, sizeof buf, "- `%s`: %.2f / %.2f / %.2f / %.2f\n", r.log.c_str(), r.modeSeconds[0], r.modeSeconds[1],
+                  r.modeSeconds[2], r.modeSeconds[3]);
+    o += buf;
+  }
+  o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "
+       "detection rate, alarm, mode, health codes 0 Ok / 1 Degraded / 2 Diverged, attack).\n";
+  return o;
+}
+
+}  // namespace mars::identify
