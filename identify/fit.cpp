@@ -701,11 +701,19 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   res.accelBias = accelBiasOf(0);
 
   // -- training and held-out evaluation, the plotted series --
-  std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9);
+  std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9), residualAll(6), residualTest(6);
   for (std::size_t i = 0; i < n; ++i) {
     const Prediction pr = predictSample(cs, jrHat, res.mu5, res.armScaleX, veh, s, i, opt.fullModel);
     const Vector3<double> fm = (s.specificForce[i] - accelBiasOf(i)) * veh.massKg;
     const bool test = isTest[i] != 0;
+    for (int k = 0; k < 3; ++k) {
+      residualAll[std::size_t(k)].push_back(fm(k) - pr.F(k));
+      residualAll[std::size_t(3 + k)].push_back(pr.tauMeas(k) - pr.M(k));
+      if (test) {
+        residualTest[std::size_t(k)].push_back(fm(k) - pr.F(k));
+        residualTest[std::size_t(3 + k)].push_back(pr.tauMeas(k) - pr.M(k));
+      }
+    }
     auto& mv = test ? measTe : measTr;
     auto& fv = test ? fitTe : fitTr;
     for (int k = 0; k < 3; ++k) {
@@ -739,6 +747,33 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     cf.r2Test = st.r2;
     cf.stdTest = st.sd;
     res.channels.push_back(cf);
+  }
+
+  // -- the model error as white-noise densities (io::applyModelError: the resilient estimator's process noise):
+  //    RMS x sqrt(tau_int dt), tau_int the residual's integrated autocorrelation time in samples, dt the sample
+  //    spacing; per unit mass and inertia. The larger of the in-sample and the held-out figure: what the fit
+  //    did not see is what a flight will show (several logs: mars-identify scales it to the cross-flight RMS) --
+  {
+    std::vector<double> dts;
+    for (std::size_t i = 1; i < n; ++i) {
+      const bool sameFlight = s.flight.size() != n || s.flight[i] == s.flight[i - 1];
+      if (sameFlight && s.t[i] > s.t[i - 1]) dts.push_back(s.t[i] - s.t[i - 1]);
+    }
+    if (!dts.empty()) {
+      std::nth_element(dts.begin(), dts.begin() + long(dts.size() / 2), dts.end());
+      const double dt = dts[dts.size() / 2];
+      auto densityOf = [dt](const std::vector<double>& r) {
+        if (r.size() < 20) return 0.0;
+        double ss = 0;
+        for (double x : r) ss += x * x;
+        return std::sqrt(ss / double(r.size())) * std::sqrt(integratedAutocorrelation(r) * dt);
+      };
+      for (int k = 0; k < 6; ++k) {
+        const double density = std::max(densityOf(residualAll[std::size_t(k)]), densityOf(residualTest[std::size_t(k)]));
+        if (k < 3) cs.accelerationDensity(k) = density / veh.massKg;
+        else cs.angularAccelerationDensity(k - 3) = density / std::max(cs.inertia(k - 3, k - 3), 1e-12);
+      }
+    }
   }
 
   // -- a weak b is kept (it is still the best estimate of the yaw torque) and reported --

@@ -217,6 +217,16 @@ int main(int argc, char** argv) {
   FitResult result;
   if (Error e = fitCoefficients(samples, vehicle, fit, result)) return fail(source + ": " + e.message);
   for (const auto& w : result.warnings) std::fprintf(stderr, "mars-identify: warning: %s\n", w.c_str());
+  // the model error the file records: what a flight the fit did not see shows (the cross-flight RMS per
+  // axis, relative to the final fit's own), never less than in-sample
+  for (int k = 0; k < 6 && !crossFlight.empty(); ++k) {
+    double ratio = 1;
+    for (const auto& f : crossFlight)
+      if (std::size_t(k) < f.channels.size() && std::size_t(k) < result.channels.size() && result.channels[std::size_t(k)].rmsTrain > 0)
+        ratio = std::max(ratio, f.channels[std::size_t(k)].rmsTest / result.channels[std::size_t(k)].rmsTrain);
+    if (k < 3) result.coefficients.accelerationDensity(k) *= ratio;
+    else result.coefficients.angularAccelerationDensity(k - 3) *= ratio;
+  }
 
   // outputs: the report directory and the coefficient file, all or nothing
   const std::string text = fitReport(result, samples, source, vehicle, fit, crossFlight);

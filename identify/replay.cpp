@@ -74,6 +74,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--inject-for", opt.injectForS, "attack duration, s")->check(CLI::PositiveNumber)->capture_default_str();
   app.add_option("--hover-tilt", opt.nearHoverTiltDeg, "near hover: reference tilt below this, deg")->capture_default_str();
+  bool libraryNoise = false;
+  app.add_flag("--no-model-error", libraryNoise,
+               "keep the library's process noise instead of raising it to the model error the coefficient file records");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -83,6 +86,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   opt.attack = inject;
+  opt.modelError = !libraryNoise;
 
   VehicleModel vehicle;
   if (!vehiclePreset(vehicleArg, vehicle)) {

@@ -28,11 +28,15 @@ struct ReplayOptions {
   double alarmTiltDeg{30};      ///< "no alarm while the tilt is under" this (attack-free check)
   double divergedTiltDeg{30};   ///< a tilt error above this must be flagged Diverged ...
   double flagWithinS{0.5};      ///< ... within this long
+  /// Raise the RSE's process noise to the model error the coefficient file records
+  /// (io::applyModelError); false: the library defaults.
+  bool modelError{true};
 };
 
 /// What one replay measured (angles in degrees, times in seconds from the replay's start).
 struct ReplayResult {
   std::string log;
+  bool modelError{false};                    ///< the file's model error was applied
   double startS{0}, endS{0};                 ///< log time of the replayed segment
   std::size_t ticks{0};
   double tiltErrRmsNearHover{0};             ///< RSE tilt error, RMS over near-hover ticks
@@ -47,7 +51,9 @@ struct ReplayResult {
   double alarmLatencyS{-1};                  ///< first alarm at or after the attack start, minus it (-1: none)
   int divergenceEpisodes{0};                 ///< times the tilt error crossed divergedTiltDeg
   int divergenceFlagged{0};                  ///< of those, health Diverged within flagWithinS
-  double worstFlagDelayS{0};
+  /// episodes above divergedTiltDeg for longer than flagWithinS without Diverged within flagWithinS
+  int divergenceMissed{0};
+  double worstFlagDelayS{0};                 ///< longest time above divergedTiltDeg before Diverged
   double modeSeconds[4]{0, 0, 0, 0};         ///< time in nominal, braking, near-hover restore, recovered flight
   std::string csv;                           ///< per tick
 };

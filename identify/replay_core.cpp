@@ -58,6 +58,8 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   std::string err;
   if (!io::applyCoefficients(c, af, p.resilient.compensation, &err, ao)) return {err};
   p.resilient.airframe = af;
+  // the vehicle's own model error, not the simulator-grade defaults (io::applyModelError)
+  out.modelError = opt.modelError && io::applyModelError(c, p.resilient.processNoise);
 
   // the first in-air segment
   const Stream& W = log.rotorSpeed;
@@ -117,12 +119,12 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
 
   std::string& csv = out.csv;
   csv = "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
-        "rse_health,std_health,attack\n";
+        "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z\n";
   std::vector<double> errAll, errHover;
   double rateSq = 0;
   bool prevAlarm = false, above30 = false;
   double above30Since = 0;
-  bool flaggedThisEpisode = false;
+  bool flaggedThisEpisode = false, missedThisEpisode = false;
   std::int64_t index = 0;
   double prevT = log.gyro.t[ig];
   for (; ig < log.gyro.size() && log.gyro.t[ig] <= tEnd; ++ig) {
@@ -174,6 +176,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
       above30 = true;
       above30Since = rel;
       flaggedThisEpisode = false;
+      missedThisEpisode = false;
       ++out.divergenceEpisodes;
     }
     if (above30 && diverged && !flaggedThisEpisode) {
@@ -181,8 +184,11 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
       if (rel - above30Since <= opt.flagWithinS) ++out.divergenceFlagged;
       out.worstFlagDelayS = std::max(out.worstFlagDelayS, rel - above30Since);
     }
-    if (above30 && !flaggedThisEpisode && rel - above30Since > opt.flagWithinS)
+    if (above30 && !flaggedThisEpisode && rel - above30Since > opt.flagWithinS) {
+      if (!missedThisEpisode) ++out.divergenceMissed;
+      missedThisEpisode = true;
       out.worstFlagDelayS = std::max(out.worstFlagDelayS, rel - above30Since);
+    }
     if (err < opt.divergedTiltDeg) above30 = false;
     if (o.alarm && !prevAlarm) {
       ++out.alarmsTotal;
@@ -194,10 +200,12 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     prevAlarm = o.alarm;
     out.modeSeconds[int(o.policy.mode) & 3] += t - prevT;
     prevT = t;
-    char buf[320];
-    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d\n", t, refTilt, err, errStd, rateErr,
+    const Vector3<double> wind = mars.resilient().wind(), dtau = mars.resilient().torqueDisturbance();
+    char buf[400];
+    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g\n", t, refTilt, err, errStd, rateErr,
                   o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm), int(o.policy.mode),
-                  int(o.health.resilient), int(o.health.standard), int(attacked));
+                  int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(), wind.y(), dtau.x(),
+                  dtau.y(), dtau.z());
     csv += buf;
   }
   out.ticks = errAll.size();
@@ -242,19 +250,23 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
   std::snprintf(buf, sizeof buf,
                 "Coefficients: `%s`. Aiding (position, velocity, heading) at %.0f Hz; attack: %s. Tilt error: the angle "
                 "between the resilient estimate's body z axis and the log's attitude; near hover: reference tilt under "
-                "%.0f deg.\n\n",
-                coefficientFile.c_str(), opt.aidingHz, opt.attack.c_str(), opt.nearHoverTiltDeg);
+                "%.0f deg. Process noise: %s.\n\n",
+                coefficientFile.c_str(), opt.aidingHz, opt.attack.c_str(), opt.nearHoverTiltDeg,
+                !opt.modelError ? "the library defaults (--no-model-error)"
+                : std::all_of(rs.begin(), rs.end(), [](const ReplayResult& r) { return r.modelError; })
+                    ? "raised to the file's model error"
+                    : "the library defaults (the file records no model error)");
   o += buf;
   o += "| log | replayed s | tilt err RMS near hover (share) | p95 | max | rate err RMS rad/s | first >10 deg | first >30 deg "
-       "| >30 deg episodes flagged Diverged within 0.5 s | alarms (tilt < 30 deg) | ";
+       "| >30 deg episodes: flagged Diverged within 0.5 s, missed | alarms: all (while tilt < 30 deg) | ";
   o += opt.attack == "none" ? "first alarm s |\n" : "alarm latency s |\n";
   o += "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rs) {
-    std::snprintf(buf, sizeof buf, "| `%s` | %.2f-%.2f | %.2f (%.0f%%) | %.2f | %.1f | %.3f | %s | %s | %d of %d (worst %.2f s) | %d (%d) | %s |\n",
+    std::snprintf(buf, sizeof buf, "| `%s` | %.2f-%.2f | %.2f (%.0f%%) | %.2f | %.1f | %.3f | %s | %s | %d of %d, %d missed (worst %.2f s) | %d (%d) | %s |\n",
                   r.log.c_str(), r.startS, r.endS, r.tiltErrRmsNearHover, 100 * r.nearHoverFraction, r.tiltErrP95,
                   r.tiltErrMax, r.rateErrRms, r.firstTiltErr10S < 0 ? "never" : std::to_string(r.firstTiltErr10S).substr(0, 5).c_str(),
                   r.firstTiltErr30S < 0 ? "never" : std::to_string(r.firstTiltErr30S).substr(0, 5).c_str(),
-                  r.divergenceFlagged, r.divergenceEpisodes, r.worstFlagDelayS, r.alarmsTotal, r.alarmsUnderTilt,
+                  r.divergenceFlagged, r.divergenceEpisodes, r.divergenceMissed, r.worstFlagDelayS, r.alarmsTotal, r.alarmsUnderTilt,
                   opt.attack == "none" ? (r.firstAlarmS < 0 ? "none" : std::to_string(r.firstAlarmS).substr(0, 5).c_str())
                                        : (r.alarmLatencyS < 0 ? "not detected" : std::to_string(r.alarmLatencyS).substr(0, 5).c_str()));
     o += buf;

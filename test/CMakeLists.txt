@@ -138,7 +138,7 @@ if(TARGET mars_identify_fit)
   # GCC 12 false positive in libstdc++'s vector::insert into an empty vector (memmove from null, length 0)
   target_compile_options(test_identify_readers PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-nonnull>)
   mars_add_gtest(test_identify_fit identify/test_fit.cpp)
-  target_link_libraries(test_identify_fit PRIVATE mars_identify_fit mars::sim)
+  target_link_libraries(test_identify_fit PRIVATE mars_identify_fit mars_replay mars::sim)
   foreach(t test_identify_readers test_identify_fit)
     target_compile_definitions(${t} PRIVATE MARS_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MARS_SHARED_DIR="${MARS_SHARED_DIR}")
   endforeach()
@@ -165,6 +165,18 @@ if(TARGET mars_identify_fit)
        { $<TARGET_FILE:mars-identify> ${_d}/missing.csv --out ${_d}/bad.json 2> ${_d}/bad.err; test $? -eq 1; } && \
        grep -q 'cannot open' ${_d}/bad.err && test ! -e ${_d}/bad.json && \
        { $<TARGET_FILE:mars-identify> ${_d}/x.csv --model bogus; test $? -eq 2; }")
+    # mars-replay over the simulated flight with its own fit: report and per-tick CSV, and an
+    # injected AR-DoS is alarmed (the latency column is a number, not "not detected")
+    add_test(NAME identify_cli_replay_sim COMMAND sh -c
+      "rm -rf ${_d}/replay ${_d}/replay_attack && \
+       $<TARGET_FILE:mars-replay> ${_d}/ident.csv --coefficients ${_d}/x500.json --out ${_d}/replay > /dev/null && \
+       test -s ${_d}/replay/report.md && test $(wc -l < ${_d}/replay/replay_1.csv) -gt 10000 && \
+       $<TARGET_FILE:mars-replay> ${_d}/ident.csv --coefficients ${_d}/x500.json --out ${_d}/replay_attack \
+         --inject ar-dos --inject-at 20 > ${_d}/replay_attack.txt && \
+       grep -q 'alarm latency' ${_d}/replay_attack.txt && ! grep -q 'not detected' ${_d}/replay_attack.txt && \
+       { $<TARGET_FILE:mars-replay> ${_d}/ident.csv --coefficients ${_d}/missing.json 2> ${_d}/replay.err; test $? -eq 1; } && \
+       grep -q 'cannot open' ${_d}/replay.err")
+    set_tests_properties(identify_cli_replay_sim PROPERTIES FIXTURES_REQUIRED identify_log LABELS identify)
     set_tests_properties(identify_cli_sim PROPERTIES FIXTURES_SETUP identify_log)
     set_tests_properties(identify_cli_bad_input PROPERTIES FIXTURES_REQUIRED identify_log)
     # hostile input (issue 21): each case exits 1 naming the problem, leaves no file, runs no command,

@@ -184,13 +184,11 @@ class Mars {
     return accepted(s) ? c : s;
   }
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
-  /// attitude (Reanchored), detection restarts armDelayS later, as after initialize().
+  /// attitude (Reanchored), detection restarts armDelayS later, as after initialize(); so it does
+  /// after a control tick (step) that finds the resilient estimate Diverged.
   Status onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     const Status a = rse_.updatePositionVelocity(tUs, p, v);
-    if (a == Status::Reanchored && tUs <= kMaxTimeUs - durationUs(p_.armDelayS)) {
-      const std::int64_t rearm = tUs + durationUs(p_.armDelayS);
-      armAtUs_ = rearm > armAtUs_ ? rearm : armAtUs_;
-    }
+    if (a == Status::Reanchored) rearm(tUs);
     const Status b = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
     return a != Status::Ok ? a : b;
   }
@@ -220,6 +218,9 @@ class Mars {
     out.score = lastScore_;
     // health: never hand over a diverged estimate without saying so
     out.health.resilient = rse_.health();
+    // a Diverged resilient estimate says nothing about the IMU (measured on real 5-inch flights: the
+    // false alarms came with it): detection pauses and restarts armDelayS after it recovers
+    if (out.health.resilient == Health::Diverged) rearm(tUs);
     out.health.standard = std_.health();
     const bool onResilient = po.source == EstimateSource::Resilient;
     const Health chosen = onResilient ? out.health.resilient : out.health.standard;
@@ -258,6 +259,12 @@ class Mars {
   static Point defaultPoint(const Params& p) {
     if constexpr (std::is_same_v<Point, Cusum<Scalar>>) return Point(p.cusum);
     else return Point{};
+  }
+  /// Detection (re)starts no earlier than armDelayS after tUs.
+  void rearm(std::int64_t tUs) {
+    if (!validTimeUs(tUs) || tUs > kMaxTimeUs - durationUs(p_.armDelayS)) return;
+    const std::int64_t at = tUs + durationUs(p_.armDelayS);
+    armAtUs_ = at > armAtUs_ ? at : armAtUs_;
   }
   /// Point anomalies for IMU silence (see MarsParams::imuPeriodS), counted once per period.
   void countImuSilence(std::int64_t tUs) {

@@ -153,6 +153,45 @@ TYPED_TEST(Faults, ALostAttitudeIsReacquiredByAGoodFixNotByAnOutlier) {
   EXPECT_NEAR(yawOf(g.rse.state().q), S(yawOf(g.sim.truth().q)), S(0.1));
 }
 
+// Real 5-inch flights (issue 20): a torque-model error spun the RSE to 60-150 rad/s for seconds,
+// Diverged but never recovered; the disturbance states it had driven (5 m/s of wind indoors, 17
+// rad/s^2 of torque) spun a restart again. A spin beyond maxBodyRate is a lost attitude: detection
+// pauses, two consistent fixes re-acquire it level, and the disturbances restart from their priors.
+TYPED_TEST(Faults, ASpinningEstimateIsReacquiredWithItsDisturbancesReset) {
+  using S = TypeParam;
+  using Rse = ResilientEstimator<S, 4>;
+  Rse rse(x500Rse<S>());
+  typename Rse::State x;
+  x.p = Vector3<S>(0, 0, -5);
+  x.q = quatFromEuler(S(0.4), S(-0.3), S(1.0));
+  x.Omega = Vector3<S>(S(40), S(-20), S(5));  // beyond maxBodyRate (35 rad/s)
+  x.wind = Vector3<S>(S(5), S(-3), S(0));
+  x.torque = Vector3<S>(S(0.3), S(0.2), S(0));
+  ASSERT_EQ(rse.initialize(1000000, x, rse.covarianceFrom(InitSigmas<S>{})), Status::Ok);
+  EXPECT_TRUE(rse.attitudeLost());
+  EXPECT_EQ(rse.health(), Health::Diverged);
+  const Vector3<S> p(0, 0, -5), v = Vector3<S>::Zero();
+  EXPECT_EQ(rse.updatePositionVelocity(1000000, p, v), Status::Rejected);  // held until the next confirms it
+  EXPECT_EQ(rse.updatePositionVelocity(1020000, p, v), Status::Reanchored);
+  EXPECT_FALSE(rse.attitudeLost());
+  EXPECT_EQ(rse.state().Omega, Vector3<S>::Zero());
+  EXPECT_GT((rse.state().q * Vector3<S>::UnitZ()).z(), S(1) - S(1e-6));  // level
+  EXPECT_NEAR(yawOf(rse.state().q), S(1.0), S(1e-4));  // the heading is kept
+  EXPECT_EQ(rse.wind(), Vector3<S>::Zero());
+  EXPECT_EQ(rse.torqueDisturbance(), Vector3<S>::Zero());
+  EXPECT_NE(rse.health(), Health::Diverged);
+  // a lost tilt (no spin) keeps the disturbances: they were estimated before the fixes stopped
+  x.Omega.setZero();
+  Rse kept(x500Rse<S>());
+  InitSigmas<S> wide{};
+  wide.attitude = S(1.0);
+  ASSERT_EQ(kept.initialize(1000000, x, kept.covarianceFrom(wide)), Status::Ok);
+  ASSERT_TRUE(kept.attitudeLost());
+  EXPECT_EQ(kept.updatePositionVelocity(1000000, p, v), Status::Rejected);
+  EXPECT_EQ(kept.updatePositionVelocity(1020000, p, v), Status::Reanchored);
+  EXPECT_NEAR(kept.wind().x(), S(5), S(0.5));
+}
+
 // 4e36add: a fix stamped 10 s ahead was accepted and the next 100 good fixes were OutOfOrder;
 // INT64_MAX locked a sensor out for good; extreme stamps overflowed (UBSan).
 TYPED_TEST(Faults, FutureAndExtremeTimeStampsAreRefusedOnceAndLeaveNoTrace) {

@@ -370,7 +370,9 @@ TEST(TachometerFaultsClosedLoop, OneFailedTachometerWithAHealthyImuRaisesNoAlarm
                   k.name, tracking ? "tracking" : "hover", survived, quiet, flagged, worst * 180 / kPi, excess * 180 / kPi);
       EXPECT_EQ(survived, 10) << k.name << (tracking ? " tracking" : " hover");
       EXPECT_EQ(quiet, 10) << k.name << (tracking ? " tracking" : " hover");
-      if (k.kind != TachometerFaultKind::Stuck) EXPECT_EQ(flagged, 10) << k.name;  // stuck in hover may stay harmless
+      if (k.kind != TachometerFaultKind::Stuck) {  // stuck in hover may stay harmless
+        EXPECT_EQ(flagged, 10) << k.name;
+      }
       EXPECT_LT(excess, 3.0 * kPi / 180) << k.name;  // the model speed's wider sigma costs ~2 deg
     }
   }

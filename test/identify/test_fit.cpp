@@ -11,6 +11,7 @@
 
 #include "csv_reader.hpp"
 #include "fit.hpp"
+#include "replay.hpp"
 #include "report.hpp"
 #include "ulog.hpp"
 
@@ -122,6 +123,28 @@ TEST(IdentifySim, CoefficientFileRoundTripsIntoTheEstimatorTypes) {
   ASSERT_TRUE(io::parseCoefficients(json, back, &err)) << err;
   EXPECT_EQ(back.rotor.a, f.result.coefficients.rotor.a);
   EXPECT_EQ(back.model, "full");
+  // the model error the fit left: recorded, read back, and it raises (never lowers) the RSE's noise
+  EXPECT_GT(back.angularAccelerationDensity.minCoeff(), 0.0);
+  EXPECT_GT(back.accelerationDensity.minCoeff(), 0.0);
+  EXPECT_NEAR(back.angularAccelerationDensity.x(), f.result.coefficients.angularAccelerationDensity.x(),
+              1e-12 * f.result.coefficients.angularAccelerationDensity.x());
+  RseProcessNoise<float> noise, raised;
+  ASSERT_TRUE(io::applyModelError(back, raised));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_GE(raised.angularAcceleration(k), noise.angularAcceleration(k));
+    EXPECT_GE(raised.acceleration(k), noise.acceleration(k));
+    EXPECT_GE(raised.angularAcceleration(k), float(back.angularAccelerationDensity(k)) * 0.999f);
+  }
+  io::CoefficientSet none = back;
+  none.accelerationDensity.setZero();
+  none.angularAccelerationDensity.setZero();
+  RseProcessNoise<float> untouched;
+  EXPECT_FALSE(io::applyModelError(none, untouched));
+  EXPECT_EQ(untouched.angularAcceleration, noise.angularAcceleration);
+  io::CoefficientSet reject;
+  EXPECT_FALSE(io::parseCoefficients(R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, "model_error": {"acceleration_density": [1, -1, 0]}})",
+                                     reject, &err));
+  EXPECT_NE(err.find("model_error.acceleration_density"), std::string::npos) << err;
   auto af = x500<float>();
   TorqueCompensation<float> comp;
   ASSERT_TRUE(io::applyCoefficients(back, af, comp, &err)) << err;
@@ -360,6 +383,54 @@ TEST(IdentifyRealFlight, FittedOnOneFlightExplainsTheOther) {
   EXPECT_NE(r.find("accel_bias_x_2"), nullptr);
   EXPECT_EQ(selectFlights(both, 1, false).size(), b.size());
   EXPECT_EQ(selectFlights(both, 1, true).size(), a.size());
+}
+
+// mars-replay's core on the real flights, each with the other's coefficients (issue 20). Before
+// the model error was recorded and applied, and before a spin counted as a lost attitude, the
+// resilient estimator spun away within a second and stayed there: near-hover tilt error 98 and
+// 94 deg RMS. Measured on 2026-12-17: 32.8 deg (okt25, okt24's coefficients) and 9.9 deg (okt24,
+// okt25's); p95 69 and 17 deg (the command line's fits, a fifth held out: 32.4 and 12.9). Issue 20 asks 5 deg near hover and 15 deg p95: not reached; the
+// bounds guard what is. Every episode above 30 deg that lasts 0.5 s is flagged Diverged within it.
+TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence) {
+  const VehicleModel* veh = nullptr;
+  const Samples a = realFlight("indiflight-okt24", &veh), b = realFlight("indiflight-okt25", &veh);
+  if (a.size() == 0 || b.size() == 0) GTEST_SKIP() << "absent: " MARS_SHARED_DIR "/data/indiflight-okt2{4,5}";
+  CsvMapping map;
+  std::string mapText;
+  ASSERT_FALSE(readFileText(MARS_SOURCE_DIR "/identify/mappings/indiflight.json", mapText));
+  ASSERT_FALSE(parseMapping(mapText, map));
+  FitOptions opt;
+  opt.fitInertia = true;
+  opt.holdOut = 0;
+  const char* names[2] = {"indiflight-okt24", "indiflight-okt25"};
+  const double bound[2] = {40, 20};  // near-hover RMS bound for flight okt24's coefficients on okt25, and back
+  for (int dir = 0; dir < 2; ++dir) {
+    FitResult fit;
+    ASSERT_FALSE(fitCoefficients(dir ? b : a, *veh, opt, fit));
+    EXPECT_GT(fit.coefficients.angularAccelerationDensity.minCoeff(), 0.1);  // rad/s^2/sqrt(Hz): a real vehicle's
+    FlightLog log;
+    const Error re = readCsvFile(std::string(MARS_SHARED_DIR "/data/") + names[1 - dir] + "/flight.csv", &map, log);
+    ASSERT_FALSE(re) << re.message;
+    ReplayResult r;
+    const Error e = replayFlight(log, map.vehicle, fit.coefficients, ReplayOptions{}, r);
+    ASSERT_FALSE(e) << e.message;
+    std::printf("replay of %s with %s's coefficients: near-hover tilt error %.1f deg RMS, p95 %.1f, max %.1f, "
+                ">30 deg episodes %d (flagged %d, missed %d), alarms %d\n",
+                names[1 - dir], names[dir], r.tiltErrRmsNearHover, r.tiltErrP95, r.tiltErrMax, r.divergenceEpisodes,
+                r.divergenceFlagged, r.divergenceMissed, r.alarmsTotal);
+    EXPECT_TRUE(r.modelError);
+    EXPECT_GT(r.ticks, 2000u);
+    EXPECT_GT(r.nearHoverFraction, 0.2);
+    EXPECT_LT(r.tiltErrRmsNearHover, bound[dir]) << names[1 - dir];
+    EXPECT_EQ(r.divergenceMissed, 0) << names[1 - dir];
+    // the library's simulator-grade process noise on the same flight: what the model error buys
+    ReplayOptions defaults;
+    defaults.modelError = false;
+    ReplayResult d;
+    ASSERT_FALSE(replayFlight(log, map.vehicle, fit.coefficients, defaults, d));
+    EXPECT_FALSE(d.modelError);
+    EXPECT_LT(r.tiltErrRmsNearHover, d.tiltErrRmsNearHover) << names[1 - dir];
+  }
 }
 
 }  // namespace

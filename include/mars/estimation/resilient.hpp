@@ -62,9 +62,10 @@ template <typename Scalar, int N> struct RseParams {
   /// 0 = off).
   Scalar holdUncertainty{Scalar(1)};
   /// Re-acquisition: while the tilt's standard deviation exceeds reacquireTiltSigma (rad; it
-  /// grows without aiding), the attitude counts as lost, and the next accepted position fix
+  /// grows without aiding) or the body rate maxBodyRate, the attitude counts as lost, and the next accepted position fix
   /// restarts the filter level at the fused position and velocity, body rate zero, heading and
-  /// disturbance estimates kept, with the `reacquire` sigmas (Status::Reanchored). A linearised
+  /// disturbance estimates kept (after a spin, the disturbances restart from their priors), with
+  /// the `reacquire` sigmas (Status::Reanchored). A linearised
   /// update cannot follow a tilt error of tens of degrees: with the disturbance states it
   /// settles on a wrong tilt that a wind and a force disturbance explain. 0: never.
   Scalar reacquireTiltSigma{Scalar(0.7)};
@@ -218,15 +219,22 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     // with tens of degrees of tilt error drives them far off)
     const State before = filter_.state();
     const Covariance P0 = filter_.covariance();
+    // a spin is a divergence, and the disturbances fed it (measured on a real flight: 5 m/s of
+    // wind indoors, a torque disturbance of 17 rad/s^2 that spun the restarted filter again)
+    const bool spun = !(before.Omega.norm() <= params_.maxBodyRate);
     const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
     if (!accepted(s)) return s;
     ++revision_;
-    return reacquire(before, P0);
+    return reacquire(before, P0, !spun);
   }
 
-  /// The tilt's standard deviation is beyond RseParams::reacquireTiltSigma.
+  /// The attitude counts as lost: the tilt's standard deviation beyond
+  /// RseParams::reacquireTiltSigma, or the body-rate estimate beyond maxBodyRate (a torque-model
+  /// error integrated into a spin that no fix pulls back: measured on real 5-inch flights,
+  /// 60-150 rad/s for seconds). The next confirmed fix re-acquires it; 0 reacquireTiltSigma: never.
   bool attitudeLost() const {
     if (!filter_.initialized() || !(params_.reacquireTiltSigma > Scalar(0))) return false;
+    if (!(filter_.state().Omega.norm() <= params_.maxBodyRate)) return true;
     const Covariance& P = filter_.covariance();
     constexpr int a = State::kAtt;
     const Scalar tilt = P(a, a) + P(a + 1, a + 1);
@@ -373,9 +381,10 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     return dp.norm() <= Scalar(1) + dt && (v - candidateV_).norm() <= Scalar(1) + Scalar(10) * dt;
   }
 
-  /// Restarts level at the fused position and velocity, with the heading, its variance and the
-  /// disturbances of `before` / P0 (see RseParams::reacquireTiltSigma).
-  Status reacquire(const State& before, const Covariance& P0) {
+  /// Restarts level at the fused position and velocity, with the heading and its variance of
+  /// `before` / P0 and, with keepDisturbances, its disturbances (else their priors; see
+  /// RseParams::reacquireTiltSigma).
+  Status reacquire(const State& before, const Covariance& P0, bool keepDisturbances) {
     State x = before;
     x.p = filter_.state().p;
     x.v = filter_.state().v;
@@ -386,7 +395,13 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     if (P0(yaw, yaw) > P(yaw, yaw)) P(yaw, yaw) = P0(yaw, yaw);  // the heading fix follows
     if constexpr (kDisturbance) {
       constexpr int d = State::kWind, n = State::DoF - State::kWind;
-      P.template block<n, n>(d, d) = P0.template block<n, n>(d, d);
+      if (keepDisturbances) {
+        P.template block<n, n>(d, d) = P0.template block<n, n>(d, d);
+      } else {
+        x.wind.setZero();
+        x.force.setZero();
+        x.torque.setZero();
+      }
     }
     const Status s = initialize(filter_.timeUs(), x, P);
     return s == Status::Ok ? Status::Reanchored : s;

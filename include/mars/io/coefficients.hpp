@@ -13,6 +13,8 @@
 ///     "rotors": [ { "position": [x, y, z], "epsilon": 1 | -1, "normal": [0, 0, 1] }, … ],
 ///                                          // the geometry the fit used, in motor order (optional)
 ///     "compensation": { "Kcp": [[…],[…],[…]] or [kx, ky, kz], "tau_b": [x, y, z] },
+///     "model_error": { "acceleration_density": [x, y, z],          // m/s^2/sqrt(Hz) (optional)
+///                      "angular_acceleration_density": [x, y, z] }, // rad/s^2/sqrt(Hz) (optional)
 ///     "std_error": { same names as rotor/compensation, optional },
 ///     "fit": { free-form provenance, optional } }
 /// Missing rotor members are zero; unknown members are ignored (forward compatible).
@@ -21,6 +23,8 @@
 #include <cstdio>
 #include <string>
 #include <string_view>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "mars/io/json.hpp"
@@ -43,6 +47,11 @@ struct CoefficientSet {
   /// Rotor geometry the fit used (positions from the geometry's origin, spin, normal), motor order;
   /// empty in files that do not record it.
   std::vector<RotorGeometry<double>> rotors;
+  /// The model error the fit left, as white-noise densities (RMS x sqrt(correlation time)):
+  /// specific force, m/s^2/sqrt(Hz), and angular acceleration, rad/s^2/sqrt(Hz), per body axis.
+  /// Zero: not recorded. See applyModelError().
+  Vector3<double> accelerationDensity{Vector3<double>::Zero()};
+  Vector3<double> angularAccelerationDensity{Vector3<double>::Zero()};
 };
 
 namespace detail {
@@ -170,8 +179,31 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
       if (!detail::readVector3(*t, c.compensation.tauB))
         return detail::fail(err, "coefficient file: compensation.tau_b must be 3 numbers");
   }
+  if (const Json* me = member(root, "model_error")) {
+    if (!me->is_object()) return detail::fail(err, "coefficient file: \"model_error\" must be an object");
+    const std::pair<const char*, Vector3<double>*> fields[] = {{"acceleration_density", &c.accelerationDensity},
+                                                               {"angular_acceleration_density", &c.angularAccelerationDensity}};
+    for (const auto& [name, v] : fields)
+      if (const Json* d = member(*me, name))
+        if (!detail::readVector3(*d, *v) || !(v->minCoeff() >= 0))
+          return detail::fail(err, std::string("coefficient file: model_error.") + name + " must be 3 numbers >= 0");
+  }
   out = std::move(c);
   return true;
+}
+
+/// Raises the resilient estimator's model-mismatch densities (RseProcessNoise's acceleration and
+/// angularAcceleration, or any Noise with those Vector3 members) to the model error the file
+/// records, axis by axis; never lowers them. The library's defaults suit a model as exact as the
+/// simulator's; a real vehicle's torque model leaves tens of rad/s^2 unexplained, and a filter
+/// that trusts its body rate more than that spins away (measured on the shared 5-inch flights).
+/// Returns whether the file records a model error.
+template <typename Noise> bool applyModelError(const CoefficientSet& c, Noise& n) {
+  using Scalar = typename std::decay_t<decltype(n.acceleration)>::Scalar;
+  const bool any = c.accelerationDensity.maxCoeff() > 0 || c.angularAccelerationDensity.maxCoeff() > 0;
+  n.acceleration = n.acceleration.cwiseMax(c.accelerationDensity.cast<Scalar>());
+  n.angularAcceleration = n.angularAcceleration.cwiseMax(c.angularAccelerationDensity.cast<Scalar>());
+  return any;
 }
 
 /// Reads and parses a coefficient file (at most 16 MiB).
@@ -212,6 +244,9 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   }
   root["compensation"] = {{"Kcp", detail::matrixJson(c.compensation.Kcp)},
                           {"tau_b", detail::vectorJson(c.compensation.tauB)}};
+  if (c.accelerationDensity.maxCoeff() > 0 || c.angularAccelerationDensity.maxCoeff() > 0)
+    root["model_error"] = {{"acceleration_density", detail::vectorJson(c.accelerationDensity)},
+                           {"angular_acceleration_density", detail::vectorJson(c.angularAccelerationDensity)}};
   return root;
 }
 
