@@ -49,6 +49,7 @@ struct ReplayResult {
   double firstAlarmS{-1};
   double attackStartS{-1};                   ///< with --inject
   double alarmLatencyS{-1};                  ///< first alarm at or after the attack start, minus it (-1: none)
+  bool alarmBeforeAttack{false};             ///< the alarm was already raised when the attack started: no latency
   int divergenceEpisodes{0};                 ///< times the tilt error crossed divergedTiltDeg
   int divergenceFlagged{0};                  ///< of those, health Diverged within flagWithinS
   /// episodes above divergedTiltDeg for longer than flagWithinS without Diverged within flagWithinS

@@ -122,7 +122,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
         "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z\n";
   std::vector<double> errAll, errHover;
   double rateSq = 0;
-  bool prevAlarm = false, above30 = false;
+  bool prevAlarm = false, above30 = false, wasAttacked = false;
   double above30Since = 0;
   bool flaggedThisEpisode = false, missedThisEpisode = false;
   std::int64_t index = 0;
@@ -155,6 +155,8 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
       imu.accel = qRef.conjugate() * Vector3<double>(0, 0, -kGravity<double>);
     }
     const bool attacked = attack.active(tu);
+    if (attacked && !wasAttacked && prevAlarm) out.alarmBeforeAttack = true;
+    wasAttacked = wasAttacked || attacked;
     const bool delivered = attacked ? attack.apply(imu) : true;
     if (delivered) (void)mars.onImu(tu, imu.gyro, imu.accel);
     const MarsOutput<double> o = mars.step(tu);
@@ -194,7 +196,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
       ++out.alarmsTotal;
       if (refTilt < opt.alarmTiltDeg) ++out.alarmsUnderTilt;
       if (out.firstAlarmS < 0) out.firstAlarmS = rel;
-      if (out.attackStartS >= 0 && out.alarmLatencyS < 0 && rel >= out.attackStartS - 1e-9)
+      if (out.attackStartS >= 0 && !out.alarmBeforeAttack && out.alarmLatencyS < 0 && rel >= out.attackStartS - 1e-9)
         out.alarmLatencyS = rel - out.attackStartS;
     }
     prevAlarm = o.alarm;
@@ -268,6 +270,7 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
                   r.firstTiltErr30S < 0 ? "never" : std::to_string(r.firstTiltErr30S).substr(0, 5).c_str(),
                   r.divergenceFlagged, r.divergenceEpisodes, r.divergenceMissed, r.worstFlagDelayS, r.alarmsTotal, r.alarmsUnderTilt,
                   opt.attack == "none" ? (r.firstAlarmS < 0 ? "none" : std::to_string(r.firstAlarmS).substr(0, 5).c_str())
+                                       : r.alarmBeforeAttack ? "alarm already raised"
                                        : (r.alarmLatencyS < 0 ? "not detected" : std::to_string(r.alarmLatencyS).substr(0, 5).c_str()));
     o += buf;
   }
