@@ -14,7 +14,7 @@ size=--quick
 [ "${1:-}" = "--full" ] && size=
 cmake -S . -B build/examples -DCMAKE_BUILD_TYPE=Release -DMARS_BUILD_TESTS=OFF \
   -DMARS_BUILD_BENCHMARKS=OFF -DMARS_BUILD_IDENTIFY=ON >/dev/null
-cmake --build build/examples -j"$(nproc)" --target mars_attack_demo mars_campaign mars_sim_trial mars-identify
+cmake --build build/examples -j"$(nproc)" --target mars_attack_demo mars_campaign mars_sim_trial mars-identify mars-replay
 ./build/examples/examples/mars_attack_demo
 echo
 MARS_PLOTS_SCRIPT=examples/campaign/plots.py ./build/examples/examples/mars_campaign $size --out report
@@ -24,4 +24,11 @@ mkdir -p report/identify
 ./build/examples/examples/mars_sim_trial --mission ident --seconds 90 --log report/identify/ident_flight.csv
 MARS_IDENTIFY_PLOT=identify/plot_fit.py ./build/examples/identify/mars-identify report/identify/ident_flight.csv \
   --vehicle x500 --out report/identify/x500_coefficients.json
-echo "open report/report.md (plots in report/figures/) and report/identify/x500_coefficients_report/report.md"
+echo
+echo "== mars-replay: MARS offline over that flight with its coefficients, and with an injected AR-DoS =="
+./build/examples/identify/mars-replay report/identify/ident_flight.csv --coefficients report/identify/x500_coefficients.json \
+  --out report/replay
+./build/examples/identify/mars-replay report/identify/ident_flight.csv --coefficients report/identify/x500_coefficients.json \
+  --out report/replay_ar_dos --inject ar-dos --inject-at 20
+echo "open report/report.md (plots in report/figures/), report/identify/x500_coefficients_report/report.md"
+echo "and report/replay/report.md"

@@ -5,7 +5,7 @@ find_package(CLI11 2 REQUIRED CONFIG)
 include(GNUInstallDirs)
 
 # Readers and JSON need no Ceres: a separate library so that fuzzers and reader tests stay light.
-add_library(mars_identify_io STATIC csv_reader.cpp ulog.cpp output_set.cpp)
+add_library(mars_identify_io STATIC csv_reader.cpp ulog.cpp output_set.cpp inputs.cpp)
 target_include_directories(mars_identify_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mars_identify_io PUBLIC mars::io)
 target_compile_options(mars_identify_io PRIVATE -Wall -Wextra)

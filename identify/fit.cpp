@@ -274,6 +274,19 @@ Stats stats(const std::vector<double>& meas, const std::vector<double>& fit) {
   return s;
 }
 
+/// Channel k (kChannelNames) with the statistics of meas against model as its held-out figures.
+ChannelFit channelOf(int k, const VehicleModel& veh, const std::vector<double>& meas, const std::vector<double>& model) {
+  ChannelFit cf;
+  cf.name = kChannelNames[k];
+  cf.unit = k < 3 ? "N" : "N m";
+  if (veh.perUnitMass) cf.unit += " per kg";
+  const Stats st = stats(meas, model);
+  cf.rmsTest = st.rms;
+  cf.r2Test = st.r2;
+  cf.stdTest = st.sd;
+  return cf;
+}
+
 /// A solve that did not converge or whose cost is not finite is a failure, never a result.
 Error solverFailure(const ceres::Solver::Summary& sum, const char* stage) {
   const bool converged = sum.termination_type == ceres::CONVERGENCE || sum.termination_type == ceres::USER_SUCCESS;
@@ -735,17 +748,10 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     res.series.push_back(row);
   }
   for (int k = 0; k < 9; ++k) {
-    ChannelFit cf;
-    cf.name = kChannelNames[k];
-    cf.unit = k < 3 ? "N" : "N m";
-    if (veh.perUnitMass) cf.unit += " per kg";
+    ChannelFit cf = channelOf(k, veh, measTe[std::size_t(k)], fitTe[std::size_t(k)]);
     const Stats tr = stats(measTr[std::size_t(k)], fitTr[std::size_t(k)]);
     cf.rmsTrain = tr.rms;
     cf.r2Train = tr.r2;
-    const Stats st = stats(measTe[std::size_t(k)], fitTe[std::size_t(k)]);
-    cf.rmsTest = st.rms;
-    cf.r2Test = st.r2;
-    cf.stdTest = st.sd;
     res.channels.push_back(cf);
   }
 
@@ -848,17 +854,7 @@ std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const V
       model[std::size_t(6 + k)].push_back(pr[i].tauComp(k));
     }
   }
-  for (int k = 0; k < 9; ++k) {
-    ChannelFit cf;
-    cf.name = kChannelNames[k];
-    cf.unit = k < 3 ? "N" : "N m";
-    if (veh.perUnitMass) cf.unit += " per kg";
-    const Stats st = stats(meas[std::size_t(k)], model[std::size_t(k)]);
-    cf.rmsTest = st.rms;
-    cf.r2Test = st.r2;
-    cf.stdTest = st.sd;
-    out.push_back(cf);
-  }
+  for (int k = 0; k < 9; ++k) out.push_back(channelOf(k, veh, meas[std::size_t(k)], model[std::size_t(k)]));
   return out;
 }
 

@@ -15,9 +15,9 @@
 
 #include "csv_reader.hpp"
 #include "fit.hpp"
+#include "inputs.hpp"
 #include "output_set.hpp"
 #include "report.hpp"
-#include "ulog.hpp"
 
 #ifndef MARS_IDENTIFY_SOURCE_DIR
 #define MARS_IDENTIFY_SOURCE_DIR ""
@@ -149,41 +149,16 @@ int main(int argc, char** argv) {
   const fs::path out(outPath);
   const fs::path report = reportDir.empty() ? out.parent_path() / (out.stem().string() + "_report") : fs::path(reportDir);
 
-  // vehicle
+  // vehicle, mapping
   VehicleModel vehicle;
-  if (!vehiclePreset(vehicleArg, vehicle)) {
-    std::string text;
-    if (Error e = readFileText(vehicleArg, text)) return fail("--vehicle: not a preset (x500, iris, hexa-x, octo-x) and " + e.message);
-    mars::io::Json v;
-    std::string je;
-    if (!mars::io::parseJson(text, v, &je)) return fail(vehicleArg + ": JSON error: " + je);
-    if (Error e = parseVehicle(v, vehicle)) return fail(vehicleArg + ": " + e.message);
-  }
-
-  // logs: each read, resampled and cut on its own, then appended as one more flight
   CsvMapping map;
-  if (!mappingPath.empty()) {
-    std::string text;
-    if (Error e = readFileText(mappingPath, text)) return fail(e.message);
-    if (Error e = parseMapping(text, map)) return fail(mappingPath + ": " + e.message);
-    if (map.hasVehicle) vehicle = map.vehicle;
-  }
+  if (Error e = loadVehicleAndMapping(vehicleArg, mappingPath, vehicle, map)) return fail(e.message);
+  // logs: each read, resampled and cut on its own, then appended as one more flight
   Samples samples;
   std::vector<std::string> sources;
   for (const std::string& logPath : logPaths) {
     FlightLog log;
-    const bool ulog = fs::path(logPath).extension() == ".ulg";
-    if (ulog) {
-      ULogFile u;
-      if (Error e = u.parseFile(logPath, read.maxBytes)) return fail(e.message);
-      if (Error e = flightLogFromULog(u, int(vehicle.rotors.size()), log)) return fail(logPath + ": " + e.message);
-      log.source = logPath + " (ULog)";
-    } else if (Error e = readCsvFile(logPath, mappingPath.empty() ? nullptr : &map, log, read)) {
-      return fail(e.message);
-    }
-    if (log.rotorSpeed.dim != int(vehicle.rotors.size()))
-      return fail(logPath + ": the log has " + std::to_string(log.rotorSpeed.dim) + " rotor speeds, the vehicle " +
-                  vehicle.name + " has " + std::to_string(vehicle.rotors.size()) + " rotors");
+    if (Error e = readFlightLog(logPath, mappingPath.empty() ? nullptr : &map, vehicle, read, log)) return fail(e.message);
     for (const auto& w : log.warnings) std::fprintf(stderr, "mars-identify: warning: %s: %s\n", logPath.c_str(), w.c_str());
     Samples one;
     if (Error e = prepareSamples(log, prep, one)) return fail(logPath + ": " + e.message);

@@ -3,46 +3,27 @@
 // resilient estimate against the log's reference attitude, the residual score, point anomalies,
 // alarms, modes and estimator health, per flight phase. `--inject` adds a simulated IMU attack.
 //   exit status: 0 replayed, 1 bad input, 2 usage error
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include <mars/io/coefficients.hpp>
-#include <mars/mars.hpp>
-#include <mars/sim/attacks.hpp>
 
 #include "csv_reader.hpp"
+#include "inputs.hpp"
 #include "output_set.hpp"
 #include "replay.hpp"
-#include "ulog.hpp"
 
 namespace {
 
-namespace fs = std::filesystem;
 using namespace mars;
 using namespace mars::identify;
 
 int fail(const std::string& msg) {
   std::fprintf(stderr, "mars-replay: error: %s\n", msg.c_str());
   return 1;
-}
-
-bool readLog(const std::string& path, const std::string& mappingPath, const CsvMapping& map, int rotors,
-             const ReadOptions& read, FlightLog& log, std::string& err) {
-  if (fs::path(path).extension() == ".ulg") {
-    ULogFile u;
-    if (Error e = u.parseFile(path, read.maxBytes)) return err = e.message, false;
-    if (Error e = flightLogFromULog(u, rotors, log)) return err = path + ": " + e.message, false;
-    log.source = path + " (ULog)";
-    return true;
-  }
-  if (Error e = readCsvFile(path, mappingPath.empty() ? nullptr : &map, log, read)) return err = e.message, false;
-  return true;
 }
 
 }  // namespace
@@ -89,21 +70,8 @@ int main(int argc, char** argv) {
   opt.modelError = !libraryNoise;
 
   VehicleModel vehicle;
-  if (!vehiclePreset(vehicleArg, vehicle)) {
-    std::string text;
-    if (Error e = readFileText(vehicleArg, text)) return fail("--vehicle: not a preset and " + e.message);
-    io::Json v;
-    std::string je;
-    if (!io::parseJson(text, v, &je)) return fail(vehicleArg + ": JSON error: " + je);
-    if (Error e = parseVehicle(v, vehicle)) return fail(vehicleArg + ": " + e.message);
-  }
   CsvMapping map;
-  if (!mappingPath.empty()) {
-    std::string text;
-    if (Error e = readFileText(mappingPath, text)) return fail(e.message);
-    if (Error e = parseMapping(text, map)) return fail(mappingPath + ": " + e.message);
-    if (map.hasVehicle) vehicle = map.vehicle;
-  }
+  if (Error e = loadVehicleAndMapping(vehicleArg, mappingPath, vehicle, map)) return fail(e.message);
   io::CoefficientSet coefficients;
   std::string err;
   if (!io::readCoefficientFile(coefficientPath.c_str(), coefficients, &err)) return fail(coefficientPath + ": " + err);
@@ -111,7 +79,7 @@ int main(int argc, char** argv) {
   std::vector<ReplayResult> results;
   for (const std::string& path : logPaths) {
     FlightLog log;
-    if (!readLog(path, mappingPath, map, int(vehicle.rotors.size()), read, log, err)) return fail(err);
+    if (Error e = readFlightLog(path, mappingPath.empty() ? nullptr : &map, vehicle, read, log)) return fail(e.message);
     for (const auto& w : log.warnings) std::fprintf(stderr, "mars-replay: warning: %s: %s\n", path.c_str(), w.c_str());
     ReplayResult r;
     if (Error e = replayFlight(log, vehicle, coefficients, opt, r)) return fail(path + ": " + e.message);

@@ -197,7 +197,8 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
 /// records, axis by axis; never lowers them. The library's defaults suit a model as exact as the
 /// simulator's; a real vehicle's torque model leaves tens of rad/s^2 unexplained, and a filter
 /// that trusts its body rate more than that spins away (measured on the shared 5-inch flights).
-/// Returns whether the file records a model error.
+/// The specific-force densities' body axes are taken as RseProcessNoise's earth axes (x, y
+/// horizontal, z vertical: the same near hover). Returns whether the file records a model error.
 template <typename Noise> bool applyModelError(const CoefficientSet& c, Noise& n) {
   using Scalar = typename std::decay_t<decltype(n.acceleration)>::Scalar;
   const bool any = c.accelerationDensity.maxCoeff() > 0 || c.angularAccelerationDensity.maxCoeff() > 0;
