@@ -77,3 +77,18 @@ endif()
 if(MARS_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# ---- API reference (Doxygen, warnings are errors) ----------------------------
+find_package(Doxygen QUIET)
+option(MARS_BUILD_DOCS "Add the mars_docs target (Doxygen API reference)" ${DOXYGEN_FOUND})
+if(MARS_BUILD_DOCS AND DOXYGEN_FOUND)
+  set(MARS_DOCS_OUTPUT ${PROJECT_BINARY_DIR}/docs/api)
+  configure_file(docs/api/Doxyfile.in ${PROJECT_BINARY_DIR}/docs/Doxyfile @ONLY)
+  add_custom_target(mars_docs COMMAND Doxygen::doxygen ${PROJECT_BINARY_DIR}/docs/Doxyfile
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR} COMMENT "Doxygen API reference in ${MARS_DOCS_OUTPUT}/html")
+  if(MARS_BUILD_TESTS)
+    add_test(NAME api_reference COMMAND Doxygen::doxygen ${PROJECT_BINARY_DIR}/docs/Doxyfile
+      WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+    set_tests_properties(api_reference PROPERTIES LABELS "docs;unit")
+  endif()
+endif()

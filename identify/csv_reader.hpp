@@ -1,5 +1,6 @@
 #pragma once
-/// @file Generic CSV flight logs with a mapping file (column names, unit scales, frames, motor
+/// @file
+/// Generic CSV flight logs with a mapping file (column names, unit scales, frames, motor
 /// order and spin), and the simulation's own CSV schema (include/mars/sim/log.hpp).
 ///
 /// Mapping file (JSON, format "mars-csv-mapping", version 1):

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Nonlinear least-squares fit of the rotor model (paper eq. 1 or 2 through eq. 3) and the
+/// @file
+/// Nonlinear least-squares fit of the rotor model (paper eq. 1 or 2 through eq. 3) and the
 /// torque compensation (eq. 4) in Ceres, with automatic differentiation, a Huber loss and bounds.
 ///
 /// Stage 1 fits, on the training part of the in-air samples,

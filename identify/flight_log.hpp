@@ -1,5 +1,6 @@
 #pragma once
-/// @file The identification tool's view of a flight: time-stamped streams as read from a log
+/// @file
+/// The identification tool's view of a flight: time-stamped streams as read from a log
 /// (before alignment), the vehicle description it needs, and the error type of every reader.
 
 #include <string>

@@ -1,5 +1,6 @@
 #pragma once
-/// @file What mars-identify and mars-replay read alike: the vehicle and the CSV mapping named on
+/// @file
+/// What mars-identify and mars-replay read alike: the vehicle and the CSV mapping named on
 /// the command line, and one flight log by its extension.
 
 #include <string>

@@ -1,5 +1,6 @@
 #pragma once
-/// @file The files of one mars-identify run, written together or not at all: every file is
+/// @file
+/// The files of one mars-identify run, written together or not at all: every file is
 /// staged in a temporary file or directory beside its target and renamed into place only when
 /// all of them are complete. On failure nothing is left behind and earlier results stay as they
 /// were.

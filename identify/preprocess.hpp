@@ -1,5 +1,6 @@
 #pragma once
-/// @file From a log's streams to fit samples: one uniform time grid (linear interpolation,
+/// @file
+/// From a log's streams to fit samples: one uniform time grid (linear interpolation,
 /// normalised quaternion interpolation), zero-phase Savitzky-Golay smoothing and
 /// differentiation (the same window for every signal, so no signal lags another), in-air
 /// segment selection, decimation to about one sample per smoothing window.

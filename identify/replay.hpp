@@ -1,5 +1,6 @@
 #pragma once
-/// @file mars-replay's core: the MARS pipeline (Mars<double, N>) fed from a FlightLog in time
+/// @file
+/// mars-replay's core: the MARS pipeline (Mars<double, N>) fed from a FlightLog in time
 /// order, scored against the log's own attitude (the on-board estimate, or motion capture when
 /// the mapping names it), and its report. Used by the mars-replay command and by the tests.
 ///

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Outputs of mars-identify: the coefficient file (JSON, with standard errors and
+/// @file
+/// Outputs of mars-identify: the coefficient file (JSON, with standard errors and
 /// provenance), a Markdown fit report, the fitted-against-measured series (CSV) and its plot.
 /// main.cpp writes them as one OutputSet (output_set.hpp): all of them, or none.
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file PX4 ULog (.ulg) reader and writer (file format version 1, little endian).
+/// @file
+/// PX4 ULog (.ulg) reader and writer (file format version 1, little endian).
 ///
 /// The reader parses the header, flag bits, format definitions (nested types, arrays, padding),
 /// info, multi-info, parameter and default-parameter messages, subscriptions (multi-instance

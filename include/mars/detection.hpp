@@ -1,5 +1,6 @@
 #pragma once
-/// @file Umbrella header of mars/detection: residuals, CUSUM, chi-square, sliding window.
+/// @file
+/// Umbrella header of mars/detection: residuals, CUSUM, chi-square, sliding window.
 #include "mars/detection/chi_square.hpp"
 #include "mars/detection/cusum.hpp"
 #include "mars/detection/input.hpp"

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Umbrella header of mars/estimation: generic manifold EKF, states, measurement models,
+/// @file
+/// Umbrella header of mars/estimation: generic manifold EKF, states, measurement models,
 /// the resilient (no-IMU) estimator, the IMU-driven standard estimator, the adapter that lets
 /// an autopilot's own estimator stand in for it, and the tachometer monitor.
 #include "mars/estimation/aided_filter.hpp"

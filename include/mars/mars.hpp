@@ -1,5 +1,6 @@
 #pragma once
-/// @file Umbrella header of the mars core (everything except sim/ and io/).
+/// @file
+/// Umbrella header of the mars core (everything except sim/ and io/).
 #include "mars/concepts.hpp"
 #include "mars/core.hpp"
 #include "mars/detection.hpp"

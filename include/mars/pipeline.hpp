@@ -1,5 +1,6 @@
 #pragma once
-/// @file The composed MARS pipeline (paper Fig. 2, Alg. 1): the resilient estimator (rotor
+/// @file
+/// The composed MARS pipeline (paper Fig. 2, Alg. 1): the resilient estimator (rotor
 /// wrench, no IMU) and the IMU-driven standard estimator run side by side; the IMU residual
 /// against the resilient estimate feeds a point detector and a sliding window; the recovery
 /// policy turns the system alarm into the estimate source, a mission override and the rate-loop
@@ -72,24 +73,89 @@ template <typename Scalar> struct MarsOutput {
   MarsHealth health{};
 };
 
-/// MARS for an N-rotor vehicle; Point is any point detector that consumes the IMU residual's
-/// score or chi-square (Cusum, ChiSquareDetector, or one of yours: mars/concepts.hpp), fed the
-/// statistic its kInput names; L the sliding-window length in IMU samples, and Standard the
-/// IMU-driven estimator of normal flight: the bundled StandardEstimator, or
-/// ExternalEstimator when the autopilot's own EKF plays that part (fed with standard().set()).
-template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250,
-          typename Standard = StandardEstimator<Scalar>>
-class Mars {
+/// The parts Mars is composed of (mars/concepts.hpp has each contract). Point: a point detector
+/// that consumes the IMU residual's score or chi-square (Cusum, ChiSquareDetector, or yours), fed
+/// the statistic its kInput names; kWindow: the sliding-window length in IMU samples; Standard:
+/// the IMU-driven estimator of normal flight (StandardEstimator, or ExternalEstimator when the
+/// autopilot's own EKF plays that part, fed with standard().set()); Resilient: ResilientEstimator
+/// with the process model of your choice; Residual and Policy. Derive to replace a part, e.g. the
+/// paper's 12-state resilient estimator:
+///   struct PaperRse : MarsConfig<double, 4> {
+///     using Resilient = ResilientEstimator<double, 4, RseProcessModel<double>>;
+///   };
+///   MarsPipeline<double, 4, PaperRse> mars;
+template <typename Scalar, int N, typename PointT = Cusum<Scalar>, int L = 250,
+          typename StandardT = StandardEstimator<Scalar>>
+struct MarsConfig {
+  using Point = PointT;
+  static constexpr int kWindow = L;
+  using Standard = StandardT;
+  using Resilient = ResilientEstimator<Scalar, N>;
+  using Residual = ResidualGenerator<Scalar>;
+  using Policy = RecoveryPolicy<Scalar>;
+};
+
+/// Both estimators' statuses of one fusion call (a fix, a heading, a generic measurement).
+/// Converts to the combined Status: the resilient estimator's unless it is Ok, else the
+/// standard one's.
+struct FusionStatus {
+  Status resilient{Status::Ok};
+  Status standard{Status::Ok};
+  constexpr Status combined() const { return resilient != Status::Ok ? resilient : standard; }
+  constexpr operator Status() const { return combined(); }  // NOLINT: implicit by design
+  /// Both estimators took the measurement (accepted()).
+  constexpr bool bothAccepted() const { return accepted(resilient) && accepted(standard); }
+};
+
+/// One user-added sensor's channels on both estimators (see MeasurementChannel): same gate and
+/// timing limits on each by default, clocks kept apart.
+template <typename Scalar> struct SensorChannels {
+  MeasurementChannel<Scalar> resilient{};
+  MeasurementChannel<Scalar> standard{};
+  SensorChannels() = default;
+  explicit SensorChannels(const MeasurementChannel<Scalar>& both) : resilient(both), standard(both) {}
+};
+
+namespace detail {
+template <typename E, typename = void> struct HasClearResetRequest : std::false_type {};
+template <typename E>
+struct HasClearResetRequest<E, std::void_t<decltype(std::declval<E&>().clearResetRequest())>> : std::true_type {};
+template <typename R, typename Scalar, int N, typename = void> struct IsResilientEstimator : std::false_type {};
+template <typename R, typename Scalar, int N>
+struct IsResilientEstimator<R, Scalar, N, std::void_t<typename R::ProcessModel>>
+    : std::is_same<R, ResilientEstimator<Scalar, N, typename R::ProcessModel>> {};
+}  // namespace detail
+
+/// MARS for an N-rotor vehicle composed of the parts Config names (MarsConfig). Mars<Scalar, N,
+/// Point, L, Standard> is the usual spelling.
+template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>>
+class MarsPipeline {
+ public:
+  using Point = typename Config::Point;
+  static constexpr int L = Config::kWindow;
+  using Standard = typename Config::Standard;
+  using Resilient = typename Config::Resilient;
+  using Residual = typename Config::Residual;
+  using Policy = typename Config::Policy;
+
+ private:
   static_assert(isPointDetector<Point, Scalar>, "Point must meet the point-detector contract (mars/concepts.hpp)");
   static_assert(isImuResidualDetector<Point, Scalar>,
                 "Point must consume DetectorInput::Score or ChiSquare: the IMU residual has no signed statistic");
+  static_assert(L > 0, "the sliding window needs at least one sample");
+  static_assert(isStandardEstimator<Standard, Scalar>,
+                "Standard must meet the standard-estimator contract (mars/concepts.hpp)");
+  static_assert(detail::IsResilientEstimator<Resilient, Scalar, N>::value,
+                "Resilient must be ResilientEstimator<Scalar, N, Model> (the process model is the plug-in point)");
+  static_assert(isResidualGenerator<Residual, Scalar>, "Residual must meet the residual contract (mars/concepts.hpp)");
+  static_assert(isRecoveryPolicy<Policy, Scalar>, "Policy must meet the recovery-policy contract (mars/concepts.hpp)");
 
  public:
   using Params = MarsParams<Scalar, N>;
 
   /// With the paper's CUSUM the point detector takes p.cusum; other detectors their defaults.
-  explicit Mars(const Params& p = Params{}) : Mars(p, defaultPoint(p)) {}
-  Mars(const Params& p, const Point& point)
+  explicit MarsPipeline(const Params& p = Params{}) : MarsPipeline(p, defaultPoint(p)) {}
+  MarsPipeline(const Params& p, const Point& point)
       : p_(p), rse_(p.resilient), std_(p.standard),
         residual_(p.residualScale), detector_(point, p.windowRate), policy_(p.policy) {
     TachometerMonitorParams<Scalar> tp = p.tachometers;
@@ -109,7 +175,7 @@ class Mars {
     s.q = e.q.normalized();
     const Status b = std_.initialize(e.timeUs, s, std_.covarianceFrom(p_.handOver));
     if (b != Status::Ok) return b;
-    if constexpr (std::is_same_v<Standard, ExternalEstimator<Scalar>>) std_.clearResetRequest();  // not a hand-back
+    if constexpr (detail::HasClearResetRequest<Standard>::value) std_.clearResetRequest();  // not a hand-back
     detector_.reset();
     policy_.reset();
     preparedRevision_ = rse_.revision() - 1;
@@ -186,17 +252,35 @@ class Mars {
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
   /// attitude (Reanchored), detection restarts armDelayS later, as after initialize(); so it does
   /// after a control tick (step) that finds the resilient estimate Diverged.
-  Status onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
-    const Status a = rse_.updatePositionVelocity(tUs, p, v);
-    if (a == Status::Reanchored) rearm(tUs);
-    const Status b = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
-    return a != Status::Ok ? a : b;
+  FusionStatus onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
+    FusionStatus s;
+    s.resilient = rse_.updatePositionVelocity(tUs, p, v);
+    if (s.resilient == Status::Reanchored) rearm(tUs);
+    s.standard = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
+    return s;
   }
   /// Compass heading: both estimators.
-  Status onHeading(std::int64_t tUs, Scalar psi) {
-    const Status a = rse_.updateHeading(tUs, psi);
-    const Status b = std_.updateHeading(tUs, psi);
-    return a != Status::Ok ? a : b;
+  FusionStatus onHeading(std::int64_t tUs, Scalar psi) {
+    FusionStatus s;
+    s.resilient = rse_.updateHeading(tUs, psi);
+    s.standard = std_.updateHeading(tUs, psi);
+    return s;
+  }
+  /// Any other sensor (a barometer, a range finder, optical flow, ...): one measurement z of
+  /// model (mars/concepts.hpp; its predict a template over the state, so that it serves both
+  /// estimators) with noise covariance R, stamped tUs, on the sensor's channels (gate, timing
+  /// limits and clock per estimator). examples/custom_measurement.cpp adds a barometer.
+  template <typename Meas, int M = Meas::Dim>
+  FusionStatus onMeasurement(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
+                             const Eigen::Matrix<Scalar, M, M>& R, SensorChannels<Scalar>& channels) {
+    static_assert(isMeasurementModel<Meas, typename Resilient::State>,
+                  "Meas must be a measurement model of the resilient state (mars/concepts.hpp)");
+    static_assert(isMeasurementModel<Meas, typename Standard::State>,
+                  "Meas must be a measurement model of the standard state (mars/concepts.hpp)");
+    FusionStatus s;
+    s.resilient = rse_.update(tUs, model, z, R, channels.resilient);
+    s.standard = std_.update(tUs, model, z, R, channels.standard);
+    return s;
   }
 
   /// Control tick: the policy decides; returns the estimate for the controller.
@@ -243,21 +327,21 @@ class Mars {
   }
   const TachometerMonitor<Scalar, N>& tachometers() const { return tach_; }
 
-  const ResilientEstimator<Scalar, N>& resilient() const { return rse_; }
+  const Resilient& resilient() const { return rse_; }
   const Standard& standard() const { return std_; }
   /// Non-const access, e.g. ExternalEstimator::set() with the autopilot's estimate every tick.
   Standard& standard() { return std_; }
   const WindowedDetector<Point, Scalar, L>& detector() const { return detector_; }
-  const RecoveryPolicy<Scalar>& policy() const { return policy_; }
+  const Policy& policy() const { return policy_; }
   /// Innovation of the standard estimator's last position/velocity update (baseline detectors;
   /// stays zero with ExternalEstimator).
   const Innovation<Scalar, 6>& standardInnovation() const { return stdInnovation_; }
   /// h_r and the normaliser of the residual now.
-  const ResidualGenerator<Scalar>& residual() const { return residual_; }
+  const Residual& residual() const { return residual_; }
 
  private:
   static Point defaultPoint(const Params& p) {
-    if constexpr (std::is_same_v<Point, Cusum<Scalar>>) return Point(p.cusum);
+    if constexpr (std::is_constructible_v<Point, const typename Cusum<Scalar>::Params&>) return Point(p.cusum);
     else return Point{};
   }
   /// Detection (re)starts no earlier than armDelayS after tUs.
@@ -290,11 +374,11 @@ class Mars {
   }
 
   Params p_;
-  ResilientEstimator<Scalar, N> rse_;
+  Resilient rse_;
   Standard std_;
-  ResidualGenerator<Scalar> residual_;
+  Residual residual_;
   WindowedDetector<Point, Scalar, L> detector_;
-  RecoveryPolicy<Scalar> policy_;
+  Policy policy_;
   TachometerMonitor<Scalar, N> tach_{};
   Innovation<Scalar, 6> stdInnovation_{};
   std::uint32_t preparedRevision_{0};  ///< rse_.revision() the residual was prepared for
@@ -305,6 +389,11 @@ class Mars {
   std::int64_t lastTachUs_{-1};      ///< last accepted tachometer sample (-1: none since initialize)
   std::int64_t initUs_{0};
 };
+
+/// MARS with the usual parts (MarsConfig): Point detector, window length L, Standard estimator.
+template <typename Scalar, int N, typename Point = Cusum<Scalar>, int L = 250,
+          typename Standard = StandardEstimator<Scalar>>
+using Mars = MarsPipeline<Scalar, N, MarsConfig<Scalar, N, Point, L, Standard>>;
 
 template <int N = 4> using Marsd = Mars<double, N>;
 template <int N = 4> using Marsf = Mars<float, N>;

@@ -1,3 +1,4 @@
 #pragma once
-/// @file Umbrella header of mars/recovery: the multi-stage recovery policy.
+/// @file
+/// Umbrella header of mars/recovery: the multi-stage recovery policy.
 #include "mars/recovery/policy.hpp"

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Umbrella header of mars/sim (target mars::sim): plant, sensors, attacks, controller,
+/// @file
+/// Umbrella header of mars/sim (target mars::sim): plant, sensors, attacks, controller,
 /// missions, flight computers, closed-loop trials and the CSV log. Not part of mars.hpp.
 #include "mars/sim/attacks.hpp"
 #include "mars/sim/baselines.hpp"

@@ -1,5 +1,6 @@
 #pragma once
-/// @file 3x3 block kernels on column-major storage with a leading dimension: the building blocks
+/// @file
+/// 3x3 block kernels on column-major storage with a leading dimension: the building blocks
 /// of Ekf's covariance propagation for process models that do not declare their Jacobian's block
 /// structure (blocks classified at run time). Written out so that -O2 and -Os compilers emit
 /// straight-line code; kept out of line (one copy per Scalar, shared by every filter).

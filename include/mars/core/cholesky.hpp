@@ -1,5 +1,6 @@
 #pragma once
-/// @file A small fixed-size Cholesky factorisation and forward substitution. Eigen's LLT instantiates its
+/// @file
+/// A small fixed-size Cholesky factorisation and forward substitution. Eigen's LLT instantiates its
 /// blocked dynamic-size kernels even for tiny matrices, which costs compile time and flash on a
 /// flight controller; innovation covariances are at most a few rows, so a plain loop is best.
 

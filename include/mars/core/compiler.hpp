@@ -1,5 +1,6 @@
 #pragma once
-/// @file Compiler attributes of the per-step code, empty where the compiler lacks them.
+/// @file
+/// Compiler attributes of the per-step code, empty where the compiler lacks them.
 ///   MARS_FLATTEN   inline every call inside the function (one straight-line body per hot path:
 ///                  no call overhead between the many small fixed-size Eigen operations)
 ///   MARS_NOINLINE  keep a small kernel out of line (one copy shared by every caller)

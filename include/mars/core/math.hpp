@@ -1,5 +1,6 @@
 #pragma once
-/// @file Small fixed-size math helpers: finiteness checks, skew matrices, SO(3) exp/log.
+/// @file
+/// Small fixed-size math helpers: finiteness checks, skew matrices, SO(3) exp/log.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>

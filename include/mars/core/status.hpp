@@ -1,5 +1,6 @@
 #pragma once
-/// @file Status codes returned by every per-step function (no exceptions).
+/// @file
+/// Status codes returned by every per-step function (no exceptions).
 
 namespace mars {
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Time stamps: signed microseconds since an arbitrary epoch (autopilot boot time). Every
+/// @file
+/// Time stamps: signed microseconds since an arbitrary epoch (autopilot boot time). Every
 /// stamp a component accepts lies in [0, kMaxTimeUs], so the difference of any two accepted
 /// stamps, and an accepted stamp plus any configured delay, cannot overflow.
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Chi-square point detector: anomaly when a chi-square statistic exceeds its threshold.
+/// @file
+/// Chi-square point detector: anomaly when a chi-square statistic exceeds its threshold.
 /// Consumes DetectorInput::ChiSquare: inside Mars the IMU residual's r^T S^-1 r with its degrees
 /// of freedom (6, or 8 with the tilt channel); alone, any fixed-dof statistic such as an NIS.
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file CUSUM point detectors (the point-detector contract is in mars/concepts.hpp).
+/// @file
+/// CUSUM point detectors (the point-detector contract is in mars/concepts.hpp).
 
 #include <limits>
 

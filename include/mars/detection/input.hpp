@@ -1,5 +1,6 @@
 #pragma once
-/// @file What a point detector consumes: every point detector declares it as
+/// @file
+/// What a point detector consumes: every point detector declares it as
 /// `static constexpr DetectorInput kInput`, and Mars feeds it that statistic of the IMU residual.
 
 namespace mars {

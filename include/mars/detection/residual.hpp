@@ -1,5 +1,6 @@
 #pragma once
-/// @file Residual generation (paper Sec. III-B): r_k = Y_s,k - h_r(x_r,k), the IMU readings
+/// @file
+/// Residual generation (paper Sec. III-B): r_k = Y_s,k - h_r(x_r,k), the IMU readings
 /// against what the resilient estimate implies (ImuPrediction: the gyroscope against Omega_hat,
 /// the accelerometer against the specific force of the estimated wrench, drag, attitude and
 /// disturbances), whitened by its predicted covariance: the RSE covariance mapped through h_r,

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Sliding-window detection rate (paper eq. 5-6): DR_k = (1/l) sum of the last l point
+/// @file
+/// Sliding-window detection rate (paper eq. 5-6): DR_k = (1/l) sum of the last l point
 /// anomalies; system alarm alpha_s,k when DR_k > p (the paper uses p = 0.005). Fixed-size ring
 /// buffer, no heap. WindowedDetector composes any point detector with a window.
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file What both estimators share: an EKF with a clock (prediction steps, gaps, out-of-order,
+/// @file
+/// What both estimators share: an EKF with a clock (prediction steps, gaps, out-of-order,
 /// stale and future measurements), measurement noise and gates, the position/velocity and
 /// compass updates, and a health verdict. Every call returns a Status; one that is not
 /// accepted() leaves state, covariance and clock as they were.
@@ -63,6 +64,24 @@ constexpr const char* toString(Health h) {
   return h == Health::Ok ? "ok" : h == Health::Degraded ? "degraded" : "diverged";
 }
 
+/// One user-added sensor on one estimator: its gate, timing limits and clock, owned by the
+/// caller (one per sensor and estimator; no registry, no heap). Fed to the estimators'
+/// update(tUs, model, z, R, channel) and to Mars::onMeasurement. The clock fields are written by
+/// the estimator; a channel used with a re-initialised estimator starts its clock afresh.
+template <typename Scalar> struct MeasurementChannel {
+  Scalar gate{Scalar(0)};                ///< chi-square gate on the NIS (e.g. 10.83 for 1 dof: 1e-3), 0 = off
+  std::int64_t gateTimeoutUs{1000000};   ///< gated out this long: the gate opens (Ungated), see AidingParams
+  std::int64_t maxAgeUs{250000};         ///< older than the state by more: Stale
+  std::int64_t maxLeadUs{250000};        ///< ahead of the state by more: BadTimestamp
+  Scalar nisAverageWeight{Scalar(0.2)};  ///< weight of averageNis
+  // ---- written by the estimator
+  std::int64_t lastUs{-1};    ///< last accepted (fused or gated) stamp; later ones must be newer
+  std::int64_t fusedUs{0};    ///< last fused stamp (the gate timeout counts from it)
+  Scalar averageNis{0};       ///< NIS per degree of freedom, averaged over this sensor's samples
+  std::uint32_t epoch{0};     ///< the estimator initialisation this clock belongs to
+  bool gateOpen{false};
+};
+
 /// Largest deviation of |q| from 1 that initialisation accepts.
 template <typename Scalar> constexpr Scalar kQuaternionNormTolerance = Scalar(1e-3);
 
@@ -79,10 +98,13 @@ struct EstimatorClock {
 
   /// Whether a measurement stamped tUs (last accepted: last) may be fused now.
   template <typename Scalar> Status admit(std::int64_t tUs, std::int64_t last, const AidingParams<Scalar>& a) const {
+    return admit(tUs, last, a.maxMeasurementLeadUs, a.maxMeasurementAgeUs);
+  }
+  Status admit(std::int64_t tUs, std::int64_t last, std::int64_t maxLeadUs, std::int64_t maxAgeUs) const {
     if (!validTimeUs(tUs)) return Status::BadTimestamp;
     if (tUs <= last) return Status::OutOfOrder;
-    if (tUs - stateUs > a.maxMeasurementLeadUs) return Status::BadTimestamp;
-    if (stateUs - tUs > a.maxMeasurementAgeUs) return Status::Stale;
+    if (tUs - stateUs > maxLeadUs) return Status::BadTimestamp;
+    if (stateUs - tUs > maxAgeUs) return Status::Stale;
     return Status::Ok;
   }
 };
@@ -112,6 +134,7 @@ template <typename State> class AidedFilter {
     if (s != Status::Ok) return s;
     clock_ = detail::EstimatorClock{};
     clock_.stateUs = clock_.fusedPosVelUs = clock_.fusedHeadingUs = tUs;
+    ++epoch_;
     nisAverage_ = Scalar(0);
     rejectedInRow_ = 0;
     posVelGateOpen_ = headingGateOpen_ = false;
@@ -220,6 +243,38 @@ template <typename State> class AidedFilter {
     return s;
   }
 
+  /// Fuses one measurement of any model (mars/concepts.hpp) with noise covariance R, stamped
+  /// tUs, on the caller's channel (its gate, timing limits and clock). Statuses as for the
+  /// position/velocity fix; the channel's averageNis is this sensor's consistency evidence (it
+  /// does not enter health(), which judges the position/velocity fixes).
+  template <typename Meas, int M = Meas::Dim>
+  Status update(const Meas& m, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
+                std::int64_t tUs, MeasurementChannel<Scalar>& ch, Innovation<Scalar, M>* info = nullptr) {
+    static_assert(isMeasurementModel<Meas, State>, "Meas must meet the measurement-model contract (mars/concepts.hpp)");
+    if (!ekf_.initialized()) return Status::NotInitialized;
+    if (ch.epoch != epoch_) {  // first use since this initialisation: a fresh clock
+      ch.lastUs = -1;
+      ch.fusedUs = clock_.stateUs;
+      ch.averageNis = Scalar(0);
+      ch.gateOpen = false;
+      ch.epoch = epoch_;
+    }
+    if (ch.maxLeadUs < 0 || ch.maxAgeUs < 0 || ch.gateTimeoutUs < 0 || !(ch.gate >= Scalar(0)))
+      return Status::InvalidArgument;
+    const Status adm = clock_.admit(tUs, ch.lastUs, ch.maxLeadUs, ch.maxAgeUs);
+    if (adm != Status::Ok) return adm;
+    Innovation<Scalar, M> local;
+    Innovation<Scalar, M>* inn = info ? info : &local;
+    const Status s = fuse(m, z, R, inn, ch.gate, tUs, ch.fusedUs, ch.gateTimeoutUs, ch.gateOpen);
+    if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) {
+      ch.lastUs = tUs;
+      using std::min;
+      const Scalar nis = min(inn->nis / Scalar(M), Scalar(1e6));
+      ch.averageNis += ch.nisAverageWeight * (nis - ch.averageNis);
+    }
+    return s;
+  }
+
   /// Health from the filter's own evidence (see Health and AidingParams): a speed beyond
   /// maxSpeed or an average NIS above divergedNis is Diverged; above degradedNis, three gated
   /// fixes in a row, or no fused fix for a gate timeout is Degraded.
@@ -267,6 +322,7 @@ template <typename State> class AidedFilter {
   Scalar nisAverage_{0};
   int rejectedInRow_{0};
   bool posVelGateOpen_{false}, headingGateOpen_{false};
+  std::uint32_t epoch_{0};  ///< initialisations so far (MeasurementChannel::epoch)
 };
 
 }  // namespace mars

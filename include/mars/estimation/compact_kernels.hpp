@@ -1,5 +1,6 @@
 #pragma once
-/// @file Rolled, run-time-dimension EKF kernels for the size-optimised build (MARS_COMPACT=1).
+/// @file
+/// Rolled, run-time-dimension EKF kernels for the size-optimised build (MARS_COMPACT=1).
 /// Every filter of one Scalar type shares one out-of-line copy of each kernel, whatever its
 /// state dimension, so the flash of the covariance propagation and the updates does not grow with
 /// the number of filters and measurement models. They give what Ekf's fixed-size code gives, to

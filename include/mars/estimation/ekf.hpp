@@ -1,27 +1,10 @@
 #pragma once
-/// @file Generic extended Kalman filter over a manifold state (appendix eqs. 10-13).
+/// @file
+/// Generic extended Kalman filter over a manifold state (appendix eqs. 10-13).
 ///
-/// A State type provides
-///   using Scalar = ...;  static constexpr int DoF = n;          // tangent dimension
-///   State plus(const Eigen::Matrix<Scalar, DoF, 1>& dx) const;  // x [+] dx
-///   Eigen::Matrix<Scalar, DoF, 1> minus(const State& y) const;  // x [-] y
-///   bool allFinite() const;
-/// A process model provides
-///   using Input = ...;  bool inputFinite(const Input&) const;
-///   State propagate(const State& x, const Input& u, Scalar dt,
-///                   Eigen::Matrix<Scalar, DoF, DoF>* F, Eigen::Matrix<Scalar, DoF, DoF>* Q) const;
-/// and a measurement model provides
-///   static constexpr int Dim = m;  using Measurement = ...;
-///   Eigen::Matrix<Scalar, m, 1> predict(const State& x, Eigen::Matrix<Scalar, m, DoF>* H) const;
-///   Eigen::Matrix<Scalar, m, 1> residual(const Measurement& z, const Eigen::Matrix<Scalar, m, 1>& zHat) const;
-///   bool finite(const Measurement& z) const;
-/// A process model may also declare the 3x3 block structure of F for states made of 3-vectors,
-///   static constexpr unsigned char kJacobianBlocks[DoF / 3][DoF / 3] = {...};  // BlockKind values
-/// so that the covariance propagation touches only the non-zero blocks (no scan of F), and the
-/// blocks of Q that may be non-zero (Q is read nowhere else),
-///   static constexpr bool kNoiseBlocks[DoF / 3][DoF / 3] = {...};
-/// Such a model may take a sixth argument, bool blocksOnly: the filter then passes true and
-/// reads only those blocks, so the model need not fill the rest of F and Q.
+/// The State, process-model and measurement-model contracts are in mars/concepts.hpp (checked
+/// here by static_assert); a process model that declares the 3x3 block structure of F
+/// (kJacobianBlocks, kNoiseBlocks) has its covariance propagation touch only those blocks.
 /// Predict and update are separate calls, so each sensor is fused when it arrives.
 /// Products use Eigen's coefficient-based (lazy) kernels or sparse-aware loops: no GEMM
 /// blocking code is instantiated, which keeps compile time and flash small on flight controllers.
@@ -37,6 +20,7 @@
 #include "mars/core/block3.hpp"
 #include "mars/core/cholesky.hpp"
 #include "mars/core/compiler.hpp"
+#include "mars/concepts.hpp"
 #include "mars/core/status.hpp"
 #include "mars/estimation/compact_kernels.hpp"
 
@@ -73,9 +57,36 @@ struct WritesBlocksOnly<P, S, C, std::void_t<decltype(std::declval<const P&>().p
     : std::true_type {};
 template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {};
 template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
+
+/// A declared block pattern has B x B entries, each a BlockKind.
+template <typename P, int B> constexpr bool validJacobianBlocks() {
+  if constexpr (!HasJacobianBlocks<P>::value) {
+    return true;
+  } else {
+    using T = std::remove_cv_t<std::remove_reference_t<decltype(P::kJacobianBlocks)>>;
+    if constexpr (std::rank_v<T> != 2 || std::extent_v<T, 0> != B || std::extent_v<T, 1> != B) {
+      return false;
+    } else {
+      for (int i = 0; i < B; ++i)
+        for (int j = 0; j < B; ++j)
+          if (P::kJacobianBlocks[i][j] > 3) return false;
+      return true;
+    }
+  }
+}
+template <typename P, int B> constexpr bool validNoiseBlocks() {
+  if constexpr (!HasNoiseBlocks<P>::value) {
+    return true;
+  } else {
+    using T = std::remove_cv_t<std::remove_reference_t<decltype(P::kNoiseBlocks)>>;
+    return std::rank_v<T> == 2 && std::extent_v<T, 0> == B && std::extent_v<T, 1> == B;
+  }
+}
 }  // namespace detail
 
 template <typename State> class Ekf {
+  static_assert(isState<State>, "State must meet the state contract (mars/concepts.hpp): Scalar, DoF, plus(dx), allFinite()");
+
  public:
   using Scalar = typename State::Scalar;
   static constexpr int N = State::DoF;
@@ -108,6 +119,11 @@ template <typename State> class Ekf {
   /// x <- f(x, u), P <- F P F^T + Q (eq. 11). dt must be in (0, maxDt].
   template <typename Process>
   MARS_FLATTEN Status predict(const Process& model, const typename Process::Input& u, Scalar dt, Scalar maxDt = Scalar(0.1)) {
+    static_assert(isProcessModel<Process, State>,
+                  "Process must meet the process-model contract (mars/concepts.hpp): Input, inputFinite, propagate");
+    static_assert(detail::validJacobianBlocks<Process, N / 3>(),
+                  "kJacobianBlocks must be a DoF/3 x DoF/3 array of BlockKind values");
+    static_assert(detail::validNoiseBlocks<Process, N / 3>(), "kNoiseBlocks must be a DoF/3 x DoF/3 array of bool");
     if (!initialized_) return Status::NotInitialized;
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
@@ -151,6 +167,9 @@ template <typename State> class Ekf {
   template <typename Meas, int M = Meas::Dim>
   Status update(const Meas& model, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
                 Innovation<Scalar, M>* info = nullptr, Scalar gate = Scalar(0)) {
+    static_assert(isMeasurementModel<Meas, State>,
+                  "Meas must meet the measurement-model contract (mars/concepts.hpp): Dim, Measurement, predict, "
+                  "residual, finite");
     if (!initialized_) return Status::NotInitialized;
     if (!model.finite(z) || !R.allFinite()) return Status::NonFinite;
     Eigen::Matrix<Scalar, M, N> H;

@@ -1,5 +1,6 @@
 #pragma once
-/// @file The autopilot's own estimator (PX4's EKF2, ArduPilot's EKF3, ...) as the standard
+/// @file
+/// The autopilot's own estimator (PX4's EKF2, ArduPilot's EKF3, ...) as the standard
 /// estimator of mars::Mars. An autopilot already runs an IMU-driven EKF; with this type Mars runs
 /// none of its own: the autopilot hands its estimate over every control tick with set(), and
 /// Mars's hand-back after an attack (restart the IMU-driven estimator from the resilient
@@ -64,6 +65,11 @@ template <typename Scalar> class ExternalEstimator {
     return Status::Ok;
   }
   Status updateHeading(std::int64_t, Scalar, Innovation<Scalar, 1>* = nullptr) { return Status::Ok; }
+  template <typename Meas, int M = Meas::Dim>
+  Status update(std::int64_t, const Meas&, const typename Meas::Measurement&, const Eigen::Matrix<Scalar, M, M>&,
+                MeasurementChannel<Scalar>&, Innovation<Scalar, M>* = nullptr) {
+    return Status::Ok;
+  }
 
   /// The estimate last set (or the reset state after a hand-back); valid once either happened.
   Estimate<Scalar> estimate() const { return e_; }

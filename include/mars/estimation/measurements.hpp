@@ -1,5 +1,6 @@
 #pragma once
-/// @file Measurement models shared by both estimators (paper's y = [p, v, psi]): GPS or
+/// @file
+/// Measurement models shared by both estimators (paper's y = [p, v, psi]): GPS or
 /// motion-capture position and velocity, and compass heading. Each is templated on a State
 /// exposing p, v, q and the tangent offsets kPos, kVel, kAtt.
 

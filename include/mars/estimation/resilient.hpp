@@ -1,5 +1,6 @@
 #pragma once
-/// @file The resilient state estimator (RSE): an EKF driven by the rotor-model wrench
+/// @file
+/// The resilient state estimator (RSE): an EKF driven by the rotor-model wrench
 /// u = [f^B, tau^B] instead of the IMU (paper Sec. III-A, appendix eqs. 8-13), fusing
 /// position/velocity (GPS or motion capture) and compass heading. By default over
 /// [p, v, q, Omega, wind, d_f, d_tau] (RseDisturbanceModel); the paper's [p, v, q, Omega] with
@@ -244,6 +245,17 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   /// Fuses one compass heading (rad) stamped tUs.
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
     const Status s = filter_.updateHeading(tUs, psi, params_.aiding, info);
+    if (accepted(s)) ++revision_;
+    return s;
+  }
+
+  /// Fuses one measurement of any model (a barometer, a range finder, ...; mars/concepts.hpp) on
+  /// the caller's channel: see AidedFilter::update.
+  template <typename Meas, int M = Meas::Dim>
+  Status update(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
+                const Eigen::Matrix<Scalar, M, M>& R, MeasurementChannel<Scalar>& channel,
+                Innovation<Scalar, M>* info = nullptr) {
+    const Status s = filter_.update(model, z, R, tUs, channel, info);
     if (accepted(s)) ++revision_;
     return s;
   }

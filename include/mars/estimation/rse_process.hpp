@@ -1,5 +1,6 @@
 #pragma once
-/// @file Process models of the resilient estimator: the paper's 12-state model (eqs. 8-9) and
+/// @file
+/// Process models of the resilient estimator: the paper's 12-state model (eqs. 8-9) and
 /// the disturbance-aware 21-state model (wind, body force and torque as unknown inputs), with
 /// the wrench input they share.
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file The standard estimator: an IMU-driven strapdown EKF over [p, v, q, b_g, b_a] fusing
+/// @file
+/// The standard estimator: an IMU-driven strapdown EKF over [p, v, q, b_g, b_a] fusing
 /// position/velocity and compass heading; a compact stand-in for PX4's EKF2 in normal flight.
 /// Its innovations feed the baseline ("standard chi-square / CUSUM") detectors.
 
@@ -162,6 +163,15 @@ template <typename Scalar> class StandardEstimator {
 
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
     return filter_.updateHeading(tUs, psi, params_.aiding, info);
+  }
+
+  /// Fuses one measurement of any model (mars/concepts.hpp) on the caller's channel: see
+  /// AidedFilter::update.
+  template <typename Meas, int M = Meas::Dim>
+  Status update(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
+                const Eigen::Matrix<Scalar, M, M>& R, MeasurementChannel<Scalar>& channel,
+                Innovation<Scalar, M>* info = nullptr) {
+    return filter_.update(model, z, R, tUs, channel, info);
   }
 
   /// Current estimate; Omega is the last gyro sample minus the estimated bias.

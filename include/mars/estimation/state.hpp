@@ -1,5 +1,6 @@
 #pragma once
-/// @file Manifold states of the estimators: R^3 x R^3 x S^3 x R^3 (resilient) and
+/// @file
+/// Manifold states of the estimators: R^3 x R^3 x S^3 x R^3 (resilient) and
 /// R^3 x R^3 x S^3 x R^3 x R^3 (IMU-driven, with gyro and accelerometer biases).
 ///
 /// Attitude errors are multiplicative and local: q = q_hat (x) Exp(dtheta), so dtheta is a

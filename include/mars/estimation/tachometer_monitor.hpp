@@ -1,5 +1,6 @@
 #pragma once
-/// @file Tachometer plausibility against the motor commands: a first-order motor model driven by
+/// @file
+/// Tachometer plausibility against the motor commands: a first-order motor model driven by
 /// the commanded rotor speeds predicts each rotor's speed; a tachometer that reads zero, sticks,
 /// turns noisy, drops out (NaN) or disagrees with the model is flagged, and that rotor's speed is
 /// taken from the model (with the model's larger standard deviation) until the tachometer agrees

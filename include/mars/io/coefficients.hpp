@@ -1,5 +1,6 @@
 #pragma once
-/// @file Coefficient file (JSON, written by mars-identify) -> the library's rotor, compensation
+/// @file
+/// Coefficient file (JSON, written by mars-identify) -> the library's rotor, compensation
 /// and airframe types. Kept out of mars.hpp: only code that wants files includes it.
 ///
 /// Schema (format "mars-coefficients", version 1):

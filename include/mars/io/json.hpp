@@ -1,5 +1,6 @@
 #pragma once
-/// @file JSON through nlohmann-json (Debian's nlohmann-json3-dev), with the checks a file
+/// @file
+/// JSON through nlohmann-json (Debian's nlohmann-json3-dev), with the checks a file
 /// written by hand needs: nesting depth and duplicate keys are errors (as is 1e999, which
 /// nlohmann reports itself), and every error names its line, column and byte offset. No exceptions:
 /// the header compiles with -fno-exceptions like the rest of mars.

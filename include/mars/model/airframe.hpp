@@ -1,5 +1,6 @@
 #pragma once
-/// @file Airframe description: mass, inertia, body drag, rotor coefficients and geometry, presets.
+/// @file
+/// Airframe description: mass, inertia, body drag, rotor coefficients and geometry, presets.
 
 #include <array>
 #include <cmath>

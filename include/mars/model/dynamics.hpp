@@ -1,5 +1,6 @@
 #pragma once
-/// @file Rigid-body dynamics of the appendix model (eqs. 8 and 9) and an RK4 step.
+/// @file
+/// Rigid-body dynamics of the appendix model (eqs. 8 and 9) and an RK4 step.
 
 #include <type_traits>
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file The near-hover net wrench (eqs. 2-3) as a linear map precomputed from an airframe.
+/// @file
+/// The near-hover net wrench (eqs. 2-3) as a linear map precomputed from an airframe.
 ///
 /// At fixed rotor speeds eq. (2) is linear in the air velocity vC, so with W = [f; tau] about
 /// the centre of mass, per rotor i (H_i 6x3 and q_i 6x1 fixed by geometry and coefficients):

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Per-rotor aerodynamic force F_i and moment M_i (paper eqs. 1 and 2, after Martin & Salaun).
+/// @file
+/// Per-rotor aerodynamic force F_i and moment M_i (paper eqs. 1 and 2, after Martin & Salaun).
 ///
 /// Everything is expressed in the body frame (FRD). k_b is the unit rotor-plane normal pointing
 /// down (+z for a flat rotor). The spin sign epsilon_i is defined so that the rotor's angular

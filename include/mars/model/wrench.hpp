@@ -1,5 +1,6 @@
 #pragma once
-/// @file Net thrust and torque at the centre of mass (paper eq. 3) and the dynamic torque
+/// @file
+/// Net thrust and torque at the centre of mass (paper eq. 3) and the dynamic torque
 /// compensation (eq. 4).
 
 #include "mars/core/math.hpp"

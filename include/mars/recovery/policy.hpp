@@ -1,5 +1,6 @@
 #pragma once
-/// @file The multi-stage recovery policy (paper Sec. III-C, Fig. 4) as a state machine:
+/// @file
+/// The multi-stage recovery policy (paper Sec. III-C, Fig. 4) as a state machine:
 ///   Nominal --alarm--> Braking --speed below brakeSpeed, or maxBrakeS--> NearHoverRestore
 ///   --speed, body rate and tilt under thresholds for dwellS, or maxRestoreS--> RecoveredFlight
 ///   --alarm clear for clearHoldS--> Nominal.

@@ -1,5 +1,6 @@
 #pragma once
-/// @file IMU attack injectors (paper appendix A and Table 9): acoustic-resonance DoS,
+/// @file
+/// IMU attack injectors (paper appendix A and Table 9): acoustic-resonance DoS,
 /// Side-Swing and Switch with sampling drift, EMI saturation, amplitude-modulated Step and Ramp
 /// variants, and beyond the paper EMI packet loss (held or dropped samples) and bit flips.
 /// Every injector is deterministic from its seed.

@@ -1,5 +1,6 @@
 #pragma once
-/// @file The paper's baseline recovery methods as flight computers, for a like-for-like
+/// @file
+/// The paper's baseline recovery methods as flight computers, for a like-for-like
 /// comparison with MARS in the same closed loop:
 ///  - LPF: PX4's second-order low-pass (30 Hz cut-off) on gyroscope and accelerometer ahead of
 ///    the standard estimator, always on (as PX4's built-in filters are).

@@ -1,5 +1,6 @@
 #pragma once
-/// @file The flight computer under test: it receives every sensor sample and hands the controller
+/// @file
+/// The flight computer under test: it receives every sensor sample and hands the controller
 /// an Estimate, a rate-loop frequency and a mission override. One closed loop (trial.hpp) serves
 /// every method: ground truth, the standard estimator, the resilient estimator, and (in the
 /// recovery layer) MARS and the paper's baselines.

@@ -1,5 +1,6 @@
 #pragma once
-/// @file PX4-style cascaded controller: position P and velocity PID (50 Hz) to a thrust vector and
+/// @file
+/// PX4-style cascaded controller: position P and velocity PID (50 Hz) to a thrust vector and
 /// attitude set-point; quaternion attitude P (250 Hz); body-rate PID with gyro low-pass (250 Hz,
 /// 200 Hz in resilient mode); mixer. It reads whatever Estimate it is handed, so one loop serves
 /// every estimator. Gains follow PX4's defaults (MPC_*, MC_*), rate gains in angular-acceleration

@@ -1,5 +1,6 @@
 #pragma once
-/// @file DAE baseline (after Jeong et al.): a denoising autoencoder over sliding IMU windows that
+/// @file
+/// DAE baseline (after Jeong et al.): a denoising autoencoder over sliding IMU windows that
 /// reconstructs the clean gyro and accelerometer sample from the last W (attacked) samples, in
 /// front of the standard estimator. Trained with this project's own code (plain MLP, tanh bottleneck,
 /// Adam) on simulated attacked flights; training reports train and test MSE.

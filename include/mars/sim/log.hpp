@@ -1,5 +1,6 @@
 #pragma once
-/// @file The simulation's CSV log: one documented schema (version 1) that the identification
+/// @file
+/// The simulation's CSV log: one documented schema (version 1) that the identification
 /// tool and the plots read. One row per rate-loop tick. Columns, in order:
 ///   t_s                                 time, s
 ///   true_px,true_py,true_pz             true position, NED, m

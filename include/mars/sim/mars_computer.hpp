@@ -1,5 +1,6 @@
 #pragma once
-/// @file MARS as the simulator's flight computer: mars::Mars fed by the simulated sensors.
+/// @file
+/// MARS as the simulator's flight computer: mars::Mars fed by the simulated sensors.
 
 #include "mars/pipeline.hpp"
 #include "mars/sim/computer.hpp"
@@ -42,6 +43,8 @@ template <int N, typename Point = Cusum<double>, int L = 250> class MarsComputer
   Estimate<double> resilientEstimate() const override { return mars_.resilient().estimate(); }
 
   const Pipeline& pipeline() const { return mars_; }
+  /// Non-const: feed the pipeline a sensor the simulator does not model (onMeasurement).
+  Pipeline& pipeline() { return mars_; }
   /// Whether the motor commands reach MARS (its tachometer checks); on by default.
   void useMotorCommands(bool on) { useCommands_ = on; }
   const MarsOutput<double>& lastOutput() const { return out_; }

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Missions: hover, 10 m tracking along earth X, way-point visiting and square tracking,
+/// @file
+/// Missions: hover, 10 m tracking along earth X, way-point visiting and square tracking,
 /// all as a way-point follower whose set-point moves along each leg at a cruise speed (PX4's
 /// mission "carrot"). A recovery policy can interrupt it (brake, hold) and resume it.
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Control allocation: collective thrust and body torque to rotor-speed commands through
+/// @file
+/// Control allocation: collective thrust and body torque to rotor-speed commands through
 /// the near-hover effectiveness matrix, with PX4-style desaturation (roll/pitch before yaw,
 /// collective shifted to keep the attitude authority, yaw reduced first).
 

@@ -1,5 +1,6 @@
 #pragma once
-/// @file The simulated vehicle: 6-DoF rigid body (model/dynamics.hpp) integrated with RK4 and
+/// @file
+/// The simulated vehicle: 6-DoF rigid body (model/dynamics.hpp) integrated with RK4 and
 /// driven by the FULL rotor model (eq. 1, body-rate and per-rotor velocity terms), first-order
 /// motors with separate up/down time constants and limits, body drag, wind, ground contact and
 /// a crash rule.

@@ -1,5 +1,6 @@
 #pragma once
-/// @file Deterministic random numbers for the simulator: xoshiro256** seeded by splitmix64,
+/// @file
+/// Deterministic random numbers for the simulator: xoshiro256** seeded by splitmix64,
 /// with its own uniform and Gaussian draws, so a seed gives bit-identical runs on every
 /// compiler and standard library (std::normal_distribution is implementation-defined).
 

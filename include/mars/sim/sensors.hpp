@@ -1,5 +1,6 @@
 #pragma once
-/// @file Simulated sensors with realistic errors: IMU (white noise, bias random walk, full-scale
+/// @file
+/// Simulated sensors with realistic errors: IMU (white noise, bias random walk, full-scale
 /// range), tachometers (noise, quantisation), GPS position/velocity (noise, latency), compass.
 /// Rates are given as divisors of the plant's base rate so sampling is exact and deterministic.
 

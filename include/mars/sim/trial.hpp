@@ -1,5 +1,6 @@
 #pragma once
-/// @file One closed-loop trial: plant, sensors, attacks, flight computer, PX4-style controller and
+/// @file
+/// One closed-loop trial: plant, sensors, attacks, flight computer, PX4-style controller and
 /// mission, stepped at the plant's base rate. Deterministic from the seed.
 
 #include <array>

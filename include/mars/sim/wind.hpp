@@ -1,5 +1,6 @@
 #pragma once
-/// @file Wind: a constant mean plus turbulence (MIL-F-8785C low-altitude Dryden intensities and
+/// @file
+/// Wind: a constant mean plus turbulence (MIL-F-8785C low-altitude Dryden intensities and
 /// length scales; each axis a first-order Gauss-Markov process, the Dryden longitudinal form).
 
 #include <algorithm>
