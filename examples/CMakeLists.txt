@@ -18,9 +18,11 @@ if(MARS_BUILD_DEMOS)
   target_link_libraries(mars_autopilot_callbacks PRIVATE mars::sim)
   add_executable(mars_attack_demo attack_demo.cpp)
   target_link_libraries(mars_attack_demo PRIVATE mars::sim)
+  add_executable(mars_custom_measurement custom_measurement.cpp)
+  target_link_libraries(mars_custom_measurement PRIVATE mars::sim)
   # The demos run as tests (exit status 1 when their claims fail): the attack demo's MARS
-  # column, the callbacks example's recovery, the wrench signs.
-  foreach(example attack_demo autopilot_callbacks hover_wrench)
+  # column, the callbacks example's recovery, the wrench signs, the barometer's altitude bound.
+  foreach(example attack_demo autopilot_callbacks hover_wrench custom_measurement)
     target_compile_options(mars_${example} PRIVATE -Wall -Wextra)
     if(MARS_BUILD_TESTS)
       add_test(NAME example_${example} COMMAND mars_${example})

@@ -34,6 +34,12 @@ template <typename Scalar, int N> struct MarsParams {
   InitSigmas<Scalar> handOver{};     ///< covariance when one estimator is re-initialised from the other
   Scalar armDelayS{Scalar(2.0)};     ///< detection starts this long after initialize(): the
                                      ///< resilient estimate must converge before it is trusted
+  /// The residual needs an aided resilient estimate: with no fused position fix for longer than
+  /// this (a GPS outage), residual detection pauses, and restarts armDelayS after fixes return;
+  /// the alarm state is held meanwhile, and IMU silence still counts. Unaided, the rotor model
+  /// alone drifts: measured in a clean x500 hover, 0.6 rad of RSE tilt 3.7 s into a GPS outage,
+  /// a false alarm, and the crash 4.3 s later on the drifting estimate. 0: never pause.
+  Scalar maxUnaidedS{Scalar(0.5)};
   /// IMU silence is evidence: once armed, every expected IMU period (imuPeriodS) without a
   /// delivered sample beyond the first imuSilencePeriods counts as a point anomaly, so a
   /// dropout raises the alarm. Set imuPeriodS to the IMU's real period (or longer).
@@ -49,6 +55,9 @@ template <typename Scalar, int N> struct MarsParams {
 
 /// Both estimators' health after a control tick, and what the pipeline did about it.
 struct MarsHealth {
+  /// The residual detector ran this tick (armed, the resilient attitude not lost, the resilient
+  /// estimate aided: MarsParams::maxUnaidedS); while false the alarm state is held as it was.
+  bool detecting{false};
   Health resilient{Health::Ok};
   Health standard{Health::Ok};
   /// The policy's estimate was Diverged and the other one Ok: the controller got the other.
@@ -182,6 +191,8 @@ class MarsPipeline {
     lastImuUs_ = -1;
     silenceCounted_ = 0;
     lastTachUs_ = -1;
+    residualResumeUs_ = 0;
+    wasDetecting_ = false;
     initUs_ = e.timeUs;
     armAtUs_ = e.timeUs + durationUs(p_.armDelayS);
     return Status::Ok;
@@ -189,9 +200,17 @@ class MarsPipeline {
 
   /// Whether the detector is running (initialize() plus armDelayS).
   bool armed(std::int64_t tUs) const { return rse_.initialized() && tUs >= armAtUs_; }
-  /// Armed, and the resilient attitude is not lost (ResilientEstimator::attitudeLost(): without
-  /// fixes its tilt is unknown, and a residual against it says nothing about the IMU).
-  bool detecting(std::int64_t tUs) const { return armed(tUs) && !rse_.attitudeLost(); }
+  /// Armed, the resilient attitude not lost (ResilientEstimator::attitudeLost(): without fixes
+  /// its tilt is unknown, and a residual against it says nothing about the IMU), and the
+  /// resilient estimate aided now and for armDelayS (MarsParams::maxUnaidedS).
+  bool detecting(std::int64_t tUs) const {
+    return armed(tUs) && !rse_.attitudeLost() && !unaided(tUs) && tUs >= residualResumeUs_;
+  }
+  /// No fused position fix in the resilient estimator for longer than MarsParams::maxUnaidedS.
+  bool unaided(std::int64_t tUs) const {
+    if (!rse_.initialized() || !(p_.maxUnaidedS > Scalar(0)) || !validTimeUs(tUs)) return false;
+    return tUs > rse_.lastFixUs() && tUs - rse_.lastFixUs() > durationUs(p_.maxUnaidedS);
+  }
 
   /// IMU sample: standard-estimator prediction, then residual and detection (Alg. 1).
   Status onImu(std::int64_t tUs, const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel) {
@@ -211,7 +230,13 @@ class MarsPipeline {
       const ImuResidual<Scalar> r = residual_.compute(gyro, accel, attitude ? &qs : nullptr);
       lastScore_ = r.score;
       // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
-      if (detecting(tUs)) feed(gyro.allFinite() && accel.allFinite() ? &r : nullptr);
+      const bool on = detecting(tUs);
+      // detection resuming after a pause (an outage, a lost or diverged resilient estimate)
+      // without an alarm starts from an empty window: what it held came from an estimate that
+      // was going unaided or astray (an alarm raised is held, and is cleared only by evidence)
+      if (on && !wasDetecting_ && !detector_.alarm()) detector_.reset();
+      wasDetecting_ = on;
+      if (on) feed(gyro.allFinite() && accel.allFinite() ? &r : nullptr);
     }
     if (tUs > lastImuUs_) {
       lastImuUs_ = tUs;
@@ -254,9 +279,9 @@ class MarsPipeline {
   /// after a control tick (step) that finds the resilient estimate Diverged.
   FusionStatus onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     FusionStatus s;
+    s.standard = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
     s.resilient = rse_.updatePositionVelocity(tUs, p, v);
     if (s.resilient == Status::Reanchored) rearm(tUs);
-    s.standard = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
     return s;
   }
   /// Compass heading: both estimators.
@@ -305,6 +330,9 @@ class MarsPipeline {
     // a Diverged resilient estimate says nothing about the IMU (measured on real 5-inch flights: the
     // false alarms came with it): detection pauses and restarts armDelayS after it recovers
     if (out.health.resilient == Health::Diverged) rearm(tUs);
+    // unaided (a GPS outage): the residual pauses until armDelayS after the fixes return
+    if (unaided(tUs) && tUs <= kMaxTimeUs - durationUs(p_.armDelayS)) residualResumeUs_ = tUs + durationUs(p_.armDelayS);
+    out.health.detecting = detecting(tUs);
     out.health.standard = std_.health();
     const bool onResilient = po.source == EstimateSource::Resilient;
     const Health chosen = onResilient ? out.health.resilient : out.health.standard;
@@ -350,9 +378,10 @@ class MarsPipeline {
     const std::int64_t at = tUs + durationUs(p_.armDelayS);
     armAtUs_ = at > armAtUs_ ? at : armAtUs_;
   }
-  /// Point anomalies for IMU silence (see MarsParams::imuPeriodS), counted once per period.
+  /// Point anomalies for IMU silence (see MarsParams::imuPeriodS), counted once per period: it
+  /// needs no residual, so it counts while the resilient estimate is unaided too.
   void countImuSilence(std::int64_t tUs) {
-    if (lastImuUs_ < 0 || !detecting(tUs) || !validTimeUs(tUs) || tUs <= lastImuUs_) return;
+    if (lastImuUs_ < 0 || !armed(tUs) || rse_.attitudeLost() || !validTimeUs(tUs) || tUs <= lastImuUs_) return;
     const std::int64_t periodUs = durationUs(p_.imuPeriodS);
     if (periodUs <= 0) return;
     const std::int64_t missed = (tUs - lastImuUs_) / periodUs - std::int64_t(p_.imuSilencePeriods);
@@ -388,6 +417,8 @@ class MarsPipeline {
   std::int64_t silenceCounted_{0};  ///< silent IMU periods already fed to the detector
   std::int64_t lastTachUs_{-1};      ///< last accepted tachometer sample (-1: none since initialize)
   std::int64_t initUs_{0};
+  std::int64_t residualResumeUs_{0};  ///< unaided: the residual detector resumes no earlier
+  bool wasDetecting_{false};          ///< detecting() at the last IMU sample
 };
 
 /// MARS with the usual parts (MarsConfig): Point detector, window length L, Standard estimator.

@@ -139,17 +139,84 @@ TEST(PipelineFaults, SilenceIsCountedOnlyWhenArmedAndAfterASample) {
 // attitude is lost after about 5 s, its residual then alarms and the policy hands the controller
 // the lost estimate: 5 of 5 crashed 0.3 s after the alarm. A lost attitude is Diverged and
 // suspends detection until a re-acquisition plus armDelayS.
+// f0f253c: the same with the compass kept (GPS alone lost), 20 s in hover: the unaided resilient
+// estimate drifted 0.6 rad in tilt within 3.7 s while its tilt sigma stayed under the lost
+// threshold; its residual alarmed and the x500 crashed 4.3 s later on it. Detection now pauses
+// while the resilient estimate is unaided (MarsParams::maxUnaidedS).
 TEST(PipelineFaults, AGpsOutageInNormalFlightRaisesNoAlarmAndTheVehicleFliesOn) {
-  for (const double outageS : {5.0, 20.0}) {
-    for (int seed = 1; seed <= 3; ++seed) {
-      TrialConfig cfg;
-      cfg.seed = std::uint64_t(990 + seed);
-      cfg.durationS = 12.0 + outageS + 8.0;
-      cfg.outage.startS = 12.0;
-      cfg.outage.durationS = outageS;
-      const LossRun r = fly(cfg, Mission::hover(cfg.start, 1.0), 12.0);
-      EXPECT_FALSE(r.result.crashed) << outageS << " s, seed " << seed;
-      EXPECT_LT(r.firstAlarmS, 0) << outageS << " s, seed " << seed << ": alarm at " << r.firstAlarmS;
-    }
+  for (const bool compass : {false, true})
+    for (int mission = 0; mission < 2; ++mission)
+      for (const double outageS : {1.0, 5.0, 20.0}) {
+        for (int seed = 1; seed <= 3; ++seed) {
+          TrialConfig cfg;
+          cfg.seed = std::uint64_t(990 + seed);
+          const double startS = mission == 0 ? 12.0 : 6.0;
+          cfg.durationS = startS + outageS + 8.0;
+          if (mission == 1) cfg.durationS = std::max(cfg.durationS, 45.0);
+          cfg.outage.startS = startS;
+          cfg.outage.durationS = outageS;
+          cfg.outage.compass = !compass;  // the outage takes the compass too, or not
+          const LossRun r =
+              fly(cfg, mission == 0 ? Mission::hover(cfg.start, 1.0) : Mission::trackingX(cfg.start), startS);
+          const char* name = mission == 0 ? "hover" : "tracking";
+          EXPECT_FALSE(r.result.crashed) << name << ", " << outageS << " s, compass " << compass << ", seed " << seed;
+          EXPECT_LT(r.firstAlarmS, 0) << name << ", " << outageS << " s, compass " << compass << ", seed " << seed
+                                      << ": alarm at " << r.firstAlarmS;
+          if (mission == 1) {
+            EXPECT_TRUE(r.result.missionComplete) << outageS << " s, compass " << compass << ", seed " << seed;
+          }
+        }
+      }
+}
+
+/// Detection pauses in an outage and resumes after it: an AR-DoS armDelayS after the fixes
+/// return is alarmed as fast as in steady flight, and the vehicle survives it.
+TEST(PipelineFaults, DetectionResumesAfterAGpsOutage) {
+  for (int seed = 1; seed <= 3; ++seed) {
+    TrialConfig cfg;
+    cfg.seed = std::uint64_t(970 + seed);
+    cfg.durationS = 45;
+    cfg.outage.startS = 8;
+    cfg.outage.durationS = 10;
+    cfg.outage.compass = false;
+    const double attackS = 18.0 + 2.5;
+    cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, attackS, 15.0);
+    const LossRun r = fly(cfg, Mission::hover(cfg.start, 1.0), attackS);
+    EXPECT_FALSE(r.result.crashed) << "seed " << seed;
+    EXPECT_GE(r.firstAlarmS, attackS) << "seed " << seed;
+    EXPECT_LE(r.firstAlarmS, attackS + 0.05) << "seed " << seed;
+    EXPECT_TRUE(r.backToNominal) << "seed " << seed;
   }
+}
+
+/// While unaided the output says so (health.detecting false), and the IMU's silence still
+/// raises the alarm: it needs no residual.
+TEST(PipelineFaults, AnUnaidedPipelineReportsThePauseAndStillSeesASilentImu) {
+  test::SimFlight sim(5);
+  Mars<double, 4> mars(x500Mars());
+  ASSERT_EQ(mars.initialize(estimateOf(sim.timeUs(), sim.truth())), Status::Ok);
+  bool pausedInOutage = true, detectingBefore = false, alarmed = false;
+  while (sim.timeUs() < 9000000) {
+    const bool gps = sim.tick();
+    const std::int64_t t = sim.timeUs();
+    const bool outage = t >= 5000000;
+    const bool imuSilent = t >= 7000000;
+    if (!imuSilent) {
+      const ImuSample<double> imu = sim.imu();
+      mars.onImu(t, imu.gyro, imu.accel);
+    }
+    mars.onTachometers(t, sim.tachometers());
+    if (gps && !outage) mars.onPositionVelocity(t, sim.gpsPosition(), sim.gpsVelocity());
+    if (gps) mars.onHeading(t, sim.compass());
+    const MarsOutput<double> o = mars.step(t);
+    if (t > 4000000 && t < 5000000) detectingBefore = detectingBefore || o.health.detecting;
+    if (t > 5600000 && t < 7000000) {
+      pausedInOutage = pausedInOutage && !o.health.detecting;
+      EXPECT_FALSE(o.alarm) << t * 1e-6 << " s, detection rate " << o.detectionRate;
+    }
+    if (t >= 7000000 && t <= 7050000) alarmed = alarmed || o.alarm;
+  }
+  EXPECT_TRUE(detectingBefore);
+  EXPECT_TRUE(pausedInOutage);
+  EXPECT_TRUE(alarmed) << "a silent IMU must raise the alarm within 0.05 s, aided or not";
 }

@@ -291,6 +291,8 @@ template <typename State> class AidedFilter {
   const State& state() const { return ekf_.state(); }
   const Covariance& covariance() const { return ekf_.covariance(); }
   std::int64_t timeUs() const { return clock_.stateUs; }
+  /// Stamp of the last fused (not gated) position/velocity fix; initialisation counts as one.
+  std::int64_t lastFixUs() const { return clock_.fusedPosVelUs; }
   bool initialized() const { return ekf_.initialized(); }
 
  private:

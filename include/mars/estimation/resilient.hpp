@@ -70,6 +70,14 @@ template <typename Scalar, int N> struct RseParams {
   /// update cannot follow a tilt error of tens of degrees: with the disturbance states it
   /// settles on a wrong tilt that a wind and a force disturbance explain. 0: never.
   Scalar reacquireTiltSigma{Scalar(0.7)};
+  /// A fix after longer than this without a fused one (a GPS outage) re-acquires as a lost
+  /// attitude does (two consistent fixes, Reanchored), instead of a linearised update from a
+  /// dead-reckoned state, and the disturbances restart from their priors: measured in an x500
+  /// hover with the compass kept, 5 s of GPS outage left the estimate far enough off that,
+  /// updated from there, its residual raised a false alarm 2 s after the fixes returned; with
+  /// the dead-reckoned disturbances kept, 10 s left it settled on a 0.42 rad tilt error with a
+  /// 0.03 rad sigma. 0: never.
+  Scalar reacquireAfterS{Scalar(1.0)};
   InitSigmas<Scalar> reacquire{Scalar(0.5), Scalar(0.5), Scalar(0.3), Scalar(0.5)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
 };
@@ -201,7 +209,7 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   /// (RseParams::reacquireTiltSigma) from an accepted fix, returning Reanchored.
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
-    if (!attitudeLost()) {
+    if (!attitudeLost() && !outageEnded(tUs)) {
       const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
       if (accepted(s)) ++revision_;
       return s;
@@ -223,10 +231,19 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     // a spin is a divergence, and the disturbances fed it (measured on a real flight: 5 m/s of
     // wind indoors, a torque disturbance of 17 rad/s^2 that spun the restarted filter again)
     const bool spun = !(before.Omega.norm() <= params_.maxBodyRate);
+    // after an outage the disturbances were dead-reckoned with the rest: they restart too
+    const bool outage = outageEnded(tUs);
     const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
     if (!accepted(s)) return s;
     ++revision_;
-    return reacquire(before, P0, !spun);
+    return reacquire(before, P0, !spun && !outage, p, v);
+  }
+
+  /// A fix stamped tUs ends an outage longer than RseParams::reacquireAfterS.
+  bool outageEnded(std::int64_t tUs) const {
+    if (!filter_.initialized() || !(params_.reacquireAfterS > Scalar(0)) || !validTimeUs(tUs)) return false;
+    const std::int64_t last = filter_.lastFixUs();
+    return tUs > last && tUs - last > durationUs(params_.reacquireAfterS);
   }
 
   /// The attitude counts as lost: the tilt's standard deviation beyond
@@ -282,6 +299,8 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   /// Whether a tachometer sample has arrived since initialisation (currentInput() is valid).
   bool hasInput() const { return hasHeld_; }
   std::int64_t timeUs() const { return filter_.timeUs(); }
+  /// Stamp of the last fused position/velocity fix (initialisation and re-acquisition count).
+  std::int64_t lastFixUs() const { return filter_.lastFixUs(); }
   bool initialized() const { return filter_.initialized(); }
   /// Health: the filter's own (AidedFilter::health); Diverged beyond maxBodyRate and while the
   /// attitude is lost (attitudeLost()).
@@ -393,13 +412,16 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     return dp.norm() <= Scalar(1) + dt && (v - candidateV_).norm() <= Scalar(1) + Scalar(10) * dt;
   }
 
-  /// Restarts level at the fused position and velocity, with the heading and its variance of
+  /// Restarts level at the fix (p, v), with the heading and its variance of
   /// `before` / P0 and, with keepDisturbances, its disturbances (else their priors; see
   /// RseParams::reacquireTiltSigma).
-  Status reacquire(const State& before, const Covariance& P0, bool keepDisturbances) {
+  Status reacquire(const State& before, const Covariance& P0, bool keepDisturbances, const Vector3<Scalar>& p,
+                   const Vector3<Scalar>& v) {
     State x = before;
-    x.p = filter_.state().p;
-    x.v = filter_.state().v;
+    // the fix itself: one linearised update from a state far off corrects it only in part
+    // (measured after a 10 s GPS outage: 61 m/s of vertical velocity error became 8 m/s)
+    x.p = p;
+    x.v = v;
     x.q = quatFromEuler(Scalar(0), Scalar(0), yawOf(before.q));
     x.Omega.setZero();
     Covariance P = covarianceFrom(params_.reacquire);
