@@ -78,6 +78,18 @@ if(MARS_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
+# ---- source format (.clang-format; clang-format -i on the files to fix) ------
+find_program(MARS_CLANG_FORMAT NAMES clang-format-14 clang-format)
+if(MARS_BUILD_TESTS AND MARS_CLANG_FORMAT)
+  file(GLOB_RECURSE _mars_sources CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR}
+       ${PROJECT_SOURCE_DIR}/include/*.hpp ${PROJECT_SOURCE_DIR}/examples/*.hpp ${PROJECT_SOURCE_DIR}/examples/*.cpp
+       ${PROJECT_SOURCE_DIR}/identify/*.hpp ${PROJECT_SOURCE_DIR}/identify/*.cpp ${PROJECT_SOURCE_DIR}/bench/*.hpp
+       ${PROJECT_SOURCE_DIR}/bench/*.cpp ${PROJECT_SOURCE_DIR}/test/*.hpp ${PROJECT_SOURCE_DIR}/test/*.cpp)
+  add_test(NAME clang_format COMMAND ${MARS_CLANG_FORMAT} --dry-run -Werror ${_mars_sources}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(clang_format PROPERTIES LABELS unit)
+endif()
+
 # ---- API reference (Doxygen, warnings are errors) ----------------------------
 find_package(Doxygen QUIET)
 option(MARS_BUILD_DOCS "Add the mars_docs target (Doxygen API reference)" ${DOXYGEN_FOUND})

@@ -11,7 +11,9 @@ using namespace mars;
 template <typename S> Quadrotor<S> af() { return x500<S>(); }
 template <typename S> RotorSpeeds<S, 4> hoverW() { return RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed()); }
 
-void rate(benchmark::State& st) { st.counters["steps_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate); }
+void rate(benchmark::State& st) {
+  st.counters["steps_per_s"] = benchmark::Counter(double(st.iterations()), benchmark::Counter::kIsRate);
+}
 
 template <typename S> void BM_RotorWrenchNearHover(benchmark::State& st) {
   const auto a = af<S>();

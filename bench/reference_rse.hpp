@@ -13,7 +13,8 @@ namespace mars::bench {
 
 class ReferenceRse {
  public:
-  explicit ReferenceRse(const RseParams<double, 4>& params) : prm_(params), body_(RigidBodyParams<double>::fromAirframe(params.airframe)) {
+  explicit ReferenceRse(const RseParams<double, 4>& params)
+      : prm_(params), body_(RigidBodyParams<double>::fromAirframe(params.airframe)) {
     x_ = Eigen::VectorXd::Zero(13);
     x_(6) = 1.0;  // q = (w, x, y, z) at 6..9
     P_ = PaperResilientEstimator<double, 4>(params).covarianceFrom(InitSigmas<double>{});

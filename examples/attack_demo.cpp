@@ -56,7 +56,8 @@ int main() {
     TimedMars mars(mp);
     const TrialResult r = runTrial(af, clean, m, mars);
     marsHeld = marsHeld && r.missionComplete;
-    std::printf("%-15s | %-28s | completed in %.2f s, lateral RMSE %.3f m\n", "none", "-", r.completionTimeS, r.lateralRmse);
+    std::printf("%-15s | %-28s | completed in %.2f s, lateral RMSE %.3f m\n", "none", "-", r.completionTimeS,
+                r.lateralRmse);
   }
   for (AttackKind k : attacks) {
     TrialConfig cfg = clean;

@@ -38,10 +38,13 @@ class Autopilot {
   // --- control loop ---
   mars::MarsOutput<float> controlTick(std::int64_t t) {
     const mars::MarsOutput<float> out = mars_.step(t);
-    if (out.policy.events & mars::kEventAlarmRaised) std::printf("  %.3f s: IMU attack detected, braking on the resilient estimate\n", t * 1e-6);
-    if (out.policy.events & mars::kEventHoverRestored) std::printf("  %.3f s: near hover restored, mission resumes (recovered flight)\n", t * 1e-6);
+    if (out.policy.events & mars::kEventAlarmRaised)
+      std::printf("  %.3f s: IMU attack detected, braking on the resilient estimate\n", t * 1e-6);
+    if (out.policy.events & mars::kEventHoverRestored)
+      std::printf("  %.3f s: near hover restored, mission resumes (recovered flight)\n", t * 1e-6);
     if (out.policy.events & mars::kEventAlarmCleared) std::printf("  %.3f s: alarm cleared\n", t * 1e-6);
-    if (out.policy.events & mars::kEventBackToNominal) std::printf("  %.3f s: back to normal flight on the IMU\n", t * 1e-6);
+    if (out.policy.events & mars::kEventBackToNominal)
+      std::printf("  %.3f s: back to normal flight on the IMU\n", t * 1e-6);
     return out;
   }
 

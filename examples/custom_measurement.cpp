@@ -62,14 +62,18 @@ class BaroComputer : public MarsComputer<4> {
       const Eigen::Matrix<double, 1, 1> R(0.1 * 0.1);
       const FusionStatus s = pipeline().onMeasurement(tUs, Barometer<double>{kH0}, z, R, channels_);
       for (Status e : {s.resilient, s.standard}) {
-        if (accepted(e)) ++stats_->fused;
-        else if (e == Status::Rejected) ++stats_->refused;
-        else unexpected = true;  // a clean barometer: anything else is a bug
+        if (accepted(e))
+          ++stats_->fused;
+        else if (e == Status::Rejected)
+          ++stats_->refused;
+        else
+          unexpected = true;  // a clean barometer: anything else is a bug
       }
     }
     const double t = double(tUs) * 1e-6;
     if (t >= from_ && t < to_) {
-      stats_->worstStandard = std::fmax(stats_->worstStandard, std::fabs(pipeline().standard().estimate().p.z() - trueDown_));
+      stats_->worstStandard =
+          std::fmax(stats_->worstStandard, std::fabs(pipeline().standard().estimate().p.z() - trueDown_));
       stats_->worstResilient =
           std::fmax(stats_->worstResilient, std::fabs(pipeline().resilient().estimate().p.z() - trueDown_));
     }

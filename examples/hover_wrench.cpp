@@ -15,10 +15,10 @@ int main() {
 
   struct Case {
     const char* name;
-    double dw[4];         // rotor speed offsets from hover, rad/s (PX4 order 1..4)
-    Vector3<double> v;    // body-frame air velocity, m/s
-    Vector3<double> rate; // body rate, rad/s
-    int axis;             // wrench component (force x y z, torque x y z) that must be positive, -1 none
+    double dw[4];          // rotor speed offsets from hover, rad/s (PX4 order 1..4)
+    Vector3<double> v;     // body-frame air velocity, m/s
+    Vector3<double> rate;  // body rate, rad/s
+    int axis;              // wrench component (force x y z, torque x y z) that must be positive, -1 none
   };
   const Case cases[] = {
       {"hover", {0, 0, 0, 0}, {0, 0, 0}, {0, 0, 0}, -1},
@@ -36,9 +36,8 @@ int main() {
     for (int i = 0; i < 4; ++i) w(i) = hover + c.dw[i];
     const Wrench<double> full = netWrenchFull(af, w, c.v, c.rate);
     const Wrench<double> near = netWrenchNearHover(af, w, c.v);
-    std::printf("%-32s (%8.4f %8.4f %8.4f)   (%9.5f %9.5f %9.5f)   %.2e\n", c.name, full.force.x(),
-                full.force.y(), full.force.z(), full.torque.x(), full.torque.y(), full.torque.z(),
-                (full.torque - near.torque).norm());
+    std::printf("%-32s (%8.4f %8.4f %8.4f)   (%9.5f %9.5f %9.5f)   %.2e\n", c.name, full.force.x(), full.force.y(),
+                full.force.z(), full.torque.x(), full.torque.y(), full.torque.z(), (full.torque - near.torque).norm());
     Eigen::Matrix<double, 6, 1> wrench;
     wrench << full.force, full.torque;
     if (c.axis >= 0 && !(wrench(c.axis) > 0)) {

@@ -18,12 +18,18 @@ int main(int argc, char** argv) {
   TrialConfig cfg;
   cfg.durationS = 60;
   CLI::App app{"mars_sim_trial: one closed-loop trial on the simulator", "mars_sim_trial"};
-  app.add_option("--computer", computer, "flight computer")->check(CLI::IsMember({"truth", "standard", "resilient"}))->capture_default_str();
+  app.add_option("--computer", computer, "flight computer")
+      ->check(CLI::IsMember({"truth", "standard", "resilient"}))
+      ->capture_default_str();
   app.add_option("--attack", attack, "IMU attack from t = 10 s")
       ->check(CLI::IsMember({"none", "dos", "sideswing", "switch", "emi"}))
       ->capture_default_str();
-  app.add_option("--mission", mission, "mission")->check(CLI::IsMember({"hover", "track", "square", "ident"}))->capture_default_str();
-  app.add_option("--cruise", cruise, "identification flight speed, m/s")->check(CLI::Range(0.1, 30.0))->capture_default_str();
+  app.add_option("--mission", mission, "mission")
+      ->check(CLI::IsMember({"hover", "track", "square", "ident"}))
+      ->capture_default_str();
+  app.add_option("--cruise", cruise, "identification flight speed, m/s")
+      ->check(CLI::Range(0.1, 30.0))
+      ->capture_default_str();
   app.add_option("--seconds", cfg.durationS, "simulated time, s")->check(CLI::Range(0.01, 1e6))->capture_default_str();
   app.add_option("--seed", cfg.seed, "random seed")->capture_default_str();
   app.add_option("--log", logPath, "write the flight log (CSV) here");
@@ -45,9 +51,12 @@ int main(int argc, char** argv) {
   std::unique_ptr<FlightComputer<4>> fc;
   RseParams<double, 4> rp;
   rp.airframe = af;
-  if (computer == "truth") fc = std::make_unique<TruthComputer<4>>();
-  else if (computer == "resilient") fc = std::make_unique<ResilientComputer<4>>(rp);
-  else fc = std::make_unique<StandardComputer<4>>();
+  if (computer == "truth")
+    fc = std::make_unique<TruthComputer<4>>();
+  else if (computer == "resilient")
+    fc = std::make_unique<ResilientComputer<4>>(rp);
+  else
+    fc = std::make_unique<StandardComputer<4>>();
   Mission m = mission == "ident"    ? Mission::identification(cfg.start, cruise)
               : mission == "track"  ? Mission::trackingX(cfg.start)
               : mission == "square" ? Mission::square(cfg.start)
@@ -59,7 +68,8 @@ int main(int argc, char** argv) {
   std::printf("computer %s, attack %s, mission %s, seed %llu\n", computer.c_str(), attack.c_str(), mission.c_str(),
               static_cast<unsigned long long>(cfg.seed));
   std::printf("crashed: %s", r.crashed ? "yes" : "no");
-  if (r.crashed) std::printf(" (%s at %.2f s, %.2f s after the attack began)", toString(r.cause), r.crashTimeS, r.survivalS);
+  if (r.crashed)
+    std::printf(" (%s at %.2f s, %.2f s after the attack began)", toString(r.cause), r.crashTimeS, r.survivalS);
   std::printf("\nposition RMSE %.3f m, lateral RMSE %.3f m, rotor-speed fluctuation %.2f rad/s\n", r.positionRmse,
               r.lateralRmse, r.rotorFluctuationRms);
   std::printf("mission complete: %s", r.missionComplete ? "yes" : "no");

@@ -32,9 +32,9 @@ namespace {
 
 bool unitScale(std::string_view unit, double& scale) {
   static const std::pair<const char*, double> kUnits[] = {
-      {"s", 1.0},          {"ms", 1e-3},        {"us", 1e-6},        {"rad/s", 1.0},      {"rpm", 2 * kPi / 60},
-      {"deg/s", kPi / 180}, {"m/s^2", 1.0}, {"g", 9.80665},   {"m/s", 1.0},        {"cm/s", 1e-2},
-      {"mm/s", 1e-3},      {"m", 1.0},          {"cm", 1e-2},        {"mm", 1e-3},        {"1", 1.0}};
+      {"s", 1.0},           {"ms", 1e-3},   {"us", 1e-6},   {"rad/s", 1.0}, {"rpm", 2 * kPi / 60},
+      {"deg/s", kPi / 180}, {"m/s^2", 1.0}, {"g", 9.80665}, {"m/s", 1.0},   {"cm/s", 1e-2},
+      {"mm/s", 1e-3},       {"m", 1.0},     {"cm", 1e-2},   {"mm", 1e-3},   {"1", 1.0}};
   for (const auto& u : kUnits)
     if (unit == u.first) {
       scale = u.second;
@@ -62,8 +62,8 @@ Error parseGroup(const io::Json& root, const char* key, std::size_t count, bool 
   } else if (const io::Json* cs = member(*v, "columns")) {
     if (!cs->is_array()) return {std::string("mapping: ") + key + ".columns must be an array of names"};
     if (cs->size() > kMaxRotors)
-      return {std::string("mapping: ") + key + " lists " + std::to_string(cs->size()) + " columns, more than the limit of " +
-              std::to_string(kMaxRotors)};
+      return {std::string("mapping: ") + key + " lists " + std::to_string(cs->size()) +
+              " columns, more than the limit of " + std::to_string(kMaxRotors)};
     for (const auto& e : *cs) {
       if (!e.is_string()) return {std::string("mapping: ") + key + ".columns must be an array of names"};
       g.columns.push_back(e.get<std::string>());
@@ -81,7 +81,8 @@ Error parseGroup(const io::Json& root, const char* key, std::size_t count, bool 
   if (const io::Json* u = member(*v, "unit")) {
     double k = 1;
     if (!u->is_string() || !unitScale(u->get<std::string>(), k))
-      return {std::string("mapping: ") + key + ".unit is not one of s, ms, us, rad/s, rpm, deg/s, m/s^2, g, m/s, cm/s, mm/s"};
+      return {std::string("mapping: ") + key +
+              ".unit is not one of s, ms, us, rad/s, rpm, deg/s, m/s^2, g, m/s, cm/s, mm/s"};
     g.scale *= k;
   }
   return {};
@@ -108,11 +109,16 @@ const Matrix3<double>& enuToNed() {
 }  // namespace
 
 bool vehiclePreset(std::string_view name, VehicleModel& out) {
-  if (name == "x500") out = VehicleModel::from(x500<double>(), "x500");
-  else if (name == "iris") out = VehicleModel::from(iris<double>(), "iris");
-  else if (name == "hexa-x") out = VehicleModel::from(hexaX<double>(), "hexa-x");
-  else if (name == "octo-x") out = VehicleModel::from(octoX<double>(), "octo-x");
-  else return false;
+  if (name == "x500")
+    out = VehicleModel::from(x500<double>(), "x500");
+  else if (name == "iris")
+    out = VehicleModel::from(iris<double>(), "iris");
+  else if (name == "hexa-x")
+    out = VehicleModel::from(hexaX<double>(), "hexa-x");
+  else if (name == "octo-x")
+    out = VehicleModel::from(octoX<double>(), "octo-x");
+  else
+    return false;
   return true;
 }
 
@@ -141,13 +147,16 @@ Error parseVehicle(const io::Json& v, VehicleModel& out) {
   const io::Json* rotors = member(v, "rotors");
   if (!rotors || !rotors->is_array() || rotors->empty()) return {"vehicle: rotors must be a non-empty array"};
   if (rotors->size() > kMaxRotors)
-    return {"vehicle: " + std::to_string(rotors->size()) + " rotors, more than the limit of " + std::to_string(kMaxRotors)};
+    return {"vehicle: " + std::to_string(rotors->size()) + " rotors, more than the limit of " +
+            std::to_string(kMaxRotors)};
   for (const auto& r : *rotors) {
     RotorGeometry<double> g;
     if (!r.is_object() || !readVector3(member(r, "position"), g.position, kMaxArmM))
-      return {"vehicle: every rotor needs position [x, y, z] in m, each within +-" + std::to_string(int(kMaxArmM)) + " m"};
+      return {"vehicle: every rotor needs position [x, y, z] in m, each within +-" + std::to_string(int(kMaxArmM)) +
+              " m"};
     const io::Json* spin = member(r, "spin");
-    if (!isString(spin, "cw", "ccw")) return {"vehicle: every rotor needs \"spin\": \"cw\" or \"ccw\" (seen from above)"};
+    if (!isString(spin, "cw", "ccw"))
+      return {"vehicle: every rotor needs \"spin\": \"cw\" or \"ccw\" (seen from above)"};
     g.epsilon = spinSign<double>(*spin == "cw" ? Spin::Clockwise : Spin::CounterClockwise);
     if (const io::Json* nrm = member(r, "normal")) {
       // a unit vector as written, give or take rounding: not one that only normalises to one
@@ -166,12 +175,14 @@ Error parseMapping(std::string_view json, CsvMapping& out) {
   std::string je;
   if (!io::parseJson(json, root, &je)) return {"mapping: JSON error: " + je};
   if (!root.is_object()) return {"mapping: top level must be an object"};
-  if (!isString(member(root, "format"), "mars-csv-mapping")) return {"mapping: \"format\" must be \"mars-csv-mapping\""};
+  if (!isString(member(root, "format"), "mars-csv-mapping"))
+    return {"mapping: \"format\" must be \"mars-csv-mapping\""};
   CsvMapping m;
   Error e;
   if ((e = parseGroup(root, "time", 1, true, m.time))) return e;
   if ((e = parseGroup(root, "rotor_speed", 0, true, m.rotorSpeed))) return e;
-  if (m.rotorSpeed.columns.empty()) return {"mapping: rotor_speed needs 1 to " + std::to_string(kMaxRotors) + " columns"};
+  if (m.rotorSpeed.columns.empty())
+    return {"mapping: rotor_speed needs 1 to " + std::to_string(kMaxRotors) + " columns"};
   if ((e = parseGroup(root, "gyro", 3, true, m.gyro))) return e;
   if ((e = parseGroup(root, "accel", 3, false, m.accel))) return e;
   if ((e = parseGroup(root, "velocity", 3, true, m.velocity))) return e;
@@ -278,7 +289,8 @@ class TextLines {
       pos_ = nl == std::string_view::npos ? text_.size() : nl + 1;
       ++lineNo;
       if (line.size() > kMaxLineBytes)
-        return {"CSV: line " + std::to_string(lineNo) + " is longer than the limit of " + std::to_string(kMaxLineBytes) + " bytes"};
+        return {"CSV: line " + std::to_string(lineNo) + " is longer than the limit of " +
+                std::to_string(kMaxLineBytes) + " bytes"};
       if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
       if (!line.empty()) return got = true, Error{};
     }
@@ -302,7 +314,8 @@ class FileLines {
       std::size_t n = std::strlen(buf_.data());
       const bool complete = n > 0 && buf_[n - 1] == '\n';
       if (!complete && n > kMaxLineBytes)
-        return {"CSV: line " + std::to_string(lineNo) + " is longer than the limit of " + std::to_string(kMaxLineBytes) + " bytes"};
+        return {"CSV: line " + std::to_string(lineNo) + " is longer than the limit of " +
+                std::to_string(kMaxLineBytes) + " bytes"};
       while (n > 0 && (buf_[n - 1] == '\n' || buf_[n - 1] == '\r')) --n;
       if (n == 0) continue;
       line = std::string_view(buf_.data(), n);
@@ -371,8 +384,8 @@ Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, F
     const std::size_t lineNo = lines.lineNo;
     splitLine(line, fields);
     if (fields.size() != width)
-      return {"CSV: line " + std::to_string(lineNo) + " has " + std::to_string(fields.size()) + " fields, the header has " +
-              std::to_string(width) + " (truncated or corrupt row)"};
+      return {"CSV: line " + std::to_string(lineNo) + " has " + std::to_string(fields.size()) +
+              " fields, the header has " + std::to_string(width) + " (truncated or corrupt row)"};
     bool finite = true;
     std::string bad;  // the first implausible cell
     for (std::size_t gi = 0; gi < groups.size(); ++gi) {
@@ -384,7 +397,8 @@ Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, F
           return {"CSV: line " + std::to_string(lineNo) + ", column \"" + b.g->columns[k] + "\": \"" + std::string(f) +
                   "\" is not a number"};
         v *= b.g->scale;
-        if (!std::isfinite(v)) finite = false;
+        if (!std::isfinite(v))
+          finite = false;
         else if (b.limit > 0 && std::fabs(v) > b.limit && bad.empty()) {
           char buf[160];
           std::snprintf(buf, sizeof buf, "%g (%s) is beyond the plausible magnitude %g", v, b.name, b.limit);
@@ -407,8 +421,9 @@ Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, F
     const double t = g[0][0];
     if (!log.rotorSpeed.empty() && !(t > log.rotorSpeed.t.back())) {
       char buf[200];
-      std::snprintf(buf, sizeof buf, "CSV: line %zu: time %.6f s is not after the previous row's %.6f s (non-monotonic time)",
-                    lineNo, t, log.rotorSpeed.t.back());
+      std::snprintf(buf, sizeof buf,
+                    "CSV: line %zu: time %.6f s is not after the previous row's %.6f s (non-monotonic time)", lineNo, t,
+                    log.rotorSpeed.t.back());
       return {buf};
     }
     if ((log.rotorSpeed.size() + 1) * rowBytes > opt.maxBytes)
@@ -439,7 +454,8 @@ Error readMapped(Lines& lines, std::string_view header, const CsvMapping& map, F
   if (log.rotorSpeed.size() < 2) return {"CSV: fewer than two data rows"};
   if (nonFinite || implausible)
     log.warnings.push_back("dropped " + std::to_string(nonFinite) + " rows holding NaN or Inf and " +
-                           std::to_string(implausible) + " rows with implausible values (first at line " + firstDropped + ")");
+                           std::to_string(implausible) + " rows with implausible values (first at line " +
+                           firstDropped + ")");
   out = std::move(log);
   return {};
 }
@@ -509,8 +525,10 @@ Error readCsvFile(const std::string& path, const CsvMapping* map, FlightLog& out
   }
   if (!e) e = readMapped(lines, headerCopy, *use, out, opt);
   std::fclose(f);
-  if (e) e.message = path + ": " + e.message;
-  else out.source = path + (map ? " (CSV with mapping)" : " (mars simulation CSV)");
+  if (e)
+    e.message = path + ": " + e.message;
+  else
+    out.source = path + (map ? " (CSV with mapping)" : " (mars simulation CSV)");
   return e;
 }
 

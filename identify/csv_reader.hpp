@@ -41,7 +41,8 @@ struct CsvMapping {
 };
 
 struct ReadOptions {
-  bool dropBadRows{false};  ///< drop rows holding NaN/Inf or implausible values (counted in warnings) instead of failing
+  bool dropBadRows{
+      false};  ///< drop rows holding NaN/Inf or implausible values (counted in warnings) instead of failing
   std::size_t maxBytes{kDefaultMemoryBudget};  ///< memory for the streams read; more is an error
 };
 

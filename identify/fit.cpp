@@ -15,7 +15,8 @@ namespace {
 
 /// Which entry of the stage-1 parameter vector holds which coefficient (-1: not fitted).
 struct Layout {
-  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, m5{-1}, jr{-1}, kx{-1}, sx{-1}, sy{-1}, ba{-1}, cg{-1};
+  int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, m5{-1}, jr{-1}, kx{-1}, sx{-1},
+      sy{-1}, ba{-1}, cg{-1};
   int size{0}, flights{1};
   std::vector<std::string> names, units;
   void add(int& slot, const char* name, const char* unit) {
@@ -191,7 +192,8 @@ struct CompensationResidual {
   template <typename T> bool operator()(const T* K, const T* tb, T* r) const {
     for (int k = 0; k < 3; ++k) {
       T m = tb[k];
-      if (diagonal) m += K[k] * T(vH(k));
+      if (diagonal)
+        m += K[k] * T(vH(k));
       else
         for (int j = 0; j < 3; ++j) m += K[3 * k + j] * T(vH(j));
       r[k] = (T(tauRes(k)) - m) / T(sigma(k));
@@ -275,7 +277,8 @@ Stats stats(const std::vector<double>& meas, const std::vector<double>& fit) {
 }
 
 /// Channel k (kChannelNames) with the statistics of meas against model as its held-out figures.
-ChannelFit channelOf(int k, const VehicleModel& veh, const std::vector<double>& meas, const std::vector<double>& model) {
+ChannelFit channelOf(int k, const VehicleModel& veh, const std::vector<double>& meas,
+                     const std::vector<double>& model) {
   ChannelFit cf;
   cf.name = kChannelNames[k];
   cf.unit = k < 3 ? "N" : "N m";
@@ -290,11 +293,12 @@ ChannelFit channelOf(int k, const VehicleModel& veh, const std::vector<double>& 
 /// A solve that did not converge or whose cost is not finite is a failure, never a result.
 Error solverFailure(const ceres::Solver::Summary& sum, const char* stage) {
   const bool converged = sum.termination_type == ceres::CONVERGENCE || sum.termination_type == ceres::USER_SUCCESS;
-  if (converged && sum.IsSolutionUsable() && std::isfinite(sum.final_cost) && std::isfinite(sum.initial_cost)) return {};
+  if (converged && sum.IsSolutionUsable() && std::isfinite(sum.final_cost) && std::isfinite(sum.initial_cost))
+    return {};
   std::string why = !std::isfinite(sum.initial_cost) || !std::isfinite(sum.final_cost)
                         ? "its cost is not finite (an implausible sample in the log?)"
-                        : sum.termination_type == ceres::NO_CONVERGENCE ? "it did not converge within the iteration limit"
-                                                                        : "it failed";
+                    : sum.termination_type == ceres::NO_CONVERGENCE ? "it did not converge within the iteration limit"
+                                                                    : "it failed";
   return {std::string("the fit's ") + stage + " " + why + ": " + sum.BriefReport()};
 }
 
@@ -306,12 +310,14 @@ Error checkSamples(const Samples& s) {
   auto bad = [&](std::size_t i, const char* what, double v, double limit) -> Error {
     if (std::isfinite(v) && std::fabs(v) <= limit) return {};
     char buf[200];
-    std::snprintf(buf, sizeof buf, "fit sample %zu (t = %.3f s): %s = %g is not finite or beyond %g", i, s.t[i], what, v, limit);
+    std::snprintf(buf, sizeof buf, "fit sample %zu (t = %.3f s): %s = %g is not finite or beyond %g", i, s.t[i], what,
+                  v, limit);
     return {buf};
   };
   for (std::size_t i = 0; i < s.size(); ++i) {
     for (int r = 0; r < s.rotors; ++r)
-      if (Error e = bad(i, "rotor speed", s.omega[i * std::size_t(s.rotors) + std::size_t(r)], Plausible::rotorSpeed)) return e;
+      if (Error e = bad(i, "rotor speed", s.omega[i * std::size_t(s.rotors) + std::size_t(r)], Plausible::rotorSpeed))
+        return e;
     for (int k = 0; k < 3; ++k) {
       if (Error e = bad(i, "body rate", s.gyro[i](k), Plausible::bodyRate)) return e;
       if (Error e = bad(i, "angular acceleration", s.gyroDot[i](k), 100 * Plausible::bodyRate / 0.01)) return e;
@@ -402,7 +408,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     for (int k = 0; k < 2 && L.cg >= 0; ++k) colNorm(L.cg + k) = 1;  // zero columns: offsets start at 0
     if (L.kx >= 0) colNorm(L.kx) = 1;
     for (int c = 0; c < L.size; ++c)
-      if (!(colNorm(c) > 0)) return {"too little excitation: parameter " + L.names[std::size_t(c)] + " has no effect on the data"};
+      if (!(colNorm(c) > 0))
+        return {"too little excitation: parameter " + L.names[std::size_t(c)] + " has no effect on the data"};
     const Eigen::MatrixXd Jn = Jw * colNorm.cwiseInverse().asDiagonal();
     theta = -(colNorm.cwiseInverse().asDiagonal() * Jn.colPivHouseholderQr().solve(rw));
     const Eigen::VectorXd r = r0 + J * theta;
@@ -413,7 +420,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     }
   }
   if (L.kx >= 0) theta(L.kx) = 1;
-  if (!(theta(L.a) > 0)) return {"the fit finds no positive thrust coefficient: check rotor speed units and the motor order"};
+  if (!(theta(L.a) > 0))
+    return {"the fit finds no positive thrust coefficient: check rotor speed units and the motor order"};
 
   // parameter scales: the larger of the value and its linear-fit standard error
   std::vector<double> scale(std::size_t(L.size));
@@ -423,7 +431,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       for (int k = 0; k < 6; ++k) wts(long(6 * i) + k) = 1.0 / (k < 3 ? sigF(k) : sigT(k - 3));
     Eigen::VectorXd colNorm = (wts.asDiagonal() * J).colwise().norm().transpose();
     if (L.ba >= 0)
-      for (int k = 0; k < 2 * L.flights; ++k) colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
+      for (int k = 0; k < 2 * L.flights; ++k)
+        colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
     for (int c = 0; c < L.size; ++c) scale[std::size_t(c)] = std::max(std::fabs(theta(c)), 1.0 / colNorm(c));
     for (int k = 0; k < 2 && L.cg >= 0; ++k) scale[std::size_t(L.cg + k)] = 0.01;  // m
     if (L.kx >= 0) scale[std::size_t(L.kx)] = 1;
@@ -480,10 +489,12 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     double den = 0;
     std::size_t count = 0;
     for (std::size_t i : trainIdx) {
-      if (s.gyro[i].norm() > 0.3 || s.gyroDot[i].norm() > 3.0 || std::fabs(s.specificForce[i].norm() - kGravity<double>) > 1.5)
+      if (s.gyro[i].norm() > 0.3 || s.gyroDot[i].norm() > 3.0 ||
+          std::fabs(s.specificForce[i].norm() - kGravity<double>) > 1.5)
         continue;
       for (int r = 0; r < s.rotors; ++r) {
-        const double w2 = s.omega[i * std::size_t(s.rotors) + std::size_t(r)] * s.omega[i * std::size_t(s.rotors) + std::size_t(r)];
+        const double w2 =
+            s.omega[i * std::size_t(s.rotors) + std::size_t(r)] * s.omega[i * std::size_t(s.rotors) + std::size_t(r)];
         num += w2 * veh.rotors[std::size_t(r)].position;
         den += w2;
       }
@@ -497,11 +508,13 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       held.push_back(L.cg + 1);
       problem.SetManifold(p.data(), new ceres::SubsetManifold(L.size, held));
       char buf[200];
-      std::snprintf(buf, sizeof buf, "centre-of-mass offset from the hover balance of %zu quasi-static samples: (%.4f, %.4f) m",
-                    count, c.x(), c.y());
+      std::snprintf(buf, sizeof buf,
+                    "centre-of-mass offset from the hover balance of %zu quasi-static samples: (%.4f, %.4f) m", count,
+                    c.x(), c.y());
       res.notes.push_back(buf);
     } else {
-      res.warnings.push_back("fewer than 20 quasi-static samples for the hover balance: the centre-of-mass offset is fitted");
+      res.warnings.push_back(
+          "fewer than 20 quasi-static samples for the hover balance: the centre-of-mass offset is fitted");
     }
   }
   // Solve, then hold what the data cannot determine at its null value and solve again (at most
@@ -509,14 +522,15 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   for (int pass = 0;; ++pass) {
     ceres::Solver::Summary sum;
     ceres::Solve(so, &problem, &sum);
-    res.solverReport += "stage 1 (rotor model" + std::string(pass ? ", weak coefficients held" : "") + "): " +
-                        sum.BriefReport() + "\n";
+    res.solverReport +=
+        "stage 1 (rotor model" + std::string(pass ? ", weak coefficients held" : "") + "): " + sum.BriefReport() + "\n";
     if (Error e = solverFailure(sum, "stage 1 (rotor model)")) return e;
     ceres::Covariance cov(co);
     std::vector<std::pair<const double*, const double*>> blocks = {{p.data(), p.data()}};
     if (!cov.Compute(blocks, &problem))
-      return {"too little excitation for a well-conditioned fit: the information matrix of the rotor coefficients is "
-              "rank deficient (fly forward and sideways, climb and yaw; or fit fewer coefficients)"};
+      return {
+          "too little excitation for a well-conditioned fit: the information matrix of the rotor coefficients is "
+          "rank deficient (fly forward and sideways, climb and yaw; or fit fewer coefficients)"};
     cov.GetCovarianceBlock(p.data(), p.data(), C.data());
     for (int c = 0; c < L.size; ++c) thetaHat[std::size_t(c)] = p[std::size_t(c)] * scale[std::size_t(c)];
     // residual autocorrelation -> covariance inflation
@@ -557,14 +571,13 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       bool scaleFactor{false};
     };
     std::vector<int> add;
-    for (const Holdable& h :
-         {Holdable{L.l1, 0.0, "forward/sideways speed"}, Holdable{L.l2, 0.0, "rolls and pitches"},
-          Holdable{L.l3, 0.0, "forward/sideways speed"}, Holdable{L.l4, 0.0, "rolls and pitches"},
-          Holdable{L.m1, 0.0, "forward/sideways speed"}, Holdable{L.m2, 0.0, "rolls and pitches"},
-          Holdable{L.m3, 0.0, "forward/sideways speed"}, Holdable{L.m4, 0.0, "rolls and pitches"},
-          Holdable{L.m5, 0.0, "forward/sideways speed"}, Holdable{L.jr, 0.0, "yaw steps"},
-          Holdable{L.sx, 1.0, "rolls", true}, Holdable{L.sy, 1.0, "pitches", true},
-          Holdable{L.kx, 1.0, "pitches and rolls", true}}) {
+    for (const Holdable& h : {Holdable{L.l1, 0.0, "forward/sideways speed"}, Holdable{L.l2, 0.0, "rolls and pitches"},
+                              Holdable{L.l3, 0.0, "forward/sideways speed"}, Holdable{L.l4, 0.0, "rolls and pitches"},
+                              Holdable{L.m1, 0.0, "forward/sideways speed"}, Holdable{L.m2, 0.0, "rolls and pitches"},
+                              Holdable{L.m3, 0.0, "forward/sideways speed"}, Holdable{L.m4, 0.0, "rolls and pitches"},
+                              Holdable{L.m5, 0.0, "forward/sideways speed"}, Holdable{L.jr, 0.0, "yaw steps"},
+                              Holdable{L.sx, 1.0, "rolls", true}, Holdable{L.sy, 1.0, "pitches", true},
+                              Holdable{L.kx, 1.0, "pitches and rolls", true}}) {
       if (h.index < 0 || std::find(held.begin(), held.end(), h.index) != held.end()) continue;
       const double value = thetaHat[std::size_t(h.index)];
       const double se = relError(h.index) * std::max(std::fabs(value), 1e-300);
@@ -586,8 +599,9 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   res.inflation = inflation;
 
   const RotorCoefficients<double> rc = coefficientsOf(L, thetaHat.data());
-  const Vector3<double> comHat = L.cg >= 0 ? Vector3<double>(thetaHat[std::size_t(L.cg)], thetaHat[std::size_t(L.cg + 1)], 0)
-                                           : Vector3<double>::Zero();
+  const Vector3<double> comHat = L.cg >= 0
+                                     ? Vector3<double>(thetaHat[std::size_t(L.cg)], thetaHat[std::size_t(L.cg + 1)], 0)
+                                     : Vector3<double>::Zero();
   const double jrHat = L.jr >= 0 ? thetaHat[std::size_t(L.jr)] : 0.0;
   const double kxHat = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
   auto accelBiasOf = [&](std::size_t i) {
@@ -595,14 +609,16 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     const std::size_t b = std::size_t(L.ba + 2 * (i < s.flight.size() ? s.flight[i] : 0));
     return Vector3<double>(thetaHat[b], thetaHat[b + 1], 0);
   };
-  const double sxHat = L.sx >= 0 ? thetaHat[std::size_t(L.sx)] : 1.0, syHat = L.sy >= 0 ? thetaHat[std::size_t(L.sy)] : 1.0;
+  const double sxHat = L.sx >= 0 ? thetaHat[std::size_t(L.sx)] : 1.0,
+               syHat = L.sy >= 0 ? thetaHat[std::size_t(L.sy)] : 1.0;
   for (int c = 0; c < L.size; ++c) {
     FitParameter fp;
     fp.name = L.names[std::size_t(c)];
     fp.unit = L.units[std::size_t(c)];
     fp.value = thetaHat[std::size_t(c)];
     fp.fitted = std::find(held.begin(), held.end(), c) == held.end();
-    fp.stdError = fp.fitted ? std::sqrt(std::max(0.0, C[std::size_t(c * L.size + c)] * inflation)) * scale[std::size_t(c)] : 0.0;
+    fp.stdError =
+        fp.fitted ? std::sqrt(std::max(0.0, C[std::size_t(c * L.size + c)] * inflation)) * scale[std::size_t(c)] : 0.0;
     if (veh.perUnitMass && fp.unit != "1" && fp.unit != "m/s^2" && fp.unit != "m") fp.unit += " per kg";
     if (c == L.a && opt.accelBias) {  // an unknown accelerometer z bias of accelBiasSigma scales a
       double fz = 0;
@@ -642,9 +658,10 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   ceres::Problem problem2(po);
   for (std::size_t i : trainIdx) {
     CompensationResidual* f = new CompensationResidual{tauMeas(i) - tauNh(i), s.vHeading[i], sigC, opt.diagonalKcp};
-    ceres::CostFunction* cost = opt.diagonalKcp
-                                    ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 3, 3>(f))
-                                    : static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 9, 3>(f));
+    ceres::CostFunction* cost =
+        opt.diagonalKcp
+            ? static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 3, 3>(f))
+            : static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 9, 3>(f));
     problem2.AddResidualBlock(cost, new ceres::HuberLoss(opt.huberDelta), K.data(), tb.data());
   }
   ceres::Solver::Summary sum2;
@@ -669,7 +686,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     res.warnings.push_back("compensation: velocity range too small for K_cp standard errors (rank deficient)");
   }
   TorqueCompensation<double> comp;
-  if (opt.diagonalKcp) comp.Kcp = Vector3<double>(K[0], K[1], K[2]).asDiagonal();
+  if (opt.diagonalKcp)
+    comp.Kcp = Vector3<double>(K[0], K[1], K[2]).asDiagonal();
   else
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) comp.Kcp(r, c) = K[std::size_t(3 * r + c)];
@@ -775,9 +793,12 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
         return std::sqrt(ss / double(r.size())) * std::sqrt(integratedAutocorrelation(r) * dt);
       };
       for (int k = 0; k < 6; ++k) {
-        const double density = std::max(densityOf(residualAll[std::size_t(k)]), densityOf(residualTest[std::size_t(k)]));
-        if (k < 3) cs.accelerationDensity(k) = density / veh.massKg;
-        else cs.angularAccelerationDensity(k - 3) = density / std::max(cs.inertia(k - 3, k - 3), 1e-12);
+        const double density =
+            std::max(densityOf(residualAll[std::size_t(k)]), densityOf(residualTest[std::size_t(k)]));
+        if (k < 3)
+          cs.accelerationDensity(k) = density / veh.massKg;
+        else
+          cs.angularAccelerationDensity(k - 3) = density / std::max(cs.inertia(k - 3, k - 3), 1e-12);
       }
     }
   }
@@ -787,10 +808,11 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     const double rel = fp->stdError / std::max(std::fabs(fp->value), 1e-300);
     if (rel > 0.25) {
       char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "b = %.4g has a relative standard error of %.0f%% (limit 25%%): the yaw torque is poorly determined "
-                    "(fly yaw changes)",
-                    fp->value, 100 * rel);
+      std::snprintf(
+          buf, sizeof buf,
+          "b = %.4g has a relative standard error of %.0f%% (limit 25%%): the yaw torque is poorly determined "
+          "(fly yaw changes)",
+          fp->value, 100 * rel);
       res.warnings.push_back(buf);
     }
   }
@@ -806,11 +828,13 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     const double rms = held ? fz.rmsTest : fz.rmsTrain;
     if (!(rms <= opt.maxThrustRmsFraction * meanThrust)) {
       char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "too little excitation or a wrong model: the %s thrust RMS error is %.3g, %.0f%% of the mean thrust "
-                    "(a usable fit needs at most %.0f%%); check the rotor-speed units and the motor order, or fly a richer "
-                    "manoeuvre (climbs and descents, forward/sideways speed, yaw changes)",
-                    held ? "held-out" : "training", rms, 100 * rms / std::max(meanThrust, 1e-300), 100 * opt.maxThrustRmsFraction);
+      std::snprintf(
+          buf, sizeof buf,
+          "too little excitation or a wrong model: the %s thrust RMS error is %.3g, %.0f%% of the mean thrust "
+          "(a usable fit needs at most %.0f%%); check the rotor-speed units and the motor order, or fly a richer "
+          "manoeuvre (climbs and descents, forward/sideways speed, yaw changes)",
+          held ? "held-out" : "training", rms, 100 * rms / std::max(meanThrust, 1e-300),
+          100 * opt.maxThrustRmsFraction);
       if (!opt.allowWeak) return {buf};
       res.warnings.push_back(buf);
     }
@@ -819,7 +843,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   return {};
 }
 
-std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const VehicleModel& veh, const FitOptions& opt) {
+std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const VehicleModel& veh,
+                                 const FitOptions& opt) {
   std::vector<ChannelFit> out;
   if (int(veh.rotors.size()) != s.rotors || s.size() == 0) return out;
   int flights = 1;

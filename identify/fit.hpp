@@ -27,12 +27,13 @@
 namespace mars::identify {
 
 struct FitOptions {
-  bool fullModel{true};       ///< eq. 1 (hub velocities V_C + Omega x CA_i, lambda2/4, mu2/4); false: eq. 2
-  bool accelBias{true};       ///< fit a constant x/y accelerometer bias (nuisance) under a Gaussian prior
+  bool fullModel{true};         ///< eq. 1 (hub velocities V_C + Omega x CA_i, lambda2/4, mu2/4); false: eq. 2
+  bool accelBias{true};         ///< fit a constant x/y accelerometer bias (nuisance) under a Gaussian prior
   double accelBiasSigma{0.02};  ///< prior standard deviation of the bias, m/s^2; for z (not fitted) it enters a's error
-  bool fitInertia{false};     ///< fit roll and pitch inertia scale factors s_x, s_y
-  bool fitCenterOfMass{true}; ///< estimate the centre of mass's x/y offset from the geometry's origin (m)
-  bool comFromHoverBalance{false};  ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
+  bool fitInertia{false};       ///< fit roll and pitch inertia scale factors s_x, s_y
+  bool fitCenterOfMass{true};   ///< estimate the centre of mass's x/y offset from the geometry's origin (m)
+  bool comFromHoverBalance{
+      false};                 ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
   bool flappingMoment{true};  ///< fit mu5: a spin-independent moment -omega mu5 (v_A x k_i) (blade flapping)
   bool fitArmRatio{true};     ///< fit a scale of the rotors' x positions (stretched frames)
   bool rotorInertia{true};    ///< fit the rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i (yaw)
@@ -70,15 +71,15 @@ struct FitResult {
   std::vector<FitParameter> parameters;  ///< rotor, inertia scales, compensation
   std::vector<ChannelFit> channels;      ///< fx, fy, fz, tau_x, tau_y, tau_z (rotor model), tau_* compensated
   std::vector<FitSeriesRow> series;
-  double armScaleX{1};                   ///< fitted scale of the rotors' x positions (1: the nominal geometry)
-  double mu5{0};                         ///< spin-independent flapping moment coefficient; 0 when not fitted
-  double rotorInertia{0};                ///< J_r (kg m^2, per kg for a per-unit-mass vehicle); 0 when not fitted
+  double armScaleX{1};     ///< fitted scale of the rotors' x positions (1: the nominal geometry)
+  double mu5{0};           ///< spin-independent flapping moment coefficient; 0 when not fitted
+  double rotorInertia{0};  ///< J_r (kg m^2, per kg for a per-unit-mass vehicle); 0 when not fitted
   Vector3<double> accelBias{Vector3<double>::Zero()};  ///< the first flight's x/y accelerometer bias
   std::size_t trainSamples{0}, testSamples{0};
-  double inflation{1};                   ///< covariance inflation (integrated autocorrelation time)
-  std::string solverReport;              ///< Ceres' brief reports of both stages
+  double inflation{1};       ///< covariance inflation (integrated autocorrelation time)
+  std::string solverReport;  ///< Ceres' brief reports of both stages
   std::vector<std::string> warnings;
-  std::vector<std::string> notes;        ///< how held quantities were set (reported, not warnings)
+  std::vector<std::string> notes;  ///< how held quantities were set (reported, not warnings)
   const FitParameter* find(const std::string& name) const {
     for (const auto& p : parameters)
       if (p.name == name) return &p;
@@ -96,6 +97,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& vehicle, const FitOp
 /// Scores a fitted set on samples it was not fitted on (another flight): channels as in
 /// FitResult::channels, every sample counted as held out. The x/y accelerometer bias of those
 /// flights is a nuisance: the mean force residual per flight is removed from force_x/force_y.
-std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const VehicleModel& vehicle, const FitOptions& opt);
+std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const VehicleModel& vehicle,
+                                 const FitOptions& opt);
 
 }  // namespace mars::identify

@@ -10,7 +10,8 @@ Error loadVehicleAndMapping(const std::string& vehicleArg, const std::string& ma
                             CsvMapping& map) {
   if (!vehiclePreset(vehicleArg, vehicle)) {
     std::string text;
-    if (Error e = readFileText(vehicleArg, text)) return {"--vehicle: not a preset (x500, iris, hexa-x, octo-x) and " + e.message};
+    if (Error e = readFileText(vehicleArg, text))
+      return {"--vehicle: not a preset (x500, iris, hexa-x, octo-x) and " + e.message};
     io::Json v;
     std::string je;
     if (!io::parseJson(text, v, &je)) return {vehicleArg + ": JSON error: " + je};
@@ -24,8 +25,8 @@ Error loadVehicleAndMapping(const std::string& vehicleArg, const std::string& ma
   return {};
 }
 
-Error readFlightLog(const std::string& path, const CsvMapping* map, const VehicleModel& vehicle, const ReadOptions& read,
-                    FlightLog& log) {
+Error readFlightLog(const std::string& path, const CsvMapping* map, const VehicleModel& vehicle,
+                    const ReadOptions& read, FlightLog& log) {
   const int rotors = int(vehicle.rotors.size());
   if (std::filesystem::path(path).extension() == ".ulg") {
     ULogFile u;
@@ -36,8 +37,8 @@ Error readFlightLog(const std::string& path, const CsvMapping* map, const Vehicl
     return e;
   }
   if (log.rotorSpeed.dim != rotors)
-    return {path + ": the log has " + std::to_string(log.rotorSpeed.dim) + " rotor speeds, the vehicle " + vehicle.name +
-            " has " + std::to_string(rotors) + " rotors"};
+    return {path + ": the log has " + std::to_string(log.rotorSpeed.dim) + " rotor speeds, the vehicle " +
+            vehicle.name + " has " + std::to_string(rotors) + " rotors"};
   return {};
 }
 

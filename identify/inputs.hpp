@@ -17,7 +17,7 @@ Error loadVehicleAndMapping(const std::string& vehicleArg, const std::string& ma
 
 /// One log: .ulg through the ULog reader, anything else as CSV (through map when given, else a
 /// mars::sim log). Refuses a log whose rotor count is not the vehicle's.
-Error readFlightLog(const std::string& path, const CsvMapping* map, const VehicleModel& vehicle, const ReadOptions& read,
-                    FlightLog& log);
+Error readFlightLog(const std::string& path, const CsvMapping* map, const VehicleModel& vehicle,
+                    const ReadOptions& read, FlightLog& log);
 
 }  // namespace mars::identify

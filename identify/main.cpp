@@ -82,9 +82,10 @@ int main(int argc, char** argv) {
   bool noPlot = false, noAccelBias = false, noCom = false;
   double memoryMiB = double(kDefaultMemoryBudget >> 20);
 
-  CLI::App app{"mars-identify: fits the rotor model (eqs. 1-3) and the torque compensation (eq. 4) to a logged flight.\n"
-               "exit status: 0 fitted, 1 bad input or failed fit (nothing written), 2 usage error",
-               "mars-identify"};
+  CLI::App app{
+      "mars-identify: fits the rotor model (eqs. 1-3) and the torque compensation (eq. 4) to a logged flight.\n"
+      "exit status: 0 fitted, 1 bad input or failed fit (nothing written), 2 usage error",
+      "mars-identify"};
   app.add_option("LOG", logPaths,
                  ".ulg (PX4 ULog), or .csv (a mars simulation log, or any CSV with --mapping); several logs of one "
                  "vehicle are fitted together and validated leave-one-flight-out")
@@ -111,7 +112,8 @@ int main(int argc, char** argv) {
   app.add_option("--t0", prep.t0, "fit only from this log time, s");
   app.add_option("--t1", prep.t1, "fit only up to this log time, s");
   app.add_option("--holdout", fit.holdOut,
-                 "fraction held out for validation, one second in every 1/FRACTION (default 0.2 for one log, 0 for several: they are "
+                 "fraction held out for validation, one second in every 1/FRACTION (default 0.2 for one log, 0 for "
+                 "several: they are "
                  "validated leave-one-flight-out)")
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();
@@ -147,7 +149,8 @@ int main(int argc, char** argv) {
   fit.fitCenterOfMass = !noCom;
   read.maxBytes = prep.maxGridBytes = std::size_t(memoryMiB) << 20;
   const fs::path out(outPath);
-  const fs::path report = reportDir.empty() ? out.parent_path() / (out.stem().string() + "_report") : fs::path(reportDir);
+  const fs::path report =
+      reportDir.empty() ? out.parent_path() / (out.stem().string() + "_report") : fs::path(reportDir);
 
   // vehicle, mapping
   VehicleModel vehicle;
@@ -158,8 +161,10 @@ int main(int argc, char** argv) {
   std::vector<std::string> sources;
   for (const std::string& logPath : logPaths) {
     FlightLog log;
-    if (Error e = readFlightLog(logPath, mappingPath.empty() ? nullptr : &map, vehicle, read, log)) return fail(e.message);
-    for (const auto& w : log.warnings) std::fprintf(stderr, "mars-identify: warning: %s: %s\n", logPath.c_str(), w.c_str());
+    if (Error e = readFlightLog(logPath, mappingPath.empty() ? nullptr : &map, vehicle, read, log))
+      return fail(e.message);
+    for (const auto& w : log.warnings)
+      std::fprintf(stderr, "mars-identify: warning: %s: %s\n", logPath.c_str(), w.c_str());
     Samples one;
     if (Error e = prepareSamples(log, prep, one)) return fail(logPath + ": " + e.message);
     if (Error e = appendSamples(samples, one)) return fail(logPath + ": " + e.message);
@@ -178,7 +183,8 @@ int main(int argc, char** argv) {
       if (Error e = fitCoefficients(selectFlights(samples, k, true), vehicle, lofo, part))
         return fail("the fit without " + logPaths[std::size_t(k)] + ": " + e.message);
       for (const auto& w : part.warnings)
-        std::fprintf(stderr, "mars-identify: warning: fit without %s: %s\n", logPaths[std::size_t(k)].c_str(), w.c_str());
+        std::fprintf(stderr, "mars-identify: warning: fit without %s: %s\n", logPaths[std::size_t(k)].c_str(),
+                     w.c_str());
       FlightScore fsc;
       fsc.log = logPaths[std::size_t(k)];
       const Samples mine = selectFlights(samples, k, false);
@@ -197,10 +203,13 @@ int main(int argc, char** argv) {
   for (int k = 0; k < 6 && !crossFlight.empty(); ++k) {
     double ratio = 1;
     for (const auto& f : crossFlight)
-      if (std::size_t(k) < f.channels.size() && std::size_t(k) < result.channels.size() && result.channels[std::size_t(k)].rmsTrain > 0)
+      if (std::size_t(k) < f.channels.size() && std::size_t(k) < result.channels.size() &&
+          result.channels[std::size_t(k)].rmsTrain > 0)
         ratio = std::max(ratio, f.channels[std::size_t(k)].rmsTest / result.channels[std::size_t(k)].rmsTrain);
-    if (k < 3) result.coefficients.accelerationDensity(k) *= ratio;
-    else result.coefficients.angularAccelerationDensity(k - 3) *= ratio;
+    if (k < 3)
+      result.coefficients.accelerationDensity(k) *= ratio;
+    else
+      result.coefficients.angularAccelerationDensity(k - 3) *= ratio;
   }
 
   // outputs: the report directory and the coefficient file, all or nothing
@@ -218,7 +227,8 @@ int main(int argc, char** argv) {
   if (!noPlot && script.empty())
     std::fprintf(stderr, "mars-identify: warning: plot_fit.py not found (set MARS_IDENTIFY_PLOT); no fit.png\n");
   else if (!noPlot && !plotted)
-    std::fprintf(stderr, "mars-identify: warning: the plot failed (needs /usr/bin/python3 with matplotlib); no fit.png\n");
+    std::fprintf(stderr,
+                 "mars-identify: warning: the plot failed (needs /usr/bin/python3 with matplotlib); no fit.png\n");
   std::fputs(text.c_str(), stdout);
   std::printf("\ncoefficients: %s\nreport: %s/report.md\n", out.c_str(), report.c_str());
   return 0;

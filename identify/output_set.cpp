@@ -56,7 +56,8 @@ Error makeParents(const fs::path& target, std::vector<fs::path>& created) {
     if (p == p.parent_path()) break;
   }
   for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
-    if (!fs::create_directory(*it, ec) && ec) return {"cannot create the directory " + it->string() + ": " + ec.message()};
+    if (!fs::create_directory(*it, ec) && ec)
+      return {"cannot create the directory " + it->string() + ": " + ec.message()};
     created.push_back(*it);
   }
   if (!fs::is_directory(parent, ec)) return {"cannot write into " + parent.string() + ": not a directory"};
@@ -93,15 +94,18 @@ Error OutputSet::commit() {
   // 1. check the targets and stage every item beside its target
   for (auto& it : items_) {
     Error e;
-    if (it.target.filename().empty()) e = {"output path " + it.target.string() + " names no file"};
-    else if (!it.isDirectory && fs::is_directory(it.target, ec)) e = {"cannot write " + it.target.string() + ": it is a directory"};
+    if (it.target.filename().empty())
+      e = {"output path " + it.target.string() + " names no file"};
+    else if (!it.isDirectory && fs::is_directory(it.target, ec))
+      e = {"cannot write " + it.target.string() + ": it is a directory"};
     else if (it.isDirectory && fs::exists(it.target, ec) && !fs::is_directory(it.target, ec))
       e = {"cannot write the directory " + it.target.string() + ": a file of that name exists"};
     if (!e) e = makeParents(it.target, createdParents);
     if (!e) {
       std::string tmpl = besideTemplate(it.target, "tmp");
       if (it.isDirectory) {
-        if (!::mkdtemp(tmpl.data())) e = {"cannot create a directory beside " + it.target.string()};
+        if (!::mkdtemp(tmpl.data()))
+          e = {"cannot create a directory beside " + it.target.string()};
         else {
           it.staged = tmpl;
           fs::permissions(it.staged, usual(0777), ec);
@@ -110,7 +114,8 @@ Error OutputSet::commit() {
         }
       } else {
         const int fd = ::mkstemp(tmpl.data());
-        if (fd < 0) e = {"cannot create a file beside " + it.target.string()};
+        if (fd < 0)
+          e = {"cannot create a file beside " + it.target.string()};
         else {
           it.staged = tmpl;
           e = writeFd(fd, it.content, it.target.string());
@@ -164,8 +169,10 @@ Error OutputSet::commit() {
     if (ec) {
       e = {"cannot write " + it.target.string() + ": " + ec.message()};
       if (it.backup.empty()) break;
-      if (it.isDirectory) fs::rename(it.backup, it.target, ec);
-      else fs::remove(it.backup, ec);  // the target was never replaced
+      if (it.isDirectory)
+        fs::rename(it.backup, it.target, ec);
+      else
+        fs::remove(it.backup, ec);  // the target was never replaced
       it.backup.clear();
       break;
     }
@@ -175,8 +182,10 @@ Error OutputSet::commit() {
     for (std::size_t k = 0; k < done; ++k) {
       Item& it = items_[k];
       if (it.isDirectory) fs::remove_all(it.target, ec);
-      if (!it.backup.empty()) fs::rename(it.backup, it.target, ec);
-      else if (!it.isDirectory) fs::remove(it.target, ec);
+      if (!it.backup.empty())
+        fs::rename(it.backup, it.target, ec);
+      else if (!it.isDirectory)
+        fs::remove(it.target, ec);
     }
     cleanup();
     return e;

@@ -31,8 +31,8 @@ class OutputSet {
   struct Item {
     std::filesystem::path target;
     bool isDirectory{false};
-    std::string content;                                       // a file's
-    std::vector<std::pair<std::string, std::string>> files;   // a directory's
+    std::string content;                                     // a file's
+    std::vector<std::pair<std::string, std::string>> files;  // a directory's
     std::filesystem::path staged, backup;
   };
   std::vector<Item> items_;

@@ -69,7 +69,8 @@ std::vector<double> filter(const std::vector<double>& x, int dim, const std::vec
   for (std::size_t i = std::size_t(h); i + std::size_t(h) < n; ++i)
     for (int c = 0; c < dim; ++c) {
       double acc = 0;
-      for (int k = -h; k <= h; ++k) acc += w[std::size_t(k + h)] * x[(i + std::size_t(k)) * std::size_t(dim) + std::size_t(c)];
+      for (int k = -h; k <= h; ++k)
+        acc += w[std::size_t(k + h)] * x[(i + std::size_t(k)) * std::size_t(dim) + std::size_t(c)];
       y[i * std::size_t(dim) + std::size_t(c)] = acc * gain;
     }
   return y;
@@ -97,8 +98,8 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
     const Stream* s;
     const char* name;
   };
-  std::vector<Named> required = {{&log.rotorSpeed, "rotor speed"}, {&log.gyro, "gyro"},
-                                 {&log.velocity, "velocity"}, {&log.attitude, "attitude"}};
+  std::vector<Named> required = {
+      {&log.rotorSpeed, "rotor speed"}, {&log.gyro, "gyro"}, {&log.velocity, "velocity"}, {&log.attitude, "attitude"}};
   for (const auto& r : required) {
     if (r.s->size() < 2) return {std::string("the log has no ") + r.name + " samples"};
     if (Error e = validateStream(*r.s, r.name)) return e;
@@ -121,7 +122,8 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   double rate = opt.rateHz;
   if (rate <= 0) {
     std::vector<double> dts;
-    for (std::size_t i = 1; i < log.rotorSpeed.size(); ++i) dts.push_back(log.rotorSpeed.t[i] - log.rotorSpeed.t[i - 1]);
+    for (std::size_t i = 1; i < log.rotorSpeed.size(); ++i)
+      dts.push_back(log.rotorSpeed.t[i] - log.rotorSpeed.t[i - 1]);
     std::nth_element(dts.begin(), dts.begin() + long(dts.size() / 2), dts.end());
     rate = std::clamp(1.0 / dts[dts.size() / 2], 50.0, 1000.0);
   }
@@ -134,12 +136,13 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
       if (largestGap(*r.s).first > largestGap(*worst->s).first) worst = &r;
     const auto [gap, at] = largestGap(*worst->s);
     char buf[400];
-    std::snprintf(buf, sizeof buf,
-                  "the log spans %.6g s: at %.0f Hz its grid would need %.3g samples (%.0f MiB), beyond the memory limit "
-                  "of %zu MiB (--max-memory); the largest gap is %.6g s in %s after t = %.6f s (a wrong time stamp?), "
-                  "use --t0/--t1 or fix the time column",
-                  t1 - t0, rate, cells, cells * double(gridBytesPerSample(log.rotorSpeed.dim)) / 1048576.0,
-                  opt.maxGridBytes >> 20, gap, worst->name, at);
+    std::snprintf(
+        buf, sizeof buf,
+        "the log spans %.6g s: at %.0f Hz its grid would need %.3g samples (%.0f MiB), beyond the memory limit "
+        "of %zu MiB (--max-memory); the largest gap is %.6g s in %s after t = %.6f s (a wrong time stamp?), "
+        "use --t0/--t1 or fix the time column",
+        t1 - t0, rate, cells, cells * double(gridBytesPerSample(log.rotorSpeed.dim)) / 1048576.0,
+        opt.maxGridBytes >> 20, gap, worst->name, at);
     return {buf};
   }
   const std::size_t n = std::size_t(cells);
@@ -157,8 +160,8 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   std::vector<double> ws, wd;
   savitzkyGolay(h, ws, wd);
   const std::vector<double> omegaS = filter(omega, N, ws, 1.0), omegaD = filter(omega, N, wd, 1.0 / dt),
-                            gyroS = filter(gyro, 3, ws, 1.0),
-                            gyroD = filter(gyro, 3, wd, 1.0 / dt), velS = filter(vel, 3, ws, 1.0);
+                            gyroS = filter(gyro, 3, ws, 1.0), gyroD = filter(gyro, 3, wd, 1.0 / dt),
+                            velS = filter(vel, 3, ws, 1.0);
   std::vector<double> force(3 * n);
   if (haveAccel) {
     force = filter(resample(log.accel, tg), 3, ws, 1.0);
@@ -241,7 +244,8 @@ Error appendSamples(Samples& into, const Samples& more) {
     return {};
   }
   if (more.rotors != into.rotors)
-    return {"the logs have different rotor counts (" + std::to_string(into.rotors) + " and " + std::to_string(more.rotors) + ")"};
+    return {"the logs have different rotor counts (" + std::to_string(into.rotors) + " and " +
+            std::to_string(more.rotors) + ")"};
   const int base = into.flights;
   auto cat = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
   cat(into.t, more.t);

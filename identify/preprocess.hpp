@@ -14,16 +14,16 @@
 namespace mars::identify {
 
 struct PrepareOptions {
-  double rateHz{0};           ///< grid rate; 0: the rotor-speed stream's median rate (50..1000 Hz)
-  double windowS{0.04};       ///< Savitzky-Golay window (quadratic), s
+  double rateHz{0};      ///< grid rate; 0: the rotor-speed stream's median rate (50..1000 Hz)
+  double windowS{0.04};  ///< Savitzky-Golay window (quadratic), s
   double t0{-std::numeric_limits<double>::infinity()};  ///< keep samples at or after t0 (log time, s)
   double t1{std::numeric_limits<double>::infinity()};   ///< keep samples at or before t1
   double inAirFraction{0.3};  ///< in air: mean rotor speed above this fraction of its 95th percentile
   double trimS{0.5};          ///< drop this long at both ends of every in-air segment
   double minAirS{3.0};        ///< fewer in-air seconds than this is an error
   std::size_t maxGridBytes{kDefaultMemoryBudget};  ///< memory for the resampling grid; more is an error
-  double rotorDelayS{0};      ///< the rotor-speed stream lags the motion streams by this much (s): its
-                              ///< time stamps are moved back by it (telemetry and filter delays)
+  double rotorDelayS{0};  ///< the rotor-speed stream lags the motion streams by this much (s): its
+                          ///< time stamps are moved back by it (telemetry and filter delays)
 };
 
 /// Fit samples (decimated): everything body FRD except vEarth.
@@ -32,15 +32,15 @@ struct Samples {
   double gridHz{0};
   int decimation{1};
   std::vector<double> t;
-  std::vector<double> omega;                      ///< t.size() x rotors, rad/s
-  std::vector<double> omegaDot;                   ///< t.size() x rotors, rad/s^2 (same smoothing)
-  std::vector<int> flight;                        ///< which log each sample comes from (0 for one log)
-  std::vector<Vector3<double>> gyro, gyroDot;     ///< rad/s, rad/s^2
-  std::vector<Vector3<double>> specificForce;     ///< m/s^2
+  std::vector<double> omega;                             ///< t.size() x rotors, rad/s
+  std::vector<double> omegaDot;                          ///< t.size() x rotors, rad/s^2 (same smoothing)
+  std::vector<int> flight;                               ///< which log each sample comes from (0 for one log)
+  std::vector<Vector3<double>> gyro, gyroDot;            ///< rad/s, rad/s^2
+  std::vector<Vector3<double>> specificForce;            ///< m/s^2
   std::vector<Vector3<double>> vBody, vHeading, vEarth;  ///< m/s
   std::vector<Quaternion<double>> q;
   double airSeconds{0};
-  int flights{1};                                 ///< number of logs (1 + the largest flight index)
+  int flights{1};  ///< number of logs (1 + the largest flight index)
   std::size_t size() const { return t.size(); }
 };
 

@@ -33,14 +33,16 @@ int main(int argc, char** argv) {
   std::string mappingPath, vehicleArg = "x500", coefficientPath, outDir = "replay", inject = "none";
   ReplayOptions opt;
   ReadOptions read;
-  CLI::App app{"mars-replay: runs MARS offline over real flight logs (attack-free flights: what to check before trusting "
-               "MARS in the air) and reports the resilient estimate, the detector and the policy.\n"
-               "exit status: 0 replayed, 1 bad input, 2 usage error",
-               "mars-replay"};
+  CLI::App app{
+      "mars-replay: runs MARS offline over real flight logs (attack-free flights: what to check before trusting "
+      "MARS in the air) and reports the resilient estimate, the detector and the policy.\n"
+      "exit status: 0 replayed, 1 bad input, 2 usage error",
+      "mars-replay"};
   app.add_option("LOG", logPaths, ".ulg (PX4 ULog) or .csv (with --mapping, or a mars simulation log)")->required();
   app.add_option("--coefficients", coefficientPath, "the vehicle's coefficient file (mars-identify --out)")->required();
-  app.add_option("--mapping", mappingPath, "column mapping (JSON) for a generic CSV (identify/mappings/); it needs "
-                                           "\"position\" as well");
+  app.add_option("--mapping", mappingPath,
+                 "column mapping (JSON) for a generic CSV (identify/mappings/); it needs "
+                 "\"position\" as well");
   app.add_option("--vehicle", vehicleArg, "x500, iris, hexa-x, octo-x, or a vehicle JSON; the mapping's vehicle wins")
       ->capture_default_str();
   app.add_option("--out", outDir, "report directory (report.md, replay_<n>.csv)")->capture_default_str();
@@ -53,11 +55,15 @@ int main(int argc, char** argv) {
   app.add_option("--inject-at", opt.injectAfterS, "the attack starts this long after the replay starts, s")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app.add_option("--inject-for", opt.injectForS, "attack duration, s")->check(CLI::PositiveNumber)->capture_default_str();
-  app.add_option("--hover-tilt", opt.nearHoverTiltDeg, "near hover: reference tilt below this, deg")->capture_default_str();
+  app.add_option("--inject-for", opt.injectForS, "attack duration, s")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--hover-tilt", opt.nearHoverTiltDeg, "near hover: reference tilt below this, deg")
+      ->capture_default_str();
   bool libraryNoise = false;
-  app.add_flag("--no-model-error", libraryNoise,
-               "keep the library's process noise instead of raising it to the model error the coefficient file records");
+  app.add_flag(
+      "--no-model-error", libraryNoise,
+      "keep the library's process noise instead of raising it to the model error the coefficient file records");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -37,35 +37,36 @@ struct ReplayOptions {
 /// What one replay measured (angles in degrees, times in seconds from the replay's start).
 struct ReplayResult {
   std::string log;
-  bool modelError{false};                    ///< the file's model error was applied
-  double startS{0}, endS{0};                 ///< log time of the replayed segment
+  bool modelError{false};     ///< the file's model error was applied
+  double startS{0}, endS{0};  ///< log time of the replayed segment
   std::size_t ticks{0};
-  double tiltErrRmsNearHover{0};             ///< RSE tilt error, RMS over near-hover ticks
-  double tiltErrP95{0}, tiltErrMax{0};       ///< over the whole replay
-  double rateErrRms{0};                      ///< |Omega_RSE - gyro|, rad/s
+  double tiltErrRmsNearHover{0};        ///< RSE tilt error, RMS over near-hover ticks
+  double tiltErrP95{0}, tiltErrMax{0};  ///< over the whole replay
+  double rateErrRms{0};                 ///< |Omega_RSE - gyro|, rad/s
   double nearHoverFraction{0};
   double firstTiltErr10S{-1}, firstTiltErr30S{-1};  ///< first time above 10 / 30 deg (-1: never)
-  int alarmsUnderTilt{0};                    ///< system alarms raised while the reference tilt < alarmTiltDeg
+  int alarmsUnderTilt{0};                           ///< system alarms raised while the reference tilt < alarmTiltDeg
   int alarmsTotal{0};
   double firstAlarmS{-1};
-  double attackStartS{-1};                   ///< with --inject
-  double alarmLatencyS{-1};                  ///< first alarm at or after the attack start, minus it (-1: none)
-  bool alarmBeforeAttack{false};             ///< the alarm was already raised when the attack started: no latency
-  int divergenceEpisodes{0};                 ///< times the tilt error crossed divergedTiltDeg
-  int divergenceFlagged{0};                  ///< of those, health Diverged within flagWithinS
+  double attackStartS{-1};        ///< with --inject
+  double alarmLatencyS{-1};       ///< first alarm at or after the attack start, minus it (-1: none)
+  bool alarmBeforeAttack{false};  ///< the alarm was already raised when the attack started: no latency
+  int divergenceEpisodes{0};      ///< times the tilt error crossed divergedTiltDeg
+  int divergenceFlagged{0};       ///< of those, health Diverged within flagWithinS
   /// episodes above divergedTiltDeg for longer than flagWithinS without Diverged within flagWithinS
   int divergenceMissed{0};
-  double worstFlagDelayS{0};                 ///< longest time above divergedTiltDeg before Diverged
-  double modeSeconds[4]{0, 0, 0, 0};         ///< time in nominal, braking, near-hover restore, recovered flight
-  std::string csv;                           ///< per tick
+  double worstFlagDelayS{0};          ///< longest time above divergedTiltDeg before Diverged
+  double modeSeconds[4]{0, 0, 0, 0};  ///< time in nominal, braking, near-hover restore, recovered flight
+  std::string csv;                    ///< per tick
 };
 
 /// Runs MARS over the log's in-air part. Errors: no position stream, no flight, a
 /// coefficient file for another vehicle.
-Error replayFlight(const FlightLog& log, const VehicleModel& vehicle, const io::CoefficientSet& c, const ReplayOptions& opt,
-                   ReplayResult& out);
+Error replayFlight(const FlightLog& log, const VehicleModel& vehicle, const io::CoefficientSet& c,
+                   const ReplayOptions& opt, ReplayResult& out);
 
 /// Markdown report over several replays.
-std::string replayReport(const std::vector<ReplayResult>& r, const ReplayOptions& opt, const std::string& coefficientFile);
+std::string replayReport(const std::vector<ReplayResult>& r, const ReplayOptions& opt,
+                         const std::string& coefficientFile);
 
 }  // namespace mars::identify

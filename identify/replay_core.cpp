@@ -69,13 +69,15 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   }
   std::vector<double> sorted = mean;
   std::sort(sorted.begin(), sorted.end());
-  const double p95 = sorted.empty() ? 0 : sorted[std::min(sorted.size() - 1, std::size_t(0.95 * double(sorted.size())))];
+  const double p95 =
+      sorted.empty() ? 0 : sorted[std::min(sorted.size() - 1, std::size_t(0.95 * double(sorted.size())))];
   std::size_t i0 = 0;
   while (i0 < W.size() && !(mean[i0] > 0.3 * p95)) ++i0;
   // to the last in-air sample: dips below the threshold in between are manoeuvres (flips, drops), not landings
   std::size_t i1 = W.size();
   while (i1 > i0 && !(mean[i1 - 1] > 0.3 * p95)) --i1;
-  if (i0 >= W.size() || i1 - i0 < 10 || !(p95 > 1)) return {"no in-air segment (the rotors never reach 30% of their 95th percentile)"};
+  if (i0 >= W.size() || i1 - i0 < 10 || !(p95 > 1))
+    return {"no in-air segment (the rotors never reach 30% of their 95th percentile)"};
   // leave 0.3 s after take-off for the rotors and the on-board estimate to settle
   const double tStart = W.t[i0] + 0.3, tEnd = W.t[i1 - 1];
   if (!(tEnd > tStart + 1.0)) return {"the in-air segment is shorter than 1.3 s"};
@@ -118,8 +120,9 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   if (kind != sim::AttackKind::None) out.attackStartS = opt.injectAfterS;
 
   std::string& csv = out.csv;
-  csv = "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
-        "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z\n";
+  csv =
+      "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
+      "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z\n";
   std::vector<double> errAll, errHover;
   double rateSq = 0;
   bool prevAlarm = false, above30 = false, wasAttacked = false;
@@ -204,10 +207,10 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     prevT = t;
     const Vector3<double> wind = mars.resilient().wind(), dtau = mars.resilient().torqueDisturbance();
     char buf[400];
-    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g\n", t, refTilt, err, errStd, rateErr,
-                  o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm), int(o.policy.mode),
-                  int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(), wind.y(), dtau.x(),
-                  dtau.y(), dtau.z());
+    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g\n", t,
+                  refTilt, err, errStd, rateErr, o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm),
+                  int(o.policy.mode), int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(),
+                  wind.y(), dtau.x(), dtau.y(), dtau.z());
     csv += buf;
   }
   out.ticks = errAll.size();
@@ -229,55 +232,67 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
 
 }  // namespace
 
-Error replayFlight(const FlightLog& log, const VehicleModel& vehicle, const io::CoefficientSet& c, const ReplayOptions& opt,
-                   ReplayResult& out) {
+Error replayFlight(const FlightLog& log, const VehicleModel& vehicle, const io::CoefficientSet& c,
+                   const ReplayOptions& opt, ReplayResult& out) {
   if (log.position.empty())
     return {"the log has no position stream (a mapping needs \"position\"; a ULog vehicle_local_position x, y, z)"};
-  if (log.gyro.empty() || log.velocity.empty() || log.attitude.empty()) return {"the log lacks gyro, velocity or attitude"};
+  if (log.gyro.empty() || log.velocity.empty() || log.attitude.empty())
+    return {"the log lacks gyro, velocity or attitude"};
   if (int(vehicle.rotors.size()) != log.rotorSpeed.dim)
     return {"the vehicle has " + std::to_string(vehicle.rotors.size()) + " rotors, the log " +
             std::to_string(log.rotorSpeed.dim)};
   out = ReplayResult{};
   switch (log.rotorSpeed.dim) {
-    case 4: return run<4>(log, vehicle, c, opt, out);
-    case 6: return run<6>(log, vehicle, c, opt, out);
-    case 8: return run<8>(log, vehicle, c, opt, out);
-    default: return {"mars-replay runs 4, 6 or 8 rotors; the log has " + std::to_string(log.rotorSpeed.dim)};
+    case 4:
+      return run<4>(log, vehicle, c, opt, out);
+    case 6:
+      return run<6>(log, vehicle, c, opt, out);
+    case 8:
+      return run<8>(log, vehicle, c, opt, out);
+    default:
+      return {"mars-replay runs 4, 6 or 8 rotors; the log has " + std::to_string(log.rotorSpeed.dim)};
   }
 }
 
-std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOptions& opt, const std::string& coefficientFile) {
+std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOptions& opt,
+                         const std::string& coefficientFile) {
   std::string o = "# mars-replay report\n\n";
   char buf[600];
-  std::snprintf(buf, sizeof buf,
-                "Coefficients: `%s`. Aiding (position, velocity, heading) at %.0f Hz; attack: %s. Tilt error: the angle "
-                "between the resilient estimate's body z axis and the log's attitude; near hover: reference tilt under "
-                "%.0f deg. Process noise: %s.\n\n",
-                coefficientFile.c_str(), opt.aidingHz, opt.attack.c_str(), opt.nearHoverTiltDeg,
-                !opt.modelError ? "the library defaults (--no-model-error)"
-                : std::all_of(rs.begin(), rs.end(), [](const ReplayResult& r) { return r.modelError; })
-                    ? "raised to the file's model error"
-                    : "the library defaults (the file records no model error)");
+  std::snprintf(
+      buf, sizeof buf,
+      "Coefficients: `%s`. Aiding (position, velocity, heading) at %.0f Hz; attack: %s. Tilt error: the angle "
+      "between the resilient estimate's body z axis and the log's attitude; near hover: reference tilt under "
+      "%.0f deg. Process noise: %s.\n\n",
+      coefficientFile.c_str(), opt.aidingHz, opt.attack.c_str(), opt.nearHoverTiltDeg,
+      !opt.modelError ? "the library defaults (--no-model-error)"
+      : std::all_of(rs.begin(), rs.end(), [](const ReplayResult& r) { return r.modelError; })
+          ? "raised to the file's model error"
+          : "the library defaults (the file records no model error)");
   o += buf;
-  o += "| log | replayed s | tilt err RMS near hover (share) | p95 | max | rate err RMS rad/s | first >10 deg | first >30 deg "
+  o += "| log | replayed s | tilt err RMS near hover (share) | p95 | max | rate err RMS rad/s | first >10 deg | first "
+       ">30 deg "
        "| >30 deg episodes: flagged Diverged within 0.5 s, missed | alarms: all (while tilt < 30 deg) | ";
   o += opt.attack == "none" ? "first alarm s |\n" : "alarm latency s |\n";
   o += "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rs) {
-    std::snprintf(buf, sizeof buf, "| `%s` | %.2f-%.2f | %.2f (%.0f%%) | %.2f | %.1f | %.3f | %s | %s | %d of %d, %d missed (worst %.2f s) | %d (%d) | %s |\n",
-                  r.log.c_str(), r.startS, r.endS, r.tiltErrRmsNearHover, 100 * r.nearHoverFraction, r.tiltErrP95,
-                  r.tiltErrMax, r.rateErrRms, r.firstTiltErr10S < 0 ? "never" : std::to_string(r.firstTiltErr10S).substr(0, 5).c_str(),
-                  r.firstTiltErr30S < 0 ? "never" : std::to_string(r.firstTiltErr30S).substr(0, 5).c_str(),
-                  r.divergenceFlagged, r.divergenceEpisodes, r.divergenceMissed, r.worstFlagDelayS, r.alarmsTotal, r.alarmsUnderTilt,
-                  opt.attack == "none" ? (r.firstAlarmS < 0 ? "none" : std::to_string(r.firstAlarmS).substr(0, 5).c_str())
-                                       : r.alarmBeforeAttack ? "alarm already raised"
-                                       : (r.alarmLatencyS < 0 ? "not detected" : std::to_string(r.alarmLatencyS).substr(0, 5).c_str()));
+    std::snprintf(
+        buf, sizeof buf,
+        "| `%s` | %.2f-%.2f | %.2f (%.0f%%) | %.2f | %.1f | %.3f | %s | %s | %d of %d, %d missed (worst %.2f s) | %d "
+        "(%d) | %s |\n",
+        r.log.c_str(), r.startS, r.endS, r.tiltErrRmsNearHover, 100 * r.nearHoverFraction, r.tiltErrP95, r.tiltErrMax,
+        r.rateErrRms, r.firstTiltErr10S < 0 ? "never" : std::to_string(r.firstTiltErr10S).substr(0, 5).c_str(),
+        r.firstTiltErr30S < 0 ? "never" : std::to_string(r.firstTiltErr30S).substr(0, 5).c_str(), r.divergenceFlagged,
+        r.divergenceEpisodes, r.divergenceMissed, r.worstFlagDelayS, r.alarmsTotal, r.alarmsUnderTilt,
+        opt.attack == "none" ? (r.firstAlarmS < 0 ? "none" : std::to_string(r.firstAlarmS).substr(0, 5).c_str())
+        : r.alarmBeforeAttack
+            ? "alarm already raised"
+            : (r.alarmLatencyS < 0 ? "not detected" : std::to_string(r.alarmLatencyS).substr(0, 5).c_str()));
     o += buf;
   }
   o += "\nTime per mode (s): nominal / braking / near-hover restore / recovered flight\n\n";
   for (const auto& r : rs) {
-    std::snprintf(buf, sizeof buf, "- `%s`: %.2f / %.2f / %.2f / %.2f\n", r.log.c_str(), r.modeSeconds[0], r.modeSeconds[1],
-                  r.modeSeconds[2], r.modeSeconds[3]);
+    std::snprintf(buf, sizeof buf, "- `%s`: %.2f / %.2f / %.2f / %.2f\n", r.log.c_str(), r.modeSeconds[0],
+                  r.modeSeconds[1], r.modeSeconds[2], r.modeSeconds[3]);
     o += buf;
   }
   o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "

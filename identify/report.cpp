@@ -42,7 +42,8 @@ std::string fitReport(const FitResult& r, const Samples& s, const std::string& s
   char buf[512];
   o += "# mars-identify fit report\n\n";
   o += "Log: `" + source + "`  \nVehicle: " + veh.name + " (" + std::to_string(veh.rotors.size()) + " rotors, ";
-  if (veh.perUnitMass) o += "mass unknown: every force and moment coefficient is per kg";
+  if (veh.perUnitMass)
+    o += "mass unknown: every force and moment coefficient is per kg";
   else {
     std::snprintf(buf, sizeof buf, "mass %.4g kg", veh.massKg);
     o += buf;
@@ -51,11 +52,14 @@ std::string fitReport(const FitResult& r, const Samples& s, const std::string& s
                 veh.inertia(2, 2), veh.perUnitMass ? " per kg" : "");
   o += buf;
   std::snprintf(buf, sizeof buf,
-                "Model: %s rotor model%s; K_cp %s. %d flight%s. Grid %.0f Hz, Savitzky-Golay window %d samples, one fit sample every "
-                "%d grid samples; %.1f s in the air; %zu training samples, %zu held out (one second in every %.0f, spread over the flight).\n\n",
+                "Model: %s rotor model%s; K_cp %s. %d flight%s. Grid %.0f Hz, Savitzky-Golay window %d samples, one "
+                "fit sample every "
+                "%d grid samples; %.1f s in the air; %zu training samples, %zu held out (one second in every %.0f, "
+                "spread over the flight).\n\n",
                 opt.fullModel ? "full (eq. 1)" : "near-hover (eq. 2)",
                 opt.rotorInertia ? " with the rotor-inertia reaction torque" : "",
-                opt.diagonalKcp ? "per axis (paper)" : "full 3x3", s.flights, s.flights == 1 ? "" : "s", s.gridHz, 2 * s.decimation + 1, s.decimation, s.airSeconds, r.trainSamples, r.testSamples,
+                opt.diagonalKcp ? "per axis (paper)" : "full 3x3", s.flights, s.flights == 1 ? "" : "s", s.gridHz,
+                2 * s.decimation + 1, s.decimation, s.airSeconds, r.trainSamples, r.testSamples,
                 opt.holdOut > 0 ? std::round(1.0 / opt.holdOut) : 0.0);
   o += buf;
   o += "## Parameters\n\n| parameter | value | standard error | relative | unit |\n|---|---|---|---|---|\n";
@@ -63,11 +67,10 @@ std::string fitReport(const FitResult& r, const Samples& s, const std::string& s
     const double rel = std::fabs(p.value) > 0 ? p.stdError / std::fabs(p.value) : 0;
     if (!p.fitted)
       std::snprintf(buf, sizeof buf, "| %s | %.6g | held (%s) | | %s |\n", p.name.c_str(), p.value,
-                    p.name.rfind("com_offset", 0) == 0 ? "hover balance" : "too little excitation",
-                    p.unit.c_str());
+                    p.name.rfind("com_offset", 0) == 0 ? "hover balance" : "too little excitation", p.unit.c_str());
     else
-      std::snprintf(buf, sizeof buf, "| %s | %.6g | %.3g | %.1f%% | %s |\n", p.name.c_str(), p.value, p.stdError, 100 * rel,
-                    p.unit.c_str());
+      std::snprintf(buf, sizeof buf, "| %s | %.6g | %.3g | %.1f%% | %s |\n", p.name.c_str(), p.value, p.stdError,
+                    100 * rel, p.unit.c_str());
     o += buf;
   }
   std::snprintf(buf, sizeof buf,
@@ -120,8 +123,9 @@ std::string fitReport(const FitResult& r, const Samples& s, const std::string& s
 }
 
 std::string seriesCsv(const FitResult& r) {
-  std::string o = "t_s,test,thrust_meas,thrust_fit,tau_x_meas,tau_y_meas,tau_z_meas,tau_x_fit,tau_y_fit,tau_z_fit,"
-                  "tau_x_comp,tau_y_comp,tau_z_comp\n";
+  std::string o =
+      "t_s,test,thrust_meas,thrust_fit,tau_x_meas,tau_y_meas,tau_z_meas,tau_x_fit,tau_y_fit,tau_z_fit,"
+      "tau_x_comp,tau_y_comp,tau_z_comp\n";
   char buf[400];
   for (const auto& s : r.series) {
     std::snprintf(buf, sizeof buf, "%.6f,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", s.t, int(s.test),

@@ -50,7 +50,8 @@ std::string parseFormat(std::string_view text, ULogFormat& f) {
     std::string_view type = item.substr(0, sp);
     fld.name = std::string(item.substr(sp + 1));
     if (fld.name.find_first_of("[] ") != std::string::npos)
-      return "format " + f.name + ": field name \"" + fld.name + "\" is not an identifier (arrays are \"type[n] name\")";
+      return "format " + f.name + ": field name \"" + fld.name +
+             "\" is not an identifier (arrays are \"type[n] name\")";
     const std::size_t br = type.find('[');
     if (br != std::string_view::npos) {
       const std::size_t close = type.find(']', br);
@@ -124,7 +125,8 @@ Error ULogFile::parseFile(const std::string& path, std::size_t maxBytes) {
   bytes.reserve(std::size_t(size));
   std::uint8_t buf[1 << 16];
   std::size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && bytes.size() <= maxBytes) bytes.insert(bytes.end(), buf, buf + n);
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && bytes.size() <= maxBytes)
+    bytes.insert(bytes.end(), buf, buf + n);
   const bool bad = std::ferror(f) != 0;
   std::fclose(f);
   if (bad) return {"read error on " + path};
@@ -143,7 +145,7 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
   std::size_t pos = 16;
   bool inData = false, first = true, layedOut = false;
   std::map<std::uint16_t, std::size_t> byId;
-  std::vector<std::size_t> appended;  // appended-data offsets still ahead, ascending
+  std::vector<std::size_t> appended;        // appended-data offsets still ahead, ascending
   std::map<unsigned, std::size_t> unknown;  // skipped messages by type
   while (pos < n) {
     while (!appended.empty() && appended.front() <= pos) appended.erase(appended.begin());
@@ -174,7 +176,8 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
         if (!first) return {"ULog: flag bits message not first" + at(pos)};
         if (size < 40) return {"ULog: flag bits message too short" + at(pos)};
         const std::uint8_t* incompat = p + 8;
-        if ((incompat[0] & ~1u) != 0) return {"ULog: unknown incompatible flag bits set: cannot read this file" + at(pos)};
+        if ((incompat[0] & ~1u) != 0)
+          return {"ULog: unknown incompatible flag bits set: cannot read this file" + at(pos)};
         for (int i = 1; i < 8; ++i)
           if (incompat[i]) return {"ULog: unknown incompatible flag bits set: cannot read this file" + at(pos)};
         if (incompat[0] & 1u)  // data appended: up to three offsets where further data begins
@@ -222,8 +225,10 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
           }
         } else if (ktype.rfind("char[", 0) == 0) {
           std::string& dst = info_[kname];
-          if (type == 'M' && p[0]) dst.append(reinterpret_cast<const char*>(val), valLen);
-          else dst.assign(reinterpret_cast<const char*>(val), valLen);
+          if (type == 'M' && p[0])
+            dst.append(reinterpret_cast<const char*>(val), valLen);
+          else
+            dst.assign(reinterpret_cast<const char*>(val), valLen);
         } else {
           const int bs = basicSize(ktype);
           if (bs > 0 && std::size_t(bs) <= valLen) info_[kname] = std::to_string(le(val, bs));
@@ -258,7 +263,8 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
         if (size < 2) return {"ULog: data message too short" + at(pos)};
         const std::uint16_t id = std::uint16_t(le(p, 2));
         const auto it = byId.find(id);
-        if (it == byId.end()) return {"ULog: data for msg_id " + std::to_string(id) + ", which was never subscribed" + at(pos)};
+        if (it == byId.end())
+          return {"ULog: data for msg_id " + std::to_string(id) + ", which was never subscribed" + at(pos)};
         ULogSubscription& s = subs_[it->second];
         const std::size_t len = size - 2;
         const std::size_t full = std::size_t(s.format->size);
@@ -281,9 +287,14 @@ Error ULogFile::parse(const std::uint8_t* b, std::size_t n) {
         logs_.emplace_back(reinterpret_cast<const char*>(p + 11), size - 11);
         break;
       }
-      case 'S': break;
-      case 'O': ++dropouts_; break;
-      default: ++unknown[unsigned(std::uint8_t(type))]; break;  // the specification: ignore unknown messages
+      case 'S':
+        break;
+      case 'O':
+        ++dropouts_;
+        break;
+      default:
+        ++unknown[unsigned(std::uint8_t(type))];
+        break;  // the specification: ignore unknown messages
     }
     first = false;
     pos = body + size;
@@ -394,8 +405,8 @@ Error topicStream(const ULogFile& u, const ULogSubscription& s, const std::vecto
         char buf[200];
         std::snprintf(buf, sizeof buf, "%s = %g is %s", fields[k].c_str(), row[k],
                       std::isfinite(row[k]) ? "beyond its plausible magnitude" : "not finite");
-        return {"ULog: topic " + s.name + ": " + buf + (limit > 0 ? " (limit " + std::to_string(int(limit)) + ")" : "") +
-                at(s.offsets[i])};
+        return {"ULog: topic " + s.name + ": " + buf +
+                (limit > 0 ? " (limit " + std::to_string(int(limit)) + ")" : "") + at(s.offsets[i])};
       }
     }
     if (!out.t.empty() && t == out.t.back()) {  // PX4 re-publishes a sample: keep the first
@@ -410,7 +421,8 @@ Error topicStream(const ULogFile& u, const ULogSubscription& s, const std::vecto
     }
     out.push(t, row);
   }
-  if (repeated) warnings.push_back("topic " + s.name + ": " + std::to_string(repeated) + " repeated time stamps skipped");
+  if (repeated)
+    warnings.push_back("topic " + s.name + ": " + std::to_string(repeated) + " repeated time stamps skipped");
   return {};
 }
 
@@ -446,8 +458,10 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
         const Stream& s = per[std::size_t(i)];
         // nearest sample at or before t
         auto it = std::upper_bound(s.t.begin(), s.t.end(), t);
-        if (it == s.t.begin()) ok = false;
-        else row[i] = std::fabs(s.v[std::size_t(it - s.t.begin()) - 1]);
+        if (it == s.t.begin())
+          ok = false;
+        else
+          row[i] = std::fabs(s.v[std::size_t(it - s.t.begin()) - 1]);
       }
       if (ok) log.rotorSpeed.push(t, row);
     }
@@ -465,7 +479,8 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
   if (!att) return {"ULog: topic vehicle_attitude missing"};
   if ((e = topicStream(u, *att, {"q[0]", "q[1]", "q[2]", "q[3]"}, 1.0, 1.5, log.attitude, log.warnings))) return e;
   if (const ULogSubscription* av = u.find("vehicle_angular_velocity")) {
-    if ((e = topicStream(u, *av, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::bodyRate, log.gyro, log.warnings))) return e;
+    if ((e = topicStream(u, *av, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::bodyRate, log.gyro, log.warnings)))
+      return e;
   } else if (const ULogSubscription* sc = u.find("sensor_combined")) {
     if ((e = topicStream(u, *sc, {"gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"}, 1.0, Plausible::bodyRate, log.gyro,
                          log.warnings)))
@@ -474,7 +489,8 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
     return {"ULog: no body rate: neither vehicle_angular_velocity nor sensor_combined is logged"};
   }
   if (const ULogSubscription* va = u.find("vehicle_acceleration")) {
-    if ((e = topicStream(u, *va, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::specificForce, log.accel, log.warnings)))
+    if ((e = topicStream(u, *va, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::specificForce, log.accel,
+                         log.warnings)))
       return e;
   } else if (const ULogSubscription* sc = u.find("sensor_combined")) {
     if ((e = topicStream(u, *sc, {"accelerometer_m_s2[0]", "accelerometer_m_s2[1]", "accelerometer_m_s2[2]"}, 1.0,

@@ -22,10 +22,10 @@ namespace mars::identify {
 
 /// One field of a message format.
 struct ULogField {
-  std::string type;      ///< basic type name or nested format name
+  std::string type;  ///< basic type name or nested format name
   std::string name;
-  int arrayLength{0};    ///< 0: scalar
-  int offset{0};         ///< byte offset inside the message (after layout)
+  int arrayLength{0};  ///< 0: scalar
+  int offset{0};       ///< byte offset inside the message (after layout)
   int elementSize{0};
   bool nested{false};
 };
@@ -33,8 +33,8 @@ struct ULogField {
 struct ULogFormat {
   std::string name;
   std::vector<ULogField> fields;
-  int size{-1};         ///< total bytes, -1 until laid out
-  int minSize{0};       ///< bytes without trailing padding (PX4 omits it in data messages)
+  int size{-1};    ///< total bytes, -1 until laid out
+  int minSize{0};  ///< bytes without trailing padding (PX4 omits it in data messages)
 };
 
 /// A subscription ('A' message) and all its data samples (raw bytes, format size each).
@@ -43,7 +43,7 @@ struct ULogSubscription {
   std::uint8_t multiId{0};
   std::string name;
   const ULogFormat* format{nullptr};
-  std::vector<std::uint8_t> data;  ///< samples back to back
+  std::vector<std::uint8_t> data;    ///< samples back to back
   std::vector<std::size_t> offsets;  ///< file offset of each sample's message
   std::size_t samples{0};
 };

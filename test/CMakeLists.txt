@@ -66,6 +66,11 @@ target_compile_options(test_headers_standalone PRIVATE ${MARS_STRICT_FLAGS})
 add_test(NAME headers_standalone_no_exceptions COMMAND test_headers_standalone)
 set_tests_properties(headers_standalone_no_exceptions PROPERTIES LABELS unit)
 
+# A model or detector with a wrong signature fails with the contract's message.
+if(NOT CMAKE_CROSSCOMPILING)
+  add_subdirectory(compile_fail)
+endif()
+
 # Install into a temporary prefix, then build and run a separate consumer project.
 if(NOT CMAKE_CROSSCOMPILING)
 add_test(NAME install_and_consume

@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 
 source cmake/ensure_packages.sh
 mars_ensure_packages cmake make g++ clang libclang-rt-14-dev libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev \
-  nlohmann-json3-dev libcli11-dev doxygen
+  nlohmann-json3-dev libcli11-dev doxygen clang-format
 
 jobs=$(nproc)
 export CTEST_OUTPUT_ON_FAILURE=1

@@ -63,7 +63,8 @@ TickOutput marsStep(std::int64_t tUs) {
 #if defined(MARS_FW_EXTERNAL_STANDARD)
   external.timeUs = tUs;
   instance()->standard().set(external);
-  if (instance()->standard().resetRequested()) instance()->standard().clearResetRequest();  // the autopilot resets its EKF
+  if (instance()->standard().resetRequested())
+    instance()->standard().clearResetRequest();  // the autopilot resets its EKF
 #endif
   const MarsOutput<float> o = instance()->step(tUs);
   TickOutput t;

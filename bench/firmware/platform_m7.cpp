@@ -29,9 +29,22 @@ int semihost(int op, const void* arg) {
 }  // namespace
 
 __attribute__((section(".isr_vector"), used)) void (*const kVectors[16])() = {
-    reinterpret_cast<void (*)()>(&__stack_top), Reset_Handler, Default_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler, nullptr, nullptr, nullptr, nullptr, Default_Handler, Default_Handler, nullptr,
-    Default_Handler, Default_Handler};
+    reinterpret_cast<void (*)()>(&__stack_top),
+    Reset_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    Default_Handler,
+    nullptr,
+    nullptr,
+    nullptr,
+    nullptr,
+    Default_Handler,
+    Default_Handler,
+    nullptr,
+    Default_Handler,
+    Default_Handler};
 
 extern "C" void Reset_Handler() {
   std::uint32_t* src = &__data_load;
@@ -56,7 +69,6 @@ bool platformCounts() { return true; }
 void platformExit(int code) {
   // SYS_EXIT: ADP_Stopped_ApplicationExit (qemu exits 0) or RunTimeErrorUnknown (qemu exits 1)
   semihost(0x18, reinterpret_cast<const void*>(std::uintptr_t(code == 0 ? 0x20026 : 0x20023)));
-  for (;;) {
-  }
+  for (;;) {}
 }
 }  // namespace mars::firmware

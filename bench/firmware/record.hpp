@@ -8,8 +8,8 @@ namespace mars::firmware {
 struct Record {
   std::int64_t tUs;
   float gyro[3], accel[3];
-  float omega[4];         ///< tachometer rotor speeds, rad/s
-  std::int64_t gpsTimeUs; ///< 0: no fix this tick
+  float omega[4];          ///< tachometer rotor speeds, rad/s
+  std::int64_t gpsTimeUs;  ///< 0: no fix this tick
   float gpsP[3], gpsV[3];
   std::uint8_t hasHeading;
   float heading;

@@ -143,14 +143,16 @@ inline void disturbanceJobs(const Size& s, std::vector<Job>& jobs) {
       for (int i = 1; i <= s.falseAlarmSeeds; ++i) {
         const std::string ms = mission;
         const double secs = s.falseAlarmSeconds;
-        jobs.push_back({"falsealarm", ms, [ms, wind, i, secs] { return falseAlarmJob(ms, wind, std::uint64_t(500 + i), secs); }});
+        jobs.push_back(
+            {"falsealarm", ms, [ms, wind, i, secs] { return falseAlarmJob(ms, wind, std::uint64_t(500 + i), secs); }});
       }
   for (int axis = 0; axis < 6; ++axis)
     for (int j = 0; j < 4; ++j) {
       if (s.quick && (j == 1 || j == 2)) continue;  // quick: the ends of the sweep
       const double slope = axis < 3 ? kGyroSlopes[j] : kAccelSlopes[j];
       for (int i = 1; i <= s.stealthSeeds; ++i)
-        jobs.push_back({"stealth", "ramp", [axis, slope, i] { return stealthJob(axis, slope, std::uint64_t(600 + i)); }});
+        jobs.push_back(
+            {"stealth", "ramp", [axis, slope, i] { return stealthJob(axis, slope, std::uint64_t(600 + i)); }});
     }
   for (const char* mission : {"hover", "tracking"})
     for (AttackKind k : kMain)

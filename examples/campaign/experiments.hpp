@@ -57,8 +57,10 @@ void sweep(const std::vector<double>& x, const std::vector<int>& sampleOf, const
     for (std::size_t k = 0; k < label.size(); ++k) {
       if (t[k] < fromS) continue;
       const bool alarm = sampleOf[k] >= 0 && decision[std::size_t(sampleOf[k])];
-      if (label[k]) tp += alarm;
-      else fp += alarm;
+      if (label[k])
+        tp += alarm;
+      else
+        fp += alarm;
       if (alarm && rt < 0 && t[k] >= attackS) rt = t[k] - attackS;
     }
     row.v[prefix + "_tp_" + std::to_string(g)] = tp;
@@ -93,7 +95,10 @@ inline Row detectionJob(AttackKind kind, Modulation mod, double k, std::uint64_t
   for (std::size_t i = 0; i < maha.size(); ++i) maha[i] = std::sqrt(rec.nis[i]);
   Row row;
   row.experiment = "detection";
-  row.label = std::string(toString(kind)) + "/" + (mod == Modulation::Constant ? "full" : mod == Modulation::Step ? "step" : "ramp") +
+  row.label = std::string(toString(kind)) + "/" +
+              (mod == Modulation::Constant ? "full"
+               : mod == Modulation::Step   ? "step"
+                                           : "ramp") +
               "/" + std::to_string(k);
   double pos = 0, neg = 0;
   for (std::size_t i = 0; i < n; ++i)
@@ -139,7 +144,8 @@ template <typename Base> class Tracked : public Base {
   double t_{0}, nextS_{0};
 };
 
-inline std::shared_ptr<const DenoisingAutoencoder<8, 48>> trainedDae(DenoisingAutoencoder<8, 48>::Report* rep = nullptr) {
+inline std::shared_ptr<const DenoisingAutoencoder<8, 48>> trainedDae(
+    DenoisingAutoencoder<8, 48>::Report* rep = nullptr) {
   static std::shared_ptr<DenoisingAutoencoder<8, 48>> dae;
   static DenoisingAutoencoder<8, 48>::Report r;
   static std::once_flag once;
@@ -206,7 +212,8 @@ inline Row trackingJob(AttackKind kind, std::uint64_t seed, const std::string& f
   Tracked<MarsComputer<4>> fc(marsParams());
   fc.record = seed == 1;
   const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
-  if (fc.record) writeSeries(figDir + "/tracking_" + std::string(toString(kind)) + ".csv", fc.series, "t_s,x_m,y_m,alt_m");
+  if (fc.record)
+    writeSeries(figDir + "/tracking_" + std::string(toString(kind)) + ".csv", fc.series, "t_s,x_m,y_m,alt_m");
   Row row;
   row.experiment = "tracking";
   row.label = toString(kind);
@@ -289,10 +296,11 @@ inline Row estimationJob(double seconds, AttackKind kind, const std::string& fig
   row.v["rse_rate_rms"] = rms(rec.rseRate);
   row.v["std_rate_rms"] = rms(rec.stdRate);
   std::ofstream f(figDir + "/estimation_" + std::string(toString(kind)) + ".csv");
-  f << "t_s,thrust_err_N,torque_xy_err_Nm,torque_z_err_Nm,rse_tilt_err_rad,std_tilt_err_rad,rse_rate_err,std_rate_err\n";
+  f << "t_s,thrust_err_N,torque_xy_err_Nm,torque_z_err_Nm,rse_tilt_err_rad,std_tilt_err_rad,rse_rate_err,std_rate_"
+       "err\n";
   for (std::size_t i = 0; i < rec.tS.size(); i += 25)
-    f << rec.tS[i] << "," << rec.thrust[i] << "," << rec.torqueXY[i] << "," << rec.torqueZ[i] << "," << rec.rseTilt[i] << ","
-      << rec.stdTilt[i] << "," << rec.rseRate[i] << "," << rec.stdRate[i] << "\n";
+    f << rec.tS[i] << "," << rec.thrust[i] << "," << rec.torqueXY[i] << "," << rec.torqueZ[i] << "," << rec.rseTilt[i]
+      << "," << rec.stdTilt[i] << "," << rec.rseRate[i] << "," << rec.stdRate[i] << "\n";
   return row;
 }
 
@@ -339,15 +347,21 @@ inline Row realCaseJob(const std::string& which, std::uint64_t seed) {
 inline std::vector<Job> allJobs(const Size& s) {
   std::vector<Job> jobs;
   const std::string fig = s.outDir + "/figures";
-  jobs.push_back({"estimation", "none", [s, fig] { return estimationJob(s.estimationSeconds, AttackKind::None, fig); }});
-  jobs.push_back({"estimation", "AR-DoS", [s, fig] { return estimationJob(std::min(60.0, s.estimationSeconds), AttackKind::AcousticDoS, fig); }});
+  jobs.push_back(
+      {"estimation", "none", [s, fig] { return estimationJob(s.estimationSeconds, AttackKind::None, fig); }});
+  jobs.push_back({"estimation", "AR-DoS", [s, fig] {
+                    return estimationJob(std::min(60.0, s.estimationSeconds), AttackKind::AcousticDoS, fig);
+                  }});
   for (AttackKind k : kMain)
     for (int d = 1; d <= s.detectionSets; ++d)
-      jobs.push_back({"detection", toString(k), [k, d] { return detectionJob(k, Modulation::Constant, 1.0, std::uint64_t(1000 + d)); }});
+      jobs.push_back({"detection", toString(k),
+                      [k, d] { return detectionJob(k, Modulation::Constant, 1.0, std::uint64_t(1000 + d)); }});
   for (Modulation mod : {Modulation::Step, Modulation::Ramp})
     for (double k : {0.01, 0.03, 0.1, 0.3})
       for (int d = 1; d <= std::max(2, s.detectionSets / 3); ++d)
-        jobs.push_back({"detection", "modulated", [mod, k, d] { return detectionJob(AttackKind::AcousticDoS, mod, k, std::uint64_t(2000 + d)); }});
+        jobs.push_back({"detection", "modulated", [mod, k, d] {
+                          return detectionJob(AttackKind::AcousticDoS, mod, k, std::uint64_t(2000 + d));
+                        }});
   for (const char* method : {"LPF", "DAE", "CAF", "MARS"})
     for (AttackKind k : kMain)
       for (int i = 1; i <= s.hoverMissions; ++i) {

@@ -48,8 +48,7 @@ template <int N> MarsParams<double, N> marsParamsFor(const Airframe<double, N>& 
   return p;
 }
 
-template <int N>
-Row faultRow(const std::string& label, const TrialResult& r, const FaultWatch<N>& fc, double faultS) {
+template <int N> Row faultRow(const std::string& label, const TrialResult& r, const FaultWatch<N>& fc, double faultS) {
   Row row;
   row.experiment = "faults";
   row.label = label;
@@ -81,11 +80,16 @@ inline Row imuGapJob(const std::string& mission, double gapS, double periodS, do
 
 inline const char* faultName(TachometerFaultKind k) {
   switch (k) {
-    case TachometerFaultKind::Zero: return "zero";
-    case TachometerFaultKind::Stuck: return "stuck";
-    case TachometerFaultKind::Noisy: return "noisy";
-    case TachometerFaultKind::Lost: return "lost";
-    case TachometerFaultKind::None: break;
+    case TachometerFaultKind::Zero:
+      return "zero";
+    case TachometerFaultKind::Stuck:
+      return "stuck";
+    case TachometerFaultKind::Noisy:
+      return "noisy";
+    case TachometerFaultKind::Lost:
+      return "lost";
+    case TachometerFaultKind::None:
+      break;
   }
   return "none";
 }
@@ -121,6 +125,24 @@ inline Row outageJob(double outageS, bool compassOnly, std::uint64_t seed) {
   return faultRow(std::string(compassOnly ? "compass" : "gps+compass") + " out " + sig(outageS) + " s", r, fc, 12.0);
 }
 
+/// Normal flight (healthy IMU) without aiding: GPS (and the compass, or not) lost for outageS
+/// from 12 s in hover, 6 s in the tracking mission; what counts is that nothing alarms and the
+/// vehicle flies on (the resilient estimate is unaided: detection pauses, MarsParams::maxUnaidedS).
+inline Row cleanOutageJob(const std::string& mission, double outageS, bool compassToo, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  const double startS = mission == "hover" ? 12.0 : 6.0;
+  cfg.durationS = std::max(startS + outageS + 10.0, mission == "hover" ? 0.0 : 45.0);
+  cfg.outage.startS = startS;
+  cfg.outage.durationS = outageS;
+  cfg.outage.compass = compassToo;
+  Mission m = missionOf(mission, cfg.start, seed);
+  FaultWatch<4> fc(marsParams(), startS, startS);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  return faultRow("normal " + mission + "/" + (compassToo ? "gps+compass" : "gps") + " out " + sig(outageS) + " s", r,
+                  fc, startS);
+}
+
 inline const double kImuGaps[] = {0.05, 0.1, 0.3, 1.0, 5.0};
 inline const double kImuDuty[] = {0.1, 0.3, 0.5};
 inline const TachometerFaultKind kTachFaults[] = {TachometerFaultKind::Zero, TachometerFaultKind::Stuck,
@@ -144,14 +166,23 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
     for (TachometerFaultKind k : kTachFaults)
       for (int i = 1; i <= quadSeeds; ++i) {
         const std::string ms = mission;
-        jobs.push_back({"faults", "tach", [ms, k, i] { return tachometerJob(x500<double>(), "quad", ms, k, (i - 1) % 4, false, std::uint64_t(900 + i)); }});
+        jobs.push_back({"faults", "tach", [ms, k, i] {
+                          return tachometerJob(x500<double>(), "quad", ms, k, (i - 1) % 4, false,
+                                               std::uint64_t(900 + i));
+                        }});
       }
   for (TachometerFaultKind k : {TachometerFaultKind::Zero, TachometerFaultKind::Lost})
     for (int i = 1; i <= quadSeeds; ++i)
-      jobs.push_back({"faults", "tach", [k, i] { return tachometerJob(x500<double>(), "quad", "hover", k, (i - 1) % 4, true, std::uint64_t(900 + i)); }});
+      jobs.push_back({"faults", "tach", [k, i] {
+                        return tachometerJob(x500<double>(), "quad", "hover", k, (i - 1) % 4, true,
+                                             std::uint64_t(900 + i));
+                      }});
   for (TachometerFaultKind k : kTachFaults)
     for (int i = 1; i <= (s.quick ? 6 : 12); ++i)
-      jobs.push_back({"faults", "tach", [k, i] { return tachometerJob(hexaX<double>(), "hexa", "hover", k, (i - 1) % 6, false, std::uint64_t(950 + i)); }});
+      jobs.push_back({"faults", "tach", [k, i] {
+                        return tachometerJob(hexaX<double>(), "hexa", "hover", k, (i - 1) % 6, false,
+                                             std::uint64_t(950 + i));
+                      }});
   for (double d : kOutages) {
     if (s.quick && d > 5) continue;
     for (int i = 1; i <= (s.quick ? 1 : 5); ++i) {
@@ -159,6 +190,17 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
       jobs.push_back({"faults", "outage", [d, i] { return outageJob(d, true, std::uint64_t(990 + i)); }});
     }
   }
+  for (const char* mission : {"hover", "tracking"})
+    for (double d : kOutages) {
+      if (s.quick && d != 5 && d != 20) continue;
+      for (const bool compassToo : {false, true})
+        for (int i = 1; i <= (s.quick ? 1 : 3); ++i) {
+          const std::string ms = mission;
+          jobs.push_back({"faults", "clean-outage", [ms, d, compassToo, i] {
+                            return cleanOutageJob(ms, d, compassToo, std::uint64_t(1990 + i));
+                          }});
+        }
+    }
 }
 
 }  // namespace campaign

@@ -15,18 +15,28 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   // groups in the order they first appear
   std::vector<std::string> labels;
   for (const Row& r : rows)
-    if (r.experiment == "faults" && std::find(labels.begin(), labels.end(), r.label) == labels.end()) labels.push_back(r.label);
-  md << "## Sensor faults\n\nIMU: EMI packet loss from 10 s (one gap, or the share of every second for 8 s), x500, hover 30 s "
-        "or the 10 m tracking mission. Tachometer: one rotor's reading zero, stuck at its last value, noisy (100 rad/s) or "
-        "missing (NaN) from 6 s of 20 s, rotor (seed - 1) mod N, with the motor commands given to MARS; \"AR-DoS\": the IMU "
-        "attacked from 5 s to 15 s as well. Outage: AR-DoS from 10 s, GPS and compass (or the compass alone) lost from 12 s, "
-        "hover on the resilient estimate. Alarm delay from the fault's start; RSE tilt error against the truth; \"held\": "
-        "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if it "
+    if (r.experiment == "faults" && std::find(labels.begin(), labels.end(), r.label) == labels.end())
+      labels.push_back(r.label);
+  md << "## Sensor faults\n\nIMU: EMI packet loss from 10 s (one gap, or the share of every second for 8 s), x500, "
+        "hover 30 s "
+        "or the 10 m tracking mission. Tachometer: one rotor's reading zero, stuck at its last value, noisy (100 "
+        "rad/s) or "
+        "missing (NaN) from 6 s of 20 s, rotor (seed - 1) mod N, with the motor commands given to MARS; \"AR-DoS\": "
+        "the IMU "
+        "attacked from 5 s to 15 s as well. Outage: AR-DoS from 10 s, GPS and compass (or the compass alone) lost from "
+        "12 s, "
+        "hover on the resilient estimate; \"normal\": the same outages (GPS alone, or GPS and compass) with a healthy "
+        "IMU, "
+        "hover or tracking. Alarm delay from the fault's start; RSE tilt error against the truth; \"held\": "
+        "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
+        "it "
         "never did).\n\n"
-     << "| case | trials | survived | complete | alarm | alarm delay max, s | tachometer flagged | flag delay max, s | back to "
+     << "| case | trials | survived | complete | alarm | alarm delay max, s | tachometer flagged | flag delay max, s | "
+        "back to "
         "IMU | max RSE tilt error, deg | held, s |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
-  double imuMinSurvived = 1, imuWorstDelay = 0, tachMinSurvived = 1, tachAlarms = 0, tachUnflagged = 0, outageMinHeld = 1e9;
-  double hexaMinSurvived = 1, imuMissed = 0;
+  double imuMinSurvived = 1, imuWorstDelay = 0, tachMinSurvived = 1, tachAlarms = 0, tachUnflagged = 0,
+         outageMinHeld = 1e9;
+  double hexaMinSurvived = 1, imuMissed = 0, cleanOutageAlarms = 0, cleanOutageMinSurvived = 1;
   for (const std::string& l : labels) {
     int n = 0;
     const double surv = meanOf(rows, "faults", l, "survived", &n);
@@ -45,10 +55,11 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
     const double alarm = meanOf(rows, "faults", l, "alarm"), flagged = meanOf(rows, "faults", l, "flagged");
     const bool isTach = l.find("tachometer") != std::string::npos, isOutage = l.find(" out ") != std::string::npos;
     const bool isImu = l.find("/imu ") != std::string::npos;
-    md << "| " << l << " | " << n << " | " << sig(surv) << " | " << sig(meanOf(rows, "faults", l, "complete")) << " | " << sig(alarm)
-       << " | " << (delayMax >= 0 ? sig(delayMax) : "-") << " | " << (isTach ? sig(flagged) : "-") << " | "
-       << (isTach && flagMax >= 0 ? sig(flagMax) : "-") << " | " << sig(meanOf(rows, "faults", l, "back_to_nominal")) << " | "
-       << sig(tiltMax) << " | " << (isOutage ? (everAbove ? sig(held) : "-") : "") << " |\n";
+    md << "| " << l << " | " << n << " | " << sig(surv) << " | " << sig(meanOf(rows, "faults", l, "complete")) << " | "
+       << sig(alarm) << " | " << (delayMax >= 0 ? sig(delayMax) : "-") << " | " << (isTach ? sig(flagged) : "-")
+       << " | " << (isTach && flagMax >= 0 ? sig(flagMax) : "-") << " | "
+       << sig(meanOf(rows, "faults", l, "back_to_nominal")) << " | " << sig(tiltMax) << " | "
+       << (isOutage ? (everAbove ? sig(held) : "-") : "") << " |\n";
     if (isImu) {
       imuMinSurvived = std::min(imuMinSurvived, surv);
       if (l.find("gap 0.05 s") == std::string::npos) {  // the alarm is due within 0.05 s of a longer gap
@@ -58,10 +69,16 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
     }
     if (isTach) {
       const bool hexa = l.rfind("hexa", 0) == 0;
-      if (hexa) hexaMinSurvived = std::min(hexaMinSurvived, surv);
-      else tachMinSurvived = std::min(tachMinSurvived, surv);
+      if (hexa)
+        hexaMinSurvived = std::min(hexaMinSurvived, surv);
+      else
+        tachMinSurvived = std::min(tachMinSurvived, surv);
       if (l.find("AR-DoS") == std::string::npos) tachAlarms += alarm * n;
       tachUnflagged += (1.0 - flagged) * n;
+    }
+    if (isOutage && l.rfind("normal ", 0) == 0) {
+      cleanOutageAlarms += alarm * n;
+      cleanOutageMinSurvived = std::min(cleanOutageMinSurvived, surv);
     }
     if (isOutage && l.rfind("gps", 0) == 0 && everAbove) {
       const double d = std::stod(l.substr(l.find(" out ") + 5));
@@ -80,6 +97,9 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   // the shortest time the RSE tilt stayed within 5 deg of the truth in a GPS+compass outage it
   // did not outlast (-1: it held through every outage)
   num("faults_outage_endurance_s", outageMinHeld < 1e9 ? outageMinHeld : -1);
+  // GPS (with or without the compass) lost in normal flight: alarms raised, and survival
+  num("faults_clean_outage_alarms", cleanOutageAlarms);
+  num("faults_clean_outage_min_survived", cleanOutageMinSurvived);
 }
 
 }  // namespace campaign

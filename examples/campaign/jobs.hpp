@@ -30,7 +30,7 @@ struct Size {
   bool quick{true};
   int detectionSets{10}, hoverMissions{10}, trackingMissions{3};
   double estimationSeconds{1000};
-  int falseAlarmSeeds{5};        ///< per mission and wind speed
+  int falseAlarmSeeds{5};         ///< per mission and wind speed
   double falseAlarmSeconds{300};  ///< per trial (full: 4 missions x 3 winds x 5 x 300 s = 5 h)
   int stealthSeeds{3}, windSeeds{10};
   std::string outDir{"report"};
@@ -45,8 +45,8 @@ inline MarsParams<double, 4> marsParams() {
   return p;
 }
 
-inline double meanOf(const std::vector<Row>& rows, const std::string& exp, const std::string& label, const std::string& key,
-                     int* count = nullptr) {
+inline double meanOf(const std::vector<Row>& rows, const std::string& exp, const std::string& label,
+                     const std::string& key, int* count = nullptr) {
   double s = 0;
   int n = 0;
   for (const Row& r : rows)
@@ -64,8 +64,17 @@ inline std::vector<double> grid(double lo, double hi, int n) {
   for (int i = 0; i < n; ++i) g.push_back(lo * std::pow(hi / lo, double(i) / (n - 1)));
   return g;
 }
-inline const std::vector<double>& marsGrid() { static const auto g = grid(0.5, 5000.0, 40); return g; }
-inline const std::vector<double>& stdCusumGrid() { static const auto g = grid(0.5, 5000.0, 40); return g; }
-inline const std::vector<double>& chiGrid() { static const auto g = grid(5.0, 1e6, 40); return g; }
+inline const std::vector<double>& marsGrid() {
+  static const auto g = grid(0.5, 5000.0, 40);
+  return g;
+}
+inline const std::vector<double>& stdCusumGrid() {
+  static const auto g = grid(0.5, 5000.0, 40);
+  return g;
+}
+inline const std::vector<double>& chiGrid() {
+  static const auto g = grid(5.0, 1e6, 40);
+  return g;
+}
 
 }  // namespace campaign

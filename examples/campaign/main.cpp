@@ -67,8 +67,9 @@ int main(int argc, char** argv) {
   app.add_option("--out", size.outDir, "output directory")->capture_default_str();
   app.add_option("--jobs", jobsN, "worker threads")->check(CLI::Range(1, 1024))->capture_default_str();
   app.add_option("--shard", shard, "run shard K of N (K/N); merge the shards' outputs with --merge");
-  app.add_option("--only", only, "run only these experiments (EXP1,EXP2,...: estimation, detection, hover, tracking, "
-                              "realcase, falsealarm, stealth, wind, faults); the report then covers only them");
+  app.add_option("--only", only,
+                 "run only these experiments (EXP1,EXP2,...: estimation, detection, hover, tracking, "
+                 "realcase, falsealarm, stealth, wind, faults); the report then covers only them");
   app.add_option("--merge", merge, "merge the trials.csv of these shard directories (DIR1,DIR2,...)");
   try {
     app.parse(argc, argv);
@@ -112,7 +113,8 @@ int main(int argc, char** argv) {
     std::vector<Job> all = allJobs(size);
     if (!only.empty()) {
       const std::string list = "," + only + ",";
-      all.erase(std::remove_if(all.begin(), all.end(), [&](const Job& j) { return list.find("," + j.experiment + ",") == std::string::npos; }),
+      all.erase(std::remove_if(all.begin(), all.end(),
+                               [&](const Job& j) { return list.find("," + j.experiment + ",") == std::string::npos; }),
                 all.end());
     }
     std::vector<const Job*> mine;
@@ -139,11 +141,13 @@ int main(int argc, char** argv) {
   writeRows(size.outDir + "/trials.csv", rows);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (shardN > 1 && merge.empty()) {
-    std::printf("shard %d/%d: %zu trials in %.1f s -> %s/trials.csv\n", shardK, shardN, rows.size(), wall, size.outDir.c_str());
+    std::printf("shard %d/%d: %zu trials in %.1f s -> %s/trials.csv\n", shardK, shardN, rows.size(), wall,
+                size.outDir.c_str());
     return 0;
   }
   Report(rows, size, wall).write();
-  std::printf("%zu trials in %.1f s: %s/report.md, %s/summary.json\n", rows.size(), wall, size.outDir.c_str(), size.outDir.c_str());
+  std::printf("%zu trials in %.1f s: %s/report.md, %s/summary.json\n", rows.size(), wall, size.outDir.c_str(),
+              size.outDir.c_str());
   const char* plots = std::getenv("MARS_PLOTS_SCRIPT");
   if (plots && *plots) {
     const std::string cmd = std::string("/usr/bin/python3 ") + plots + " " + size.outDir;

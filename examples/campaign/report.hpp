@@ -99,10 +99,11 @@ class Report {
     md_ << "| thrust error, N | " << g("thrust_err_p99") << " / " << g("thrust_err_max") << " | < 0.03 |\n"
         << "| XY torque error, N m | " << g("torque_xy_err_p99") << " / " << g("torque_xy_err_max") << " | < 0.02 |\n"
         << "| Z torque error, N m | " << g("torque_z_err_p99") << " / " << g("torque_z_err_max") << " | < 0.002 |\n\n";
-    md_ << "| estimator | tilt RMSE no attack, rad | tilt RMSE AR-DoS, rad | rate RMSE no attack, rad/s | rate RMSE AR-DoS, rad/s |\n|---|---|---|---|---|\n";
+    md_ << "| estimator | tilt RMSE no attack, rad | tilt RMSE AR-DoS, rad | rate RMSE no attack, rad/s | rate RMSE "
+           "AR-DoS, rad/s |\n|---|---|---|---|---|\n";
     const auto h = [&](const char* l, const char* k) { return meanOf(rows_, "estimation", l, k); };
-    md_ << "| MARS-RSE | " << h("none", "rse_tilt_rms") << " | " << h("AR-DoS", "rse_tilt_rms") << " | " << h("none", "rse_rate_rms")
-        << " | " << h("AR-DoS", "rse_rate_rms") << " |\n";
+    md_ << "| MARS-RSE | " << h("none", "rse_tilt_rms") << " | " << h("AR-DoS", "rse_tilt_rms") << " | "
+        << h("none", "rse_rate_rms") << " | " << h("AR-DoS", "rse_rate_rms") << " |\n";
     md_ << "| standard (IMU) | " << h("none", "std_tilt_rms") << " | " << h("AR-DoS", "std_tilt_rms") << " | "
         << h("none", "std_rate_rms") << " | " << h("AR-DoS", "std_rate_rms") << " |\n\n";
     num("thrust_err_max_N", g("thrust_err_max"));
@@ -113,28 +114,34 @@ class Report {
     const bool pass = g("thrust_err_max") < 0.03 && g("torque_xy_err_max") < 0.02 && g("torque_z_err_max") < 0.002;
     md_ << (pass ? "All three wrench errors are inside the paper's bounds.\n\n"
                  : "Where a wrench error exceeds the paper's bound: our plant uses the full rotor model (body-rate and "
-                   "per-rotor velocity terms) and noisy tachometers (2 rad/s), while the estimate is the near-hover model.\n\n");
+                   "per-rotor velocity terms) and noisy tachometers (2 rad/s), while the estimate is the near-hover "
+                   "model.\n\n");
   }
 
   void detection(const std::string& dir) {
     md_ << "## Detection (" << size_.detectionSets << " datasets per attack: 20 s clean, 20 s attack, 250 Hz)\n\n"
         << "True-detection rate at false-alarm rate <= 0.01 and mean response time at that threshold.\n\n"
-        << "| attack | standard chi2 | standard CUSUM | MARS CUSUM | paper (chi2 / CUSUM / MARS) | MARS response, s | paper MARS response, s |\n"
+        << "| attack | standard chi2 | standard CUSUM | MARS CUSUM | paper (chi2 / CUSUM / MARS) | MARS response, s | "
+           "paper MARS response, s |\n"
         << "|---|---|---|---|---|---|---|\n";
-    const char* paperTdr[] = {"0.792 / 0.937 / 0.998", "0.968 / 0.982 / 0.996", "0.994 / 0.992 / 0.998", "0.998 / 0.998 / 0.998"};
+    const char* paperTdr[] = {"0.792 / 0.937 / 0.998", "0.968 / 0.982 / 0.996", "0.994 / 0.992 / 0.998",
+                              "0.998 / 0.998 / 0.998"};
     const char* paperRt[] = {"0.024", "0.039", "0.024", "0.020"};
     std::ofstream roc(dir + "/figures/roc.csv");
     roc << "attack,detector,threshold_index,far,tdr\n";
     double worstMarsRt = 0, worstMarsTdr = 1;
     for (int a = 0; a < 4; ++a) {
       const std::string label = std::string(toString(kMain[a])) + "/full/" + std::to_string(1.0);
-      const Roc m = rocOf(rows_, label, "mars", marsGrid().size()), c = rocOf(rows_, label, "stdcusum", stdCusumGrid().size()),
+      const Roc m = rocOf(rows_, label, "mars", marsGrid().size()),
+                c = rocOf(rows_, label, "stdcusum", stdCusumGrid().size()),
                 x = rocOf(rows_, label, "stdchi", chiGrid().size());
-      for (const auto& [name, r] : {std::pair<const char*, const Roc*>{"MARS CUSUM", &m}, {"standard CUSUM", &c}, {"standard chi2", &x}})
-        for (std::size_t g = 0; g < r->far.size(); ++g) roc << toString(kMain[a]) << "," << name << "," << g << "," << r->far[g] << "," << r->tdr[g] << "\n";
+      for (const auto& [name, r] :
+           {std::pair<const char*, const Roc*>{"MARS CUSUM", &m}, {"standard CUSUM", &c}, {"standard chi2", &x}})
+        for (std::size_t g = 0; g < r->far.size(); ++g)
+          roc << toString(kMain[a]) << "," << name << "," << g << "," << r->far[g] << "," << r->tdr[g] << "\n";
       const auto mm = atFar(m, 0.01), cc = atFar(c, 0.01), xx = atFar(x, 0.01);
-      md_ << "| " << toString(kMain[a]) << " | " << xx.first << " | " << cc.first << " | " << mm.first << " | " << paperTdr[a] << " | "
-          << mm.second << " | " << paperRt[a] << " |\n";
+      md_ << "| " << toString(kMain[a]) << " | " << xx.first << " | " << cc.first << " | " << mm.first << " | "
+          << paperTdr[a] << " | " << mm.second << " | " << paperRt[a] << " |\n";
       const std::string key = std::string(toString(kMain[a]));
       num("tdr_at_far001_mars_" + key, mm.first);
       num("tdr_at_far001_stdcusum_" + key, cc.first);
@@ -149,14 +156,21 @@ class Report {
       const std::string dos = std::string(toString(kMain[0])) + "/full/" + std::to_string(1.0);
       const double chiDos = atFar(rocOf(rows_, dos, "stdchi", chiGrid().size()), 0.01).first;
       if (chiDos > 0.792 + 0.05)
-        md_ << "\nDiffers from the paper: our standard chi2 and CUSUM detect the full-power attacks almost as well as MARS "
-               "(AR-DoS chi2 " << chiDos << " against the paper's 0.792). Our standard EKF integrates the attacked IMU between "
-               "20 Hz GPS fixes without any IMU pre-filtering, so its position/velocity innovation explodes within one fix; "
-               "PX4's EKF2 filters and gates the IMU and reacts more slowly. The Step/Ramp rows below, where the attack is weak, "
+        md_ << "\nDiffers from the paper: our standard chi2 and CUSUM detect the full-power attacks almost as well as "
+               "MARS "
+               "(AR-DoS chi2 "
+            << chiDos
+            << " against the paper's 0.792). Our standard EKF integrates the attacked IMU between "
+               "20 Hz GPS fixes without any IMU pre-filtering, so its position/velocity innovation explodes within one "
+               "fix; "
+               "PX4's EKF2 filters and gates the IMU and reacts more slowly. The Step/Ramp rows below, where the "
+               "attack is weak, "
                "show the gap the paper reports.\n";
       if (worstMarsRt < 0.02)
-        md_ << "\nMARS responds faster than in the paper (" << worstMarsRt << " s against 0.020-0.039 s): every IMU sample "
-               "feeds the residual at 250 Hz and two point anomalies fill the 250-sample window, i.e. two samples plus the "
+        md_ << "\nMARS responds faster than in the paper (" << worstMarsRt
+            << " s against 0.020-0.039 s): every IMU sample "
+               "feeds the residual at 250 Hz and two point anomalies fill the 250-sample window, i.e. two samples plus "
+               "the "
                "one-step CUSUM delay.\n";
     }
     md_ << "\nModulated AR-DoS (Step and Ramp amplitude, scaling factor k), true-detection rate at FAR <= 0.01:\n\n"
@@ -164,23 +178,27 @@ class Report {
     for (const char* mod : {"step", "ramp"})
       for (double k : {0.01, 0.03, 0.1, 0.3}) {
         const std::string label = std::string("AR-DoS/") + mod + "/" + std::to_string(k);
-        const Roc m = rocOf(rows_, label, "mars", marsGrid().size()), c = rocOf(rows_, label, "stdcusum", stdCusumGrid().size()),
+        const Roc m = rocOf(rows_, label, "mars", marsGrid().size()),
+                  c = rocOf(rows_, label, "stdcusum", stdCusumGrid().size()),
                   x = rocOf(rows_, label, "stdchi", chiGrid().size());
         md_ << "| " << mod << " | " << k << " | " << atFar(x, 0.01).first << " | " << atFar(c, 0.01).first << " | "
             << atFar(m, 0.01).first << " |\n";
-        for (const auto& [name, r] : {std::pair<const char*, const Roc*>{"MARS CUSUM", &m}, {"standard CUSUM", &c}, {"standard chi2", &x}})
+        for (const auto& [name, r] :
+             {std::pair<const char*, const Roc*>{"MARS CUSUM", &m}, {"standard CUSUM", &c}, {"standard chi2", &x}})
           for (std::size_t g = 0; g < r->far.size(); ++g)
-            roc << "AR-DoS-" << mod << "-k" << k << "," << name << "," << g << "," << r->far[g] << "," << r->tdr[g] << "\n";
+            roc << "AR-DoS-" << mod << "-k" << k << "," << name << "," << g << "," << r->far[g] << "," << r->tdr[g]
+                << "\n";
       }
     md_ << "\n![ROC](figures/roc.png)\n\n";
   }
 
   void hover() {
     md_ << "## Hovering under attack (" << size_.hoverMissions << " missions per cell, 20 s attack window)\n\n"
-        << "Mean survival time after the attack starts, s (20 = survived the whole window); rotor-speed fluctuation in brackets, rad/s.\n\n"
+        << "Mean survival time after the attack starts, s (20 = survived the whole window); rotor-speed fluctuation in "
+           "brackets, rad/s.\n\n"
         << "| method | AR-DoS | AR-Side-Swing | AR-Switch | EMI-Saturation |\n|---|---|---|---|---|\n";
-    const char* paper[] = {"LPF: 2.826 / 1.463 / 1.252 / 1.283", "DAE: 2.097 / 2.228 / 1.781 / 1.086", "CAF: 1.812 / 2.041 / 2.033 / 2.388",
-                           "MARS: survived all"};
+    const char* paper[] = {"LPF: 2.826 / 1.463 / 1.252 / 1.283", "DAE: 2.097 / 2.228 / 1.781 / 1.086",
+                           "CAF: 1.812 / 2.041 / 2.033 / 2.388", "MARS: survived all"};
     int i = 0;
     double marsMin = 20;
     for (const char* method : {"LPF", "DAE", "CAF", "MARS"}) {
@@ -211,14 +229,18 @@ class Report {
           }
         }
       if (n)
-        md_ << "Where the baselines crash, they do so after " << base / n << " s on average (paper: 1.1-2.8 s). Our "
-               "crash rule ends a trial the moment the tilt passes 90 deg (the paper counts time to ground impact), which "
+        md_ << "Where the baselines crash, they do so after " << base / n
+            << " s on average (paper: 1.1-2.8 s). Our "
+               "crash rule ends a trial the moment the tilt passes 90 deg (the paper counts time to ground impact), "
+               "which "
                "shortens the fastest failures (Switch, EMI) most; we have not isolated other causes.\n\n";
     }
     const double lpfDos = meanOf(rows_, "hover", "LPF/AR-DoS", "survival_s");
     if (lpfDos >= 20.0)
-      md_ << "Differs from the paper: LPF survives AR-DoS here. Our aliased 100 Hz line at 250 Hz sampling is attenuated about "
-             "-18 dB by the 30 Hz second-order filter, and our x500 rate loop tolerates the remaining 1 rad/s ripple; in the "
+      md_ << "Differs from the paper: LPF survives AR-DoS here. Our aliased 100 Hz line at 250 Hz sampling is "
+             "attenuated about "
+             "-18 dB by the 30 Hz second-order filter, and our x500 rate loop tolerates the remaining 1 rad/s ripple; "
+             "in the "
              "paper's Gazebo/PX4 setup it did not.\n\n";
   }
 
@@ -230,32 +252,39 @@ class Report {
       const std::string l = toString(k);
       const double lat = meanOf(rows_, "tracking", l, "lateral_rmse");
       const double done = meanOf(rows_, "tracking", l, "complete");
-      md_ << "| " << l << " | " << done * 100 << "% | " << meanOf(rows_, "tracking", l, "completion_s") << " | " << lat << " | "
-          << (k == AttackKind::None ? 0.0 : lat - base) << " |\n";
+      md_ << "| " << l << " | " << done * 100 << "% | " << meanOf(rows_, "tracking", l, "completion_s") << " | " << lat
+          << " | " << (k == AttackKind::None ? 0.0 : lat - base) << " |\n";
       num("tracking_complete_fraction_" + l, done);
       num("tracking_completion_s_" + l, meanOf(rows_, "tracking", l, "completion_s"));
       num("tracking_lateral_rmse_" + l, lat);
     }
-    md_ << "\nPaper: lateral RMSE 0.256 m without attack, increments 0.106-0.382 m when recovered; completion 22.8 s without "
-           "attack, about 28 s under attack. Our mission is flown at 1 m/s with a 2 s final hold and starts in hover, hence the "
+    md_ << "\nPaper: lateral RMSE 0.256 m without attack, increments 0.106-0.382 m when recovered; completion 22.8 s "
+           "without "
+           "attack, about 28 s under attack. Our mission is flown at 1 m/s with a 2 s final hold and starts in hover, "
+           "hence the "
            "shorter times.\n\n![tracking](figures/tracking.png)\n\n";
   }
 
   void realCases() {
-    md_ << "## Real-flight cases, in simulation\n\n| case | crashed | alarms raised | returns to nominal | position RMSE, m |\n|---|---|---|---|---|\n";
+    md_ << "## Real-flight cases, in simulation\n\n| case | crashed | alarms raised | returns to nominal | position "
+           "RMSE, m |\n|---|---|---|---|---|\n";
     for (const char* c : {"emi_bursts", "wind", "wind_dos"}) {
-      md_ << "| " << c << " | " << meanOf(rows_, "realcase", c, "crashed") << " | " << meanOf(rows_, "realcase", c, "alarms") << " | "
-          << meanOf(rows_, "realcase", c, "back_to_nominal") << " | " << meanOf(rows_, "realcase", c, "position_rmse") << " |\n";
+      md_ << "| " << c << " | " << meanOf(rows_, "realcase", c, "crashed") << " | "
+          << meanOf(rows_, "realcase", c, "alarms") << " | " << meanOf(rows_, "realcase", c, "back_to_nominal") << " | "
+          << meanOf(rows_, "realcase", c, "position_rmse") << " |\n";
       num(std::string("realcase_crashed_") + c, meanOf(rows_, "realcase", c, "crashed"));
       num(std::string("realcase_alarms_") + c, meanOf(rows_, "realcase", c, "alarms"));
     }
-    md_ << "\nemi_bursts: 0.5 s EMI-saturation bursts every 5 s for 30 s (the paper's switching back and forth); wind: 3 m/s "
-           "mean with Dryden gusts, no attack (alarms there are false alarms); wind_dos: the same wind with AR-DoS for 20 s.\n\n";
+    md_ << "\nemi_bursts: 0.5 s EMI-saturation bursts every 5 s for 30 s (the paper's switching back and forth); wind: "
+           "3 m/s "
+           "mean with Dryden gusts, no attack (alarms there are false alarms); wind_dos: the same wind with AR-DoS for "
+           "20 s.\n\n";
     DenoisingAutoencoder<8, 48>::Report rep;
     trainedDae(&rep);
-    md_ << "## DAE baseline training\n\n" << rep.trainSamples << " training and " << rep.testSamples
-        << " held-out windows from simulated attacked flights; train MSE " << rep.trainMse << ", test MSE " << rep.testMse
-        << " (normalised units; passing the attacked sample through: " << rep.identityTestMse << ").\n";
+    md_ << "## DAE baseline training\n\n"
+        << rep.trainSamples << " training and " << rep.testSamples
+        << " held-out windows from simulated attacked flights; train MSE " << rep.trainMse << ", test MSE "
+        << rep.testMse << " (normalised units; passing the attacked sample through: " << rep.identityTestMse << ").\n";
     num("dae_train_mse", rep.trainMse);
     num("dae_test_mse", rep.testMse);
   }

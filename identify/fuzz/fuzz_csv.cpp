@@ -40,11 +40,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 }
 
 std::vector<std::string> marsFuzzSeeds() {
-  return {"\x01t,w1,w2,p,q,r,vx,vy,vz,qx,qy,qz,qw\n0,100,101,0,0,0,1,0,0,0,0,0,1\n0.01,100,101,0.1,0,0,1,0,0,0,0,0,1\n",
-          "\x01t,w1,w2,p,q,r,vx,vy,vz,qx,qy,qz,qw\r\n0,nan,1,0,0,0,1,0,0,0,0,0,1\r\n0.01,\"5\",1e3,0,0,0,1,0,0,0,0,0,1\r\n",
-          "t_s,true_px,tach1,tach2,tach3,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,est_vx,est_vy,est_vz,est_qw,est_qx,est_qy,"
-          "est_qz,pad\n0,0,1,2,3,0,0,0,0,0,-9.8,0,0,0,1,0,0,0,0\n0.004,0,1,2,3,0,0,0,1e30,0,-9.8,0,0,0,1,0,0,0,0\n",
-          R"({"format":"mars-csv-mapping","version":1,"time":{"column":"t","unit":"ms"},
+  return {
+      "\x01t,w1,w2,p,q,r,vx,vy,vz,qx,qy,qz,qw\n0,100,101,0,0,0,1,0,0,0,0,0,1\n0.01,100,101,0.1,0,0,1,0,0,0,0,0,1\n",
+      "\x01t,w1,w2,p,q,r,vx,vy,vz,qx,qy,qz,qw\r\n0,nan,1,0,0,0,1,0,0,0,0,0,1\r\n0.01,\"5\",1e3,0,0,0,1,0,0,0,0,0,1\r\n",
+      "t_s,true_px,tach1,tach2,tach3,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,est_vx,est_vy,est_vz,est_qw,est_qx,est_qy,"
+      "est_qz,pad\n0,0,1,2,3,0,0,0,0,0,-9.8,0,0,0,1,0,0,0,0\n0.004,0,1,2,3,0,0,0,1e30,0,-9.8,0,0,0,1,0,0,0,0\n",
+      R"({"format":"mars-csv-mapping","version":1,"time":{"column":"t","unit":"ms"},
               "rotor_speed":{"columns":["a","b","c"],"unit":"rpm"},"gyro":{"columns":["p","q","r"],"unit":"deg/s"},
               "accel":{"columns":["ax","ay","az"],"unit":"g"},
               "velocity":{"columns":["u","v","w"]},"attitude":{"columns":["x","y","z","w"],"order":"xyzw"}}

@@ -26,9 +26,11 @@ int main(int argc, char** argv) {
   std::string seedsDir;
   long mutations = -1;
   std::vector<std::string> files;
-  CLI::App app{"replays a fuzz target: files, its seeds as a corpus, or deterministic mutations of them", "mars_fuzz_replay"};
+  CLI::App app{"replays a fuzz target: files, its seeds as a corpus, or deterministic mutations of them",
+               "mars_fuzz_replay"};
   app.add_option("--write-seeds", seedsDir, "write the target's seeds into this directory (a libFuzzer corpus)");
-  app.add_option("--mutations", mutations, "run the seeds and this many deterministic mutations of them")->check(CLI::NonNegativeNumber);
+  app.add_option("--mutations", mutations, "run the seeds and this many deterministic mutations of them")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("FILES", files, "inputs to run");
   try {
     app.parse(argc, argv);
@@ -43,7 +45,8 @@ int main(int argc, char** argv) {
     for (const auto& s : marsFuzzSeeds()) {
       const std::string path = seedsDir + "/seed_" + std::to_string(i++);
       std::FILE* f = std::fopen(path.c_str(), "wb");
-      if (!f || std::fwrite(s.data(), 1, s.size(), f) != s.size()) return std::fprintf(stderr, "cannot write %s\n", path.c_str()), 1;
+      if (!f || std::fwrite(s.data(), 1, s.size(), f) != s.size())
+        return std::fprintf(stderr, "cannot write %s\n", path.c_str()), 1;
       std::fclose(f);
     }
     return 0;
@@ -76,10 +79,18 @@ int main(int argc, char** argv) {
     for (int e = 0; e < edits && !s.empty(); ++e) {
       const std::size_t pos = std::size_t(next(rng) % s.size());
       switch (next(rng) % 5) {
-        case 0: s[pos] = char(s[pos] ^ char(1u << (next(rng) % 8))); break;
-        case 1: s[pos] = char(next(rng)); break;
-        case 2: s.resize(pos); break;
-        case 3: s.insert(pos, 1 + next(rng) % 8, char(next(rng))); break;
+        case 0:
+          s[pos] = char(s[pos] ^ char(1u << (next(rng) % 8)));
+          break;
+        case 1:
+          s[pos] = char(next(rng));
+          break;
+        case 2:
+          s.resize(pos);
+          break;
+        case 3:
+          s.insert(pos, 1 + next(rng) % 8, char(next(rng)));
+          break;
         default: {
           const std::size_t len = std::min<std::size_t>(s.size() - pos, 1 + next(rng) % 32);
           s.insert(pos, s.substr(pos, len));

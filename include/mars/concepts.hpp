@@ -102,8 +102,8 @@ struct HasUpdate2<D, Scalar, std::void_t<decltype(std::declval<D&>().update(std:
 
 template <typename D, typename Scalar, typename = void> struct HasStatisticAndReset : std::false_type {};
 template <typename D, typename Scalar>
-struct HasStatisticAndReset<D, Scalar,
-                            std::void_t<decltype(std::declval<const D&>().statistic()), decltype(std::declval<D&>().reset())>>
+struct HasStatisticAndReset<
+    D, Scalar, std::void_t<decltype(std::declval<const D&>().statistic()), decltype(std::declval<D&>().reset())>>
     : std::is_convertible<decltype(std::declval<const D&>().statistic()), Scalar> {};
 
 template <typename D, typename Scalar, bool = HasInputKind<D>::value> struct PointDetectorCheck : std::false_type {};
@@ -129,21 +129,21 @@ template <typename X> using SquareOf = Eigen::Matrix<typename X::Scalar, X::DoF,
 
 template <typename P, typename X, typename = void> struct ProcessCheck : std::false_type {};
 template <typename P, typename X>
-struct ProcessCheck<P, X,
-                    std::void_t<typename P::Input,
-                                decltype(std::declval<const P&>().inputFinite(std::declval<const typename P::Input&>())),
-                                decltype(std::declval<const P&>().propagate(
-                                    std::declval<const X&>(), std::declval<const typename P::Input&>(),
-                                    std::declval<typename X::Scalar>(), std::declval<SquareOf<X>*>(),
-                                    std::declval<SquareOf<X>*>()))>>
-    : std::bool_constant<std::is_same_v<decltype(std::declval<const P&>().propagate(
-                                            std::declval<const X&>(), std::declval<const typename P::Input&>(),
-                                            std::declval<typename X::Scalar>(), std::declval<SquareOf<X>*>(),
-                                            std::declval<SquareOf<X>*>())),
-                                        X> &&
-                         std::is_convertible_v<decltype(std::declval<const P&>().inputFinite(
-                                                   std::declval<const typename P::Input&>())),
-                                               bool>> {};
+struct ProcessCheck<
+    P, X,
+    std::void_t<typename P::Input,
+                decltype(std::declval<const P&>().inputFinite(std::declval<const typename P::Input&>())),
+                decltype(std::declval<const P&>().propagate(
+                    std::declval<const X&>(), std::declval<const typename P::Input&>(),
+                    std::declval<typename X::Scalar>(), std::declval<SquareOf<X>*>(), std::declval<SquareOf<X>*>()))>>
+    : std::bool_constant<
+          std::is_same_v<decltype(std::declval<const P&>().propagate(
+                             std::declval<const X&>(), std::declval<const typename P::Input&>(),
+                             std::declval<typename X::Scalar>(), std::declval<SquareOf<X>*>(),
+                             std::declval<SquareOf<X>*>())),
+                         X> &&
+          std::is_convertible_v<
+              decltype(std::declval<const P&>().inputFinite(std::declval<const typename P::Input&>())), bool>> {};
 
 template <typename M, typename X> using ValueOf = Eigen::Matrix<typename X::Scalar, M::Dim, 1>;
 template <typename M, typename X> using JacobianOf = Eigen::Matrix<typename X::Scalar, M::Dim, X::DoF>;
@@ -162,10 +162,11 @@ struct MeasurementCheck<
                                                                           std::declval<JacobianOf<M, X>*>())),
                                 ValueOf<M, X>> &&
           std::is_convertible_v<decltype(std::declval<const M&>().residual(
-                                    std::declval<const typename M::Measurement&>(), std::declval<const ValueOf<M, X>&>())),
+                                    std::declval<const typename M::Measurement&>(),
+                                    std::declval<const ValueOf<M, X>&>())),
                                 ValueOf<M, X>> &&
-          std::is_convertible_v<decltype(std::declval<const M&>().finite(std::declval<const typename M::Measurement&>())),
-                                bool>> {};
+          std::is_convertible_v<
+              decltype(std::declval<const M&>().finite(std::declval<const typename M::Measurement&>())), bool>> {};
 
 // ---- pipeline parts
 template <typename S> using V3 = Eigen::Matrix<S, 3, 1>;
@@ -187,7 +188,8 @@ struct StandardCheck<
                 decltype(std::declval<const E&>().health())>>
     : std::bool_constant<
           std::is_constructible_v<E, const StandardParams<S>&> &&
-          std::is_same_v<decltype(std::declval<E&>().initialize(std::int64_t{}, std::declval<const typename E::State&>(),
+          std::is_same_v<decltype(std::declval<E&>().initialize(std::int64_t{},
+                                                                std::declval<const typename E::State&>(),
                                                                 std::declval<const typename E::Covariance&>())),
                          Status> &&
           std::is_same_v<decltype(std::declval<E&>().predict(std::int64_t{}, std::declval<const ImuSample<S>&>())),
@@ -203,17 +205,18 @@ struct ResidualCheck<
                 decltype(std::declval<const G&>().ready()),
                 decltype(std::declval<G&>().compute(std::declval<const V3<S>&>(), std::declval<const V3<S>&>(),
                                                     std::declval<const Eigen::Quaternion<S>*>()))>>
-    : std::bool_constant<std::is_constructible_v<G, const ResidualScale<S>&> &&
-                         std::is_same_v<decltype(std::declval<G&>().compute(std::declval<const V3<S>&>(),
-                                                                            std::declval<const V3<S>&>(),
-                                                                            std::declval<const Eigen::Quaternion<S>*>())),
-                                        ImuResidual<S>>> {};
+    : std::bool_constant<
+          std::is_constructible_v<G, const ResidualScale<S>&> &&
+          std::is_same_v<decltype(std::declval<G&>().compute(std::declval<const V3<S>&>(), std::declval<const V3<S>&>(),
+                                                             std::declval<const Eigen::Quaternion<S>*>())),
+                         ImuResidual<S>>> {};
 
 template <typename R, typename S, typename = void> struct PolicyCheck : std::false_type {};
 template <typename R, typename S>
-struct PolicyCheck<R, S,
-                   std::void_t<decltype(std::declval<R&>().update(std::int64_t{}, false, std::declval<const Estimate<S>&>())),
-                               decltype(std::declval<const R&>().mode()), decltype(std::declval<R&>().reset())>>
+struct PolicyCheck<
+    R, S,
+    std::void_t<decltype(std::declval<R&>().update(std::int64_t{}, false, std::declval<const Estimate<S>&>())),
+                decltype(std::declval<const R&>().mode()), decltype(std::declval<R&>().reset())>>
     : std::bool_constant<
           std::is_constructible_v<R, const PolicyParams<S>&> &&
           std::is_same_v<decltype(std::declval<R&>().update(std::int64_t{}, false, std::declval<const Estimate<S>&>())),
@@ -223,9 +226,11 @@ struct PolicyCheck<R, S,
 }  // namespace detail
 
 /// E can be Mars's standard (IMU-driven) estimator for Scalar.
-template <typename E, typename Scalar> inline constexpr bool isStandardEstimator = detail::StandardCheck<E, Scalar>::value;
+template <typename E, typename Scalar>
+inline constexpr bool isStandardEstimator = detail::StandardCheck<E, Scalar>::value;
 /// G can be Mars's residual generator.
-template <typename G, typename Scalar> inline constexpr bool isResidualGenerator = detail::ResidualCheck<G, Scalar>::value;
+template <typename G, typename Scalar>
+inline constexpr bool isResidualGenerator = detail::ResidualCheck<G, Scalar>::value;
 /// R can be Mars's recovery policy.
 template <typename R, typename Scalar> inline constexpr bool isRecoveryPolicy = detail::PolicyCheck<R, Scalar>::value;
 
@@ -237,12 +242,16 @@ template <typename P, typename X> inline constexpr bool isProcessModel = detail:
 template <typename M, typename X> inline constexpr bool isMeasurementModel = detail::MeasurementCheck<M, X>::value;
 
 /// D meets the point-detector contract for Scalar (see the file comment).
-template <typename D, typename Scalar> inline constexpr bool isPointDetector = detail::PointDetectorCheck<D, Scalar>::value;
+template <typename D, typename Scalar>
+inline constexpr bool isPointDetector = detail::PointDetectorCheck<D, Scalar>::value;
 
 /// D is a point detector Mars can feed from the IMU residual (input Score or ChiSquare).
-template <typename D, typename Scalar> inline constexpr bool isImuResidualDetector = [] {
-  if constexpr (isPointDetector<D, Scalar>) return D::kInput != DetectorInput::Signed;
-  else return false;
+template <typename D, typename Scalar>
+inline constexpr bool isImuResidualDetector = [] {
+  if constexpr (isPointDetector<D, Scalar>)
+    return D::kInput != DetectorInput::Signed;
+  else
+    return false;
 }();
 
 }  // namespace mars

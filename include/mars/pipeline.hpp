@@ -31,9 +31,9 @@ template <typename Scalar, int N> struct MarsParams {
   typename Cusum<Scalar>::Params cusum{};
   Scalar windowRate{Scalar(0.005)};  ///< p of the sliding window
   PolicyParams<Scalar> policy{};
-  InitSigmas<Scalar> handOver{};     ///< covariance when one estimator is re-initialised from the other
-  Scalar armDelayS{Scalar(2.0)};     ///< detection starts this long after initialize(): the
-                                     ///< resilient estimate must converge before it is trusted
+  InitSigmas<Scalar> handOver{};  ///< covariance when one estimator is re-initialised from the other
+  Scalar armDelayS{Scalar(2.0)};  ///< detection starts this long after initialize(): the
+                                  ///< resilient estimate must converge before it is trusted
   /// The residual needs an aided resilient estimate: with no fused position fix for longer than
   /// this (a GPS outage), residual detection pauses, and restarts armDelayS after fixes return;
   /// the alarm state is held meanwhile, and IMU silence still counts. Unaided, the rotor model
@@ -75,10 +75,10 @@ struct MarsHealth {
 template <typename Scalar> struct MarsOutput {
   Estimate<Scalar> estimate{};  ///< what the controller must use now
   PolicyOutput policy{};
-  bool alarm{false};            ///< system alarm alpha_s
-  bool pointAnomaly{false};     ///< last alpha_k
-  Scalar detectionRate{0};      ///< DR_k
-  Scalar score{0};              ///< last residual score r_k
+  bool alarm{false};         ///< system alarm alpha_s
+  bool pointAnomaly{false};  ///< last alpha_k
+  Scalar detectionRate{0};   ///< DR_k
+  Scalar score{0};           ///< last residual score r_k
   MarsHealth health{};
 };
 
@@ -137,8 +137,7 @@ struct IsResilientEstimator<R, Scalar, N, std::void_t<typename R::ProcessModel>>
 
 /// MARS for an N-rotor vehicle composed of the parts Config names (MarsConfig). Mars<Scalar, N,
 /// Point, L, Standard> is the usual spelling.
-template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>>
-class MarsPipeline {
+template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class MarsPipeline {
  public:
   using Point = typename Config::Point;
   static constexpr int L = Config::kWindow;
@@ -165,8 +164,12 @@ class MarsPipeline {
   /// With the paper's CUSUM the point detector takes p.cusum; other detectors their defaults.
   explicit MarsPipeline(const Params& p = Params{}) : MarsPipeline(p, defaultPoint(p)) {}
   MarsPipeline(const Params& p, const Point& point)
-      : p_(p), rse_(p.resilient), std_(p.standard),
-        residual_(p.residualScale), detector_(point, p.windowRate), policy_(p.policy) {
+      : p_(p),
+        rse_(p.resilient),
+        std_(p.standard),
+        residual_(p.residualScale),
+        detector_(point, p.windowRate),
+        policy_(p.policy) {
     TachometerMonitorParams<Scalar> tp = p.tachometers;
     tp.tachometerSigma = p.resilient.tachometerSigma;
     tach_.configure(p.resilient.airframe.motor, tp);
@@ -331,7 +334,8 @@ class MarsPipeline {
     // false alarms came with it): detection pauses and restarts armDelayS after it recovers
     if (out.health.resilient == Health::Diverged) rearm(tUs);
     // unaided (a GPS outage): the residual pauses until armDelayS after the fixes return
-    if (unaided(tUs) && tUs <= kMaxTimeUs - durationUs(p_.armDelayS)) residualResumeUs_ = tUs + durationUs(p_.armDelayS);
+    if (unaided(tUs) && tUs <= kMaxTimeUs - durationUs(p_.armDelayS))
+      residualResumeUs_ = tUs + durationUs(p_.armDelayS);
     out.health.detecting = detecting(tUs);
     out.health.standard = std_.health();
     const bool onResilient = po.source == EstimateSource::Resilient;
@@ -369,8 +373,10 @@ class MarsPipeline {
 
  private:
   static Point defaultPoint(const Params& p) {
-    if constexpr (std::is_constructible_v<Point, const typename Cusum<Scalar>::Params&>) return Point(p.cusum);
-    else return Point{};
+    if constexpr (std::is_constructible_v<Point, const typename Cusum<Scalar>::Params&>)
+      return Point(p.cusum);
+    else
+      return Point{};
   }
   /// Detection (re)starts no earlier than armDelayS after tUs.
   void rearm(std::int64_t tUs) {
@@ -391,8 +397,10 @@ class MarsPipeline {
   /// The point detector's statistic of r (Point::kInput); nullptr: a NaN (an anomaly).
   void feed(const ImuResidual<Scalar>* r) {
     constexpr Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
-    if constexpr (Point::kInput == DetectorInput::ChiSquare) detector_.update(r ? r->chiSquare : nan, r ? r->dof : 6);
-    else detector_.update(r ? r->score : nan);
+    if constexpr (Point::kInput == DetectorInput::ChiSquare)
+      detector_.update(r ? r->chiSquare : nan, r ? r->dof : 6);
+    else
+      detector_.update(r ? r->score : nan);
   }
   static ImuNavState<Scalar> imuStateFrom(const Estimate<Scalar>& e) {
     ImuNavState<Scalar> s;
@@ -415,7 +423,7 @@ class MarsPipeline {
   std::int64_t armAtUs_{0};
   std::int64_t lastImuUs_{-1};
   std::int64_t silenceCounted_{0};  ///< silent IMU periods already fed to the detector
-  std::int64_t lastTachUs_{-1};      ///< last accepted tachometer sample (-1: none since initialize)
+  std::int64_t lastTachUs_{-1};     ///< last accepted tachometer sample (-1: none since initialize)
   std::int64_t initUs_{0};
   std::int64_t residualResumeUs_{0};  ///< unaided: the residual detector resumes no earlier
   bool wasDetecting_{false};          ///< detecting() at the last IMU sample

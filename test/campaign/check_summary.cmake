@@ -35,3 +35,5 @@ expect(faults_imu_missed_alarms LE 0)
 expect(faults_tach_min_survived GE 1)            # one tachometer zero, stuck, noisy or lost, per rotor
 expect(faults_hexa_tach_min_survived GE 1)
 expect(faults_tach_alarms_healthy_imu LE 0)      # and no hand-over to a wrong estimate
+expect(faults_clean_outage_alarms LE 0)          # GPS lost in normal flight: no alarm
+expect(faults_clean_outage_min_survived GE 1)

@@ -21,7 +21,7 @@ TYPED_TEST(Detectors, CusumFollowsThePaperRecursionAndResets) {
   EXPECT_EQ(c.statistic(), S(3));  // 0 + 4 - 1
   EXPECT_TRUE(c.update(S(0)));     // 3 + 2 - 1 = 4 > 3: anomaly, reset
   EXPECT_EQ(c.statistic(), S(0));
-  EXPECT_FALSE(c.update(S(0)));    // 0 + 0 - 1 -> clamped at 0
+  EXPECT_FALSE(c.update(S(0)));  // 0 + 0 - 1 -> clamped at 0
   EXPECT_EQ(c.statistic(), S(0));
   EXPECT_FALSE(c.update(S(NAN)));  // NaN is treated as a huge residual...
   EXPECT_TRUE(c.update(S(0)));     // ...which trips the next step
@@ -67,8 +67,8 @@ TYPED_TEST(Detectors, ChiSquareThresholdFollowsTheDegreesOfFreedom) {
 TYPED_TEST(Detectors, SlidingWindowRateAndAlarm) {
   using S = TypeParam;
   SlidingWindow<S, 200> w(S(0.005));  // alarm above 1 anomaly in 200
-  EXPECT_FALSE(w.push(true));          // DR = 0.005, not above p
-  EXPECT_TRUE(w.push(true));           // DR = 0.01
+  EXPECT_FALSE(w.push(true));         // DR = 0.005, not above p
+  EXPECT_TRUE(w.push(true));          // DR = 0.01
   for (int i = 0; i < 198; ++i) w.push(false);
   EXPECT_TRUE(w.alarm());       // 200 pushes: both anomalies still inside
   EXPECT_FALSE(w.push(false));  // push 201: the first anomaly left the window
@@ -80,7 +80,8 @@ TYPED_TEST(Detectors, SlidingWindowRateAndAlarm) {
 TYPED_TEST(Detectors, AnyPointDetectorComposesWithAWindow) {
   using S = TypeParam;
   WindowedDetector<Cusum<S>, S, 50> a(Cusum<S>(typename Cusum<S>::Params{S(1), S(2)}), S(0.02));
-  WindowedDetector<ChiSquareDetector<S>, S, 50> b(ChiSquareDetector<S>(typename ChiSquareDetector<S>::Params{S(9)}), S(0.02));
+  WindowedDetector<ChiSquareDetector<S>, S, 50> b(ChiSquareDetector<S>(typename ChiSquareDetector<S>::Params{S(9)}),
+                                                  S(0.02));
   WindowedDetector<TwoSidedCusum<S>, S, 50> c(TwoSidedCusum<S>(typename TwoSidedCusum<S>::Params{S(1), S(2)}), S(0.02));
   for (int i = 0; i < 50; ++i) {
     EXPECT_FALSE(a.update(S(0.5)));

@@ -22,10 +22,17 @@ template <typename F, typename Kinds> void expectPattern(const F& J, const Kinds
       using S = typename F::Scalar;
       const Matrix3<S> eye = Matrix3<S>::Identity();
       switch (kinds[I][K]) {
-        case kZero: EXPECT_TRUE(b.isZero(S(0))) << I << "," << K; break;
-        case kIdentity: EXPECT_TRUE(b == eye) << I << "," << K; break;
-        case kScaled: EXPECT_TRUE(b == b(0, 0) * eye) << I << "," << K; break;
-        default: break;
+        case kZero:
+          EXPECT_TRUE(b.isZero(S(0))) << I << "," << K;
+          break;
+        case kIdentity:
+          EXPECT_TRUE(b == eye) << I << "," << K;
+          break;
+        case kScaled:
+          EXPECT_TRUE(b == b(0, 0) * eye) << I << "," << K;
+          break;
+        default:
+          break;
       }
     }
 }
@@ -45,7 +52,8 @@ template <typename S> struct UndeclaredRseModel {
   using Input = RseInput<S>;
   RseProcessModel<S> inner;
   bool inputFinite(const Input& u) const { return inner.inputFinite(u); }
-  State propagate(const State& x, const Input& u, S dt, Eigen::Matrix<S, 12, 12>* F, Eigen::Matrix<S, 12, 12>* Q) const {
+  State propagate(const State& x, const Input& u, S dt, Eigen::Matrix<S, 12, 12>* F,
+                  Eigen::Matrix<S, 12, 12>* Q) const {
     return inner.propagate(x, u, dt, F, Q);
   }
 };
@@ -87,7 +95,8 @@ TYPED_TEST(BlockStructure, RseJacobianHasTheDeclaredBlocksAndPropagationMatchesD
   Ekf<NavState<S>> generic;
   ASSERT_EQ(generic.reset(x, P0), Status::Ok);
   ASSERT_EQ(generic.predict(undeclared, u, S(0.004)), Status::Ok);
-  EXPECT_LT((generic.covariance() - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
+  EXPECT_LT((generic.covariance() - dense).cwiseAbs().maxCoeff(),
+            test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
   EXPECT_TRUE(generic.covariance() == generic.covariance().transpose());
   EXPECT_LT((generic.state().minus(ekf.state())).cwiseAbs().maxCoeff(), test::tol<S>(1e-14, 1e-6));
 }
@@ -144,7 +153,8 @@ TYPED_TEST(BlockStructure, PositionVelocityUpdateEqualsDenseJosephForm) {
   const M12 P = IKH * P0 * IKH.transpose() + K * R * K.transpose();
   const Eigen::Matrix<S, 12, 1> dx = K * nu;
   EXPECT_LT((ekf.covariance() - P).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 2e-4) * P0.cwiseAbs().maxCoeff());
-  EXPECT_LT((ekf.state().minus(x) - dx).cwiseAbs().maxCoeff(), test::tol<S>(1e-10, 1e-4) * (S(1) + dx.cwiseAbs().maxCoeff()));
+  EXPECT_LT((ekf.state().minus(x) - dx).cwiseAbs().maxCoeff(),
+            test::tol<S>(1e-10, 1e-4) * (S(1) + dx.cwiseAbs().maxCoeff()));
   EXPECT_TRUE(ekf.covariance() == ekf.covariance().transpose());
 }
 
@@ -170,7 +180,8 @@ TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
       const Matrix3<S> G = Matrix3<S>::Random();
       const S s = S(0.5) + S(I + J) * S(0.1);
       if (kinds[I][J] == kGeneral) F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = G;
-      if (kinds[I][J] == kScaled) F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = s * Matrix3<S>::Identity();
+      if (kinds[I][J] == kScaled)
+        F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = s * Matrix3<S>::Identity();
       if (kinds[I][J] == kIdentity) Fd.template block<3, 3>(3 * I, 3 * J).setIdentity();
     }
   const Matrix3<S> A = Matrix3<S>::Random(), B = Matrix3<S>::Random();
@@ -185,19 +196,20 @@ TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
       if (noise[I][K]) Q.template block<3, 3>(3 * I, 3 * K) = Qd.template block<3, 3>(3 * I, 3 * K);
   const M12 P = randomSpd<S, 12>(13);
   M12 V, O;
-  const S sum = detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data());
+  const S sum =
+      detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data());
   const M12 dense = Fd * P * Fd.transpose() + Qd;
   EXPECT_TRUE(std::isfinite(sum));
   EXPECT_LT((O - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
   EXPECT_TRUE(O == O.transpose());
   // the zero row block leaves Q alone
-  EXPECT_LT((O.template block<3, 3>(3, 3) - blocks[1]).cwiseAbs().maxCoeff(), test::tol<S>(1e-15, 1e-6) * blocks[1].cwiseAbs().maxCoeff());
+  EXPECT_LT((O.template block<3, 3>(3, 3) - blocks[1]).cwiseAbs().maxCoeff(),
+            test::tol<S>(1e-15, 1e-6) * blocks[1].cwiseAbs().maxCoeff());
   // a non-finite entry in a block that is read shows in the returned sum
   F(7, 1) = nan;
   EXPECT_FALSE(std::isfinite(
       detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data())));
 }
-
 
 TYPED_TEST(BlockStructure, DisturbanceJacobianHasTheDeclaredBlocksAndPropagationMatchesDense) {
   using S = TypeParam;

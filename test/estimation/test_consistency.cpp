@@ -76,9 +76,7 @@ template <typename Rse> void monteCarlo(bool pessimisticAllowed) {
   check(nis, 6, "GPS NIS", false);
 }
 
-TEST(RseConsistency, MonteCarloNeesAndNisInsideChiSquareBand) {
-  monteCarlo<PaperResilientEstimator<double, 4>>(false);
-}
+TEST(RseConsistency, MonteCarloNeesAndNisInsideChiSquareBand) { monteCarlo<PaperResilientEstimator<double, 4>>(false); }
 // measured: NEES 8.4 for 12 dof (pessimistic, below the band), GPS NIS 5.9 for 6 (inside)
 TEST(RseConsistency, DisturbanceFilterIsNeverOverconfident) { monteCarlo<ResilientEstimator<double, 4>>(true); }
 }  // namespace

@@ -129,7 +129,8 @@ TYPED_TEST(GenericEkf, UpdateThatWouldLeaveANonPositiveVarianceIsRejected) {
   ASSERT_EQ(ekf.reset(Cv<S>{V2(1, 2)}, P0), Status::Ok);
   // a noiseless position fix would set the position variance to exactly 4 - (4 / 2)^2 = 0
   Innovation<S, 1> info;
-  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1.5)), Eigen::Matrix<S, 1, 1>(S(0)), &info), Status::Singular);
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1.5)), Eigen::Matrix<S, 1, 1>(S(0)), &info),
+            Status::Singular);
   EXPECT_EQ(ekf.state().x, V2(1, 2));
   EXPECT_EQ(ekf.covariance(), P0);
   EXPECT_NEAR(info.nis, S(0.25) / S(4), S(1e-6));  // the innovation is still reported

@@ -151,7 +151,8 @@ TEST(Jacobians, RseDisturbanceModelMatchesAutoDiff) {
     inAD.rate = in.rate.cast<AD<21>>();
     const DisturbedNavState<AD<21>> xAD = castDisturbed<AD<21>>(x);
     const DisturbedNavState<AD<21>> y0 = modelAD.propagate(xAD, inAD, AD<21>(dt), nullptr, nullptr);
-    const DisturbedNavState<AD<21>> y1 = modelAD.propagate(xAD.plus(seeds<double, 21>()), inAD, AD<21>(dt), nullptr, nullptr);
+    const DisturbedNavState<AD<21>> y1 =
+        modelAD.propagate(xAD.plus(seeds<double, 21>()), inAD, AD<21>(dt), nullptr, nullptr);
     const Eigen::Matrix<double, 21, 21> Fad = jacobianOf<decltype(y1.minus(y0)), 21, 21>(y1.minus(y0));
     EXPECT_LT((F - Fad).cwiseAbs().maxCoeff(), 1e-6) << "trial " << trial << "\n" << (F - Fad);
   }

@@ -14,8 +14,10 @@ TEST(ReferenceRse, MatchesTheFixedSizeEstimatorStepForStep) {
   RseParams<double, 4> prm;
   prm.airframe = x500<double>();
   prm.airframe.drag.kdx = prm.airframe.drag.kdy = 0.2;
-  prm.compensation = TorqueCompensation<double>::diagonal(Vector3<double>(0.02, -0.03, 0.0), Vector3<double>(1e-3, 0, 0));
-  prm.aiding.positionVelocityGate = prm.aiding.headingGate = 0;  // the synthetic fixes follow no dynamics; the reference has no gate
+  prm.compensation =
+      TorqueCompensation<double>::diagonal(Vector3<double>(0.02, -0.03, 0.0), Vector3<double>(1e-3, 0, 0));
+  prm.aiding.positionVelocityGate = prm.aiding.headingGate =
+      0;                                        // the synthetic fixes follow no dynamics; the reference has no gate
   PaperResilientEstimator<double, 4> rse(prm);  // the reference is the paper's 12-state filter
   ASSERT_EQ(rse.initializeStationary(0, Vector3<double>::Zero(), 0.0), Status::Ok);
   bench::ReferenceRse ref(prm);

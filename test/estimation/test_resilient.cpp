@@ -26,7 +26,8 @@ TYPED_TEST(Rse, NearHoverAccuracyWithX500Noise) {
   }
   this->RecordProperty("roll_pitch_rmse_rad", std::to_string(st.rollPitchRmse()));
   this->RecordProperty("rate_rmse_rad_s", std::to_string(st.rateRmse()));
-  std::printf("RSE near hover: roll/pitch RMSE %.4f rad, body-rate RMSE %.4f rad/s\n", st.rollPitchRmse(), st.rateRmse());
+  std::printf("RSE near hover: roll/pitch RMSE %.4f rad, body-rate RMSE %.4f rad/s\n", st.rollPitchRmse(),
+              st.rateRmse());
   EXPECT_LE(st.rollPitchRmse(), 0.02);
   EXPECT_LE(st.rateRmse(), 0.05);
 }
@@ -36,8 +37,8 @@ TYPED_TEST(Rse, NearHoverAccuracyWithX500Noise) {
 // horizontal wind or force to the fixes at first.
 template <typename Rse> void convergesFrom20Degrees(double bound) {
   using S = typename Rse::State::Scalar;
-  for (const Vector3<double>& err : {Vector3<double>(0.349, 0, 0), Vector3<double>(0, -0.349, 0),
-                                    Vector3<double>(0.247, 0.247, 0)}) {
+  for (const Vector3<double>& err :
+       {Vector3<double>(0.349, 0, 0), Vector3<double>(0, -0.349, 0), Vector3<double>(0.247, 0.247, 0)}) {
     RseRun<S, Rse> run(11);
     ASSERT_EQ(run.start(err, 0.35), Status::Ok);
     double worstAfter3s = 0;

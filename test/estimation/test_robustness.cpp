@@ -21,7 +21,8 @@ template <typename E> struct Snapshot {
   std::int64_t t;
   explicit Snapshot(const E& e) : x(e.state()), P(e.covariance()), t(e.timeUs()) {}
   bool same(const E& e) const {
-    return e.state().minus(x).isZero(0) && e.covariance() == P && e.timeUs() == t && e.state().q.coeffs() == x.q.coeffs();
+    return e.state().minus(x).isZero(0) && e.covariance() == P && e.timeUs() == t &&
+           e.state().q.coeffs() == x.q.coeffs();
   }
 };
 
@@ -59,9 +60,9 @@ TYPED_TEST(Robust, ResilientEstimatorRejectsBadInput) {
   in.u.torque(1) = 0;
   in.covariance(3, 3) = inf;
   EXPECT_EQ(rse.predict(1008000, in), Status::NonFinite);
-  EXPECT_EQ(rse.propagate(1004000, hover), Status::BadTimeStep);   // dt = 0
-  EXPECT_EQ(rse.propagate(1000000, hover), Status::OutOfOrder);    // back in time
-  EXPECT_EQ(rse.propagate(1104001, hover), Status::BadTimeStep);   // dt > 0.1 s
+  EXPECT_EQ(rse.propagate(1004000, hover), Status::BadTimeStep);  // dt = 0
+  EXPECT_EQ(rse.propagate(1000000, hover), Status::OutOfOrder);   // back in time
+  EXPECT_EQ(rse.propagate(1104001, hover), Status::BadTimeStep);  // dt > 0.1 s
   EXPECT_EQ(rse.updatePositionVelocity(1004500, Vector3<S>(nan, 0, 0), Vector3<S>::Zero()), Status::NonFinite);
   EXPECT_EQ(rse.updatePositionVelocity(1004500, Vector3<S>::Zero(), Vector3<S>(0, inf, 0)), Status::NonFinite);
   EXPECT_EQ(rse.updatePositionVelocity(1004000, Vector3<S>(0, 0, -5), Vector3<S>::Zero()), Status::OutOfOrder);
@@ -189,7 +190,8 @@ TYPED_TEST(Robust, StandardEstimatorOneHourRunStaysSpd) {
     s.accel = Vector3<S>(S(0.03) * n(g), S(0.03) * n(g), -kGravity<S> + S(0.03) * n(g));
     failures += est.predict(std::int64_t(k) * 4000, s) != Status::Ok;
     if (k % 12 == 0) {
-      failures += est.updatePositionVelocity(std::int64_t(k) * 4000, Vector3<S>(S(0.05) * n(g), 0, 0), Vector3<S>::Zero()) != Status::Ok;
+      failures += est.updatePositionVelocity(std::int64_t(k) * 4000, Vector3<S>(S(0.05) * n(g), 0, 0),
+                                             Vector3<S>::Zero()) != Status::Ok;
       failures += est.updateHeading(std::int64_t(k) * 4000, S(0.02) * n(g)) != Status::Ok;
     }
   }

@@ -20,20 +20,24 @@ template <typename S> struct StandardRun {
     EXPECT_EQ(est.initializeStationary(flight.timeUs(), init, flight.truth().p.template cast<S>(), S(flight.compass())),
               Status::Ok);
   }
-  static ImuSample<S> castImu(const ImuSample<double>& s) { return {s.gyro.template cast<S>(), s.accel.template cast<S>()}; }
+  static ImuSample<S> castImu(const ImuSample<double>& s) {
+    return {s.gyro.template cast<S>(), s.accel.template cast<S>()};
+  }
   void step() {
     const ImuSample<double> imu = flight.imu();  // sampled over the interval about to be flown
     const bool gps = flight.tick();
     const std::int64_t t = flight.timeUs();
     EXPECT_EQ(est.predict(t, castImu(imu)), Status::Ok);
     if (gps) {
-      EXPECT_EQ(est.updatePositionVelocity(t, flight.gpsPosition().template cast<S>(), flight.gpsVelocity().template cast<S>()),
+      EXPECT_EQ(est.updatePositionVelocity(t, flight.gpsPosition().template cast<S>(),
+                                           flight.gpsVelocity().template cast<S>()),
                 Status::Ok);
       EXPECT_EQ(est.updateHeading(t, S(flight.compass())), Status::Ok);
     }
   }
   double tiltError() const {
-    const Vector3<double> e = quatLog(Quaternion<double>(est.state().q.template cast<double>().conjugate() * flight.truth().q));
+    const Vector3<double> e =
+        quatLog(Quaternion<double>(est.state().q.template cast<double>().conjugate() * flight.truth().q));
     return std::hypot(e.x(), e.y());
   }
 };
@@ -74,11 +78,13 @@ template <typename Rse> void handOverConverges(double bound) {
     const std::int64_t t = run.flight.timeUs();
     ASSERT_EQ(rse.propagate(t, run.flight.tachometers().template cast<S>()), Status::Ok);
     if (gps) {
-      ASSERT_EQ(rse.updatePositionVelocity(t, run.flight.gpsPosition().template cast<S>(), run.flight.gpsVelocity().template cast<S>()),
+      ASSERT_EQ(rse.updatePositionVelocity(t, run.flight.gpsPosition().template cast<S>(),
+                                           run.flight.gpsVelocity().template cast<S>()),
                 Status::Ok);
       ASSERT_EQ(rse.updateHeading(t, S(run.flight.compass())), Status::Ok);
     }
-    const Vector3<double> e = quatLog(Quaternion<double>(rse.state().q.template cast<double>().conjugate() * run.flight.truth().q));
+    const Vector3<double> e =
+        quatLog(Quaternion<double>(rse.state().q.template cast<double>().conjugate() * run.flight.truth().q));
     worst = std::max(worst, std::hypot(e.x(), e.y()));
   }
   std::printf("RSE after hand-over: worst tilt error over 5 s %.4f rad\n", worst);

@@ -58,7 +58,8 @@ template <typename S> struct Flight {
       std::int64_t tt = t, tg = t;
       const int what = drop(t, w, p, tt, tg);  // bit 0 drop tach, 1 drop imu, 2 drop gps, 8: expect refusal ok
       if (!(what & 1)) count(rse.propagate(tt, w), what);
-      if (!(what & 2)) count(std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()}), what);
+      if (!(what & 2))
+        count(std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()}), what);
       if (gpsDue && !(what & 4)) {
         count(rse.updatePositionVelocity(tg, p, v), what | 16);
         count(std.updatePositionVelocity(tg, p, v), what | 16);
@@ -68,8 +69,8 @@ template <typename S> struct Flight {
     }
   }
   void count(Status s, int what) {
-    if (what & 8) return;                               // the faulty sample itself
-    if ((what & 16) && s == Status::Rejected) return;   // a gated fix is not a lock-out
+    if (what & 8) return;                              // the faulty sample itself
+    if ((what & 16) && s == Status::Rejected) return;  // a gated fix is not a lock-out
     if (!accepted(s)) ++refused;
   }
   double positionError() const { return (rse.state().p.template cast<double>() - sim.truth().p).norm(); }
@@ -96,7 +97,7 @@ TYPED_TEST(Faults, EveryStreamResumesAfterAGapOfAnyLength) {
       bool first = true;
       f.run(gap + 10.0, [&](std::int64_t t, auto&, auto&, auto&, auto&) {
         if (t < to) return stream | 8;  // during the gap the other streams may run ahead of a frozen clock
-        if (first) {  // the first sample after the gap may be refused (it confirms the jump)
+        if (first) {                    // the first sample after the gap may be refused (it confirms the jump)
           first = false;
           return 8;
         }
@@ -176,7 +177,7 @@ TYPED_TEST(Faults, ASpinningEstimateIsReacquiredWithItsDisturbancesReset) {
   EXPECT_FALSE(rse.attitudeLost());
   EXPECT_EQ(rse.state().Omega, Vector3<S>::Zero());
   EXPECT_GT((rse.state().q * Vector3<S>::UnitZ()).z(), S(1) - S(1e-6));  // level
-  EXPECT_NEAR(yawOf(rse.state().q), S(1.0), S(1e-4));  // the heading is kept
+  EXPECT_NEAR(yawOf(rse.state().q), S(1.0), S(1e-4));                    // the heading is kept
   EXPECT_EQ(rse.wind(), Vector3<S>::Zero());
   EXPECT_EQ(rse.torqueDisturbance(), Vector3<S>::Zero());
   EXPECT_NE(rse.health(), Health::Diverged);
@@ -269,9 +270,12 @@ TYPED_TEST(Faults, NoSingleFiniteOutlierLeavesTheEstimateOff) {
       int n = 0;
       f.run(5.0, [&](std::int64_t, RotorSpeeds<S, 4>& w, Vector3<S>& p, auto&, auto&) {
         if (done || ++n < 10) return kNone;
-        if (input == 0) w(1) = S(value);
-        else if (input == 1) p.x() = S(value);
-        else p.z() -= S(value);
+        if (input == 0)
+          w(1) = S(value);
+        else if (input == 1)
+          p.x() = S(value);
+        else
+          p.z() -= S(value);
         done = true;
         return 8;  // the outlier's own call may return anything
       });

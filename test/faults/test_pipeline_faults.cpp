@@ -62,14 +62,16 @@ TEST(PipelineFaults, ImuDropoutsRaiseTheAlarmWithin50msAndTheVehicleFliesThrough
         cfg.durationS = mission == 0 ? 30 : 45;
         const double startS = mission == 0 ? 8.0 : 6.0;
         cfg.attacks[0] = AttackConfig::imuLoss(startS, c.gapS, c.periodS, c.onS);
-        const LossRun r = fly(cfg, mission == 0 ? Mission::hover(cfg.start, 1.0) : Mission::trackingX(cfg.start), startS);
+        const LossRun r =
+            fly(cfg, mission == 0 ? Mission::hover(cfg.start, 1.0) : Mission::trackingX(cfg.start), startS);
         survived += !r.result.crashed;
         completed += r.result.missionComplete;
         alarmedInTime += r.firstAlarmS >= startS && r.firstAlarmS <= startS + 0.05;
       }
       const char* name = mission == 0 ? "hover" : "tracking";
-      std::printf("IMU loss %.2f s (period %.1f, on %.1f), %s: survived %d/10, alarm within 0.05 s %d/10, complete %d/10\n",
-                  c.gapS, c.periodS, c.onS, name, survived, alarmedInTime, completed);
+      std::printf(
+          "IMU loss %.2f s (period %.1f, on %.1f), %s: survived %d/10, alarm within 0.05 s %d/10, complete %d/10\n",
+          c.gapS, c.periodS, c.onS, name, survived, alarmedInTime, completed);
       EXPECT_EQ(survived, 10) << name << " gap " << c.gapS << " period " << c.periodS;
       EXPECT_EQ(alarmedInTime, 10) << name << " gap " << c.gapS << " period " << c.periodS;
       if (mission == 1) {

@@ -282,7 +282,8 @@ template <int N> struct FaultRun {
 
 template <int N> class FaultMars : public MarsComputer<N> {
  public:
-  FaultMars(const MarsParams<double, N>& p, FaultRun<N>* out, double faultS) : MarsComputer<N>(p), out_(out), faultS_(faultS) {}
+  FaultMars(const MarsParams<double, N>& p, FaultRun<N>* out, double faultS)
+      : MarsComputer<N>(p), out_(out), faultS_(faultS) {}
   void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, N>&) override { truth_ = x; }
   void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) override {
     MarsComputer<N>::onTachometers(tUs, w);
@@ -346,8 +347,9 @@ TEST(TachometerFaultsClosedLoop, OneFailedTachometerWithAHealthyImuRaisesNoAlarm
       Mission m = tracking ? Mission::trackingX(cfg.start, 10.0) : Mission::hover(cfg.start, 1.0);
       clean[tracking][seed] = flyWithFault(x500<double>(), cfg, m).worstTiltErr;
     }
-  for (const Kind k : {Kind{TachometerFaultKind::Stuck, "stuck"}, Kind{TachometerFaultKind::Zero, "zero"}, Kind{TachometerFaultKind::Lost, "lost"},
-                       Kind{TachometerFaultKind::Stuck, "stuck"}, Kind{TachometerFaultKind::Noisy, "noisy"}}) {
+  for (const Kind k : {Kind{TachometerFaultKind::Stuck, "stuck"}, Kind{TachometerFaultKind::Zero, "zero"},
+                       Kind{TachometerFaultKind::Lost, "lost"}, Kind{TachometerFaultKind::Stuck, "stuck"},
+                       Kind{TachometerFaultKind::Noisy, "noisy"}}) {
     for (const bool tracking : {false, true}) {
       if (k.kind == TachometerFaultKind::None) continue;
       int survived = 0, quiet = 0, flagged = 0;
@@ -362,12 +364,13 @@ TEST(TachometerFaultsClosedLoop, OneFailedTachometerWithAHealthyImuRaisesNoAlarm
         worst = std::max(worst, r.worstTiltErr);
         excess = std::max(excess, r.worstTiltErr - clean[tracking][seed]);
         if (std::getenv("MARS_DEBUG"))
-          std::printf("  seed %d rotor %d: flagged %.3f alarm %.3f tilt err %.2f deg crashed %d\n", seed, (seed - 1) % 4,
-                      r.flaggedS, r.firstAlarmS, r.worstTiltErr * 180 / kPi, int(r.result.crashed));
+          std::printf("  seed %d rotor %d: flagged %.3f alarm %.3f tilt err %.2f deg crashed %d\n", seed,
+                      (seed - 1) % 4, r.flaggedS, r.firstAlarmS, r.worstTiltErr * 180 / kPi, int(r.result.crashed));
       }
-      std::printf("%-5s %-8s survived %d/10, no alarm %d/10, flagged %d/10, worst RSE tilt error %.2f deg (%+.2f deg "
-                  "on the clean flight's)\n",
-                  k.name, tracking ? "tracking" : "hover", survived, quiet, flagged, worst * 180 / kPi, excess * 180 / kPi);
+      std::printf(
+          "%-5s %-8s survived %d/10, no alarm %d/10, flagged %d/10, worst RSE tilt error %.2f deg (%+.2f deg "
+          "on the clean flight's)\n",
+          k.name, tracking ? "tracking" : "hover", survived, quiet, flagged, worst * 180 / kPi, excess * 180 / kPi);
       EXPECT_EQ(survived, 10) << k.name << (tracking ? " tracking" : " hover");
       EXPECT_EQ(quiet, 10) << k.name << (tracking ? " tracking" : " hover");
       if (k.kind != TachometerFaultKind::Stuck) {  // stuck in hover may stay harmless
@@ -392,7 +395,8 @@ TEST(TachometerFaultsClosedLoop, AZeroOrLostTachometerDuringAnAttackIsFlownThrou
       EXPECT_GE(r.firstAlarmS, 5.0);
       EXPECT_LT(r.worstTiltErr, base.worstTiltErr + 3.0 * kPi / 180) << "seed " << seed;
     }
-    std::printf("AR-DoS + %s tachometer: survived %d/10\n", kind == TachometerFaultKind::Zero ? "zero" : "lost", survived);
+    std::printf("AR-DoS + %s tachometer: survived %d/10\n", kind == TachometerFaultKind::Zero ? "zero" : "lost",
+                survived);
     EXPECT_EQ(survived, 10);
   }
 }

@@ -15,8 +15,7 @@ template <typename S, int N> S exercise(const mars::Airframe<S, N>& af) {
   x = rk4Step(par, x, S(1e-3), [&](const RigidBodyState<S>& s) { return netWrenchFull(af, w, s.v, s.Omega); });
   x = rk4Step(par, x, S(1e-3), compensatedWrench(af, comp, w, x.v, yawOf(x.q)));
   const Vector3<S> e = eulerOf(quatExp(quatLog(x.q)));
-  return x.p.norm() + e.norm() + wrapPi(S(4)) + (skew(x.v) * x.v).norm() +
-         S(toString(Status::Ok)[0] == 'o' ? 0 : 1);
+  return x.p.norm() + e.norm() + wrapPi(S(4)) + (skew(x.v) * x.v).norm() + S(toString(Status::Ok)[0] == 'o' ? 0 : 1);
 }
 template <typename S> S exerciseEstimation() {
   using namespace mars;

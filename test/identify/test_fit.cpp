@@ -26,7 +26,8 @@ std::string simulatedLog(bool identification, double seconds, std::uint64_t seed
   cfg.durationS = seconds;
   cfg.seed = seed;
   sim::StandardComputer<4> fc;
-  sim::Mission m = identification ? sim::Mission::identification(cfg.start, 3.0) : sim::Mission::hover(cfg.start, seconds);
+  sim::Mission m =
+      identification ? sim::Mission::identification(cfg.start, 3.0) : sim::Mission::hover(cfg.start, seconds);
   sim::CsvLog<4> log;
   const sim::TrialResult r = sim::runTrial(x500<double>(), cfg, m, fc, &log);
   EXPECT_FALSE(r.crashed);
@@ -88,8 +89,12 @@ TEST(IdentifySim, FullModelRecoversTheX500Coefficients) {
   EXPECT_LT(f.result.find("b")->stdError / truth.b, 0.01);
   // held-out fit quality: thrust and roll/pitch torque explained
   for (const auto& ch : f.result.channels) {
-    if (ch.name == "force_z") { EXPECT_GT(ch.r2Test, 0.9); }
-    if (ch.name == "torque_x" || ch.name == "torque_y") { EXPECT_GT(ch.r2Test, 0.8); }
+    if (ch.name == "force_z") {
+      EXPECT_GT(ch.r2Test, 0.9);
+    }
+    if (ch.name == "torque_x" || ch.name == "torque_y") {
+      EXPECT_GT(ch.r2Test, 0.8);
+    }
   }
 }
 
@@ -142,8 +147,9 @@ TEST(IdentifySim, CoefficientFileRoundTripsIntoTheEstimatorTypes) {
   EXPECT_FALSE(io::applyModelError(none, untouched));
   EXPECT_EQ(untouched.angularAcceleration, noise.angularAcceleration);
   io::CoefficientSet reject;
-  EXPECT_FALSE(io::parseCoefficients(R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, "model_error": {"acceleration_density": [1, -1, 0]}})",
-                                     reject, &err));
+  EXPECT_FALSE(io::parseCoefficients(
+      R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, "model_error": {"acceleration_density": [1, -1, 0]}})",
+      reject, &err));
   EXPECT_NE(err.find("model_error.acceleration_density"), std::string::npos) << err;
   auto af = x500<float>();
   TorqueCompensation<float> comp;
@@ -232,7 +238,7 @@ TEST(IdentifySim, HoverOnlyHoldsWhatItCannotDetermineAndWarns) {
   bool warnedB = false;
   for (const auto& w : f.result.warnings) warnedB |= w.find("b = ") == 0;
   EXPECT_EQ(warnedB, b->stdError > 0.25 * b->value);
-  EXPECT_FALSE(f.result.warnings.empty());  // hover never determines everything
+  EXPECT_FALSE(f.result.warnings.empty());                                      // hover never determines everything
   EXPECT_LT(rel(f.result.coefficients.rotor.a, x500<double>().rotor.a), 0.02);  // hover pins the thrust down
 }
 
@@ -326,8 +332,10 @@ Samples realFlight(const char* name, const VehicleModel** vehicle) {
   static bool mapped = false;
   Samples s;
   const std::string path = std::string(MARS_SHARED_DIR "/data/") + name + "/flight.csv";
-  if (std::FILE* f = std::fopen(path.c_str(), "rb")) std::fclose(f);
-  else return s;
+  if (std::FILE* f = std::fopen(path.c_str(), "rb"))
+    std::fclose(f);
+  else
+    return s;
   if (!mapped) {
     std::string mapText;
     EXPECT_FALSE(readFileText(MARS_SOURCE_DIR "/identify/mappings/indiflight.json", mapText));
@@ -414,10 +422,11 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
     ReplayResult r;
     const Error e = replayFlight(log, map.vehicle, fit.coefficients, ReplayOptions{}, r);
     ASSERT_FALSE(e) << e.message;
-    std::printf("replay of %s with %s's coefficients: near-hover tilt error %.1f deg RMS, p95 %.1f, max %.1f, "
-                ">30 deg episodes %d (flagged %d, missed %d), alarms %d\n",
-                names[1 - dir], names[dir], r.tiltErrRmsNearHover, r.tiltErrP95, r.tiltErrMax, r.divergenceEpisodes,
-                r.divergenceFlagged, r.divergenceMissed, r.alarmsTotal);
+    std::printf(
+        "replay of %s with %s's coefficients: near-hover tilt error %.1f deg RMS, p95 %.1f, max %.1f, "
+        ">30 deg episodes %d (flagged %d, missed %d), alarms %d\n",
+        names[1 - dir], names[dir], r.tiltErrRmsNearHover, r.tiltErrP95, r.tiltErrMax, r.divergenceEpisodes,
+        r.divergenceFlagged, r.divergenceMissed, r.alarmsTotal);
     EXPECT_TRUE(r.modelError);
     EXPECT_GT(r.ticks, 2000u);
     EXPECT_GT(r.nearHoverFraction, 0.2);

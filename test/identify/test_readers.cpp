@@ -113,12 +113,14 @@ TEST(CoefficientFile, BadFilesAreNamed) {
   EXPECT_TRUE(contains(err, "rotor.a"));
   EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":"x"}})", c, &err));
   EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":1},
-                                         "compensation":{"Kcp":[1,2]}})", c, &err));
+                                         "compensation":{"Kcp":[1,2]}})",
+                                     c, &err));
   EXPECT_TRUE(contains(err, "Kcp"));
   EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":1e999}})", c, &err));
   EXPECT_TRUE(contains(err, "overflow")) << err;
   EXPECT_FALSE(io::parseCoefficients(R"({"format":"mars-coefficients","version":1,"rotor":{"a":1},
-                                         "mass_kg":null})", c, &err));
+                                         "mass_kg":null})",
+                                     c, &err));
   EXPECT_TRUE(contains(err, "mass_kg")) << err;
   EXPECT_FALSE(io::readCoefficientFile("/nonexistent/c.json", c, &err));
   EXPECT_TRUE(contains(err, "cannot open"));
@@ -130,8 +132,10 @@ TEST(CoefficientFile, BadFilesAreNamed) {
 /// angular velocity, sensor_combined, two rpm instances, info, parameters, a logged string.
 ULogWriter sampleLog(int samples = 20) {
   ULogWriter w(123456);
-  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;float esc_voltage;uint8_t esc_address;uint8_t[3] _padding0");
-  w.format("esc_status", "uint64_t timestamp;uint16_t counter;uint8_t esc_count;uint8_t[5] _padding0;esc_report[4] esc");
+  w.format("esc_report",
+           "uint64_t timestamp;int32_t esc_rpm;float esc_voltage;uint8_t esc_address;uint8_t[3] _padding0");
+  w.format("esc_status",
+           "uint64_t timestamp;uint16_t counter;uint8_t esc_count;uint8_t[5] _padding0;esc_report[4] esc");
   w.format("vehicle_local_position", "uint64_t timestamp;float x;float y;float z;float vx;float vy;float vz");
   w.format("vehicle_attitude", "uint64_t timestamp;float[4] q;uint8_t quat_reset_counter;uint8_t[3] _padding0");
   w.format("vehicle_angular_velocity", "uint64_t timestamp;float[3] xyz");
@@ -328,7 +332,7 @@ TEST(ULog, FollowsTheSpecificationForCutLogsUnknownMessagesAndAppendedData) {
     ULogWriter tail;
     tail.data(id, ULogPayload().put(std::uint64_t(3)).put(3.0f).bytes());
     b.insert(b.end(), tail.bytes().begin() + 16 + 43, tail.bytes().end());  // its data message only
-    b[16 + 3 + 8] = 1;  // incompat_flags[0]: data appended
+    b[16 + 3 + 8] = 1;                                                      // incompat_flags[0]: data appended
     for (int i = 0; i < 8; ++i) b[16 + 3 + 16 + std::size_t(i)] = std::uint8_t(off >> (8 * i));
     ULogFile u;
     const Error e = u.parse(b.data(), b.size());
@@ -359,7 +363,8 @@ std::vector<std::uint8_t> minimalLog(std::uint64_t (*stamp)(int), float accelZ10
     w.data(esc, e.bytes());
     w.data(lp, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).bytes());
     w.data(att, ULogPayload().put(t).put(1.f).put(0.f).put(0.f).put(0.f).bytes());
-    w.data(sc, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).put(0.f).put(0.f).put(k == 100 ? accelZ100 : -9.8f).bytes());
+    w.data(sc,
+           ULogPayload().put(t).put(0.f).put(0.f).put(0.f).put(0.f).put(0.f).put(k == 100 ? accelZ100 : -9.8f).bytes());
   }
   return w.bytes();
 }
@@ -429,17 +434,19 @@ TEST(Csv, UnitsAndFramesConvertToSiNedFrd) {
   ASSERT_FALSE(e) << e.message;
   EXPECT_NEAR(log.rotorSpeed.t[1], 0.01, 1e-12);
   EXPECT_NEAR(log.rotorSpeed.at(0, 0), 6000 * 2 * kPi / 60, 1e-9);
-  EXPECT_NEAR(log.gyro.at(0, 1), -0.2, 1e-12);   // FLU -> FRD: y, z flip
+  EXPECT_NEAR(log.gyro.at(0, 1), -0.2, 1e-12);  // FLU -> FRD: y, z flip
   EXPECT_NEAR(log.gyro.at(0, 2), -0.3, 1e-12);
   EXPECT_NEAR(log.velocity.at(0, 0), 2, 1e-12);  // ENU -> NED: north, east, down
   EXPECT_NEAR(log.velocity.at(0, 1), 1, 1e-12);
   EXPECT_NEAR(log.velocity.at(0, 2), -3, 1e-12);
   // identity FLU->ENU attitude = nose east, level: NED yaw +90 deg
-  const Quaternion<double> q0(log.attitude.at(0, 0), log.attitude.at(0, 1), log.attitude.at(0, 2), log.attitude.at(0, 3));
+  const Quaternion<double> q0(log.attitude.at(0, 0), log.attitude.at(0, 1), log.attitude.at(0, 2),
+                              log.attitude.at(0, 3));
   EXPECT_NEAR(yawOf(q0), kPi / 2, 1e-9);
   EXPECT_NEAR(eulerOf(q0).x(), 0, 1e-9);
   // ENU yaw +90 deg (nose north) -> NED yaw 0
-  const Quaternion<double> q1(log.attitude.at(1, 0), log.attitude.at(1, 1), log.attitude.at(1, 2), log.attitude.at(1, 3));
+  const Quaternion<double> q1(log.attitude.at(1, 0), log.attitude.at(1, 1), log.attitude.at(1, 2),
+                              log.attitude.at(1, 3));
   EXPECT_NEAR(wrapPi(yawOf(q1)), 0, 1e-6);
 }
 
@@ -479,9 +486,9 @@ TEST(Csv, ImplausibleCellsAndSizesBeyondTheLimitsAreNamed) {
     EXPECT_EQ(log.rotorSpeed.size(), 2u);
     EXPECT_TRUE(contains(log.warnings.at(0), "first at line 3")) << log.warnings.at(0);
   }
-  EXPECT_TRUE(contains(readMappedCsvText(head + row0 + "10,1,1,0,0,0,0,0,1e30,0,0,0,1\n" + row2, fluEnuMapping(), log)
-                           .message,
-                       "column \"vu\": 1e+30 (velocity) is beyond the plausible magnitude"));
+  EXPECT_TRUE(
+      contains(readMappedCsvText(head + row0 + "10,1,1,0,0,0,0,0,1e30,0,0,0,1\n" + row2, fluEnuMapping(), log).message,
+               "column \"vu\": 1e+30 (velocity) is beyond the plausible magnitude"));
   // the simulator schema with more tachometers than any vehicle has: an error, not a stack overflow
   std::string sim = "t_s,true_px";
   for (int i = 1; i <= 400; ++i) sim += ",tach" + std::to_string(i);
@@ -510,13 +517,15 @@ TEST(Csv, VehicleFilesRejectImplausibleGeometry) {
   };
   VehicleModel m;
   io::Json v;
-  for (const char* bad : {R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [1e300, 1e300, 0]})",
-                          R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [0, 0, 0.1]})",
-                          R"({"position": [1e6, 0.2, 0], "spin": "ccw"})", R"({"position": [0.2, 0.2], "spin": "ccw"})"}) {
+  for (const char* bad :
+       {R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [1e300, 1e300, 0]})",
+        R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [0, 0, 0.1]})",
+        R"({"position": [1e6, 0.2, 0], "spin": "ccw"})", R"({"position": [0.2, 0.2], "spin": "ccw"})"}) {
     ASSERT_TRUE(io::parseJson(vehicle(bad), v));
     EXPECT_TRUE(parseVehicle(v, m)) << bad;
   }
-  ASSERT_TRUE(io::parseJson(vehicle(R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [0, 0.0175, 0.9998]})"), v));
+  ASSERT_TRUE(
+      io::parseJson(vehicle(R"({"position": [0.2, 0.2, 0], "spin": "ccw", "normal": [0, 0.0175, 0.9998]})"), v));
   const Error e = parseVehicle(v, m);
   ASSERT_FALSE(e) << e.message;
   EXPECT_NEAR(m.rotors[0].normal.norm(), 1.0, 1e-12);
@@ -525,9 +534,12 @@ TEST(Csv, VehicleFilesRejectImplausibleGeometry) {
 TEST(Csv, MappingFilesAreValidated) {
   CsvMapping m;
   EXPECT_TRUE(contains(parseMapping("{}", m).message, "format"));
-  EXPECT_TRUE(contains(parseMapping(R"({"format":"mars-csv-mapping","time":{"column":"t"}})", m).message, "rotor_speed"));
+  EXPECT_TRUE(
+      contains(parseMapping(R"({"format":"mars-csv-mapping","time":{"column":"t"}})", m).message, "rotor_speed"));
   EXPECT_TRUE(contains(
-      parseMapping(R"({"format":"mars-csv-mapping","time":{"column":"t","unit":"fortnight"},"rotor_speed":{"columns":["a"]}})", m)
+      parseMapping(
+          R"({"format":"mars-csv-mapping","time":{"column":"t","unit":"fortnight"},"rotor_speed":{"columns":["a"]}})",
+          m)
           .message,
       "unit"));
   std::string text;

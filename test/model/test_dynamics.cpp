@@ -31,7 +31,7 @@ TYPED_TEST(Dynamics, FreeFallAndDrag) {
   x.v = Vector3<S>(1, 0, 0);
   const auto d = derivative(par, x, Wrench<S>{});
   EXPECT_NEAR(d.vDot.z(), kGravity<S>, S(1e-5));  // NED: gravity is +z
-  EXPECT_NEAR(d.vDot.x(), S(-0.2), S(1e-6));     // -k_dx v_x / m
+  EXPECT_NEAR(d.vDot.x(), S(-0.2), S(1e-6));      // -k_dx v_x / m
   // Drag acts on the air-relative velocity: flying with the wind has none.
   const auto dw = derivative(par, x, Wrench<S>{}, Vector3<S>(1, 0, 0));
   EXPECT_NEAR(dw.vDot.x(), S(0), S(1e-6));
@@ -104,9 +104,7 @@ TYPED_TEST(Dynamics, FullRotorModelHoverWithRotationIsSteady) {
   const auto par = RigidBodyParams<S>::fromAirframe(af);
   const RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(af.hoverSpeed());
   RigidBodyState<S> x;
-  auto fullModel = [&](const RigidBodyState<S>& s) {
-    return netWrenchFull(af, w, s.q.conjugate() * s.v, s.Omega);
-  };
+  auto fullModel = [&](const RigidBodyState<S>& s) { return netWrenchFull(af, w, s.q.conjugate() * s.v, s.Omega); };
   for (int i = 0; i < 1000; ++i) x = rk4Step(par, x, S(1e-3), fullModel);
   EXPECT_LT(x.p.norm(), S(1e-3));
   EXPECT_NEAR(x.q.norm(), S(1), S(1e-6));

@@ -13,9 +13,16 @@ TYPED_TEST_SUITE(Rotor, mars::test::Scalars);
 
 template <typename S> RotorCoefficients<S> allTen() {
   RotorCoefficients<S> c;
-  c.a = S(8e-6); c.b = S(1.3e-7);
-  c.lambda1 = S(8e-5); c.lambda2 = S(3e-5); c.lambda3 = S(2e-5); c.lambda4 = S(1e-5);
-  c.mu1 = S(1e-6); c.mu2 = S(2e-6); c.mu3 = S(3e-6); c.mu4 = S(4e-6);
+  c.a = S(8e-6);
+  c.b = S(1.3e-7);
+  c.lambda1 = S(8e-5);
+  c.lambda2 = S(3e-5);
+  c.lambda3 = S(2e-5);
+  c.lambda4 = S(1e-5);
+  c.mu1 = S(1e-6);
+  c.mu2 = S(2e-6);
+  c.mu3 = S(3e-6);
+  c.mu4 = S(4e-6);
   return c;
 }
 
@@ -159,8 +166,8 @@ TYPED_TEST(Rotor, PrecomputedNearHoverMapMatchesDirectModel) {
   Hexarotor<S> hex;
   hex.rotor = allTen<S>();
   hex.rotors = radialGeometry<S, 6>(S(0.3), {0, 60, 120, 180, 240, 300},
-                                    {Spin::Clockwise, Spin::CounterClockwise, Spin::Clockwise,
-                                     Spin::CounterClockwise, Spin::Clockwise, Spin::CounterClockwise});
+                                    {Spin::Clockwise, Spin::CounterClockwise, Spin::Clockwise, Spin::CounterClockwise,
+                                     Spin::Clockwise, Spin::CounterClockwise});
   hex.rotors[4].normal = Vector3<S>(-0.1, 0.02, 1).normalized();
   RotorSpeeds<S, 6> w6;
   w6 << 500, 520, 480, 510, 530, 490;

@@ -94,8 +94,9 @@ TYPED_TEST(CustomMeasurement, BadSamplesAreRefusedWithAStatusAndLeaveBothEstimat
   expectBoth(mars.onMeasurement(1000000, Altitude<S>{}, one<S>(10), one<S>(0.01), baro), Status::OutOfOrder);
   expectBoth(mars.onMeasurement(999999, Altitude<S>{}, one<S>(10), one<S>(0.01), baro), Status::OutOfOrder);
   expectBoth(mars.onMeasurement(-5, Altitude<S>{}, one<S>(10), one<S>(0.01), baro), Status::BadTimestamp);
-  expectBoth(mars.onMeasurement(std::numeric_limits<std::int64_t>::max(), Altitude<S>{}, one<S>(10), one<S>(0.01), baro),
-             Status::BadTimestamp);
+  expectBoth(
+      mars.onMeasurement(std::numeric_limits<std::int64_t>::max(), Altitude<S>{}, one<S>(10), one<S>(0.01), baro),
+      Status::BadTimestamp);
   expectBoth(mars.onMeasurement(1000000 + 250001, Altitude<S>{}, one<S>(10), one<S>(0.01), baro), Status::BadTimestamp);
   // a non-positive variance cannot be factorised
   expectBoth(mars.onMeasurement(1000200, Altitude<S>{}, one<S>(10), one<S>(-1e6), baro), Status::Singular);
@@ -318,7 +319,8 @@ TEST(MarsConfiguration, ThePapers12StateFilterFliesInsideMars) {
     void onGps(const GpsFix& f) override { mars_.onPositionVelocity(f.timeUs, f.p, f.v); }
     void onCompass(std::int64_t tUs, double psi) override { mars_.onHeading(tUs, psi); }
     Estimate<double> estimate() const override {
-      return out_.policy.source == EstimateSource::Resilient ? mars_.resilient().estimate() : mars_.standard().estimate();
+      return out_.policy.source == EstimateSource::Resilient ? mars_.resilient().estimate()
+                                                             : mars_.standard().estimate();
     }
     int rateLoopHz() const override { return out_.policy.rateLoopHz; }
     MissionOverride missionOverride() const override { return out_.policy.mission; }

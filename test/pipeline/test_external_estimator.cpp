@@ -47,7 +47,8 @@ TEST(ExternalEstimator, SetRejectsBadEstimatesAndKeepsTheLastGoodOne) {
 class AutopilotWithExternalMars : public FlightComputer<4> {
  public:
   using Pipeline = Mars<double, 4, Cusum<double>, 250, ExternalEstimatord>;
-  explicit AutopilotWithExternalMars(const MarsParams<double, 4>& p) : mars_(p), ekf_(p.standard), handOver_(p.handOver) {}
+  explicit AutopilotWithExternalMars(const MarsParams<double, 4>& p)
+      : mars_(p), ekf_(p.standard), handOver_(p.handOver) {}
 
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
     const Estimate<double> e = estimateOf(tUs, x0);

@@ -10,10 +10,10 @@ namespace {
 using namespace mars;
 
 struct Step {
-  double t;       // s
+  double t;  // s
   bool alarm;
-  double speed;   // m/s (along x)
-  double tilt;    // rad (roll)
+  double speed;  // m/s (along x)
+  double tilt;   // rad (roll)
   RecoveryMode expect;
   std::uint8_t events;  // expected event bits this step
 };
@@ -26,7 +26,8 @@ PolicyOutput run(RecoveryPolicy<double>& p, const Step& s) {
 }
 
 void runTable(const std::vector<Step>& table) {
-  RecoveryPolicy<double> p;  // brake 0.5 m/s (5 s at most), hover 0.3 m/s, 0.3 rad/s and 0.35 rad for 1 s (8 s at most), clear hold 2 s
+  RecoveryPolicy<double>
+      p;  // brake 0.5 m/s (5 s at most), hover 0.3 m/s, 0.3 rad/s and 0.35 rad for 1 s (8 s at most), clear hold 2 s
   for (const Step& s : table) {
     const PolicyOutput o = run(p, s);
     EXPECT_EQ(o.mode, s.expect) << "t=" << s.t;
@@ -51,7 +52,7 @@ TEST(RecoveryPolicy, FullSequence) {
       {2.50, true, 0.2, 0.05, M::NearHoverRestore, kEventNone},  // near hover from here
       {3.40, true, 0.2, 0.05, M::NearHoverRestore, kEventNone},
       {3.50, true, 0.2, 0.05, M::RecoveredFlight, kEventHoverRestored},  // 1 s dwell
-      {10.0, true, 2.0, 0.3, M::RecoveredFlight, kEventNone},  // mission resumed: speed is fine now
+      {10.0, true, 2.0, 0.3, M::RecoveredFlight, kEventNone},            // mission resumed: speed is fine now
       {20.0, false, 1.0, 0.1, M::RecoveredFlight, kEventAlarmCleared},
       {21.9, false, 1.0, 0.1, M::RecoveredFlight, kEventNone},
       {22.0, false, 1.0, 0.1, M::Nominal, kEventBackToNominal},  // clear for 2 s

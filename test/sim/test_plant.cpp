@@ -154,7 +154,8 @@ TEST(ClosedLoop, X500HardwareProfileHovers) {
   mars::RseParams<double, 4> rp;
   rp.airframe = mars::x500<double>();
   ResilientComputer<4> resilient(rp);
-  for (FlightComputer<4>* fc : {static_cast<FlightComputer<4>*>(&standard), static_cast<FlightComputer<4>*>(&resilient)}) {
+  for (FlightComputer<4>* fc :
+       {static_cast<FlightComputer<4>*>(&standard), static_cast<FlightComputer<4>*>(&resilient)}) {
     Mission m = Mission::hover(cfg.start, 1.0);
     const TrialResult r = runTrial(mars::x500<double>(), cfg, m, *fc);
     std::printf("x500 hardware profile: RMS %.3f m\n", r.positionRmse);

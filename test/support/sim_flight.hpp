@@ -14,8 +14,12 @@ class SimFlight {
   using S = double;
 
   explicit SimFlight(unsigned seed)
-      : sp_(sim::SensorProfile::sitl()), plant_(x500<S>(), {}, sim::substream(seed, 1)), imu_(sp_, sim::substream(seed, 2)),
-        tach_(sp_, sim::substream(seed, 3)), gps_(sp_, sim::substream(seed, 4)), compass_(sp_, sim::substream(seed, 5)),
+      : sp_(sim::SensorProfile::sitl()),
+        plant_(x500<S>(), {}, sim::substream(seed, 1)),
+        imu_(sp_, sim::substream(seed, 2)),
+        tach_(sp_, sim::substream(seed, 3)),
+        gps_(sp_, sim::substream(seed, 4)),
+        compass_(sp_, sim::substream(seed, 5)),
         ctrl_(x500<S>()) {
     RigidBodyState<S> x;
     x.p = Vector3<S>(0, 0, -10);

@@ -24,17 +24,14 @@ constexpr double kPi = 3.14159265358979323846;
 template <typename Scalar> inline const Scalar kGravity = Scalar(9.80665);
 
 /// True when every coefficient of a fixed-size Eigen expression is finite.
-template <typename Derived> bool allFinite(const Eigen::MatrixBase<Derived>& m) {
-  return m.allFinite();
-}
+template <typename Derived> bool allFinite(const Eigen::MatrixBase<Derived>& m) { return m.allFinite(); }
 /// True when a scalar is finite.
 template <typename Scalar> bool isFinite(Scalar s) { return std::isfinite(s); }
 /// True when all four quaternion coefficients are finite.
 template <typename Scalar> bool allFinite(const Quaternion<Scalar>& q) { return q.coeffs().allFinite(); }
 
 /// Skew-symmetric matrix: skew(a) * b == a.cross(b).
-template <typename Derived>
-Matrix3<typename Derived::Scalar> skew(const Eigen::MatrixBase<Derived>& a) {
+template <typename Derived> Matrix3<typename Derived::Scalar> skew(const Eigen::MatrixBase<Derived>& a) {
   using S = typename Derived::Scalar;
   Matrix3<S> m;
   m << S(0), -a(2), a(1), a(2), S(0), -a(0), -a(1), a(0), S(0);
@@ -43,8 +40,7 @@ Matrix3<typename Derived::Scalar> skew(const Eigen::MatrixBase<Derived>& a) {
 
 /// Unit quaternion of the rotation vector phi (exponential map of SO(3)). Written with
 /// unqualified math calls so that automatic-differentiation scalars work through ADL.
-template <typename Derived>
-Quaternion<typename Derived::Scalar> quatExp(const Eigen::MatrixBase<Derived>& phi) {
+template <typename Derived> Quaternion<typename Derived::Scalar> quatExp(const Eigen::MatrixBase<Derived>& phi) {
   using S = typename Derived::Scalar;
   using std::cos;
   using std::sin;
@@ -56,7 +52,8 @@ Quaternion<typename Derived::Scalar> quatExp(const Eigen::MatrixBase<Derived>& p
     // Taylor series in x^2 = (angle/2)^2 (an IMU or rotor step is far below 0.1 rad); the first
     // omitted terms are below 1e-16 relative: no sin, cos or sqrt call on a flight controller
     const S x2 = S(0.25) * angle2;  // constants as reciprocals: a multiply, not a divide
-    k = S(0.5) * (S(1) - x2 * S(1.0 / 6) * (S(1) - x2 * S(1.0 / 20) * (S(1) - x2 * S(1.0 / 42) * (S(1) - x2 * S(1.0 / 72)))));
+    k = S(0.5) *
+        (S(1) - x2 * S(1.0 / 6) * (S(1) - x2 * S(1.0 / 20) * (S(1) - x2 * S(1.0 / 42) * (S(1) - x2 * S(1.0 / 72)))));
     w = S(1) - x2 * S(0.5) * (S(1) - x2 * S(1.0 / 12) * (S(1) - x2 * S(1.0 / 30) * (S(1) - x2 * S(1.0 / 56))));
   } else {
     const S angle = sqrt(angle2);
@@ -90,8 +87,10 @@ template <typename Scalar> Matrix3<Scalar> rightJacobian(const Vector3<Scalar>& 
   S c1, c2;  // (1 - cos t)/t^2 and (t - sin t)/t^3
   if (t2 < S(0.01)) {
     // Taylor series below 0.1 rad, first omitted terms below 1e-16 relative
-    c1 = S(0.5) * (S(1) - t2 * S(1.0 / 12) * (S(1) - t2 * S(1.0 / 30) * (S(1) - t2 * S(1.0 / 56) * (S(1) - t2 * S(1.0 / 90)))));
-    c2 = S(1.0 / 6) * (S(1) - t2 * S(1.0 / 20) * (S(1) - t2 * S(1.0 / 42) * (S(1) - t2 * S(1.0 / 72) * (S(1) - t2 * S(1.0 / 110)))));
+    c1 = S(0.5) *
+         (S(1) - t2 * S(1.0 / 12) * (S(1) - t2 * S(1.0 / 30) * (S(1) - t2 * S(1.0 / 56) * (S(1) - t2 * S(1.0 / 90)))));
+    c2 = S(1.0 / 6) *
+         (S(1) - t2 * S(1.0 / 20) * (S(1) - t2 * S(1.0 / 42) * (S(1) - t2 * S(1.0 / 72) * (S(1) - t2 * S(1.0 / 110)))));
   } else {
     const S t = sqrt(t2);
     c1 = (S(1) - cos(t)) / t2;
@@ -102,7 +101,7 @@ template <typename Scalar> Matrix3<Scalar> rightJacobian(const Vector3<Scalar>& 
   const S d = S(1) - c2 * t2;
   Matrix3<S> J;
   J << d + c2 * x * x, c1 * z + c2 * x * y, -c1 * y + c2 * x * z,  //
-      -c1 * z + c2 * x * y, d + c2 * y * y, c1 * x + c2 * y * z,     //
+      -c1 * z + c2 * x * y, d + c2 * y * y, c1 * x + c2 * y * z,   //
       c1 * y + c2 * x * z, -c1 * x + c2 * y * z, d + c2 * z * z;
   return J;
 }
@@ -110,17 +109,15 @@ template <typename Scalar> Matrix3<Scalar> rightJacobian(const Vector3<Scalar>& 
 /// Yaw (heading) of a body-to-earth quaternion, ZYX Euler convention, rad in (-pi, pi].
 template <typename Scalar> Scalar yawOf(const Quaternion<Scalar>& q) {
   using std::atan2;
-  return atan2(Scalar(2) * (q.w() * q.z() + q.x() * q.y()),
-                    Scalar(1) - Scalar(2) * (q.y() * q.y() + q.z() * q.z()));
+  return atan2(Scalar(2) * (q.w() * q.z() + q.x() * q.y()), Scalar(1) - Scalar(2) * (q.y() * q.y() + q.z() * q.z()));
 }
 
 /// Roll, pitch, yaw (ZYX Euler angles, rad) of a body-to-earth quaternion.
 template <typename Scalar> Vector3<Scalar> eulerOf(const Quaternion<Scalar>& q) {
   const Scalar sinp = Scalar(2) * (q.w() * q.y() - q.z() * q.x());
-  const Scalar pitch = std::abs(sinp) >= Scalar(1) ? std::copysign(Scalar(EIGEN_PI / 2), sinp)
-                                                    : std::asin(sinp);
-  const Scalar roll = std::atan2(Scalar(2) * (q.w() * q.x() + q.y() * q.z()),
-                                 Scalar(1) - Scalar(2) * (q.x() * q.x() + q.y() * q.y()));
+  const Scalar pitch = std::abs(sinp) >= Scalar(1) ? std::copysign(Scalar(EIGEN_PI / 2), sinp) : std::asin(sinp);
+  const Scalar roll =
+      std::atan2(Scalar(2) * (q.w() * q.x() + q.y() * q.z()), Scalar(1) - Scalar(2) * (q.x() * q.x() + q.y() * q.y()));
   return Vector3<Scalar>(roll, pitch, yawOf(q));
 }
 
@@ -157,8 +154,10 @@ template <typename Scalar> void headingCosSin(const Quaternion<Scalar>& q, Scala
   const Scalar r00 = Scalar(1) - Scalar(2) * (q.y() * q.y() + q.z() * q.z());
   const Scalar r10 = Scalar(2) * (q.w() * q.z() + q.x() * q.y());
   const Scalar h = std::sqrt(r00 * r00 + r10 * r10);
-  if (h > Scalar(0)) c = r00 / h, s = r10 / h;
-  else c = Scalar(1), s = Scalar(0);
+  if (h > Scalar(0))
+    c = r00 / h, s = r10 / h;
+  else
+    c = Scalar(1), s = Scalar(0);
 }
 
 }  // namespace mars

@@ -9,20 +9,20 @@ namespace mars {
 /// state untouched.
 enum class Status : unsigned char {
   Ok = 0,
-  NonFinite,       ///< an input or measurement holds NaN or Inf
-  BadTimeStep,     ///< dt <= 0, or a jump beyond the maximum step not (yet) confirmed by the next sample
-  OutOfOrder,      ///< time stamp older than (or equal to) the last accepted one
-  Stale,           ///< a required input is older than its allowed age
-  NotInitialized,  ///< the filter or component has not been initialised
-  Rejected,        ///< measurement rejected by the chi-square innovation gate
-  Singular,        ///< a matrix that must be inverted is not positive definite
-  InvalidArgument, ///< a parameter is out of its documented domain
-  BadTimestamp,    ///< time stamp outside [0, kMaxTimeUs], or too far ahead of the estimator's time
+  NonFinite,        ///< an input or measurement holds NaN or Inf
+  BadTimeStep,      ///< dt <= 0, or a jump beyond the maximum step not (yet) confirmed by the next sample
+  OutOfOrder,       ///< time stamp older than (or equal to) the last accepted one
+  Stale,            ///< a required input is older than its allowed age
+  NotInitialized,   ///< the filter or component has not been initialised
+  Rejected,         ///< measurement rejected by the chi-square innovation gate
+  Singular,         ///< a matrix that must be inverted is not positive definite
+  InvalidArgument,  ///< a parameter is out of its documented domain
+  BadTimestamp,     ///< time stamp outside [0, kMaxTimeUs], or too far ahead of the estimator's time
   // accepted, with a note:
-  Bridged,         ///< a gap in the stream was bridged by bounded sub-steps with the held input
-  Reanchored,      ///< a gap too long to bridge: the clock was re-anchored, the covariance inflated
-  Substituted,     ///< an implausible input value was replaced by its prediction
-  Ungated          ///< fused past the gate after the gate's timeout of continuous rejections
+  Bridged,      ///< a gap in the stream was bridged by bounded sub-steps with the held input
+  Reanchored,   ///< a gap too long to bridge: the clock was re-anchored, the covariance inflated
+  Substituted,  ///< an implausible input value was replaced by its prediction
+  Ungated       ///< fused past the gate after the gate's timeout of continuous rejections
 };
 
 /// Whether a call with this outcome took effect (Ok, or Ok with a note).
@@ -34,20 +34,34 @@ constexpr bool accepted(Status s) {
 /// Short, static, human-readable name of a status (for logs; no allocation).
 constexpr const char* toString(Status s) {
   switch (s) {
-    case Status::Ok: return "ok";
-    case Status::NonFinite: return "non-finite input";
-    case Status::BadTimeStep: return "bad time step";
-    case Status::OutOfOrder: return "out-of-order time stamp";
-    case Status::Stale: return "stale input";
-    case Status::NotInitialized: return "not initialised";
-    case Status::Rejected: return "rejected by gate";
-    case Status::Singular: return "singular matrix";
-    case Status::InvalidArgument: return "invalid argument";
-    case Status::BadTimestamp: return "time stamp out of range or too far ahead";
-    case Status::Bridged: return "ok: gap bridged";
-    case Status::Reanchored: return "ok: clock re-anchored after a long gap";
-    case Status::Substituted: return "ok: implausible input replaced";
-    case Status::Ungated: return "ok: fused past the gate after its timeout";
+    case Status::Ok:
+      return "ok";
+    case Status::NonFinite:
+      return "non-finite input";
+    case Status::BadTimeStep:
+      return "bad time step";
+    case Status::OutOfOrder:
+      return "out-of-order time stamp";
+    case Status::Stale:
+      return "stale input";
+    case Status::NotInitialized:
+      return "not initialised";
+    case Status::Rejected:
+      return "rejected by gate";
+    case Status::Singular:
+      return "singular matrix";
+    case Status::InvalidArgument:
+      return "invalid argument";
+    case Status::BadTimestamp:
+      return "time stamp out of range or too far ahead";
+    case Status::Bridged:
+      return "ok: gap bridged";
+    case Status::Reanchored:
+      return "ok: clock re-anchored after a long gap";
+    case Status::Substituted:
+      return "ok: implausible input replaced";
+    case Status::Ungated:
+      return "ok: fused past the gate after its timeout";
   }
   return "unknown";
 }

@@ -14,8 +14,8 @@ template <typename Scalar> class Cusum {
  public:
   static constexpr DetectorInput kInput = DetectorInput::Score;
   struct Params {
-    Scalar b{Scalar(1.5)};       ///< drift: the residual level tolerated without accumulation
-    Scalar lambda{Scalar(6)};    ///< threshold
+    Scalar b{Scalar(1.5)};     ///< drift: the residual level tolerated without accumulation
+    Scalar lambda{Scalar(6)};  ///< threshold
   };
   Cusum() = default;
   explicit Cusum(const Params& p) : p_(p) {}

@@ -22,7 +22,7 @@ namespace mars {
 /// Noise floor of each residual axis, added to the predicted covariance (standard deviations
 /// per sample): IMU noise and vibration, and model error faster than the RSE can follow.
 template <typename Scalar> struct ResidualScale {
-  Vector3<Scalar> gyro{Vector3<Scalar>::Constant(Scalar(0.03))};  ///< rad/s
+  Vector3<Scalar> gyro{Vector3<Scalar>::Constant(Scalar(0.03))};   ///< rad/s
   Vector3<Scalar> accel{Vector3<Scalar>::Constant(Scalar(0.15))};  ///< m/s^2
   /// rad per tilt axis: the standard estimator's own attitude error and what the RSE's
   /// covariance leaves out; 0 leaves the tilt out of the residual (the paper's 6-axis residual).

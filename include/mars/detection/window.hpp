@@ -19,8 +19,10 @@ template <typename Scalar, int L> class SlidingWindow {
     const int word = head_ / 32, bit = head_ % 32;
     const bool old = (bits_[word] >> bit) & 1u;
     count_ += int(anomaly) - int(old);
-    if (anomaly) bits_[word] |= (1u << bit);
-    else bits_[word] &= ~(1u << bit);
+    if (anomaly)
+      bits_[word] |= (1u << bit);
+    else
+      bits_[word] &= ~(1u << bit);
     head_ = (head_ + 1) % L;
     return alarm();
   }

@@ -17,24 +17,24 @@ namespace mars {
 
 /// Measurement noise, gates and timing limits shared by both estimators.
 template <typename Scalar> struct AidingParams {
-  Scalar positionSigma{Scalar(0.05)};   ///< m, per axis
-  Scalar velocitySigma{Scalar(0.05)};   ///< m/s, per axis
-  Scalar headingSigma{Scalar(0.02)};    ///< rad
+  Scalar positionSigma{Scalar(0.05)};  ///< m, per axis
+  Scalar velocitySigma{Scalar(0.05)};  ///< m/s, per axis
+  Scalar headingSigma{Scalar(0.02)};   ///< rad
   /// chi-square gate on the 6-dof position/velocity NIS (38.26: false rejection 1e-6), 0 = off
   Scalar positionVelocityGate{Scalar(38.26)};
-  Scalar headingGate{Scalar(23.93)};    ///< gate on the 1-dof heading NIS (false rejection 1e-6), 0 = off
+  Scalar headingGate{Scalar(23.93)};  ///< gate on the 1-dof heading NIS (false rejection 1e-6), 0 = off
   /// a sensor rejected by its gate for this long opens its gate: fixes are fused past it
   /// (Status::Ungated) until one passes again; a filter that drifted away is pulled back,
   /// never locked out, and a single outlier is still rejected
   std::int64_t gateTimeoutUs{1000000};
-  Scalar maxDt{Scalar(0.1)};            ///< s, largest prediction step
+  Scalar maxDt{Scalar(0.1)};  ///< s, largest prediction step
   /// a confirmed gap up to this long is bridged by sub-steps of at most maxDt with the held input
   /// (Status::Bridged); a longer one re-anchors the clock with the state held and the position
   /// and velocity variances grown (Reanchored): a held input extrapolated for longer diverges
   /// (measured: 76 deg of RSE tilt 10 s after a bridged 5 s tachometer gap, 0.1 deg re-anchored)
   Scalar maxBridgeS{Scalar(2.0)};
-  Scalar gapVelocity{Scalar(1)};        ///< m/s: a re-anchor adds (gapVelocity x gap)^2 to each position variance
-  Scalar gapAcceleration{Scalar(1)};    ///< m/s^2: and (gapAcceleration x gap)^2 to each velocity variance
+  Scalar gapVelocity{Scalar(1)};              ///< m/s: a re-anchor adds (gapVelocity x gap)^2 to each position variance
+  Scalar gapAcceleration{Scalar(1)};          ///< m/s^2: and (gapAcceleration x gap)^2 to each velocity variance
   std::int64_t maxMeasurementAgeUs{250000};   ///< older measurements are Stale
   std::int64_t maxMeasurementLeadUs{250000};  ///< measurements further ahead are BadTimestamp
   /// health: the position/velocity NIS per degree of freedom, averaged over fixes (weight
@@ -42,15 +42,15 @@ template <typename Scalar> struct AidingParams {
   Scalar nisAverageWeight{Scalar(0.2)};
   Scalar degradedNis{Scalar(4)};
   Scalar divergedNis{Scalar(25)};
-  Scalar maxSpeed{Scalar(100)};         ///< m/s: a faster velocity estimate is Diverged
+  Scalar maxSpeed{Scalar(100)};  ///< m/s: a faster velocity estimate is Diverged
 };
 
 /// Initial standard deviations for (re-)initialisation.
 template <typename Scalar> struct InitSigmas {
-  Scalar position{Scalar(0.1)};   ///< m
-  Scalar velocity{Scalar(0.1)};   ///< m/s
-  Scalar attitude{Scalar(0.1)};   ///< rad, roll/pitch/yaw (tangent)
-  Scalar rate{Scalar(0.1)};       ///< rad/s
+  Scalar position{Scalar(0.1)};  ///< m
+  Scalar velocity{Scalar(0.1)};  ///< m/s
+  Scalar attitude{Scalar(0.1)};  ///< rad, roll/pitch/yaw (tangent)
+  Scalar rate{Scalar(0.1)};      ///< rad/s
 };
 
 /// How far an estimator can be trusted, from its own evidence.
@@ -75,10 +75,10 @@ template <typename Scalar> struct MeasurementChannel {
   std::int64_t maxLeadUs{250000};        ///< ahead of the state by more: BadTimestamp
   Scalar nisAverageWeight{Scalar(0.2)};  ///< weight of averageNis
   // ---- written by the estimator
-  std::int64_t lastUs{-1};    ///< last accepted (fused or gated) stamp; later ones must be newer
-  std::int64_t fusedUs{0};    ///< last fused stamp (the gate timeout counts from it)
-  Scalar averageNis{0};       ///< NIS per degree of freedom, averaged over this sensor's samples
-  std::uint32_t epoch{0};     ///< the estimator initialisation this clock belongs to
+  std::int64_t lastUs{-1};  ///< last accepted (fused or gated) stamp; later ones must be newer
+  std::int64_t fusedUs{0};  ///< last fused stamp (the gate timeout counts from it)
+  Scalar averageNis{0};     ///< NIS per degree of freedom, averaged over this sensor's samples
+  std::uint32_t epoch{0};   ///< the estimator initialisation this clock belongs to
   bool gateOpen{false};
 };
 
@@ -148,8 +148,8 @@ template <typename State> class AidedFilter {
   /// gapInput, when given, drives the bridge's sub-steps instead of u (an estimator that knows
   /// how uncertain its held input becomes over a gap passes it with that uncertainty).
   template <typename Process>
-  Status predict(const Process& model, const typename Process::Input& u, std::int64_t tUs, const AidingParams<Scalar>& a,
-                 const typename Process::Input* gapInput = nullptr) {
+  Status predict(const Process& model, const typename Process::Input& u, std::int64_t tUs,
+                 const AidingParams<Scalar>& a, const typename Process::Input* gapInput = nullptr) {
     if (!ekf_.initialized()) return Status::NotInitialized;
     if (!validTimeUs(tUs)) return Status::BadTimestamp;
     if (!model.inputFinite(u)) return Status::NonFinite;
@@ -158,14 +158,16 @@ template <typename State> class AidedFilter {
     const Scalar dt = Scalar(double(tUs - clock_.stateUs) * 1e-6);
     int steps = 1;
     if (dt > a.maxDt) {
-      const bool confirmed = clock_.pendingUs >= 0 && tUs > clock_.pendingUs &&
-                             Scalar(double(tUs - clock_.pendingUs) * 1e-6) <= a.maxDt;
+      const bool confirmed =
+          clock_.pendingUs >= 0 && tUs > clock_.pendingUs && Scalar(double(tUs - clock_.pendingUs) * 1e-6) <= a.maxDt;
       if (!confirmed) {
         clock_.pendingUs = tUs;
         return Status::BadTimeStep;
       }
-      if (dt <= a.maxBridgeS) steps = int(dt / a.maxDt) + 1;  // sub-steps strictly below maxDt
-      else steps = 0;                                         // re-anchor below
+      if (dt <= a.maxBridgeS)
+        steps = int(dt / a.maxDt) + 1;  // sub-steps strictly below maxDt
+      else
+        steps = 0;  // re-anchor below
     }
     clock_.pendingUs = -1;
     if (steps > 0) {
@@ -237,8 +239,8 @@ template <typename State> class AidedFilter {
     if (adm != Status::Ok) return adm;
     const Eigen::Matrix<Scalar, 1, 1> z(psi);
     const Eigen::Matrix<Scalar, 1, 1> R(a.headingSigma * a.headingSigma);
-    const Status s = fuse(HeadingMeasurement<State>{}, z, R, info, a.headingGate, tUs, clock_.fusedHeadingUs, a.gateTimeoutUs,
-                          headingGateOpen_);
+    const Status s = fuse(HeadingMeasurement<State>{}, z, R, info, a.headingGate, tUs, clock_.fusedHeadingUs,
+                          a.gateTimeoutUs, headingGateOpen_);
     if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) clock_.lastHeadingUs = tUs;
     return s;
   }

@@ -65,8 +65,10 @@ MARS_NOINLINE void compactPanel(int len, const Scalar* a, int lda, bool diag, co
     const Scalar s = a[0];
     for (int k = 0; k < len; ++k, x0 += xStep, x1 += xStep, x2 += xStep, y0 += yStep, y1 += yStep, y2 += yStep) {
       const Scalar u0 = s * *x0, u1 = s * *x1, u2 = s * *x2;
-      if (acc) *y0 += u0, *y1 += u1, *y2 += u2;
-      else *y0 = u0, *y1 = u1, *y2 = u2;
+      if (acc)
+        *y0 += u0, *y1 += u1, *y2 += u2;
+      else
+        *y0 = u0, *y1 = u1, *y2 = u2;
     }
     return;
   }
@@ -147,8 +149,8 @@ MARS_NOINLINE Scalar compactSandwich(int n, const unsigned char* kinds, const bo
 /// positive and finite), NonFinite (NIS) or Rejected (nis > gate > 0). *innovation is set true
 /// once S and nis are valid (also when gated). Buffers: phtU (n x m: P H^T, then U), L (m x m).
 template <typename Scalar>
-MARS_NOINLINE Status compactGain(int n, int m, const Scalar* H, const Scalar* P, const Scalar* nu, Scalar gate, Scalar* s,
-                                 Scalar* L, Scalar* phtU, Scalar* dx, Scalar* nis, bool* innovation) {
+MARS_NOINLINE Status compactGain(int n, int m, const Scalar* H, const Scalar* P, const Scalar* nu, Scalar gate,
+                                 Scalar* s, Scalar* L, Scalar* phtU, Scalar* dx, Scalar* nis, bool* innovation) {
   *innovation = false;
   for (int k = 0; k < n * m; ++k) phtU[k] = Scalar(0);
   for (int r = 0; r < m; ++r)

@@ -28,18 +28,18 @@ namespace mars {
 
 /// Innovation of the last update: what detectors consume.
 template <typename Scalar, int M> struct Innovation {
-  Eigen::Matrix<Scalar, M, 1> nu{Eigen::Matrix<Scalar, M, 1>::Zero()};  ///< z [-] h(x)
+  Eigen::Matrix<Scalar, M, 1> nu{Eigen::Matrix<Scalar, M, 1>::Zero()};     ///< z [-] h(x)
   Eigen::Matrix<Scalar, M, M> S{Eigen::Matrix<Scalar, M, M>::Identity()};  ///< H P H^T + R
-  Scalar nis{0};       ///< normalised innovation squared nu^T S^-1 nu (chi-square, M dof)
-  bool gated{false};   ///< true when the chi-square gate rejected the measurement
+  Scalar nis{0};      ///< normalised innovation squared nu^T S^-1 nu (chi-square, M dof)
+  bool gated{false};  ///< true when the chi-square gate rejected the measurement
 };
 
 /// Kind of a 3x3 block of a Jacobian.
 enum BlockKind : unsigned char {
-  kZero = 0,     ///< all zeros (not read)
-  kIdentity = 1, ///< exactly the identity
-  kScaled = 2,   ///< s * I, s read from the block's (0, 0) entry
-  kGeneral = 3   ///< anything
+  kZero = 0,      ///< all zeros (not read)
+  kIdentity = 1,  ///< exactly the identity
+  kScaled = 2,    ///< s * I, s read from the block's (0, 0) entry
+  kGeneral = 3    ///< anything
 };
 
 static_assert(int(kZero) == int(detail::kCompactZero) && int(kIdentity) == int(detail::kCompactIdentity) &&
@@ -51,9 +51,10 @@ template <typename P, typename = void> struct HasJacobianBlocks : std::false_typ
 template <typename P> struct HasJacobianBlocks<P, std::void_t<decltype(P::kJacobianBlocks)>> : std::true_type {};
 template <typename P, typename S, typename C, typename = void> struct WritesBlocksOnly : std::false_type {};
 template <typename P, typename S, typename C>
-struct WritesBlocksOnly<P, S, C, std::void_t<decltype(std::declval<const P&>().propagate(
-                                     std::declval<const S&>(), std::declval<const typename P::Input&>(),
-                                     std::declval<typename S::Scalar>(), std::declval<C*>(), std::declval<C*>(), true))>>
+struct WritesBlocksOnly<P, S, C,
+                        std::void_t<decltype(std::declval<const P&>().propagate(
+                            std::declval<const S&>(), std::declval<const typename P::Input&>(),
+                            std::declval<typename S::Scalar>(), std::declval<C*>(), std::declval<C*>(), true))>>
     : std::true_type {};
 template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {};
 template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
@@ -85,7 +86,8 @@ template <typename P, int B> constexpr bool validNoiseBlocks() {
 }  // namespace detail
 
 template <typename State> class Ekf {
-  static_assert(isState<State>, "State must meet the state contract (mars/concepts.hpp): Scalar, DoF, plus(dx), allFinite()");
+  static_assert(isState<State>,
+                "State must meet the state contract (mars/concepts.hpp): Scalar, DoF, plus(dx), allFinite()");
 
  public:
   using Scalar = typename State::Scalar;
@@ -118,7 +120,8 @@ template <typename State> class Ekf {
 
   /// x <- f(x, u), P <- F P F^T + Q (eq. 11). dt must be in (0, maxDt].
   template <typename Process>
-  MARS_FLATTEN Status predict(const Process& model, const typename Process::Input& u, Scalar dt, Scalar maxDt = Scalar(0.1)) {
+  MARS_FLATTEN Status predict(const Process& model, const typename Process::Input& u, Scalar dt,
+                              Scalar maxDt = Scalar(0.1)) {
     static_assert(isProcessModel<Process, State>,
                   "Process must meet the process-model contract (mars/concepts.hpp): Input, inputFinite, propagate");
     static_assert(detail::validJacobianBlocks<Process, N / 3>(),
@@ -132,8 +135,10 @@ template <typename State> class Ekf {
     State x;
     if constexpr (N % 3 == 0 && detail::HasJacobianBlocks<Process>::value) {
       // a model that can write only the blocks read here is asked to (no dense fill of F and Q)
-      if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value) x = model.propagate(x_, u, dt, &F, &Q, true);
-      else x = model.propagate(x_, u, dt, &F, &Q);
+      if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value)
+        x = model.propagate(x_, u, dt, &F, &Q, true);
+      else
+        x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
       Scalar sum;
       if constexpr (kCompact) {
@@ -295,8 +300,10 @@ template <typename State> class Ekf {
   /// made of 3-vectors go block by block (3x3 blocks classified zero / identity / general, fixed
   /// size products: no index arrays in the inner loops); others element by element.
   static Covariance sandwich(const Covariance& A, const Covariance& P) {
-    if constexpr (N % 3 == 0) return sandwichBlocks(A, P);
-    else return sandwichElements(A, P);
+    if constexpr (N % 3 == 0)
+      return sandwichBlocks(A, P);
+    else
+      return sandwichElements(A, P);
   }
 
   // ---- Covariance propagation for process models that declare kJacobianBlocks, in column
@@ -319,8 +326,10 @@ template <typename State> class Ekf {
     return true;
   }
   template <typename Pr> static constexpr bool noiseBlock(int I, int K) {
-    if constexpr (detail::HasNoiseBlocks<Pr>::value) return Pr::kNoiseBlocks[I][K];
-    else return (void)I, (void)K, true;
+    if constexpr (detail::HasNoiseBlocks<Pr>::value)
+      return Pr::kNoiseBlocks[I][K];
+    else
+      return (void)I, (void)K, true;
   }
   /// Block (I, J) of F P is read by the second product: F(K, J) != 0 for some K >= I.
   template <typename Pr> static constexpr bool neededFp(int I, int J) {
@@ -340,8 +349,10 @@ template <typename State> class Ekf {
   /// w += F(i, 3K..3K+2) P(r0.., 3K..3K+2)^T for one block K of row i of F (fRow = &F(i, 0)).
   template <unsigned char Kind, int Len>
   static void wTerm(const Scalar* fRow, const Scalar* p, int k0, int c, Vec<Len>& w) {
-    if constexpr (Kind == kIdentity) w += ConstSeg<Len>(p + (k0 + c) * N);
-    else if constexpr (Kind == kScaled) w += fRow[(k0 + c) * N] * ConstSeg<Len>(p + (k0 + c) * N);
+    if constexpr (Kind == kIdentity)
+      w += ConstSeg<Len>(p + (k0 + c) * N);
+    else if constexpr (Kind == kScaled)
+      w += fRow[(k0 + c) * N] * ConstSeg<Len>(p + (k0 + c) * N);
     else if constexpr (Kind == kGeneral)
       for (int t = 0; t < 3; ++t) w += fRow[(k0 + t) * N] * ConstSeg<Len>(p + (k0 + t) * N);
   }
@@ -371,13 +382,16 @@ template <typename State> class Ekf {
   }
   /// Row block K (>= I) of column i of F W + Q, stored; returns its sum.
   template <typename Pr, int I, int K, int... J>
-  static Scalar outBlock(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, std::integer_sequence<int, J...>) {
+  static Scalar outBlock(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o,
+                         std::integer_sequence<int, J...>) {
     if constexpr (K < I) {
       return Scalar(0);
     } else {
       Vec<3> acc;
-      if constexpr (noiseBlock<Pr>(K, I)) acc = ConstSeg<3>(q + 3 * K);
-      else acc.setZero();
+      if constexpr (noiseBlock<Pr>(K, I))
+        acc = ConstSeg<3>(q + 3 * K);
+      else
+        acc.setZero();
       (outTerm<Pr, I, J, K>(f, b, acc), ...);
       Seg<3>(o + 3 * K) = acc;
       return acc.sum();
@@ -385,7 +399,8 @@ template <typename State> class Ekf {
   }
   /// Column i = 3 I + c of F W + Q from row block I down; returns its sum.
   template <typename Pr, int I, int... K>
-  static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c, std::integer_sequence<int, K...>) {
+  static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c,
+                          std::integer_sequence<int, K...>) {
     const int i = 3 * I + c;
     constexpr auto seq = std::make_integer_sequence<int, kB>{};
     return (Scalar(0) + ... + outBlock<Pr, I, K>(f, b + i * N, q + i * N, o + i * N, seq));
@@ -401,13 +416,17 @@ template <typename State> class Ekf {
       out(3 * I + 1, 3 * I + 2) = out(3 * I + 2, 3 * I + 1);
     }
   }
-  template <int... L> static void mirror(Covariance& out, std::integer_sequence<int, L...>) { (mirrorBlock<L>(out), ...); }
+  template <int... L> static void mirror(Covariance& out, std::integer_sequence<int, L...>) {
+    (mirrorBlock<L>(out), ...);
+  }
   template <typename Pr, int... I>
-  static Scalar columnBlocks(const Scalar* f, const Scalar* p, const Scalar* q, Scalar* w, Scalar* o, std::integer_sequence<int, I...>) {
+  static Scalar columnBlocks(const Scalar* f, const Scalar* p, const Scalar* q, Scalar* w, Scalar* o,
+                             std::integer_sequence<int, I...>) {
     constexpr auto seq = std::make_integer_sequence<int, kB>{};
     for (int c = 0; c < 3; ++c) (wColumn<Pr, I>(f, p, w, c, seq), ...);
     Scalar sum = Scalar(0);
-    for (int c = 0; c < 3; ++c) sum += (Scalar(0) + ... + outColumn<Pr, I>(f, identityRow<Pr>(I) ? p : w, q, o, c, seq));
+    for (int c = 0; c < 3; ++c)
+      sum += (Scalar(0) + ... + outColumn<Pr, I>(f, identityRow<Pr>(I) ? p : w, q, o, c, seq));
     return sum;
   }
   /// out = F P F^T + Q in column form (see above); returns the sum of the lower triangle's columns.
@@ -437,7 +456,8 @@ template <typename State> class Ekf {
 
   /// A P A^T with A's 3x3 block structure given (kinds[I][J]: kZero, kIdentity, kScaled = a
   /// multiple of the identity, read from A, or kGeneral). Blocks declared zero are not read.
-  template <typename Kinds> static Covariance sandwichBlocks(const Covariance& A, const Covariance& P, const Kinds& kinds) {
+  template <typename Kinds>
+  static Covariance sandwichBlocks(const Covariance& A, const Covariance& P, const Kinds& kinds) {
     constexpr int B = N / 3;
     int nnz[B], col[B][B];
     unsigned char kind[B][B];
@@ -459,9 +479,12 @@ template <typename State> class Ekf {
         for (int t = 0; t < nnz[I]; ++t) {
           const int J = col[I][t];
           const Scalar* pb = p + 3 * J + 3 * K * N;
-          if (kind[I][t] == kGeneral) detail::mac3(a + 3 * I + 3 * J * N, N, pb, N, c);
-          else if (kind[I][t] == kIdentity) detail::add3(pb, N, c);
-          else detail::axpy3(a[3 * I + 3 * J * N], pb, N, c);
+          if (kind[I][t] == kGeneral)
+            detail::mac3(a + 3 * I + 3 * J * N, N, pb, N, c);
+          else if (kind[I][t] == kIdentity)
+            detail::add3(pb, N, c);
+          else
+            detail::axpy3(a[3 * I + 3 * J * N], pb, N, c);
         }
         Scalar* d = ap + 3 * I + 3 * K * N;
         d[0] = c[0], d[1] = c[1], d[2] = c[2];
@@ -476,9 +499,12 @@ template <typename State> class Ekf {
         for (int t = 0; t < nnz[K]; ++t) {
           const int J = col[K][t];
           const Scalar* apb = ap + 3 * I + 3 * J * N;
-          if (kind[K][t] == kGeneral) detail::mac3t(apb, N, a + 3 * K + 3 * J * N, N, c);
-          else if (kind[K][t] == kIdentity) detail::add3(apb, N, c);
-          else detail::axpy3(a[3 * K + 3 * J * N], apb, N, c);
+          if (kind[K][t] == kGeneral)
+            detail::mac3t(apb, N, a + 3 * K + 3 * J * N, N, c);
+          else if (kind[K][t] == kIdentity)
+            detail::add3(apb, N, c);
+          else
+            detail::axpy3(a[3 * K + 3 * J * N], apb, N, c);
         }
         for (int k = 0; k < 3; ++k)
           for (int r = 0; r < 3; ++r) {

@@ -46,7 +46,7 @@ template <typename Scalar, int N> struct RseParams {
   /// real change the bound did not foresee); the speed bound is not. 0 disables both checks.
   Scalar plausibleSpeedFactor{Scalar(1.5)};
   int maxSubstitutions{25};
-  Scalar maxBodyRate{Scalar(35)};             ///< rad/s: a faster body-rate estimate is Diverged
+  Scalar maxBodyRate{Scalar(35)};  ///< rad/s: a faster body-rate estimate is Diverged
   /// Over a gap in the tachometer stream the wrench is unknown: the bridge's sub-steps use the
   /// held wrench with these standard deviations added (force N, per axis; torque N m, per axis).
   /// 0: from the airframe, a quarter of its weight and a tenth of that times its arm length.
@@ -186,7 +186,6 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   }
 
  public:
-
   /// The wrench input the rotor speeds omega give at the current estimate.
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
     RseInput<Scalar> in;
@@ -330,16 +329,22 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   /// Estimated wind (earth frame, m/s), force (body, N) and torque (body, N m) disturbances;
   /// zero for the paper's model.
   Vector3<Scalar> wind() const {
-    if constexpr (kDisturbance) return filter_.state().wind;
-    else return Vector3<Scalar>::Zero();
+    if constexpr (kDisturbance)
+      return filter_.state().wind;
+    else
+      return Vector3<Scalar>::Zero();
   }
   Vector3<Scalar> forceDisturbance() const {
-    if constexpr (kDisturbance) return filter_.state().force;
-    else return Vector3<Scalar>::Zero();
+    if constexpr (kDisturbance)
+      return filter_.state().force;
+    else
+      return Vector3<Scalar>::Zero();
   }
   Vector3<Scalar> torqueDisturbance() const {
-    if constexpr (kDisturbance) return filter_.state().torque;
-    else return Vector3<Scalar>::Zero();
+    if constexpr (kDisturbance)
+      return filter_.state().torque;
+    else
+      return Vector3<Scalar>::Zero();
   }
 
   /// h_r (Sec. III-B) from the current estimate and the wrench acting now, and its covariance
@@ -397,7 +402,8 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
     out.covariance.template block<3, 3>(3, 3) = Saa + in.covariance.template block<3, 3>(0, 0) / (m * m);
     out.q = x.q;
     out.attitudeCovariance = P.template block<3, 3>(State::kAtt, State::kAtt);
-    out.valid = out.gyro.allFinite() && out.accel.allFinite() && out.covariance.allFinite() && out.attitudeCovariance.allFinite();
+    out.valid = out.gyro.allFinite() && out.accel.allFinite() && out.covariance.allFinite() &&
+                out.attitudeCovariance.allFinite();
     return out;
   }
 
@@ -544,7 +550,7 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   Params params_{};
   Model model_{};
   RseDisturbanceNoise<Scalar> disturbance_{};  ///< params_.disturbance with the airframe defaults
-  NearHoverWrenchMap<Scalar, N> wrench_{};  ///< eqs. 2-3 precomputed from params_.airframe
+  NearHoverWrenchMap<Scalar, N> wrench_{};     ///< eqs. 2-3 precomputed from params_.airframe
   AidedFilter<State> filter_{};
   RseInput<Scalar> inputs_[2]{};  ///< the held input and the one last used, by index
   int held_{0};                   ///< index of currentInput()
@@ -561,7 +567,8 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
 };
 
 /// The paper's 12-state RSE ([p, v, q, Omega]: no wind or disturbance states).
-template <typename Scalar, int N> using PaperResilientEstimator = ResilientEstimator<Scalar, N, RseProcessModel<Scalar>>;
+template <typename Scalar, int N>
+using PaperResilientEstimator = ResilientEstimator<Scalar, N, RseProcessModel<Scalar>>;
 
 template <int N = 4> using ResilientEstimatord = ResilientEstimator<double, N>;
 template <int N = 4> using ResilientEstimatorf = ResilientEstimator<float, N>;

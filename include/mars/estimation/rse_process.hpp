@@ -52,8 +52,8 @@ void velocityAttitudeBlock(Matrix& F, const Matrix3<Scalar>& R, const Vector3<Sc
 /// block by block (R C_ff R^T, I^-1 C_tt I^-T, R C_ft I^-T scaled once at the end); then the
 /// model-mismatch densities.
 template <typename State, typename Matrix, typename Scalar>
-void navigationNoise(Matrix& Q, const Matrix3<Scalar>& R, const RseInput<Scalar>& in, const RigidBodyParams<Scalar>& body,
-                     const RseProcessNoise<Scalar>& noise, Scalar dt) {
+void navigationNoise(Matrix& Q, const Matrix3<Scalar>& R, const RseInput<Scalar>& in,
+                     const RigidBodyParams<Scalar>& body, const RseProcessNoise<Scalar>& noise, Scalar dt) {
   const Scalar sf = dt / body.mass;
   const Matrix3<Scalar>& Ii = body.inertiaInv;
   const Matrix3<Scalar> RC = R.lazyProduct(in.covariance.template block<3, 3>(0, 0));
@@ -65,8 +65,10 @@ void navigationNoise(Matrix& Q, const Matrix3<Scalar>& R, const RseInput<Scalar>
   Q.template block<3, 3>(State::kVel, State::kRate) = Q.template block<3, 3>(State::kRate, State::kVel).transpose();
   Q.template block<3, 3>(State::kVel, State::kVel).diagonal() += dt * noise.acceleration.cwiseAbs2();
   Q.template block<3, 3>(State::kRate, State::kRate).diagonal() += dt * noise.angularAcceleration.cwiseAbs2();
-  Q.template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
-  Q.template block<3, 3>(State::kAtt, State::kAtt) = (noise.attitude * noise.attitude * dt) * Matrix3<Scalar>::Identity();
+  Q.template block<3, 3>(State::kPos, State::kPos) =
+      (noise.position * noise.position * dt) * Matrix3<Scalar>::Identity();
+  Q.template block<3, 3>(State::kAtt, State::kAtt) =
+      (noise.attitude * noise.attitude * dt) * Matrix3<Scalar>::Identity();
 }
 }  // namespace detail
 
@@ -84,15 +86,19 @@ template <typename Scalar> struct RseProcessModel {
   RseProcessNoise<Scalar> noise{};
 
   /// Block structure of F below (rows/columns: p, v, attitude, Omega).
+  // clang-format off
   static constexpr unsigned char kJacobianBlocks[4][4] = {{kIdentity, kScaled, kZero, kZero},
                                                           {kZero, kGeneral, kGeneral, kZero},
                                                           {kZero, kZero, kGeneral, kGeneral},
                                                           {kZero, kZero, kZero, kGeneral}};
+  // clang-format on
   /// Q below: block diagonal plus the velocity-rate coupling of the wrench covariance.
+  // clang-format off
   static constexpr bool kNoiseBlocks[4][4] = {{true, false, false, false},
                                               {false, true, false, true},
                                               {false, false, true, false},
                                               {false, true, false, true}};
+  // clang-format on
 
   /// A NaN or Inf anywhere in the input makes the sum non-finite (a finite input whose sum
   /// overflows, beyond any real wrench, is rejected too): one pass instead of 42 tests.
@@ -106,7 +112,8 @@ template <typename Scalar> struct RseProcessModel {
   State propagate(const State& x, const Input& in, Scalar dt, Matrix12* F, Matrix12* Q, bool blocksOnly = false) const {
     const Matrix3<Scalar> R = x.q.toRotationMatrix();
     const Vector3<Scalar> IOm = body.inertia * x.Omega;
-    const Vector3<Scalar> acc = (R * in.u.force + body.drag.force(x.v)) / body.mass + Vector3<Scalar>(0, 0, body.gravity);
+    const Vector3<Scalar> acc =
+        (R * in.u.force + body.drag.force(x.v)) / body.mass + Vector3<Scalar>(0, 0, body.gravity);
     const Vector3<Scalar> OmDot = body.inertiaInv * (in.u.torque - x.Omega.cross(IOm));
     const Vector3<Scalar> phi = dt * x.Omega;
     const Quaternion<Scalar> dq = quatExp(phi);
@@ -123,7 +130,8 @@ template <typename Scalar> struct RseProcessModel {
       detail::velocityAttitudeBlock<State>(*F, R, in.u.force, Scalar(-dt / body.mass));
       F->template block<3, 3>(State::kAtt, State::kAtt) = dq.toRotationMatrix().transpose();
       F->template block<3, 3>(State::kAtt, State::kRate) = dt * rightJacobian(phi);
-      F->template block<3, 3>(State::kRate, State::kRate) = I3 + dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
+      F->template block<3, 3>(State::kRate, State::kRate) =
+          I3 + dt * body.inertiaInv * (skew(IOm) - skew(x.Omega) * body.inertia);
     }
     if (Q) {
       if (!blocksOnly) Q->setZero();
@@ -132,7 +140,6 @@ template <typename Scalar> struct RseProcessModel {
     return y;
   }
 };
-
 
 /// The unknown inputs of the disturbance-aware RSE, each a first-order Gauss-Markov process
 /// (a random walk of the given density, pulled back to zero with the given time constant, so
@@ -151,9 +158,9 @@ template <typename Scalar> struct RseProcessModel {
 ///   sees);
 ///   time constants 600 s.
 template <typename Scalar> struct RseDisturbanceNoise {
-  Vector3<Scalar> wind{Vector3<Scalar>::Zero()};    ///< m/s/sqrt(s), earth x, y, z
-  Vector3<Scalar> force{Vector3<Scalar>::Zero()};   ///< N/sqrt(s), body x, y, z
-  Vector3<Scalar> torque{Vector3<Scalar>::Zero()};  ///< N m/sqrt(s), body x, y, z
+  Vector3<Scalar> wind{Vector3<Scalar>::Zero()};        ///< m/s/sqrt(s), earth x, y, z
+  Vector3<Scalar> force{Vector3<Scalar>::Zero()};       ///< N/sqrt(s), body x, y, z
+  Vector3<Scalar> torque{Vector3<Scalar>::Zero()};      ///< N m/sqrt(s), body x, y, z
   Vector3<Scalar> windInit{Vector3<Scalar>::Zero()};    ///< m/s
   Vector3<Scalar> forceInit{Vector3<Scalar>::Zero()};   ///< N
   Vector3<Scalar> torqueInit{Vector3<Scalar>::Zero()};  ///< N m
@@ -202,6 +209,7 @@ template <typename Scalar> struct RseDisturbanceModel {
   RseDisturbanceNoise<Scalar> disturbance{};
 
   /// Block structure of F (rows/columns: p, v, attitude, Omega, wind, force, torque).
+  // clang-format off
   static constexpr unsigned char kJacobianBlocks[7][7] = {
       {kIdentity, kScaled, kZero, kZero, kZero, kZero, kZero},
       {kZero, kGeneral, kGeneral, kGeneral, kGeneral, kGeneral, kZero},
@@ -210,7 +218,9 @@ template <typename Scalar> struct RseDisturbanceModel {
       {kZero, kZero, kZero, kZero, kScaled, kZero, kZero},
       {kZero, kZero, kZero, kZero, kZero, kScaled, kZero},
       {kZero, kZero, kZero, kZero, kZero, kZero, kScaled}};
+  // clang-format on
   /// Q: block diagonal plus the velocity-rate coupling of the wrench covariance.
+  // clang-format off
   static constexpr bool kNoiseBlocks[7][7] = {{true, false, false, false, false, false, false},
                                               {false, true, false, true, false, false, false},
                                               {false, false, true, false, false, false, false},
@@ -218,6 +228,7 @@ template <typename Scalar> struct RseDisturbanceModel {
                                               {false, false, false, false, true, false, false},
                                               {false, false, false, false, false, true, false},
                                               {false, false, false, false, false, false, true}};
+  // clang-format on
 
   bool inputFinite(const Input& in) const {
     using std::isfinite;
@@ -226,7 +237,9 @@ template <typename Scalar> struct RseDisturbanceModel {
   }
 
   /// Air velocity a = v - P wind (earth frame; vertical wind not modelled).
-  static Vector3<Scalar> airVelocity(const State& x) { return Vector3<Scalar>(x.v.x() - x.wind.x(), x.v.y() - x.wind.y(), x.v.z()); }
+  static Vector3<Scalar> airVelocity(const State& x) {
+    return Vector3<Scalar>(x.v.x() - x.wind.x(), x.v.y() - x.wind.y(), x.v.z());
+  }
 
   State propagate(const State& x, const Input& in, Scalar dt, Matrix21* F, Matrix21* Q, bool blocksOnly = false) const {
     const Matrix3<Scalar> R = x.q.toRotationMatrix();

@@ -37,17 +37,21 @@ template <typename Scalar> struct ImuProcessModel {
   Scalar gravity{kGravity<Scalar>};
 
   /// Block structure of F below (p, v, attitude, gyro bias, accelerometer bias).
+  // clang-format off
   static constexpr unsigned char kJacobianBlocks[5][5] = {{kIdentity, kScaled, kZero, kZero, kZero},
                                                           {kZero, kIdentity, kGeneral, kZero, kGeneral},
                                                           {kZero, kZero, kGeneral, kGeneral, kZero},
                                                           {kZero, kZero, kZero, kIdentity, kZero},
                                                           {kZero, kZero, kZero, kZero, kIdentity}};
+  // clang-format on
   /// Q below is block diagonal.
+  // clang-format off
   static constexpr bool kNoiseBlocks[5][5] = {{true, false, false, false, false},
                                               {false, true, false, false, false},
                                               {false, false, true, false, false},
                                               {false, false, false, true, false},
                                               {false, false, false, false, true}};
+  // clang-format on
 
   bool inputFinite(const Input& u) const { return u.gyro.allFinite() && u.accel.allFinite(); }
 
@@ -88,8 +92,8 @@ template <typename Scalar> struct ImuProcessModel {
 template <typename Scalar> struct StandardParams {
   ImuNoise<Scalar> imuNoise{};
   AidingParams<Scalar> aiding{};
-  Scalar gyroBiasSigma{Scalar(0.01)};   ///< rad/s, initial
-  Scalar accelBiasSigma{Scalar(0.1)};   ///< m/s^2, initial
+  Scalar gyroBiasSigma{Scalar(0.01)};  ///< rad/s, initial
+  Scalar accelBiasSigma{Scalar(0.1)};  ///< m/s^2, initial
 };
 
 /// Averages IMU samples over a stationary period and yields roll, pitch and gyro bias.
@@ -105,7 +109,9 @@ template <typename Scalar> class StationaryInitializer {
   }
   int count() const { return count_; }
   /// Gyro bias: the mean gyro reading at rest.
-  Vector3<Scalar> gyroBias() const { return count_ ? Vector3<Scalar>(sumGyro_ / Scalar(count_)) : Vector3<Scalar>::Zero(); }
+  Vector3<Scalar> gyroBias() const {
+    return count_ ? Vector3<Scalar>(sumGyro_ / Scalar(count_)) : Vector3<Scalar>::Zero();
+  }
   /// Attitude with roll and pitch from the mean specific force (f = -R^T g at rest) and heading psi.
   Quaternion<Scalar> attitude(Scalar psi) const {
     using std::atan2;

@@ -20,10 +20,10 @@ template <typename Scalar_> struct NavState {
   static constexpr int kPos = 0, kVel = 3, kAtt = 6, kRate = 9;
   using Tangent = Eigen::Matrix<Scalar, DoF, 1>;
 
-  Vector3<Scalar> p{Vector3<Scalar>::Zero()};      ///< position, NED, m
-  Vector3<Scalar> v{Vector3<Scalar>::Zero()};      ///< velocity, NED, m/s
+  Vector3<Scalar> p{Vector3<Scalar>::Zero()};            ///< position, NED, m
+  Vector3<Scalar> v{Vector3<Scalar>::Zero()};            ///< velocity, NED, m/s
   Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};  ///< body -> earth
-  Vector3<Scalar> Omega{Vector3<Scalar>::Zero()};  ///< body rate, FRD, rad/s
+  Vector3<Scalar> Omega{Vector3<Scalar>::Zero()};        ///< body rate, FRD, rad/s
 
   NavState plus(const Tangent& d) const {
     NavState y;
@@ -58,13 +58,13 @@ template <typename Scalar_> struct DisturbedNavState {
   static constexpr int kPos = 0, kVel = 3, kAtt = 6, kRate = 9, kWind = 12, kForce = 15, kTorque = 18;
   using Tangent = Eigen::Matrix<Scalar, DoF, 1>;
 
-  Vector3<Scalar> p{Vector3<Scalar>::Zero()};      ///< position, NED, m
-  Vector3<Scalar> v{Vector3<Scalar>::Zero()};      ///< velocity, NED, m/s
+  Vector3<Scalar> p{Vector3<Scalar>::Zero()};            ///< position, NED, m
+  Vector3<Scalar> v{Vector3<Scalar>::Zero()};            ///< velocity, NED, m/s
   Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};  ///< body -> earth
-  Vector3<Scalar> Omega{Vector3<Scalar>::Zero()};  ///< body rate, FRD, rad/s
-  Vector3<Scalar> wind{Vector3<Scalar>::Zero()};   ///< air-mass velocity, NED, m/s
-  Vector3<Scalar> force{Vector3<Scalar>::Zero()};  ///< force disturbance, body FRD, N
-  Vector3<Scalar> torque{Vector3<Scalar>::Zero()}; ///< torque disturbance about the centre of mass, body FRD, N m
+  Vector3<Scalar> Omega{Vector3<Scalar>::Zero()};        ///< body rate, FRD, rad/s
+  Vector3<Scalar> wind{Vector3<Scalar>::Zero()};         ///< air-mass velocity, NED, m/s
+  Vector3<Scalar> force{Vector3<Scalar>::Zero()};        ///< force disturbance, body FRD, N
+  Vector3<Scalar> torque{Vector3<Scalar>::Zero()};       ///< torque disturbance about the centre of mass, body FRD, N m
 
   DisturbedNavState plus(const Tangent& d) const {
     DisturbedNavState y;
@@ -151,7 +151,7 @@ template <typename Scalar> struct ImuPrediction {
   Vector3<Scalar> gyro{Vector3<Scalar>::Zero()};   ///< Omega_hat, rad/s
   Vector3<Scalar> accel{Vector3<Scalar>::Zero()};  ///< specific force h_acc, body FRD, m/s^2
   Eigen::Matrix<Scalar, 6, 6> covariance{Eigen::Matrix<Scalar, 6, 6>::Zero()};
-  Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};  ///< attitude estimate, body -> earth
+  Quaternion<Scalar> q{Quaternion<Scalar>::Identity()};         ///< attitude estimate, body -> earth
   Matrix3<Scalar> attitudeCovariance{Matrix3<Scalar>::Zero()};  ///< of its body-frame error, rad^2
   /// Cross-covariance of the predicted readings [gyro; accel] with the attitude error (6x3).
   Eigen::Matrix<Scalar, 6, 3> attitudeCross{Eigen::Matrix<Scalar, 6, 3>::Zero()};

@@ -68,9 +68,9 @@ template <typename Scalar> struct TachometerMonitorParams {
 
 /// What the monitor found in one tachometer sample.
 enum class TachometerVerdict : unsigned char {
-  Unchecked,     ///< no fresh command: passed through
-  Consistent,    ///< every reading used
-  Substituted,   ///< some rotors took the model speed (see TachometerMonitor::modelMask())
+  Unchecked,    ///< no fresh command: passed through
+  Consistent,   ///< every reading used
+  Substituted,  ///< some rotors took the model speed (see TachometerMonitor::modelMask())
 };
 
 /// Per-rotor tachometer fault detection and model substitution (see the file comment). No heap,
@@ -183,10 +183,14 @@ template <typename Scalar, int N> class TachometerMonitor {
                          r.hi - r.lo > p_.stuckRange * p_.tachometerSigma;
       r.inconsistentRun = inconsistent ? r.inconsistentRun + 1 : 0;
       const bool bad = inconsistent || noisy || stuck;
-      if (bad) r.goodSinceUs = -1;
-      else if (r.goodSinceUs < 0) r.goodSinceUs = tUs;
-      if (r.inconsistentRun >= p_.faultSamples || noisy || stuck) r.faulted = true;
-      else if (r.faulted && r.goodSinceUs >= 0 && tUs - r.goodSinceUs >= durationUs(p_.recoverS)) r.faulted = false;
+      if (bad)
+        r.goodSinceUs = -1;
+      else if (r.goodSinceUs < 0)
+        r.goodSinceUs = tUs;
+      if (r.inconsistentRun >= p_.faultSamples || noisy || stuck)
+        r.faulted = true;
+      else if (r.faulted && r.goodSinceUs >= 0 && tUs - r.goodSinceUs >= durationUs(p_.recoverS))
+        r.faulted = false;
       if (r.faulted || inconsistent) {
         omega(i) = m;
         sigma(i) = sqrt(r.var);
@@ -277,7 +281,8 @@ template <typename Scalar, int N> class TachometerMonitor {
   void stepTo(std::int64_t tUs) {
     if (tUs <= modelUs_) return;
     const Scalar dt = Scalar(double(tUs - modelUs_) * 1e-6);
-    if (!(dt <= p_.maxStepS)) model_ = cmd_;
+    if (!(dt <= p_.maxStepS))
+      model_ = cmd_;
     else
       for (int i = 0; i < N; ++i) model_(i) = motor_.step(model_(i), cmd_(i), dt);
     modelUs_ = tUs;
@@ -296,10 +301,10 @@ template <typename Scalar, int N> class TachometerMonitor {
 
   MotorLimits<Scalar> motor_{};
   Params p_{};
-  Scalar minVar_{1}, maxVar_{1};  ///< bounds of (reading - model)'s learned variance
-  Scalar minNoiseVar_{1};         ///< floor of its change's learned variance
+  Scalar minVar_{1}, maxVar_{1};                                ///< bounds of (reading - model)'s learned variance
+  Scalar minNoiseVar_{1};                                       ///< floor of its change's learned variance
   RotorSpeeds<Scalar, N> cmd_{RotorSpeeds<Scalar, N>::Zero()};  ///< the command acting on the model now
-  Pending queue_[kQueue]{};  ///< sent, not yet acting (commandDelayS)
+  Pending queue_[kQueue]{};                                     ///< sent, not yet acting (commandDelayS)
   int head_{0}, count_{0};
   RotorSpeeds<Scalar, N> model_{RotorSpeeds<Scalar, N>::Zero()};
   std::int64_t cmdUs_{-1}, modelUs_{-1}, lastCheckUs_{-1};

@@ -38,9 +38,9 @@ namespace mars::io {
 struct CoefficientSet {
   std::string model{"near-hover"};
   bool perUnitMass{false};
-  double massKg{0};                                      ///< mass the fit assumed or found (0: unknown)
-  Matrix3<double> inertia{Matrix3<double>::Zero()};      ///< inertia the fit assumed or found (0: unknown)
-  Vector3<double> comOffset{Vector3<double>::Zero()};    ///< centre of mass from the rotor geometry's origin, m
+  double massKg{0};                                    ///< mass the fit assumed or found (0: unknown)
+  Matrix3<double> inertia{Matrix3<double>::Zero()};    ///< inertia the fit assumed or found (0: unknown)
+  Vector3<double> comOffset{Vector3<double>::Zero()};  ///< centre of mass from the rotor geometry's origin, m
   RotorCoefficients<double> rotor{};
   double rotorInertia{0};  ///< J_r, kg m^2 (per kg when perUnitMass); not yet used by the estimators
   double mu5{0};           ///< spin-independent flapping moment coefficient; not yet used by the estimators
@@ -69,8 +69,8 @@ inline double* rotorField(RotorCoefficients<double>& c, std::string_view name) {
   if (name == "mu4") return &c.mu4;
   return nullptr;
 }
-inline constexpr const char* kRotorNames[] = {"a", "b", "lambda1", "lambda2", "lambda3",
-                                              "lambda4", "mu1", "mu2", "mu3", "mu4"};
+inline constexpr const char* kRotorNames[] = {"a",       "b",   "lambda1", "lambda2", "lambda3",
+                                              "lambda4", "mu1", "mu2",     "mu3",     "mu4"};
 
 inline bool fail(std::string* err, const std::string& msg) {
   if (err) *err = msg;
@@ -147,9 +147,12 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   const Json* rotor = member(root, "rotor");
   if (!rotor || !rotor->is_object()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
   for (const auto& m : rotor->items()) {
-    double* f = m.key() == "rotor_inertia" ? &c.rotorInertia : m.key() == "mu5" ? &c.mu5 : detail::rotorField(c.rotor, m.key());
+    double* f = m.key() == "rotor_inertia" ? &c.rotorInertia
+                : m.key() == "mu5"         ? &c.mu5
+                                           : detail::rotorField(c.rotor, m.key());
     if (!f) continue;
-    if (!finiteNumber(m.value(), *f)) return detail::fail(err, "coefficient file: rotor." + m.key() + " is not a finite number");
+    if (!finiteNumber(m.value(), *f))
+      return detail::fail(err, "coefficient file: rotor." + m.key() + " is not a finite number");
   }
   if (!(c.rotor.a > 0)) return detail::fail(err, "coefficient file: rotor.a must be positive");
   if (c.rotorInertia < 0) return detail::fail(err, "coefficient file: rotor.rotor_inertia must be >= 0");
@@ -182,8 +185,9 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   }
   if (const Json* me = member(root, "model_error")) {
     if (!me->is_object()) return detail::fail(err, "coefficient file: \"model_error\" must be an object");
-    const std::pair<const char*, Vector3<double>*> fields[] = {{"acceleration_density", &c.accelerationDensity},
-                                                               {"angular_acceleration_density", &c.angularAccelerationDensity}};
+    const std::pair<const char*, Vector3<double>*> fields[] = {
+        {"acceleration_density", &c.accelerationDensity},
+        {"angular_acceleration_density", &c.angularAccelerationDensity}};
     for (const auto& [name, v] : fields)
       if (const Json* d = member(*me, name))
         if (!detail::readVector3(*d, *v) || !(v->minCoeff() >= 0))
@@ -218,7 +222,8 @@ inline bool readCoefficientFile(const char* path, CoefficientSet& out, std::stri
   std::size_t n = 0;
   while ((n = std::fread(buf, 1, sizeof buf, f)) > 0 && text.size() <= kMaxBytes) text.append(buf, n);
   std::fclose(f);
-  if (text.size() > kMaxBytes) return detail::fail(err, std::string(path) + ": larger than the 16 MiB limit of a coefficient file");
+  if (text.size() > kMaxBytes)
+    return detail::fail(err, std::string(path) + ": larger than the 16 MiB limit of a coefficient file");
   return parseCoefficients(text, out, err);
 }
 
@@ -241,7 +246,9 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   if (!c.rotors.empty()) {
     Json rs = Json::array();
     for (const auto& g : c.rotors)
-      rs.push_back({{"position", detail::vectorJson(g.position)}, {"epsilon", g.epsilon}, {"normal", detail::vectorJson(g.normal)}});
+      rs.push_back({{"position", detail::vectorJson(g.position)},
+                    {"epsilon", g.epsilon},
+                    {"normal", detail::vectorJson(g.normal)}});
     root["rotors"] = std::move(rs);
   }
   root["compensation"] = {{"Kcp", detail::matrixJson(c.compensation.Kcp)},

@@ -35,10 +35,10 @@ template <typename Scalar> struct BodyDrag {
 
 /// First-order motor dynamics and speed limits (used by the simulator and the mixer).
 template <typename Scalar> struct MotorLimits {
-  Scalar minSpeed{0};         ///< rad/s
-  Scalar maxSpeed{1000};      ///< rad/s
-  Scalar timeConstantUp{0.0125};    ///< s, spinning up
-  Scalar timeConstantDown{0.025};   ///< s, spinning down
+  Scalar minSpeed{0};              ///< rad/s
+  Scalar maxSpeed{1000};           ///< rad/s
+  Scalar timeConstantUp{0.0125};   ///< s, spinning up
+  Scalar timeConstantDown{0.025};  ///< s, spinning down
   /// Clamps a speed command to [minSpeed, maxSpeed].
   Scalar clamp(Scalar cmd) const { return cmd < minSpeed ? minSpeed : cmd > maxSpeed ? maxSpeed : cmd; }
   /// Exact first-order step over dt seconds of a rotor at omega towards the (clamped) command.
@@ -57,8 +57,8 @@ template <typename Scalar> struct MotorLimits {
 template <typename Scalar, int N> struct Airframe {
   static_assert(N >= 1, "an airframe needs rotors");
   static constexpr int kRotors = N;
-  Scalar mass{1};                                             ///< kg
-  Matrix3<Scalar> inertia{Matrix3<Scalar>::Identity()};       ///< kg m^2, about the centre of mass
+  Scalar mass{1};                                        ///< kg
+  Matrix3<Scalar> inertia{Matrix3<Scalar>::Identity()};  ///< kg m^2, about the centre of mass
   BodyDrag<Scalar> drag{};
   RotorCoefficients<Scalar> rotor{};
   std::array<RotorGeometry<Scalar>, N> rotors{};
@@ -151,9 +151,9 @@ template <typename Scalar> Hexarotor<Scalar> hexaX(Scalar arm = Scalar(0.25)) {
   af.rotor = q.rotor;
   af.motor = q.motor;
   using S = Spin;
-  af.rotors = radialGeometry<Scalar, 6>(arm, {Scalar(90), Scalar(270), Scalar(330), Scalar(150), Scalar(30), Scalar(210)},
-                                        {S::Clockwise, S::CounterClockwise, S::Clockwise, S::CounterClockwise,
-                                         S::CounterClockwise, S::Clockwise});
+  af.rotors = radialGeometry<Scalar, 6>(
+      arm, {Scalar(90), Scalar(270), Scalar(330), Scalar(150), Scalar(30), Scalar(210)},
+      {S::Clockwise, S::CounterClockwise, S::Clockwise, S::CounterClockwise, S::CounterClockwise, S::Clockwise});
   return af;
 }
 

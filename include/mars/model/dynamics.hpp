@@ -47,11 +47,10 @@ template <typename Scalar> struct RigidBodyParams {
 template <typename Scalar>
 Eigen::Matrix<Scalar, 4, 1> quatDerivative(const Quaternion<Scalar>& q, const Vector3<Scalar>& Omega) {
   const Scalar h = Scalar(0.5);
-  return Eigen::Matrix<Scalar, 4, 1>(
-      h * (-q.x() * Omega.x() - q.y() * Omega.y() - q.z() * Omega.z()),
-      h * (q.w() * Omega.x() + q.y() * Omega.z() - q.z() * Omega.y()),
-      h * (q.w() * Omega.y() - q.x() * Omega.z() + q.z() * Omega.x()),
-      h * (q.w() * Omega.z() + q.x() * Omega.y() - q.y() * Omega.x()));
+  return Eigen::Matrix<Scalar, 4, 1>(h * (-q.x() * Omega.x() - q.y() * Omega.y() - q.z() * Omega.z()),
+                                     h * (q.w() * Omega.x() + q.y() * Omega.z() - q.z() * Omega.y()),
+                                     h * (q.w() * Omega.y() - q.x() * Omega.z() + q.z() * Omega.x()),
+                                     h * (q.w() * Omega.z() + q.x() * Omega.y() - q.y() * Omega.x()));
 }
 
 /// Continuous-time derivative. u: body-frame force and torque from the rotors; wind: earth-frame
@@ -89,8 +88,9 @@ RigidBodyState<Scalar> advance(const RigidBodyState<Scalar>& x, const RigidBodyD
 /// re-normalised at the end of the step.
 template <typename Scalar, typename WrenchFn,
           typename = std::enable_if_t<!std::is_same_v<std::decay_t<WrenchFn>, Wrench<Scalar>>>>
-RigidBodyState<Scalar> rk4Step(const RigidBodyParams<Scalar>& par, const RigidBodyState<Scalar>& x, NonDeduced<Scalar> dt,
-                               WrenchFn&& wrenchOf, const NonDeduced<Vector3<Scalar>>& wind = Vector3<Scalar>::Zero()) {
+RigidBodyState<Scalar> rk4Step(const RigidBodyParams<Scalar>& par, const RigidBodyState<Scalar>& x,
+                               NonDeduced<Scalar> dt, WrenchFn&& wrenchOf,
+                               const NonDeduced<Vector3<Scalar>>& wind = Vector3<Scalar>::Zero()) {
   const Scalar h = dt / Scalar(2);
   const RigidBodyDerivative<Scalar> k1 = derivative(par, x, wrenchOf(x), wind);
   const RigidBodyState<Scalar> x2 = detail::advance(x, k1, h);
@@ -112,9 +112,11 @@ RigidBodyState<Scalar> rk4Step(const RigidBodyParams<Scalar>& par, const RigidBo
 
 /// RK4 step with a wrench held constant over the step.
 template <typename Scalar>
-RigidBodyState<Scalar> rk4Step(const RigidBodyParams<Scalar>& par, const RigidBodyState<Scalar>& x, NonDeduced<Scalar> dt,
-                               const NonDeduced<Wrench<Scalar>>& u, const NonDeduced<Vector3<Scalar>>& wind = Vector3<Scalar>::Zero()) {
-  return rk4Step(par, x, dt, [&u](const RigidBodyState<Scalar>&) { return u; }, wind);
+RigidBodyState<Scalar> rk4Step(const RigidBodyParams<Scalar>& par, const RigidBodyState<Scalar>& x,
+                               NonDeduced<Scalar> dt, const NonDeduced<Wrench<Scalar>>& u,
+                               const NonDeduced<Vector3<Scalar>>& wind = Vector3<Scalar>::Zero()) {
+  return rk4Step(
+      par, x, dt, [&u](const RigidBodyState<Scalar>&) { return u; }, wind);
 }
 
 }  // namespace mars

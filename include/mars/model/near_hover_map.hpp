@@ -40,8 +40,10 @@ template <typename Scalar, int N> class NearHoverWrenchMap {
                                        : rotorNearHover(af.rotor, g, Scalar(1), Vector3<Scalar>::Zero());
         Vector6 col;
         col << w.force, g.position.cross(w.force) + w.torque;  // about the centre of mass (eq. 3)
-        if (j < 3) H_.col(3 * i + j) = col;
-        else q_.col(i) = col;
+        if (j < 3)
+          H_.col(3 * i + j) = col;
+        else
+          q_.col(i) = col;
         if (j < 3) {  // eq. (1)'s body-rate part: hub velocity Omega x CA_i and the Omega terms, Omega = e_j
           const Vector3<Scalar> e = Vector3<Scalar>::Unit(j);
           const Wrench<Scalar> r = rotorFull(linear, g, Scalar(1), Vector3<Scalar>(e.cross(g.position)), e);
@@ -97,14 +99,15 @@ template <typename Scalar, int N> class NearHoverWrenchMap {
     return out;
   }
   /// sum_i omega_i M_i over the 6x3 blocks of M.
-  static Eigen::Matrix<Scalar, 6, 3> weighted(const Eigen::Matrix<Scalar, 6, 3 * N>& M, const RotorSpeeds<Scalar, N>& omega) {
+  static Eigen::Matrix<Scalar, 6, 3> weighted(const Eigen::Matrix<Scalar, 6, 3 * N>& M,
+                                              const RotorSpeeds<Scalar, N>& omega) {
     Eigen::Matrix<Scalar, 6, 3> J = omega(0) * M.template middleCols<3>(0);
     for (int i = 1; i < N; ++i) J += omega(i) * M.template middleCols<3>(3 * i);
     return J;
   }
 
-  Eigen::Matrix<Scalar, 6, 3 * N> H_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< [H_1 ... H_N]
-  Eigen::Matrix<Scalar, 6, N> q_{Eigen::Matrix<Scalar, 6, N>::Zero()};           ///< [q_1 ... q_N]
+  Eigen::Matrix<Scalar, 6, 3 * N> H_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};       ///< [H_1 ... H_N]
+  Eigen::Matrix<Scalar, 6, N> q_{Eigen::Matrix<Scalar, 6, N>::Zero()};               ///< [q_1 ... q_N]
   Eigen::Matrix<Scalar, 6, 3 * N> HOmega_{Eigen::Matrix<Scalar, 6, 3 * N>::Zero()};  ///< body-rate part of eq. (1)
 };
 

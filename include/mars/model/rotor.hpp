@@ -36,8 +36,8 @@ template <typename Scalar> struct RotorCoefficients {
   Scalar mu4{0};      ///< moment from Omega_perp (spin-dependent), N m s per rad/s
 
   /// Coefficients from Gazebo's motor-model constants (see the mapping above).
-  static RotorCoefficients fromGazebo(Scalar motorConstant, Scalar momentConstant,
-                                      Scalar rotorDragCoefficient, Scalar rollingMomentCoefficient) {
+  static RotorCoefficients fromGazebo(Scalar motorConstant, Scalar momentConstant, Scalar rotorDragCoefficient,
+                                      Scalar rollingMomentCoefficient) {
     RotorCoefficients c;
     c.a = motorConstant;
     c.b = motorConstant * momentConstant;
@@ -47,16 +47,16 @@ template <typename Scalar> struct RotorCoefficients {
   }
 
   template <typename Other> RotorCoefficients<Other> cast() const {
-    return {Other(a), Other(b), Other(lambda1), Other(lambda2), Other(lambda3), Other(lambda4),
-            Other(mu1), Other(mu2), Other(mu3), Other(mu4)};
+    return {Other(a),       Other(b),   Other(lambda1), Other(lambda2), Other(lambda3),
+            Other(lambda4), Other(mu1), Other(mu2),     Other(mu3),     Other(mu4)};
   }
 };
 
 /// Where a rotor sits and how it turns.
 template <typename Scalar> struct RotorGeometry {
   Vector3<Scalar> position{Vector3<Scalar>::Zero()};  ///< CA_i: hub relative to the centre of mass, body FRD, m
-  Scalar epsilon{1};                                   ///< spin sign, see spinSign()
-  Vector3<Scalar> normal{Vector3<Scalar>::UnitZ()};    ///< k_b: unit rotor-plane normal, pointing down
+  Scalar epsilon{1};                                  ///< spin sign, see spinSign()
+  Vector3<Scalar> normal{Vector3<Scalar>::UnitZ()};   ///< k_b: unit rotor-plane normal, pointing down
 
   template <typename Other> RotorGeometry<Other> cast() const {
     return {position.template cast<Other>(), Other(epsilon), normal.template cast<Other>()};
@@ -71,8 +71,9 @@ template <typename Scalar> struct Wrench {
 
 namespace detail {
 /// Component of v in the rotor plane: v - (v.k) k.
-template <typename Scalar>
-Vector3<Scalar> inPlane(const Vector3<Scalar>& v, const Vector3<Scalar>& k) { return v - v.dot(k) * k; }
+template <typename Scalar> Vector3<Scalar> inPlane(const Vector3<Scalar>& v, const Vector3<Scalar>& k) {
+  return v - v.dot(k) * k;
+}
 }  // namespace detail
 
 /// Full rotor model, eq. (1): F_i and M_i at the hub for rotor speed omega (rad/s, >= 0),
@@ -89,8 +90,8 @@ Wrench<Scalar> rotorFull(const RotorCoefficients<Scalar>& c, const RotorGeometry
   Wrench<Scalar> w;
   w.force = -c.a * omega * omega * k - omega * (c.lambda1 * vPerp - c.lambda2 * wxk) +
             e * omega * (c.lambda3 * vxk - c.lambda4 * wPerp);
-  w.torque = -c.b * e * omega * omega * k - omega * (c.mu1 * vPerp + c.mu2 * wxk) -
-             e * omega * (c.mu3 * vxk + c.mu4 * wPerp);
+  w.torque =
+      -c.b * e * omega * omega * k - omega * (c.mu1 * vPerp + c.mu2 * wxk) - e * omega * (c.mu3 * vxk + c.mu4 * wPerp);
   return w;
 }
 
@@ -98,8 +99,8 @@ Wrench<Scalar> rotorFull(const RotorCoefficients<Scalar>& c, const RotorGeometry
 /// mass (air velocity v, body frame). The paper prints the lambda3/mu3 terms as epsilon*omega*V;
 /// we keep eq. (1)'s V x k_b so that eq. (2) is exactly eq. (1) at Omega = 0 (tested).
 template <typename Scalar>
-Wrench<Scalar> rotorNearHover(const RotorCoefficients<Scalar>& c, const RotorGeometry<Scalar>& g, NonDeduced<Scalar> omega,
-                              const NonDeduced<Vector3<Scalar>>& v) {
+Wrench<Scalar> rotorNearHover(const RotorCoefficients<Scalar>& c, const RotorGeometry<Scalar>& g,
+                              NonDeduced<Scalar> omega, const NonDeduced<Vector3<Scalar>>& v) {
   const Vector3<Scalar>& k = g.normal;
   const Scalar e = g.epsilon;
   const Vector3<Scalar> vPerp = detail::inPlane(v, k);

@@ -94,7 +94,7 @@ Eigen::Matrix<Scalar, 6, N> nearHoverSpeedJacobian(const Airframe<Scalar, N>& af
 /// The paper's K_cp is a per-axis vector (a diagonal Kcp); a full 3x3 gain is allowed so that a
 /// cross-axis braking law (v_x -> tau_y) or an identified matrix fits the same type.
 template <typename Scalar> struct TorqueCompensation {
-  Matrix3<Scalar> Kcp{Matrix3<Scalar>::Zero()};  ///< N m per m/s
+  Matrix3<Scalar> Kcp{Matrix3<Scalar>::Zero()};   ///< N m per m/s
   Vector3<Scalar> tauB{Vector3<Scalar>::Zero()};  ///< torque bias tau_b, N m
 
   /// Paper form: K_cp = diag(k_cp,x, k_cp,y, k_cp,z).

@@ -22,10 +22,14 @@ enum class RecoveryMode : unsigned char { Nominal = 0, Braking = 1, NearHoverRes
 
 inline const char* toString(RecoveryMode m) {
   switch (m) {
-    case RecoveryMode::Nominal: return "nominal";
-    case RecoveryMode::Braking: return "braking";
-    case RecoveryMode::NearHoverRestore: return "near-hover restore";
-    case RecoveryMode::RecoveredFlight: return "recovered flight";
+    case RecoveryMode::Nominal:
+      return "nominal";
+    case RecoveryMode::Braking:
+      return "braking";
+    case RecoveryMode::NearHoverRestore:
+      return "near-hover restore";
+    case RecoveryMode::RecoveredFlight:
+      return "recovered flight";
   }
   return "?";
 }
@@ -43,29 +47,29 @@ enum class MissionOverride : unsigned char {
 /// Events of one step (bit mask).
 enum RecoveryEvent : std::uint8_t {
   kEventNone = 0,
-  kEventAlarmRaised = 1 << 0,     ///< alarm rose while Nominal: recovery starts
-  kEventBrakingDone = 1 << 1,     ///< Braking -> NearHoverRestore
-  kEventHoverRestored = 1 << 2,   ///< NearHoverRestore -> RecoveredFlight
-  kEventAlarmCleared = 1 << 3,    ///< alarm fell (any resilient mode)
-  kEventBackToNominal = 1 << 4,   ///< RecoveredFlight -> Nominal
+  kEventAlarmRaised = 1 << 0,      ///< alarm rose while Nominal: recovery starts
+  kEventBrakingDone = 1 << 1,      ///< Braking -> NearHoverRestore
+  kEventHoverRestored = 1 << 2,    ///< NearHoverRestore -> RecoveredFlight
+  kEventAlarmCleared = 1 << 3,     ///< alarm fell (any resilient mode)
+  kEventBackToNominal = 1 << 4,    ///< RecoveredFlight -> Nominal
   kEventAlarmReasserted = 1 << 5,  ///< alarm rose again during recovery
   kEventBrakeTimeout = 1 << 6,     ///< Braking ended by maxBrakeS, not by the speed
   kEventRestoreTimeout = 1 << 7    ///< NearHoverRestore ended by maxRestoreS, not by convergence
 };
 
 template <typename Scalar> struct PolicyParams {
-  Scalar brakeSpeed{Scalar(0.5)};     ///< m/s: braking is over below this speed
-  Scalar hoverSpeed{Scalar(0.3)};     ///< m/s: near-hover speed threshold
-  Scalar hoverRate{Scalar(0.3)};      ///< rad/s: near-hover body-rate threshold
+  Scalar brakeSpeed{Scalar(0.5)};  ///< m/s: braking is over below this speed
+  Scalar hoverSpeed{Scalar(0.3)};  ///< m/s: near-hover speed threshold
+  Scalar hoverRate{Scalar(0.3)};   ///< rad/s: near-hover body-rate threshold
   /// rad: near-hover tilt bound. Generous: in steady wind the trim tilt is not zero (6 m/s on
   /// the x500: about 0.1 rad), and the RSE's tilt is the least certain of its states.
   Scalar hoverTilt{Scalar(0.35)};
-  Scalar dwellS{Scalar(1.0)};         ///< s the near-hover condition must hold
-  Scalar maxBrakeS{Scalar(5.0)};      ///< s: Braking ends after this at the latest
-  Scalar maxRestoreS{Scalar(8.0)};    ///< s: NearHoverRestore ends after this at the latest
-  Scalar clearHoldS{Scalar(2.0)};     ///< s the alarm must stay clear before Nominal
-  int nominalRateHz{250};             ///< rate loop in standard mode
-  int resilientRateHz{200};           ///< rate loop in resilient modes (paper: 200 Hz)
+  Scalar dwellS{Scalar(1.0)};       ///< s the near-hover condition must hold
+  Scalar maxBrakeS{Scalar(5.0)};    ///< s: Braking ends after this at the latest
+  Scalar maxRestoreS{Scalar(8.0)};  ///< s: NearHoverRestore ends after this at the latest
+  Scalar clearHoldS{Scalar(2.0)};   ///< s the alarm must stay clear before Nominal
+  int nominalRateHz{250};           ///< rate loop in standard mode
+  int resilientRateHz{200};         ///< rate loop in resilient modes (paper: 200 Hz)
 };
 
 struct PolicyOutput {

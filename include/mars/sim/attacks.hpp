@@ -33,15 +33,24 @@ enum class AttackKind : unsigned char {
 
 inline const char* toString(AttackKind k) {
   switch (k) {
-    case AttackKind::None: return "none";
-    case AttackKind::AcousticDoS: return "AR-DoS";
-    case AttackKind::AcousticSideSwing: return "AR-Side-Swing";
-    case AttackKind::AcousticSwitch: return "AR-Switch";
-    case AttackKind::EmiSaturation: return "EMI-Saturation";
-    case AttackKind::EmiPacketHold: return "EMI-PacketHold";
-    case AttackKind::EmiPacketDrop: return "EMI-PacketDrop";
-    case AttackKind::EmiBitFlip: return "EMI-BitFlip";
-    case AttackKind::BiasRamp: return "bias-ramp";
+    case AttackKind::None:
+      return "none";
+    case AttackKind::AcousticDoS:
+      return "AR-DoS";
+    case AttackKind::AcousticSideSwing:
+      return "AR-Side-Swing";
+    case AttackKind::AcousticSwitch:
+      return "AR-Switch";
+    case AttackKind::EmiSaturation:
+      return "EMI-Saturation";
+    case AttackKind::EmiPacketHold:
+      return "EMI-PacketHold";
+    case AttackKind::EmiPacketDrop:
+      return "EMI-PacketDrop";
+    case AttackKind::EmiBitFlip:
+      return "EMI-BitFlip";
+    case AttackKind::BiasRamp:
+      return "bias-ramp";
   }
   return "?";
 }
@@ -65,11 +74,11 @@ struct AttackConfig {
   double driftSigmaS{500e-6};    ///< sampling drift sigma, s
   bool positiveSide{true};       ///< Side-Swing/Switch keep the positive half
   Modulation modulation{Modulation::Constant};
-  double k{1.0};            ///< Step/Ramp scaling factor
+  double k{1.0};  ///< Step/Ramp scaling factor
   double rampSeconds{10.0};
   double bitFlipProbability{0.05};  ///< per sample and axis
-  int biasAxis{0};          ///< BiasRamp: 0-2 gyro x, y, z; 3-5 accelerometer x, y, z (body FRD)
-  double biasSlope{0.01};   ///< BiasRamp: rad/s per s (gyro) or m/s^2 per s (accelerometer)
+  int biasAxis{0};                  ///< BiasRamp: 0-2 gyro x, y, z; 3-5 accelerometer x, y, z (body FRD)
+  double biasSlope{0.01};           ///< BiasRamp: rad/s per s (gyro) or m/s^2 per s (accelerometer)
 
   /// A slowly growing additive bias on one IMU axis (BiasRamp) from startS.
   static AttackConfig biasRamp(int axis, double slope, double startS, double durationS = 1e9) {
@@ -122,8 +131,10 @@ class AttackInjector {
   /// Modulated amplitude factor at time t (1 for Constant).
   double amplitudeScale(std::int64_t tUs) const {
     switch (c_.modulation) {
-      case Modulation::Constant: return 1.0;
-      case Modulation::Step: return c_.k;
+      case Modulation::Constant:
+        return 1.0;
+      case Modulation::Step:
+        return c_.k;
       case Modulation::Ramp: {
         const double t = double(tUs) * 1e-6 - c_.startS;
         return c_.k * std::clamp(t / c_.rampSeconds, 0.0, 1.0);
@@ -144,7 +155,8 @@ class AttackInjector {
     }
     const double scale = amplitudeScale(r.timeUs);
     switch (c_.kind) {
-      case AttackKind::None: break;
+      case AttackKind::None:
+        break;
       case AttackKind::AcousticDoS:
       case AttackKind::AcousticSideSwing:
       case AttackKind::AcousticSwitch: {
@@ -177,8 +189,10 @@ class AttackInjector {
         break;
       case AttackKind::BiasRamp: {
         const double b = c_.biasSlope * (double(r.timeUs) * 1e-6 - c_.startS);
-        if (c_.biasAxis >= 0 && c_.biasAxis < 3) r.gyro(c_.biasAxis) += b;
-        else if (c_.biasAxis >= 3 && c_.biasAxis < 6) r.accel(c_.biasAxis - 3) += b;
+        if (c_.biasAxis >= 0 && c_.biasAxis < 3)
+          r.gyro(c_.biasAxis) += b;
+        else if (c_.biasAxis >= 3 && c_.biasAxis < 6)
+          r.accel(c_.biasAxis - 3) += b;
         break;
       }
     }
@@ -191,9 +205,12 @@ class AttackInjector {
   static double axisPhase(int i) { return 2.0943951023931953 * i; }  // 0, 120, 240 deg
   double shape(double s) const {
     switch (c_.kind) {
-      case AttackKind::AcousticSideSwing: return c_.positiveSide ? std::max(s, 0.0) : std::min(s, 0.0);
-      case AttackKind::AcousticSwitch: return c_.positiveSide ? std::abs(s) : -std::abs(s);
-      default: return s;
+      case AttackKind::AcousticSideSwing:
+        return c_.positiveSide ? std::max(s, 0.0) : std::min(s, 0.0);
+      case AttackKind::AcousticSwitch:
+        return c_.positiveSide ? std::abs(s) : -std::abs(s);
+      default:
+        return s;
     }
   }
   /// With probability bitFlipProbability, flips one random bit of the 16-bit two's-complement

@@ -139,7 +139,9 @@ template <int N> class CafComputer : public MarsComputer<N> {
   }
   int rateLoopHz() const override { return 250; }
   MissionOverride missionOverride() const override { return MissionOverride::None; }
-  bool engaged() const { return always_ || this->lastOutput().alarm || this->lastOutput().policy.mode != RecoveryMode::Nominal; }
+  bool engaged() const {
+    return always_ || this->lastOutput().alarm || this->lastOutput().policy.mode != RecoveryMode::Nominal;
+  }
 
  private:
   CafEstimator caf_{};

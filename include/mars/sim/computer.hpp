@@ -50,12 +50,24 @@ template <int N> class FlightComputer {
     (void)rotors;
   }
   /// IMU sample (after any attack); delivered is false when EMI dropped the packet.
-  virtual void onImu(const ImuReading& r, bool delivered) { (void)r; (void)delivered; }
-  virtual void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) { (void)tUs; (void)w; }
+  virtual void onImu(const ImuReading& r, bool delivered) {
+    (void)r;
+    (void)delivered;
+  }
+  virtual void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) {
+    (void)tUs;
+    (void)w;
+  }
   /// The rotor-speed commands the controller sent the motors at tUs (after each rate-loop step).
-  virtual void onMotorCommands(std::int64_t tUs, const RotorSpeeds<double, N>& cmd) { (void)tUs; (void)cmd; }
+  virtual void onMotorCommands(std::int64_t tUs, const RotorSpeeds<double, N>& cmd) {
+    (void)tUs;
+    (void)cmd;
+  }
   virtual void onGps(const GpsFix& f) { (void)f; }
-  virtual void onCompass(std::int64_t tUs, double psi) { (void)tUs; (void)psi; }
+  virtual void onCompass(std::int64_t tUs, double psi) {
+    (void)tUs;
+    (void)psi;
+  }
   /// The estimate the controller uses now.
   virtual Estimate<double> estimate() const = 0;
   /// Rate-loop frequency (Hz) to run now (the paper: 250 Hz, 200 Hz in resilient mode).
@@ -98,9 +110,7 @@ template <int N> class TruthComputer : public FlightComputer<N> {
 template <int N> class StandardComputer : public FlightComputer<N> {
  public:
   explicit StandardComputer(const StandardParams<double>& p = {}) : est_(p) {}
-  void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
-    startOnTruth(est_, tUs, x0);
-  }
+  void start(std::int64_t tUs, const RigidBodyState<double>& x0) override { startOnTruth(est_, tUs, x0); }
   void onImu(const ImuReading& r, bool delivered) override {
     if (delivered) est_.predict(r.timeUs, ImuSample<double>{r.gyro, r.accel});
   }

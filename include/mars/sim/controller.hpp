@@ -17,10 +17,10 @@
 namespace mars::sim {
 
 struct ControllerGains {
-  Vector3<double> posP{0.95, 0.95, 1.0};  ///< MPC_XY_P, MPC_Z_P (1/s)
-  Vector3<double> velP{1.8, 1.8, 4.0};    ///< MPC_*_VEL_P_ACC (1/s)
-  Vector3<double> velI{0.4, 0.4, 2.0};    ///< MPC_*_VEL_I_ACC (1/s^2)
-  Vector3<double> velD{0.2, 0.2, 0.0};    ///< MPC_*_VEL_D_ACC (-)
+  Vector3<double> posP{0.95, 0.95, 1.0};                 ///< MPC_XY_P, MPC_Z_P (1/s)
+  Vector3<double> velP{1.8, 1.8, 4.0};                   ///< MPC_*_VEL_P_ACC (1/s)
+  Vector3<double> velI{0.4, 0.4, 2.0};                   ///< MPC_*_VEL_I_ACC (1/s^2)
+  Vector3<double> velD{0.2, 0.2, 0.0};                   ///< MPC_*_VEL_D_ACC (-)
   double maxVelXY{5.0}, maxVelUp{3.0}, maxVelDown{1.5};  ///< m/s
   double maxAccXY{5.0};                                  ///< m/s^2
   double maxTilt{0.7854};                                ///< rad (MPC_TILTMAX_AIR 45 deg)

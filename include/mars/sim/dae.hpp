@@ -66,7 +66,8 @@ template <int W = 8, int H = 48> class DenoisingAutoencoder {
     Adam a1{}, a2{};
     Report rep;
     for (int e = 0; e < epochs; ++e) {
-      for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[std::size_t(rng.uniform() * double(i))]);
+      for (std::size_t i = order.size(); i > 1; --i)
+        std::swap(order[i - 1], order[std::size_t(rng.uniform() * double(i))]);
       for (std::size_t s = 0; s < order.size(); s += std::size_t(batch)) {
         Eigen::Matrix<double, H, I> gW1 = Eigen::Matrix<double, H, I>::Zero();
         Eigen::Matrix<double, H, 1> gb1 = Eigen::Matrix<double, H, 1>::Zero();
@@ -81,7 +82,8 @@ template <int W = 8, int H = 48> class DenoisingAutoencoder {
           const Out g = 2.0 * (y - Eigen::Map<const Out>(d.target.data())) / 6.0;
           gW2 += g * h.transpose();
           gb2 += g;
-          const Eigen::Matrix<double, H, 1> gh = (W2_.transpose() * g).cwiseProduct((1.0 - h.array().square()).matrix());
+          const Eigen::Matrix<double, H, 1> gh =
+              (W2_.transpose() * g).cwiseProduct((1.0 - h.array().square()).matrix());
           gW1 += gh * x.transpose();
           gb1 += gh;
         }
@@ -97,14 +99,16 @@ template <int W = 8, int H = 48> class DenoisingAutoencoder {
     rep.testSamples = long(test.size());
     double id = 0;
     for (const auto& d : test)
-      for (int c = 0; c < 6; ++c) id += std::pow(d.in[std::size_t(6 * (W - 1) + c)] - d.target[std::size_t(c)], 2) / 6.0;
+      for (int c = 0; c < 6; ++c)
+        id += std::pow(d.in[std::size_t(6 * (W - 1) + c)] - d.target[std::size_t(c)], 2) / 6.0;
     rep.identityTestMse = test.empty() ? 0 : id / double(test.size());
     return rep;
   }
 
   double mse(const std::vector<DaeSample<W>>& set) const {
     double s = 0;
-    for (const auto& d : set) s += (forward(Eigen::Map<const In>(d.in.data())) - Eigen::Map<const Out>(d.target.data())).squaredNorm() / 6.0;
+    for (const auto& d : set)
+      s += (forward(Eigen::Map<const In>(d.in.data())) - Eigen::Map<const Out>(d.target.data())).squaredNorm() / 6.0;
     return set.empty() ? 0 : s / double(set.size());
   }
 
@@ -113,7 +117,8 @@ template <int W = 8, int H = 48> class DenoisingAutoencoder {
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic> mW, vW;
     Eigen::Matrix<double, Eigen::Dynamic, 1> mb, vb;
     int t{0};
-    template <typename MW, typename MB, typename GW, typename GB> void step(MW& Wt, MB& bt, const GW& gW, const GB& gb, double lr) {
+    template <typename MW, typename MB, typename GW, typename GB>
+    void step(MW& Wt, MB& bt, const GW& gW, const GB& gb, double lr) {
       if (t == 0) {
         mW = vW = decltype(mW)::Zero(Wt.rows(), Wt.cols());
         mb = vb = decltype(mb)::Zero(bt.rows());
@@ -173,11 +178,13 @@ void collectDaeData(const Airframe<double, 4>& af, AttackKind kind, std::uint64_
       imu.saturate(r);
       std::rotate(window.begin(), window.begin() + 6, window.end());
       for (int c = 0; c < 6; ++c)
-        window[std::size_t(6 * (W - 1) + c)] = DenoisingAutoencoder<W>::normalise(c < 3 ? r.gyro(c) : r.accel(c - 3), c);
+        window[std::size_t(6 * (W - 1) + c)] =
+            DenoisingAutoencoder<W>::normalise(c < 3 ? r.gyro(c) : r.accel(c - 3), c);
       if (k / 4 >= W) {
         DaeSample<W> s;
         s.in = window;
-        for (int c = 0; c < 6; ++c) s.target[std::size_t(c)] = (c < 3 ? plant.state().Omega(c) : f(c - 3)) / DenoisingAutoencoder<W>::scaleOf(c);
+        for (int c = 0; c < 6; ++c)
+          s.target[std::size_t(c)] = (c < 3 ? plant.state().Omega(c) : f(c - 3)) / DenoisingAutoencoder<W>::scaleOf(c);
         out->push_back(s);
       }
     }
@@ -189,8 +196,9 @@ void collectDaeData(const Airframe<double, 4>& af, AttackKind kind, std::uint64_
 /// always when alwaysEngaged); the rest of the time the raw IMU does.
 template <int N, int W = 8, int H = 48> class DaeComputer : public MarsComputer<N> {
  public:
-  DaeComputer(const typename MarsComputer<N>::Pipeline::Params& p, std::shared_ptr<const DenoisingAutoencoder<W, H>> dae,
-              const StandardParams<double>& sp = {}, bool alwaysEngaged = false)
+  DaeComputer(const typename MarsComputer<N>::Pipeline::Params& p,
+              std::shared_ptr<const DenoisingAutoencoder<W, H>> dae, const StandardParams<double>& sp = {},
+              bool alwaysEngaged = false)
       : MarsComputer<N>(p), dae_(std::move(dae)), est_(sp), always_(alwaysEngaged) {}
   void start(std::int64_t tUs, const RigidBodyState<double>& x0) override {
     MarsComputer<N>::start(tUs, x0);
@@ -201,7 +209,8 @@ template <int N, int W = 8, int H = 48> class DaeComputer : public MarsComputer<
     MarsComputer<N>::onImu(r, delivered);
     if (!delivered) return;
     window_.head(6 * (W - 1)) = window_.tail(6 * (W - 1)).eval();
-    for (int c = 0; c < 6; ++c) window_(6 * (W - 1) + c) = DenoisingAutoencoder<W, H>::normalise(c < 3 ? r.gyro(c) : r.accel(c - 3), c);
+    for (int c = 0; c < 6; ++c)
+      window_(6 * (W - 1) + c) = DenoisingAutoencoder<W, H>::normalise(c < 3 ? r.gyro(c) : r.accel(c - 3), c);
     ImuSample<double> s{r.gyro, r.accel};
     if (++count_ >= W && engaged()) {
       const auto y = dae_->forward(window_);
@@ -221,7 +230,9 @@ template <int N, int W = 8, int H = 48> class DaeComputer : public MarsComputer<
   Estimate<double> estimate() const override { return est_.estimate(); }
   int rateLoopHz() const override { return 250; }
   MissionOverride missionOverride() const override { return MissionOverride::None; }
-  bool engaged() const { return always_ || this->lastOutput().policy.mode != RecoveryMode::Nominal || this->lastOutput().alarm; }
+  bool engaged() const {
+    return always_ || this->lastOutput().policy.mode != RecoveryMode::Nominal || this->lastOutput().alarm;
+  }
 
  private:
   std::shared_ptr<const DenoisingAutoencoder<W, H>> dae_;

@@ -99,13 +99,15 @@ template <int N> class CsvLog {
 
  private:
   void header() {
-    buf_ = "t_s,true_px,true_py,true_pz,true_vx,true_vy,true_vz,true_qw,true_qx,true_qy,true_qz,"
-           "true_wx,true_wy,true_wz,true_fx,true_fy,true_fz,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,imu_fresh";
+    buf_ =
+        "t_s,true_px,true_py,true_pz,true_vx,true_vy,true_vz,true_qw,true_qx,true_qy,true_qz,"
+        "true_wx,true_wy,true_wz,true_fx,true_fy,true_fz,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,imu_fresh";
     for (const char* base : {"omega", "tach", "cmd"})
       for (int i = 1; i <= N; ++i) buf_ += "," + std::string(base) + std::to_string(i);
-    buf_ += ",gps_px,gps_py,gps_pz,gps_vx,gps_vy,gps_vz,gps_fresh,compass_rad,compass_fresh,"
-            "est_px,est_py,est_pz,est_vx,est_vy,est_vz,est_qw,est_qx,est_qy,est_qz,est_wx,est_wy,est_wz,"
-            "rse_qw,rse_qx,rse_qy,rse_qz,rse_wx,rse_wy,rse_wz,attack_active,det_score,alarm,mode\n";
+    buf_ +=
+        ",gps_px,gps_py,gps_pz,gps_vx,gps_vy,gps_vz,gps_fresh,compass_rad,compass_fresh,"
+        "est_px,est_py,est_pz,est_vx,est_vy,est_vz,est_qw,est_qx,est_qy,est_qz,est_wx,est_wy,est_wz,"
+        "rse_qw,rse_qx,rse_qy,rse_qz,rse_wx,rse_wy,rse_wz,attack_active,det_score,alarm,mode\n";
   }
   // Shortest round-trip text (std::to_chars): exact, locale-free and fast.
   void put(double v, char sep = ',') {

@@ -66,8 +66,8 @@ class Mission {
     Mission m;
     m.start_ = p0;
     const double d = legM, h = legM / std::sqrt(2.0);
-    const Vector3<double> legs[] = {{d, 0, 0},  {0, d, 0},   {-h, -h, -2}, {0, 0, 0},  {-d, 0, 0},
-                                    {0, -d, 0}, {h, h, 2},   {h, -h, 0},   {-h, h, 0}, {d, 0, 0}};
+    const Vector3<double> legs[] = {{d, 0, 0},  {0, d, 0}, {-h, -h, -2}, {0, 0, 0},  {-d, 0, 0},
+                                    {0, -d, 0}, {h, h, 2}, {h, -h, 0},   {-h, h, 0}, {d, 0, 0}};
     const double yaws[] = {0.0, 1.5708, 3.1416, -1.5708, 0.0, 1.5708, -1.5708, 0.7854, -0.7854, 0.0};
     Vector3<double> p = p0;
     for (int i = 0; i < 10; ++i) {
@@ -95,7 +95,8 @@ class Mission {
       return double((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
     };
     for (int i = 0; i < std::min(count, kMaxWaypoints); ++i) {
-      m.add(p0 + Vector3<double>(radiusM * (2 * uniform() - 1), radiusM * (2 * uniform() - 1), 2.0 * (2 * uniform() - 1)));
+      m.add(p0 +
+            Vector3<double>(radiusM * (2 * uniform() - 1), radiusM * (2 * uniform() - 1), 2.0 * (2 * uniform() - 1)));
       m.wpYaw_[std::size_t(m.count_ - 1)] = yawSteps ? kPi * (2 * uniform() - 1) : 0.0;
     }
     m.perWaypointYaw_ = true;

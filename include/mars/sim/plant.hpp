@@ -19,11 +19,16 @@ enum class CrashCause : unsigned char { None, GroundImpact, Tilt, OutOfBounds, N
 
 inline const char* toString(CrashCause c) {
   switch (c) {
-    case CrashCause::None: return "none";
-    case CrashCause::GroundImpact: return "ground impact";
-    case CrashCause::Tilt: return "tilt beyond 90 deg";
-    case CrashCause::OutOfBounds: return "left the box";
-    case CrashCause::NonFinite: return "non-finite state";
+    case CrashCause::None:
+      return "none";
+    case CrashCause::GroundImpact:
+      return "ground impact";
+    case CrashCause::Tilt:
+      return "tilt beyond 90 deg";
+    case CrashCause::OutOfBounds:
+      return "left the box";
+    case CrashCause::NonFinite:
+      return "non-finite state";
   }
   return "?";
 }
@@ -31,7 +36,7 @@ inline const char* toString(CrashCause c) {
 /// Crash rule parameters.
 struct CrashRule {
   double maxImpactSpeed{1.0};  ///< m/s, vertical speed at ground contact
-  double maxTilt{kPi / 2};  ///< rad, angle between body z and earth z
+  double maxTilt{kPi / 2};     ///< rad, angle between body z and earth z
   double boxHalfWidth{50.0};   ///< m, |x|, |y| and altitude limit around the origin
 };
 
@@ -71,7 +76,8 @@ template <int N> class Plant {
     const S altitude = -x_.p.z();
     wind_.step(dt, altitude, (x_.v - wind_.velocity()).norm());
     const Vector3<S> w = wind_.velocity();
-    x_ = rk4Step(body_, x_, dt, [this, &w](const RigidBodyState<S>& s) { return rotorWrench(s, w); }, w);
+    x_ = rk4Step(
+        body_, x_, dt, [this, &w](const RigidBodyState<S>& s) { return rotorWrench(s, w); }, w);
     timeUs_ += dtUs;
     groundAndCrash();
   }

@@ -18,27 +18,27 @@ namespace mars::sim {
 
 /// Sensor rates and error magnitudes.
 struct SensorProfile {
-  int baseHz{1000};          ///< plant integration rate
+  int baseHz{1000};  ///< plant integration rate
   int imuHz{250};
   int tachHz{250};
   int gpsHz{20};
   int compassHz{20};
   // IMU
-  double gyroNoise{0.003};       ///< rad/s, per-sample standard deviation
-  double accelNoise{0.03};       ///< m/s^2, per sample
-  double gyroBiasWalk{2e-5};     ///< rad/s per sqrt(s)
-  double accelBiasWalk{2e-4};    ///< m/s^2 per sqrt(s)
-  double gyroRange{70.0};        ///< rad/s full scale (about 4000 deg/s)
-  double accelRange{300.0};      ///< m/s^2 full scale (about 32 g)
+  double gyroNoise{0.003};     ///< rad/s, per-sample standard deviation
+  double accelNoise{0.03};     ///< m/s^2, per sample
+  double gyroBiasWalk{2e-5};   ///< rad/s per sqrt(s)
+  double accelBiasWalk{2e-4};  ///< m/s^2 per sqrt(s)
+  double gyroRange{70.0};      ///< rad/s full scale (about 4000 deg/s)
+  double accelRange{300.0};    ///< m/s^2 full scale (about 32 g)
   // tachometers
-  double tachNoise{2.0};         ///< rad/s
-  double tachQuantum{0.0};       ///< rad/s per count, 0 = none
+  double tachNoise{2.0};    ///< rad/s
+  double tachQuantum{0.0};  ///< rad/s per count, 0 = none
   // GPS / motion capture
-  double gpsPosNoise{0.05};      ///< m
-  double gpsVelNoise{0.05};      ///< m/s
-  int gpsLatencyUs{0};           ///< delivery delay, multiple of the base period
+  double gpsPosNoise{0.05};  ///< m
+  double gpsVelNoise{0.05};  ///< m/s
+  int gpsLatencyUs{0};       ///< delivery delay, multiple of the base period
   // compass
-  double compassNoise{0.02};     ///< rad
+  double compassNoise{0.02};  ///< rad
 
   /// The paper's PX4 SITL rates (Table 5): IMU and tachometers 250 Hz, GPS and compass 20 Hz.
   static SensorProfile sitl() { return SensorProfile{}; }
@@ -133,7 +133,7 @@ enum class TachometerFaultKind : unsigned char {
 
 struct TachometerFault {
   TachometerFaultKind kind{TachometerFaultKind::None};
-  int rotor{0};             ///< index, PX4 numbering from 0
+  int rotor{0};  ///< index, PX4 numbering from 0
   double startS{0};
   double durationS{1e9};
   double noiseSigma{100.0};  ///< rad/s (Noisy)
@@ -159,11 +159,20 @@ struct TachometerFault {
     }
     if (std::isnan(held)) held = w(rotor);
     switch (kind) {
-      case TachometerFaultKind::Zero: w(rotor) = 0; break;
-      case TachometerFaultKind::Stuck: w(rotor) = held; break;
-      case TachometerFaultKind::Noisy: w(rotor) = std::max(0.0, w(rotor) + noiseSigma * rng.gauss()); break;
-      case TachometerFaultKind::Lost: w(rotor) = std::numeric_limits<double>::quiet_NaN(); break;
-      case TachometerFaultKind::None: break;
+      case TachometerFaultKind::Zero:
+        w(rotor) = 0;
+        break;
+      case TachometerFaultKind::Stuck:
+        w(rotor) = held;
+        break;
+      case TachometerFaultKind::Noisy:
+        w(rotor) = std::max(0.0, w(rotor) + noiseSigma * rng.gauss());
+        break;
+      case TachometerFaultKind::Lost:
+        w(rotor) = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case TachometerFaultKind::None:
+        break;
     }
   }
   double held{std::numeric_limits<double>::quiet_NaN()};  ///< Stuck: the reading at onset

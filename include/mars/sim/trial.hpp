@@ -35,8 +35,8 @@ struct TrialConfig {
   CrashRule crash{};
   ControllerGains gains{};
   std::array<AttackConfig, kMaxAttacks> attacks{};  ///< kind None = unused slot
-  TachometerFault tachometerFault{};               ///< kind None = healthy tachometers
-  AidingOutage outage{};                           ///< durationS 0 = none
+  TachometerFault tachometerFault{};                ///< kind None = healthy tachometers
+  AidingOutage outage{};                            ///< durationS 0 = none
   double durationS{60};
   std::uint64_t seed{1};
   Vector3<double> start{0, 0, -10};  ///< initial hover point (NED)
@@ -48,10 +48,10 @@ struct TrialResult {
   bool crashed{false};
   CrashCause cause{CrashCause::None};
   double crashTimeS{-1};
-  double firstAttackS{-1};      ///< earliest attack start, s (-1 without attack)
-  double survivalS{0};          ///< time in the air after the first attack start (or whole trial)
-  double positionRmse{0};       ///< 3-D position error to the set-point, m
-  double lateralRmse{0};        ///< error perpendicular to the leg, horizontal, m
+  double firstAttackS{-1};        ///< earliest attack start, s (-1 without attack)
+  double survivalS{0};            ///< time in the air after the first attack start (or whole trial)
+  double positionRmse{0};         ///< 3-D position error to the set-point, m
+  double lateralRmse{0};          ///< error perpendicular to the leg, horizontal, m
   double rotorFluctuationRms{0};  ///< mean over rotors of the rotor speed's standard deviation, rad/s
   bool missionComplete{false};
   double completionTimeS{-1};
@@ -69,8 +69,10 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
   Gps gps(sp, substream(cfg.seed, 4));
   Compass compass(sp, substream(cfg.seed, 5));
   std::array<AttackInjector, TrialConfig::kMaxAttacks> attacks{
-      AttackInjector(cfg.attacks[0], sp, substream(cfg.seed, 10)), AttackInjector(cfg.attacks[1], sp, substream(cfg.seed, 11)),
-      AttackInjector(cfg.attacks[2], sp, substream(cfg.seed, 12)), AttackInjector(cfg.attacks[3], sp, substream(cfg.seed, 13))};
+      AttackInjector(cfg.attacks[0], sp, substream(cfg.seed, 10)),
+      AttackInjector(cfg.attacks[1], sp, substream(cfg.seed, 11)),
+      AttackInjector(cfg.attacks[2], sp, substream(cfg.seed, 12)),
+      AttackInjector(cfg.attacks[3], sp, substream(cfg.seed, 13))};
   CascadeController<N> ctrl(af, cfg.gains);
   TachometerFault tachFault = cfg.tachometerFault;
   Rng tachFaultRng(substream(cfg.seed, 6));
@@ -83,7 +85,8 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
 
   TrialResult res;
   for (const auto& a : cfg.attacks)
-    if (a.kind != AttackKind::None && (res.firstAttackS < 0 || a.startS < res.firstAttackS)) res.firstAttackS = a.startS;
+    if (a.kind != AttackKind::None && (res.firstAttackS < 0 || a.startS < res.firstAttackS))
+      res.firstAttackS = a.startS;
 
   const std::int64_t dtUs = sp.basePeriodUs();
   const long steps = long(std::llround(cfg.durationS * sp.baseHz));

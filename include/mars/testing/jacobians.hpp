@@ -24,7 +24,7 @@ namespace mars::testing {
 /// Outcome of a Jacobian check: the worst entry, where it is, and whether it passed.
 struct JacobianReport {
   bool ok{true};
-  double maxError{0};  ///< largest |analytic - numeric| / max(1, |numeric|)
+  double maxError{0};    ///< largest |analytic - numeric| / max(1, |numeric|)
   int row{-1}, col{-1};  ///< where it occurred (-1: nowhere)
 };
 
@@ -127,9 +127,12 @@ BlockPatternReport checkJacobianBlocks(const Process& model, const State& x, con
       const Eigen::Matrix<Scalar, 3, 3> b = F.template block<3, 3>(3 * I, 3 * K);
       const unsigned char kind = Process::kJacobianBlocks[I][K];
       bool good = true;
-      if (kind == kZero) good = b.isZero(Scalar(0));
-      else if (kind == kIdentity) good = b == Eigen::Matrix<Scalar, 3, 3>::Identity();
-      else if (kind == kScaled) good = b == b(0, 0) * Eigen::Matrix<Scalar, 3, 3>::Identity();
+      if (kind == kZero)
+        good = b.isZero(Scalar(0));
+      else if (kind == kIdentity)
+        good = b == Eigen::Matrix<Scalar, 3, 3>::Identity();
+      else if (kind == kScaled)
+        good = b == b(0, 0) * Eigen::Matrix<Scalar, 3, 3>::Identity();
       if (!good) {
         r.ok = false;
         r.blockRow = I;
