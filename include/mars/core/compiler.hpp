@@ -6,7 +6,7 @@
 ///   MARS_NOINLINE  keep a small kernel out of line (one copy shared by every caller)
 ///   MARS_COMPACT   1: the size-optimised build for flash-constrained flight controllers. Ekf's
 ///                  covariance propagation and updates run in rolled, run-time-dimension kernels
-///                  (estimation/compact_kernels.hpp), one copy per Scalar shared by every filter
+///                  (estimation/detail/compact_kernels.hpp), one copy per Scalar shared by every filter
 ///                  (flattened callers keep them out of line). Same results to rounding, more
 ///                  instructions per step. 0 (default): fixed-size, unrolled, fastest.
 /// Define any of them before including mars to override it (e.g. MARS_FLATTEN empty). MARS_COMPACT

@@ -22,7 +22,8 @@
 #include "mars/core/compiler.hpp"
 #include "mars/concepts.hpp"
 #include "mars/core/status.hpp"
-#include "mars/estimation/compact_kernels.hpp"
+#include "mars/estimation/detail/compact_kernels.hpp"
+#include "mars/estimation/detail/ekf_kernels.hpp"
 
 namespace mars {
 
@@ -34,57 +35,6 @@ template <typename Scalar, int M> struct Innovation {
   bool gated{false};  ///< true when the chi-square gate rejected the measurement
 };
 
-/// Kind of a 3x3 block of a Jacobian.
-enum BlockKind : unsigned char {
-  kZero = 0,      ///< all zeros (not read)
-  kIdentity = 1,  ///< exactly the identity
-  kScaled = 2,    ///< s * I, s read from the block's (0, 0) entry
-  kGeneral = 3    ///< anything
-};
-
-static_assert(int(kZero) == int(detail::kCompactZero) && int(kIdentity) == int(detail::kCompactIdentity) &&
-                  int(kScaled) == int(detail::kCompactScaled) && int(kGeneral) == int(detail::kCompactGeneral),
-              "the compact kernels read BlockKind values");
-
-namespace detail {
-template <typename P, typename = void> struct HasJacobianBlocks : std::false_type {};
-template <typename P> struct HasJacobianBlocks<P, std::void_t<decltype(P::kJacobianBlocks)>> : std::true_type {};
-template <typename P, typename S, typename C, typename = void> struct WritesBlocksOnly : std::false_type {};
-template <typename P, typename S, typename C>
-struct WritesBlocksOnly<P, S, C,
-                        std::void_t<decltype(std::declval<const P&>().propagate(
-                            std::declval<const S&>(), std::declval<const typename P::Input&>(),
-                            std::declval<typename S::Scalar>(), std::declval<C*>(), std::declval<C*>(), true))>>
-    : std::true_type {};
-template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {};
-template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
-
-/// A declared block pattern has B x B entries, each a BlockKind.
-template <typename P, int B> constexpr bool validJacobianBlocks() {
-  if constexpr (!HasJacobianBlocks<P>::value) {
-    return true;
-  } else {
-    using T = std::remove_cv_t<std::remove_reference_t<decltype(P::kJacobianBlocks)>>;
-    if constexpr (std::rank_v<T> != 2 || std::extent_v<T, 0> != B || std::extent_v<T, 1> != B) {
-      return false;
-    } else {
-      for (int i = 0; i < B; ++i)
-        for (int j = 0; j < B; ++j)
-          if (P::kJacobianBlocks[i][j] > 3) return false;
-      return true;
-    }
-  }
-}
-template <typename P, int B> constexpr bool validNoiseBlocks() {
-  if constexpr (!HasNoiseBlocks<P>::value) {
-    return true;
-  } else {
-    using T = std::remove_cv_t<std::remove_reference_t<decltype(P::kNoiseBlocks)>>;
-    return std::rank_v<T> == 2 && std::extent_v<T, 0> == B && std::extent_v<T, 1> == B;
-  }
-}
-}  // namespace detail
-
 template <typename State> class Ekf {
   static_assert(isState<State>,
                 "State must meet the state contract (mars/concepts.hpp): Scalar, DoF, plus(dx), allFinite()");
@@ -95,7 +45,7 @@ template <typename State> class Ekf {
   using Tangent = Eigen::Matrix<Scalar, N, 1>;
   using Covariance = Eigen::Matrix<Scalar, N, N>;
   /// 3x3 block kinds of a Jacobian (see BlockKind), N/3 x N/3; used when N is a multiple of 3.
-  using BlockKinds = std::array<std::array<unsigned char, (N % 3 == 0 ? N / 3 : 1)>, (N % 3 == 0 ? N / 3 : 1)>;
+  using BlockKinds = typename detail::EkfKernels<Scalar, N>::BlockKinds;
 
   /// Size-optimised build (MARS_COMPACT, see core/compiler.hpp): run-time-dimension kernels.
   static constexpr bool kCompact = MARS_COMPACT != 0;
@@ -109,7 +59,7 @@ template <typename State> class Ekf {
       detail::compactSymmetrise(N, Ps.data());
       if (!detail::compactCholesky(N, Ps.data(), L.data())) return Status::Singular;
     } else {
-      symmetrise(Ps);
+      Kernels::symmetrise(Ps);
       if (!SmallCholesky<Scalar, N>().compute(Ps)) return Status::Singular;
     }
     x_ = x0;
@@ -148,13 +98,13 @@ template <typename State> class Ekf {
         sum = detail::compactSandwich(N, &Process::kJacobianBlocks[0][0], noise, F.data(), P_[cur_].data(), Q.data(),
                                       V.data(), P.data());
       } else {
-        sum = columnSandwich<Process>(F, Q, P);
+        sum = Kernels::template columnSandwich<Process>(F, P_[cur_], Q, P);
       }
       if (!std::isfinite(sum)) return Status::NonFinite;
     } else {
       x = model.propagate(x_, u, dt, &F, &Q);
       if (!x.allFinite()) return Status::NonFinite;
-      P = sandwich(F, P_[cur_]);
+      P = Kernels::sandwich(F, P_[cur_]);
       P += Q;
       if (!P.allFinite()) return Status::NonFinite;
     }
@@ -198,7 +148,7 @@ template <typename State> class Ekf {
         if (h != Scalar(0))
           for (int k = 0; k < M; ++k) S(m, k) += h * PHt(j, k);
       }
-    symmetrise(S);
+    Kernels::symmetrise(S);
     SmallCholesky<Scalar, M> chol;
     if (!chol.compute(S)) return Status::Singular;
     const Eigen::Matrix<Scalar, M, 1> w = chol.solveLower(nu);  // L^-1 nu, so that dx = U w
@@ -258,6 +208,8 @@ template <typename State> class Ekf {
   bool initialized() const { return initialized_; }
 
  private:
+  using Kernels = detail::EkfKernels<Scalar, N>;
+
   /// update() in the size-optimised build: the shared run-time-dimension kernels.
   template <int M>
   Status compactUpdate(const Eigen::Matrix<Scalar, M, N>& H, const Eigen::Matrix<Scalar, M, 1>& nu,
@@ -293,260 +245,6 @@ template <typename State> class Ekf {
     } else {
       return Covariance::Identity();
     }
-  }
-
-  /// A P A^T for a symmetric P, exactly symmetric, skipping the zeros of A: the Jacobians here
-  /// are identity plus a few blocks (F) or identity plus a few dense columns (I - K H). States
-  /// made of 3-vectors go block by block (3x3 blocks classified zero / identity / general, fixed
-  /// size products: no index arrays in the inner loops); others element by element.
-  static Covariance sandwich(const Covariance& A, const Covariance& P) {
-    if constexpr (N % 3 == 0)
-      return sandwichBlocks(A, P);
-    else
-      return sandwichElements(A, P);
-  }
-
-  // ---- Covariance propagation for process models that declare kJacobianBlocks, in column
-  // form. The block structure is a compile-time constant: no test of a block kind at run time,
-  // row blocks of F that are the identity alone are not multiplied, and Q is read only on the
-  // blocks kNoiseBlocks declares. W = P F^T is formed column by column as sums of columns of P
-  // (P is symmetric, so column i of W is row i of F P), then the lower block triangle of F W
-  // column by column, each 3-row block of a column in its own accumulator (a long one summed
-  // into at 3-row offsets splits SIMD packets, stays in memory and stalls on store forwarding:
-  // 1.4x slower on x86). Every inner operation is a fixed-length contiguous axpy into a register
-  // accumulator: packets where Eigen vectorises (SSE, AVX, NEON), straight-line multiply-adds on
-  // scalar FPUs. Inlined into the flattened predict, it was the fastest form measured on x86 and
-  // the Cortex-M7 alike (3x3 block kernels out of line took 1.4x the instructions on the M7).
-  static constexpr int kB = N % 3 == 0 ? N / 3 : 1;
-
-  /// Row block I of F is the identity block alone, so (F P)_I = P_I.
-  template <typename Pr> static constexpr bool identityRow(int I) {
-    for (int J = 0; J < kB; ++J)
-      if (Pr::kJacobianBlocks[I][J] != (J == I ? kIdentity : kZero)) return false;
-    return true;
-  }
-  template <typename Pr> static constexpr bool noiseBlock(int I, int K) {
-    if constexpr (detail::HasNoiseBlocks<Pr>::value)
-      return Pr::kNoiseBlocks[I][K];
-    else
-      return (void)I, (void)K, true;
-  }
-  /// Block (I, J) of F P is read by the second product: F(K, J) != 0 for some K >= I.
-  template <typename Pr> static constexpr bool neededFp(int I, int J) {
-    for (int K = I; K < kB; ++K)
-      if (Pr::kJacobianBlocks[K][J] != kZero) return true;
-    return false;
-  }
-  template <int L> using Seg = Eigen::Map<Eigen::Matrix<Scalar, L, 1>>;
-  template <int L> using ConstSeg = Eigen::Map<const Eigen::Matrix<Scalar, L, 1>>;
-  /// First block column of row block I of F P that the second product reads.
-  template <typename Pr> static constexpr int firstNeeded(int I) {
-    for (int J = 0; J < kB; ++J)
-      if (neededFp<Pr>(I, J)) return J;
-    return kB;
-  }
-  template <int L> using Vec = Eigen::Matrix<Scalar, L, 1>;
-  /// w += F(i, 3K..3K+2) P(r0.., 3K..3K+2)^T for one block K of row i of F (fRow = &F(i, 0)).
-  template <unsigned char Kind, int Len>
-  static void wTerm(const Scalar* fRow, const Scalar* p, int k0, int c, Vec<Len>& w) {
-    if constexpr (Kind == kIdentity)
-      w += ConstSeg<Len>(p + (k0 + c) * N);
-    else if constexpr (Kind == kScaled)
-      w += fRow[(k0 + c) * N] * ConstSeg<Len>(p + (k0 + c) * N);
-    else if constexpr (Kind == kGeneral)
-      for (int t = 0; t < 3; ++t) w += fRow[(k0 + t) * N] * ConstSeg<Len>(p + (k0 + t) * N);
-  }
-  /// Column i = 3 I + c of W = P F^T, rows from block firstNeeded(I) on.
-  template <typename Pr, int I, int... K>
-  static void wColumn(const Scalar* f, const Scalar* p, Scalar* w, int c, std::integer_sequence<int, K...>) {
-    constexpr int r0 = 3 * firstNeeded<Pr>(I), len = N - r0;
-    if constexpr (len > 0 && !identityRow<Pr>(I)) {
-      const int i = 3 * I + c;
-      Vec<len> acc = Vec<len>::Zero();  // in registers; stored once
-      (wTerm<Pr::kJacobianBlocks[I][K], len>(f + i, p + r0, 3 * K, c, acc), ...);
-      Seg<len>(w + i * N + r0) = acc;
-    }
-  }
-  /// Adds block (K, J) of F times column i of W (b) to row block K of the output column. Each
-  /// row block has its own 3-vector accumulator: sums into 3-row segments of one long vector at
-  /// odd offsets would split its packets and keep it in memory (store-forwarding stalls on x86).
-  template <typename Pr, int I, int J, int K> static void outTerm(const Scalar* f, const Scalar* b, Vec<3>& acc) {
-    constexpr unsigned char kind = Pr::kJacobianBlocks[K][J];
-    if constexpr (K >= I && kind == kIdentity) {
-      acc += ConstSeg<3>(b + 3 * J);
-    } else if constexpr (K >= I && kind == kScaled) {
-      acc += f[3 * J * N + 3 * K] * ConstSeg<3>(b + 3 * J);
-    } else if constexpr (K >= I && kind == kGeneral) {
-      for (int t = 0; t < 3; ++t) acc += b[3 * J + t] * ConstSeg<3>(f + (3 * J + t) * N + 3 * K);
-    }
-  }
-  /// Row block K (>= I) of column i of F W + Q, stored; returns its sum.
-  template <typename Pr, int I, int K, int... J>
-  static Scalar outBlock(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o,
-                         std::integer_sequence<int, J...>) {
-    if constexpr (K < I) {
-      return Scalar(0);
-    } else {
-      Vec<3> acc;
-      if constexpr (noiseBlock<Pr>(K, I))
-        acc = ConstSeg<3>(q + 3 * K);
-      else
-        acc.setZero();
-      (outTerm<Pr, I, J, K>(f, b, acc), ...);
-      Seg<3>(o + 3 * K) = acc;
-      return acc.sum();
-    }
-  }
-  /// Column i = 3 I + c of F W + Q from row block I down; returns its sum.
-  template <typename Pr, int I, int... K>
-  static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c,
-                          std::integer_sequence<int, K...>) {
-    const int i = 3 * I + c;
-    constexpr auto seq = std::make_integer_sequence<int, kB>{};
-    return (Scalar(0) + ... + outBlock<Pr, I, K>(f, b + i * N, q + i * N, o + i * N, seq));
-  }
-  /// Upper triangle from the lower one: off-diagonal blocks as fixed 3x3 transposes.
-  template <int L> static void mirrorBlock(Covariance& out) {
-    constexpr int I = L / kB, K = L % kB;
-    if constexpr (K > I) {
-      out.template block<3, 3>(3 * I, 3 * K) = out.template block<3, 3>(3 * K, 3 * I).transpose();
-    } else if constexpr (K == I) {
-      out(3 * I, 3 * I + 1) = out(3 * I + 1, 3 * I);
-      out(3 * I, 3 * I + 2) = out(3 * I + 2, 3 * I);
-      out(3 * I + 1, 3 * I + 2) = out(3 * I + 2, 3 * I + 1);
-    }
-  }
-  template <int... L> static void mirror(Covariance& out, std::integer_sequence<int, L...>) {
-    (mirrorBlock<L>(out), ...);
-  }
-  template <typename Pr, int... I>
-  static Scalar columnBlocks(const Scalar* f, const Scalar* p, const Scalar* q, Scalar* w, Scalar* o,
-                             std::integer_sequence<int, I...>) {
-    constexpr auto seq = std::make_integer_sequence<int, kB>{};
-    for (int c = 0; c < 3; ++c) (wColumn<Pr, I>(f, p, w, c, seq), ...);
-    Scalar sum = Scalar(0);
-    for (int c = 0; c < 3; ++c)
-      sum += (Scalar(0) + ... + outColumn<Pr, I>(f, identityRow<Pr>(I) ? p : w, q, o, c, seq));
-    return sum;
-  }
-  /// out = F P F^T + Q in column form (see above); returns the sum of the lower triangle's columns.
-  template <typename Pr> Scalar columnSandwich(const Covariance& F, const Covariance& Q, Covariance& out) const {
-    Covariance W;
-    const Scalar sum = columnBlocks<Pr>(F.data(), P_[cur_].data(), Q.data(), W.data(), out.data(),
-                                        std::make_integer_sequence<int, kB>{});
-    mirror(out, std::make_integer_sequence<int, kB * kB>{});
-    return sum;
-  }
-
-  static Covariance sandwichBlocks(const Covariance& A, const Covariance& P) {
-    BlockKinds kinds{};
-    for (int I = 0; I < N / 3; ++I)
-      for (int J = 0; J < N / 3; ++J) {
-        bool zero = true, identity = true;
-        for (int c = 0; c < 3; ++c)
-          for (int r = 0; r < 3; ++r) {
-            const Scalar v = A(3 * I + r, 3 * J + c);
-            zero = zero && v == Scalar(0);
-            identity = identity && v == (r == c ? Scalar(1) : Scalar(0));
-          }
-        kinds[I][J] = zero ? kZero : identity ? kIdentity : kGeneral;
-      }
-    return sandwichBlocks(A, P, kinds);
-  }
-
-  /// A P A^T with A's 3x3 block structure given (kinds[I][J]: kZero, kIdentity, kScaled = a
-  /// multiple of the identity, read from A, or kGeneral). Blocks declared zero are not read.
-  template <typename Kinds>
-  static Covariance sandwichBlocks(const Covariance& A, const Covariance& P, const Kinds& kinds) {
-    constexpr int B = N / 3;
-    int nnz[B], col[B][B];
-    unsigned char kind[B][B];
-    for (int I = 0; I < B; ++I) {
-      nnz[I] = 0;
-      for (int J = 0; J < B; ++J)
-        if (kinds[I][J] != kZero) {
-          kind[I][nnz[I]] = kinds[I][J];
-          col[I][nnz[I]++] = J;
-        }
-    }
-    const Scalar* a = A.data();
-    const Scalar* p = P.data();
-    Covariance AP;  // A P, block by block
-    Scalar* ap = AP.data();
-    for (int I = 0; I < B; ++I)
-      for (int K = 0; K < B; ++K) {
-        Scalar c[9] = {};
-        for (int t = 0; t < nnz[I]; ++t) {
-          const int J = col[I][t];
-          const Scalar* pb = p + 3 * J + 3 * K * N;
-          if (kind[I][t] == kGeneral)
-            detail::mac3(a + 3 * I + 3 * J * N, N, pb, N, c);
-          else if (kind[I][t] == kIdentity)
-            detail::add3(pb, N, c);
-          else
-            detail::axpy3(a[3 * I + 3 * J * N], pb, N, c);
-        }
-        Scalar* d = ap + 3 * I + 3 * K * N;
-        d[0] = c[0], d[1] = c[1], d[2] = c[2];
-        d[N] = c[3], d[N + 1] = c[4], d[N + 2] = c[5];
-        d[2 * N] = c[6], d[2 * N + 1] = c[7], d[2 * N + 2] = c[8];
-      }
-    Covariance out;  // (A P) A^T, upper block triangle, mirrored
-    Scalar* o = out.data();
-    for (int I = 0; I < B; ++I)
-      for (int K = I; K < B; ++K) {
-        Scalar c[9] = {};
-        for (int t = 0; t < nnz[K]; ++t) {
-          const int J = col[K][t];
-          const Scalar* apb = ap + 3 * I + 3 * J * N;
-          if (kind[K][t] == kGeneral)
-            detail::mac3t(apb, N, a + 3 * K + 3 * J * N, N, c);
-          else if (kind[K][t] == kIdentity)
-            detail::add3(apb, N, c);
-          else
-            detail::axpy3(a[3 * K + 3 * J * N], apb, N, c);
-        }
-        for (int k = 0; k < 3; ++k)
-          for (int r = 0; r < 3; ++r) {
-            // exact symmetry: the diagonal block keeps its upper triangle
-            const Scalar v = (K == I && r > k) ? c[3 * r + k] : c[3 * k + r];
-            o[3 * I + r + (3 * K + k) * N] = v;
-            o[3 * K + k + (3 * I + r) * N] = v;
-          }
-      }
-    return out;
-  }
-
-  static Covariance sandwichElements(const Covariance& A, const Covariance& P) {
-    int nnz[N];
-    int col[N][N];
-    for (int i = 0; i < N; ++i) {
-      nnz[i] = 0;
-      for (int k = 0; k < N; ++k)
-        if (A(i, k) != Scalar(0)) col[i][nnz[i]++] = k;
-    }
-    Covariance AP;
-    for (int i = 0; i < N; ++i)
-      for (int j = 0; j < N; ++j) {
-        Scalar acc = Scalar(0);
-        for (int t = 0; t < nnz[i]; ++t) acc += A(i, col[i][t]) * P(col[i][t], j);
-        AP(i, j) = acc;
-      }
-    Covariance out;
-    for (int i = 0; i < N; ++i)
-      for (int j = i; j < N; ++j) {
-        Scalar acc = Scalar(0);
-        for (int t = 0; t < nnz[j]; ++t) acc += AP(i, col[j][t]) * A(j, col[j][t]);
-        out(i, j) = acc;
-        out(j, i) = acc;
-      }
-    return out;
-  }
-
-  /// A <- (A + A^T) / 2, in place, element by element.
-  template <int M> static void symmetrise(Eigen::Matrix<Scalar, M, M>& A) {
-    for (int i = 0; i < M; ++i)
-      for (int j = i + 1; j < M; ++j) A(i, j) = A(j, i) = Scalar(0.5) * (A(i, j) + A(j, i));
   }
 
   State x_{};
