@@ -94,12 +94,12 @@ template <typename Scalar> struct MarsOutput {
 ///   };
 ///   MarsPipeline<double, 4, PaperRse> mars;
 template <typename Scalar, int N, typename PointT = Cusum<Scalar>, int L = 250,
-          typename StandardT = StandardEstimator<Scalar>>
+          typename StandardT = StandardEstimator<Scalar>, bool Compact = kCompactDefault>
 struct MarsConfig {
   using Point = PointT;
   static constexpr int kWindow = L;
   using Standard = StandardT;
-  using Resilient = ResilientEstimator<Scalar, N>;
+  using Resilient = ResilientEstimator<Scalar, N, RseDisturbanceModel<Scalar>, Compact>;
   using Residual = ResidualGenerator<Scalar>;
   using Policy = RecoveryPolicy<Scalar>;
 };
@@ -132,7 +132,7 @@ struct HasClearResetRequest<E, std::void_t<decltype(std::declval<E&>().clearRese
 template <typename R, typename Scalar, int N, typename = void> struct IsResilientEstimator : std::false_type {};
 template <typename R, typename Scalar, int N>
 struct IsResilientEstimator<R, Scalar, N, std::void_t<typename R::ProcessModel>>
-    : std::is_same<R, ResilientEstimator<Scalar, N, typename R::ProcessModel>> {};
+    : std::is_same<R, ResilientEstimator<Scalar, N, typename R::ProcessModel, R::kCompact>> {};
 }  // namespace detail
 
 /// MARS for an N-rotor vehicle composed of the parts Config names (MarsConfig). Mars<Scalar, N,

@@ -10,11 +10,19 @@
 ///                  (flattened callers keep them out of line). Same results to rounding, more
 ///                  instructions per step. 0 (default): fixed-size, unrolled, fastest.
 /// Define any of them before including mars to override it (e.g. MARS_FLATTEN empty). MARS_COMPACT
-/// must be the same in every translation unit of a program (it changes inline definitions).
+/// only chooses the default of the estimators' `Compact` template parameter (Ekf, AidedFilter,
+/// ResilientEstimator, StandardEstimator, MarsConfig): name it explicitly and both kernels live
+/// in one program (`Ekf<State, true>` beside `Ekf<State, false>`). Code of your own that uses
+/// the defaults should still see one MARS_COMPACT per program.
 
 #ifndef MARS_COMPACT
 #define MARS_COMPACT 0
 #endif
+
+namespace mars {
+/// The default of the estimators' Compact template parameter (MARS_COMPACT).
+inline constexpr bool kCompactDefault = MARS_COMPACT != 0;
+}  // namespace mars
 
 #if defined(__GNUC__) || defined(__clang__)
 #ifndef MARS_FLATTEN

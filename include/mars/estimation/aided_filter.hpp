@@ -117,10 +117,11 @@ Eigen::Matrix<typename State::Scalar, N, N> diagonalCovariance(const Eigen::Matr
 
 /// An EKF over State (with members p, v, q) plus its clock, the shared aiding updates and a
 /// health verdict.
-template <typename State> class AidedFilter {
+template <typename State, bool Compact = kCompactDefault>
+class AidedFilter {
  public:
   using Scalar = typename State::Scalar;
-  using Filter = Ekf<State>;
+  using Filter = Ekf<State, Compact>;
   using Covariance = typename Filter::Covariance;
 
   /// Rejects a time stamp out of range and a quaternion whose norm is not 1 (InvalidArgument).

@@ -35,7 +35,10 @@ template <typename Scalar, int M> struct Innovation {
   bool gated{false};  ///< true when the chi-square gate rejected the measurement
 };
 
-template <typename State> class Ekf {
+/// Compact: the size-optimised, run-time-dimension kernels (detail/compact_kernels.hpp; same
+/// results to rounding, smaller code, more instructions) instead of the fixed-size ones.
+template <typename State, bool Compact = kCompactDefault>
+class Ekf {
   static_assert(isState<State>,
                 "State must meet the state contract (mars/concepts.hpp): Scalar, DoF, plus(dx), allFinite()");
 
@@ -47,8 +50,8 @@ template <typename State> class Ekf {
   /// 3x3 block kinds of a Jacobian (see BlockKind), N/3 x N/3; used when N is a multiple of 3.
   using BlockKinds = typename detail::EkfKernels<Scalar, N>::BlockKinds;
 
-  /// Size-optimised build (MARS_COMPACT, see core/compiler.hpp): run-time-dimension kernels.
-  static constexpr bool kCompact = MARS_COMPACT != 0;
+  /// Size-optimised kernels (the Compact parameter; default MARS_COMPACT, core/compiler.hpp).
+  static constexpr bool kCompact = Compact;
 
   /// Sets the state and covariance. Rejects non-finite or non-positive-definite input.
   Status reset(const State& x0, const Covariance& P0) {

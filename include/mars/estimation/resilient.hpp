@@ -85,11 +85,14 @@ template <typename Scalar, int N> struct RseParams {
 /// The MARS resilient state estimator for an N-rotor airframe; Model is RseDisturbanceModel
 /// (default) or the paper's RseProcessModel. All calls return a Status; anything but Ok leaves
 /// state, covariance and clock untouched. Time stamps in microseconds.
-template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> class ResilientEstimator {
+/// Compact: the Ekf's size-optimised kernels (see Ekf).
+template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>, bool Compact = kCompactDefault>
+class ResilientEstimator {
  public:
   using ProcessModel = Model;
   using State = typename Model::State;
-  using Covariance = typename AidedFilter<State>::Covariance;
+  using Covariance = typename AidedFilter<State, Compact>::Covariance;
+  static constexpr bool kCompact = Compact;
   using Params = RseParams<Scalar, N>;
   static constexpr bool kDisturbance = Model::kDisturbance;
 
@@ -551,7 +554,7 @@ template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>> 
   Model model_{};
   RseDisturbanceNoise<Scalar> disturbance_{};  ///< params_.disturbance with the airframe defaults
   NearHoverWrenchMap<Scalar, N> wrench_{};     ///< eqs. 2-3 precomputed from params_.airframe
-  AidedFilter<State> filter_{};
+  AidedFilter<State, Compact> filter_{};
   RseInput<Scalar> inputs_[2]{};  ///< the held input and the one last used, by index
   int held_{0};                   ///< index of currentInput()
   int last_{1};                   ///< index of lastInput()

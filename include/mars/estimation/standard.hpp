@@ -129,10 +129,12 @@ template <typename Scalar> class StationaryInitializer {
 };
 
 /// The IMU-driven standard estimator. Same status rules and time stamps as ResilientEstimator.
-template <typename Scalar> class StandardEstimator {
+/// Compact: the Ekf's size-optimised kernels (see Ekf).
+template <typename Scalar, bool Compact = kCompactDefault>
+class StandardEstimator {
  public:
   using State = ImuNavState<Scalar>;
-  using Covariance = typename AidedFilter<State>::Covariance;
+  using Covariance = typename AidedFilter<State, Compact>::Covariance;
   using Params = StandardParams<Scalar>;
 
   explicit StandardEstimator(const Params& params = Params{}) { setParams(params); }
@@ -211,7 +213,7 @@ template <typename Scalar> class StandardEstimator {
  private:
   Params params_{};
   ImuProcessModel<Scalar> model_{};
-  AidedFilter<State> filter_{};
+  AidedFilter<State, Compact> filter_{};
   ImuSample<Scalar> lastImu_{};
 };
 
