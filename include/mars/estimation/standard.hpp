@@ -25,6 +25,8 @@ template <typename Scalar> struct ImuNoise {
   Scalar accel{Scalar(0.05)};          ///< m/s^2/sqrt(Hz)
   Scalar gyroBiasWalk{Scalar(1e-4)};   ///< rad/s^2/sqrt(Hz)
   Scalar accelBiasWalk{Scalar(1e-3)};  ///< m/s^3/sqrt(Hz)
+  /// m/sqrt(Hz): position noise beyond the integrated velocity (keeps P_pp positive definite)
+  Scalar position{Scalar(1e-3)};
 };
 
 /// Strapdown process model: v+ = v + dt (R (a - b_a) + g), p+ = p + dt v, q+ = q Exp(dt (w - b_g)).
@@ -78,7 +80,7 @@ template <typename Scalar> struct ImuProcessModel {
     if (Q) {
       if (!blocksOnly) Q->setZero();
       const Matrix3<Scalar> I3 = Matrix3<Scalar>::Identity();
-      Q->template block<3, 3>(State::kPos, State::kPos) = (Scalar(1e-6) * dt) * I3;
+      Q->template block<3, 3>(State::kPos, State::kPos) = (noise.position * noise.position * dt) * I3;
       Q->template block<3, 3>(State::kVel, State::kVel) = (noise.accel * noise.accel * dt) * I3;
       Q->template block<3, 3>(State::kAtt, State::kAtt) = (noise.gyro * noise.gyro * dt) * I3;
       Q->template block<3, 3>(State::kGyroBias, State::kGyroBias) = (noise.gyroBiasWalk * noise.gyroBiasWalk * dt) * I3;
