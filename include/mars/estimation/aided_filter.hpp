@@ -117,8 +117,7 @@ Eigen::Matrix<typename State::Scalar, N, N> diagonalCovariance(const Eigen::Matr
 
 /// An EKF over State (with members p, v, q) plus its clock, the shared aiding updates and a
 /// health verdict.
-template <typename State, bool Compact = kCompactDefault>
-class AidedFilter {
+template <typename State, bool Compact = kCompactDefault> class AidedFilter {
  public:
   using Scalar = typename State::Scalar;
   using Filter = Ekf<State, Compact>;

@@ -37,8 +37,7 @@ template <typename Scalar, int M> struct Innovation {
 
 /// Compact: the size-optimised, run-time-dimension kernels (detail/compact_kernels.hpp; same
 /// results to rounding, smaller code, more instructions) instead of the fixed-size ones.
-template <typename State, bool Compact = kCompactDefault>
-class Ekf {
+template <typename State, bool Compact = kCompactDefault> class Ekf {
   static_assert(isState<State>,
                 "State must meet the state contract (mars/concepts.hpp): Scalar, DoF, plus(dx), allFinite()");
 

@@ -132,8 +132,7 @@ template <typename Scalar> class StationaryInitializer {
 
 /// The IMU-driven standard estimator. Same status rules and time stamps as ResilientEstimator.
 /// Compact: the Ekf's size-optimised kernels (see Ekf).
-template <typename Scalar, bool Compact = kCompactDefault>
-class StandardEstimator {
+template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimator {
  public:
   using State = ImuNavState<Scalar>;
   using Covariance = typename AidedFilter<State, Compact>::Covariance;
