@@ -98,8 +98,10 @@ if(MARS_BUILD_DOCS AND DOXYGEN_FOUND)
   configure_file(docs/api/Doxyfile.in ${PROJECT_BINARY_DIR}/docs/Doxyfile @ONLY)
   add_custom_target(mars_docs COMMAND Doxygen::doxygen ${PROJECT_BINARY_DIR}/docs/Doxyfile
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR} COMMENT "Doxygen API reference in ${MARS_DOCS_OUTPUT}/html")
-  if(MARS_BUILD_TESTS)
-    add_test(NAME api_reference COMMAND Doxygen::doxygen ${PROJECT_BINARY_DIR}/docs/Doxyfile
+  # the host's doxygen by path (a target would run under CMAKE_CROSSCOMPILING_EMULATOR); the
+  # reference does not depend on the target CPU, so cross builds leave it out
+  if(MARS_BUILD_TESTS AND NOT CMAKE_CROSSCOMPILING)
+    add_test(NAME api_reference COMMAND ${DOXYGEN_EXECUTABLE} ${PROJECT_BINARY_DIR}/docs/Doxyfile
       WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
     set_tests_properties(api_reference PROPERTIES LABELS "docs;unit")
   endif()
