@@ -76,7 +76,7 @@ template <typename S, typename Rse = ResilientEstimator<S, 4>> void BM_RsePredic
   std::int64_t t = 0;
   for (auto _ : st) {
     t += 4000;
-    benchmark::DoNotOptimize(r.propagate(t, w));
+    benchmark::DoNotOptimize(r.predict(t, w));
   }
   rate(st);
 }
@@ -104,7 +104,7 @@ template <typename S> void BM_RseCompassUpdate(benchmark::State& st) {
 /// CUSUM and window.
 template <typename S> void BM_ResidualDetectorWindow(benchmark::State& st) {
   auto r = rse<S>();
-  r.propagate(4000, hoverW<S>());
+  r.predict(4000, hoverW<S>());
   ResidualGenerator<S> g{ResidualScale<S>{}};
   g.prepare(r.imuPrediction());
   WindowedDetector<Cusum<S>, S, 250> d(Cusum<S>{}, S(0.005));
@@ -120,7 +120,7 @@ template <typename S> void BM_ResidualDetectorWindow(benchmark::State& st) {
 /// Per change of the resilient estimate: h_r, its covariance and the factorisations.
 template <typename S> void BM_ResidualPrepare(benchmark::State& st) {
   auto r = rse<S>();
-  r.propagate(4000, hoverW<S>());
+  r.predict(4000, hoverW<S>());
   ResidualGenerator<S> g{ResidualScale<S>{}};
   for (auto _ : st) benchmark::DoNotOptimize(g.prepare(r.imuPrediction()));
   rate(st);

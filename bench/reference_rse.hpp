@@ -25,7 +25,7 @@ class ReferenceRse {
   void reset(const Eigen::VectorXd& x, const Eigen::MatrixXd& P) { x_ = x, P_ = P; }
 
   /// Tachometer step of length dt with rotor speeds w, zero-order hold as in
-  /// ResilientEstimator::propagate: predicts with the wrench formed from the previous sample,
+  /// ResilientEstimator::predict(tUs, omega): predicts with the wrench formed from the previous sample,
   /// then forms the wrench (and its covariance) for the next interval at the new estimate.
   void predict(const RotorSpeeds<double, 4>& w, double dt) {
     if (!held_) formInput(w);

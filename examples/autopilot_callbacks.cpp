@@ -38,12 +38,12 @@ class Autopilot {
   // --- control loop ---
   mars::MarsOutput<float> controlTick(std::int64_t t) {
     const mars::MarsOutput<float> out = mars_.step(t);
-    if (out.policy.events & mars::kEventAlarmRaised)
+    if (out.policy.events.has(mars::RecoveryEvent::AlarmRaised))
       std::printf("  %.3f s: IMU attack detected, braking on the resilient estimate\n", t * 1e-6);
-    if (out.policy.events & mars::kEventHoverRestored)
+    if (out.policy.events.has(mars::RecoveryEvent::HoverRestored))
       std::printf("  %.3f s: near hover restored, mission resumes (recovered flight)\n", t * 1e-6);
-    if (out.policy.events & mars::kEventAlarmCleared) std::printf("  %.3f s: alarm cleared\n", t * 1e-6);
-    if (out.policy.events & mars::kEventBackToNominal)
+    if (out.policy.events.has(mars::RecoveryEvent::AlarmCleared)) std::printf("  %.3f s: alarm cleared\n", t * 1e-6);
+    if (out.policy.events.has(mars::RecoveryEvent::BackToNominal))
       std::printf("  %.3f s: back to normal flight on the IMU\n", t * 1e-6);
     return out;
   }

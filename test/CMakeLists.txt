@@ -94,10 +94,16 @@ set_source_files_properties(estimation/test_jacobians.cpp PROPERTIES
 
 # The size-optimised build (MARS_COMPACT=1: run-time-dimension EKF kernels) passes the same EKF,
 # propagation, robustness and estimator tests; CTest names carry the prefix "compact.".
+# MARS_TEST_COMPACT=OFF leaves it out (test/run.sh's sanitizer build: the compact kernels still
+# run there in KernelChoice.* and BlockStructure.CompactKernelMatchesDense*, this suite in the
+# GCC build, and the compact firmware on the Cortex-M7; it is the second-longest compile, 190 s).
+option(MARS_TEST_COMPACT "Build test_estimation_compact (the estimation suite on the compact kernels)" ON)
+if(MARS_TEST_COMPACT)
 mars_add_gtest(test_estimation_compact PREFIX compact. estimation/test_ekf.cpp estimation/test_block_structure.cpp
                estimation/test_robustness.cpp estimation/test_standard.cpp estimation/test_resilient.cpp)
 target_link_libraries(test_estimation_compact PRIVATE mars::sim)
 target_compile_definitions(test_estimation_compact PRIVATE MARS_COMPACT=1)
+endif()
 
 mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
 target_link_libraries(test_sim PRIVATE mars::sim)

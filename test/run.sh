@@ -27,13 +27,14 @@ lap "gcc-release tests"
 echo "== Clang, ASan + UBSan =="
 san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 # Line tables are all a sanitizer report needs (full debug info costs a fifth more compile time).
-# Left out of this build: the campaign, the demos and the header-by-header compile check (the GCC
-# build has them; each costs about a minute of compile time here and adds no code the unit
-# tests do not run).
+# Left out of this build: the campaign, the demos, the header-by-header compile check and the
+# compact-kernel copy of the estimation suite (the GCC build has them; each costs one to three
+# minutes of compile time here and adds no code the unit tests do not run: the compact kernels
+# run here in KernelChoice.* and BlockStructure.CompactKernelMatchesDense*).
 cmake -S . -B build/clang-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
   -DCMAKE_CXX_FLAGS="$san" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only -DNDEBUG" -DCMAKE_EXE_LINKER_FLAGS="$san" \
   -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_FUZZERS=ON -DMARS_FUZZ_SECONDS=15 -DMARS_BUILD_BENCHMARKS=OFF \
-  -DMARS_BUILD_CAMPAIGN=OFF -DMARS_BUILD_DEMOS=OFF -DMARS_TEST_EACH_HEADER=OFF >/dev/null
+  -DMARS_BUILD_CAMPAIGN=OFF -DMARS_BUILD_DEMOS=OFF -DMARS_TEST_EACH_HEADER=OFF -DMARS_TEST_COMPACT=OFF >/dev/null
 cmake --build build/clang-asan -j"$jobs"
 lap "clang-asan build"
 # Under the sanitizers the numerics run 10-50x slower. Left to the Release run: tests that repeat

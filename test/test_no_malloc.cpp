@@ -46,7 +46,7 @@ template <typename S> void exerciseEstimators() {
   Eigen::internal::set_is_malloc_allowed(false);
   for (int k = 1; k <= 100; ++k) {
     const std::int64_t t = k * 4000;
-    bad += rse.propagate(t, w) != Status::Ok;
+    bad += rse.predict(t, w) != Status::Ok;
     bad += std_.predict(t, imu) != Status::Ok;
     if (k % 12 == 0) {
       bad += rse.updatePositionVelocity(t, Vector3<S>(0, 0, -5), Vector3<S>::Zero(), &gps) != Status::Ok;

@@ -24,8 +24,8 @@ class WatchedMars : public MarsComputer<4> {
   void onTachometers(std::int64_t t, const RotorSpeeds<double, 4>& w) override {
     MarsComputer<4>::onTachometers(t, w);
     const auto& out = lastOutput();
-    raised += (out.policy.events & kEventAlarmRaised) != 0;
-    nominal += (out.policy.events & kEventBackToNominal) != 0;
+    raised += out.policy.events.has(RecoveryEvent::AlarmRaised);
+    nominal += out.policy.events.has(RecoveryEvent::BackToNominal);
     const double ts = double(t) * 1e-6;
     if (ts < fromS_) {
       start_ = x_.p;

@@ -311,8 +311,8 @@ class CountingMars : public MarsComputer<4> {
   void onTachometers(std::int64_t t, const RotorSpeeds<double, 4>& w) override {
     MarsComputer<4>::onTachometers(t, w);
     const auto ev = lastOutput().policy.events;
-    raised += (ev & kEventAlarmRaised) != 0;
-    nominal += (ev & kEventBackToNominal) != 0;
+    raised += ev.has(RecoveryEvent::AlarmRaised);
+    nominal += ev.has(RecoveryEvent::BackToNominal);
   }
   int raised{0}, nominal{0};
 };

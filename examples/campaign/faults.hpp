@@ -22,7 +22,7 @@ template <int N> class FaultWatch : public MarsComputer<N> {
     MarsComputer<N>::onTachometers(t, w);
     const MarsOutput<double>& out = this->lastOutput();
     const double ts = double(t) * 1e-6;
-    nominal += (out.policy.events & kEventBackToNominal) != 0 && ts > fromS_;
+    nominal += out.policy.events.has(RecoveryEvent::BackToNominal) && ts > fromS_;
     if (ts < fromS_) return;
     if (out.alarm && firstAlarmS < 0) firstAlarmS = ts;
     if (out.health.tachometerFaults && flaggedS < 0) flaggedS = ts;

@@ -25,9 +25,10 @@
 /// Invariants: F = d f / d dx at x (tangent to tangent, the Jacobian testing::checkProcessJacobian
 /// checks against finite differences), Q symmetric positive semi-definite, both written whenever
 /// the pointers are not null; no allocation, no exception. Optional, for states made of
-/// 3-vectors: kJacobianBlocks (DoF/3 x DoF/3 BlockKind values: every block of F it calls zero,
-/// identity or scaled must be so, testing::checkJacobianBlocks), kNoiseBlocks (the blocks of Q
-/// that may be non-zero), and a sixth argument bool blocksOnly (only those blocks written).
+/// 3-vectors: `static constexpr BlockPattern<DoF/3> kJacobianBlocks = blockPattern(...)` (every
+/// block of F it calls zero, identity or scaled must be so, testing::checkJacobianBlocks),
+/// kNoiseBlocks (a symmetric BlockPattern: the blocks of Q that may be non-zero), both checked
+/// by static_assert, and a sixth argument bool blocksOnly (only those blocks written).
 ///
 /// Measurement model M for state X (Ekf::update, and the estimators' generic update()):
 ///   static constexpr int Dim;  using Measurement;

@@ -80,6 +80,10 @@ template <typename Scalar> struct MarsOutput {
   Scalar detectionRate{0};   ///< DR_k
   Scalar score{0};           ///< last residual score r_k
   MarsHealth health{};
+  /// This step restarted the standard estimator from the resilient estimate (the alarm cleared
+  /// in a resilient mode), with the restart's status in handBackStatus (Ok when none ran).
+  bool handBack{false};
+  Status handBackStatus{Status::Ok};
 };
 
 /// The parts Mars is composed of (mars/concepts.hpp has each contract). Point: a point detector
@@ -261,7 +265,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     const Status c = tach_.check(tUs, w, sigma, &verdict);
     if (c != Status::Ok) return c;
     const bool model = verdict == TachometerVerdict::Substituted;
-    const Status s = model ? rse_.propagate(tUs, w, sigma) : rse_.propagate(tUs, w);
+    const Status s = model ? rse_.predict(tUs, w, sigma) : rse_.predict(tUs, w);
     if (accepted(s)) lastTachUs_ = tUs;
     return s == Status::Ok && model ? Status::Substituted : s;
   }
@@ -274,7 +278,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     if (c != Status::Ok || !tachometersSilent(tUs)) return c;
     RotorSpeeds<Scalar, N> w, sigma;
     if (!tach_.predict(tUs, w, sigma)) return c;
-    const Status s = rse_.propagate(tUs, w, sigma);
+    const Status s = rse_.predict(tUs, w, sigma);
     return accepted(s) ? c : s;
   }
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
@@ -320,9 +324,11 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     // Hand-over back: while the alarm is clear in a resilient mode, the standard estimator is
     // restarted from the resilient estimate (it integrated corrupted IMU data), so it has
     // converged on clean data by the time the policy returns to Nominal.
-    if ((po.events & kEventAlarmCleared) && po.mode != RecoveryMode::Nominal)
-      std_.initialize(resilient.timeUs, imuStateFrom(resilient), std_.covarianceFrom(p_.handOver));
     MarsOutput<Scalar> out;
+    if (po.events.has(RecoveryEvent::AlarmCleared) && po.mode != RecoveryMode::Nominal) {
+      out.handBack = true;
+      out.handBackStatus = std_.initialize(resilient.timeUs, imuStateFrom(resilient), std_.covarianceFrom(p_.handOver));
+    }
     out.policy = po;
     out.alarm = alarm;
     out.pointAnomaly = detector_.lastPointAnomaly();

@@ -44,7 +44,7 @@ template <typename S, typename Estimator = ResilientEstimator<S, 4>> struct RseR
   bool step(double* nis = nullptr) {
     const bool gps = flight.tick();
     const std::int64_t t = flight.timeUs();
-    const Status s = rse.propagate(t, flight.tachometers().cast<S>());
+    const Status s = rse.predict(t, flight.tachometers().cast<S>());
     EXPECT_EQ(s, Status::Ok);
     if (gps) {
       Innovation<S, 6> info;

@@ -9,33 +9,12 @@
 
 #include <mars/estimation/resilient.hpp>
 #include <mars/estimation/standard.hpp>
+#include <mars/testing.hpp>
 
 #include "../scalar_types.hpp"
 
 namespace {
 using namespace mars;
-
-template <typename F, typename Kinds> void expectPattern(const F& J, const Kinds& kinds, int blocks) {
-  for (int I = 0; I < blocks; ++I)
-    for (int K = 0; K < blocks; ++K) {
-      const auto b = J.template block<3, 3>(3 * I, 3 * K);
-      using S = typename F::Scalar;
-      const Matrix3<S> eye = Matrix3<S>::Identity();
-      switch (kinds[I][K]) {
-        case kZero:
-          EXPECT_TRUE(b.isZero(S(0))) << I << "," << K;
-          break;
-        case kIdentity:
-          EXPECT_TRUE(b == eye) << I << "," << K;
-          break;
-        case kScaled:
-          EXPECT_TRUE(b == b(0, 0) * eye) << I << "," << K;
-          break;
-        default:
-          break;
-      }
-    }
-}
 
 /// A random symmetric positive definite N x N matrix.
 template <typename S, int N> Eigen::Matrix<S, N, N> randomSpd(unsigned seed) {
@@ -78,7 +57,7 @@ TYPED_TEST(BlockStructure, RseJacobianHasTheDeclaredBlocksAndPropagationMatchesD
   u.u.torque = Vector3<S>(S(0.01), S(0.02), S(-0.003));
   Eigen::Matrix<S, 12, 12> F, Q;
   m.propagate(x, u, S(0.004), &F, &Q);
-  expectPattern(F, RseProcessModel<S>::kJacobianBlocks, 4);
+  EXPECT_TRUE(mars::testing::checkJacobianBlocks(m, x, u, S(0.004)).ok);
 
   Ekf<NavState<S>> ekf;
   const Eigen::Matrix<S, 12, 12> P0 = randomSpd<S, 12>(3);
@@ -114,7 +93,7 @@ TYPED_TEST(BlockStructure, ImuJacobianHasTheDeclaredBlocksAndPropagationMatchesD
   u.accel = Vector3<S>(S(0.3), S(-0.4), S(-9.7));
   Eigen::Matrix<S, 15, 15> F, Q;
   m.propagate(x, u, S(0.004), &F, &Q);
-  expectPattern(F, ImuProcessModel<S>::kJacobianBlocks, 5);
+  EXPECT_TRUE(mars::testing::checkJacobianBlocks(m, x, u, S(0.004)).ok);
 
   Ekf<ImuNavState<S>> ekf;
   const Eigen::Matrix<S, 15, 15> P0 = randomSpd<S, 15>(5);
@@ -164,14 +143,10 @@ TYPED_TEST(BlockStructure, PositionVelocityUpdateEqualsDenseJosephForm) {
 TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
   using S = TypeParam;
   using M12 = Eigen::Matrix<S, 12, 12>;
-  constexpr unsigned char kinds[4][4] = {{kIdentity, kScaled, kZero, kZero},
-                                         {kZero, kZero, kZero, kZero},
-                                         {kGeneral, kZero, kGeneral, kIdentity},
-                                         {kZero, kScaled, kZero, kGeneral}};
-  constexpr bool noise[4][4] = {{true, false, false, false},
-                                {false, true, false, true},
-                                {false, false, false, false},
-                                {false, true, false, true}};
+  constexpr BlockPattern<4> kinds = blockPattern("IS00", "0000", "G0GI", "0S0G");
+  constexpr BlockPattern<4> noise = blockPattern("G000", "0G0G", "0000", "0G0G");
+  static_assert(kinds.valid && noise.valid && noise.symmetric() && !kinds.symmetric());
+  static_assert(!blockPattern("I0", "0").valid && !blockPattern("IX", "00").valid && !blockPattern("I00", "00").valid);
   const S nan = std::numeric_limits<S>::quiet_NaN();
   std::srand(11);
   M12 F = M12::Constant(nan), Fd = M12::Zero(), Q = M12::Constant(nan), Qd = M12::Zero();
@@ -179,10 +154,11 @@ TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
     for (int J = 0; J < 4; ++J) {
       const Matrix3<S> G = Matrix3<S>::Random();
       const S s = S(0.5) + S(I + J) * S(0.1);
-      if (kinds[I][J] == kGeneral) F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = G;
-      if (kinds[I][J] == kScaled)
+      if (kinds(I, J) == BlockKind::General)
+        F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = G;
+      if (kinds(I, J) == BlockKind::Scaled)
         F.template block<3, 3>(3 * I, 3 * J) = Fd.template block<3, 3>(3 * I, 3 * J) = s * Matrix3<S>::Identity();
-      if (kinds[I][J] == kIdentity) Fd.template block<3, 3>(3 * I, 3 * J).setIdentity();
+      if (kinds(I, J) == BlockKind::Identity) Fd.template block<3, 3>(3 * I, 3 * J).setIdentity();
     }
   const Matrix3<S> A = Matrix3<S>::Random(), B = Matrix3<S>::Random();
   const Matrix3<S> blocks[3] = {A * A.transpose() + Matrix3<S>::Identity(), B * B.transpose(), A * B};
@@ -193,11 +169,11 @@ TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
   Qd.template block<3, 3>(9, 3) = blocks[2].transpose();
   for (int I = 0; I < 4; ++I)
     for (int K = 0; K < 4; ++K)
-      if (noise[I][K]) Q.template block<3, 3>(3 * I, 3 * K) = Qd.template block<3, 3>(3 * I, 3 * K);
+      if (!noise.zero(I, K)) Q.template block<3, 3>(3 * I, 3 * K) = Qd.template block<3, 3>(3 * I, 3 * K);
   const M12 P = randomSpd<S, 12>(13);
   M12 V, O;
   const S sum =
-      detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data());
+      detail::compactSandwich(12, kinds.data(), noise.data(), F.data(), P.data(), Q.data(), V.data(), O.data());
   const M12 dense = Fd * P * Fd.transpose() + Qd;
   EXPECT_TRUE(std::isfinite(sum));
   EXPECT_LT((O - dense).cwiseAbs().maxCoeff(), test::tol<S>(1e-12, 1e-4) * dense.cwiseAbs().maxCoeff());
@@ -208,7 +184,7 @@ TYPED_TEST(BlockStructure, CompactKernelMatchesDenseOnEveryBlockKind) {
   // a non-finite entry in a block that is read shows in the returned sum
   F(7, 1) = nan;
   EXPECT_FALSE(std::isfinite(
-      detail::compactSandwich(12, &kinds[0][0], &noise[0][0], F.data(), P.data(), Q.data(), V.data(), O.data())));
+      detail::compactSandwich(12, kinds.data(), noise.data(), F.data(), P.data(), Q.data(), V.data(), O.data())));
 }
 
 TYPED_TEST(BlockStructure, DisturbanceJacobianHasTheDeclaredBlocksAndPropagationMatchesDense) {
@@ -233,7 +209,7 @@ TYPED_TEST(BlockStructure, DisturbanceJacobianHasTheDeclaredBlocksAndPropagation
   u.rateJacobian.setConstant(S(0.01));
   Eigen::Matrix<S, 21, 21> F, Q;
   m.propagate(x, u, S(0.004), &F, &Q);
-  expectPattern(F, RseDisturbanceModel<S>::kJacobianBlocks, 7);
+  EXPECT_TRUE(mars::testing::checkJacobianBlocks(m, x, u, S(0.004)).ok);
 
   Ekf<DisturbedNavState<S>> ekf;
   const Eigen::Matrix<S, 21, 21> P0 = randomSpd<S, 21>(5);

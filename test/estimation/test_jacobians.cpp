@@ -5,6 +5,7 @@
 #include <random>
 
 #include <mars/mars.hpp>
+#include "../support/random_states.hpp"
 #include <unsupported/Eigen/AutoDiff>  // after Eigen/Core
 
 namespace {
@@ -53,11 +54,8 @@ template <typename T> ImuNavState<T> castImu(const ImuNavState<double>& x) {
   return y;
 }
 
-struct Random {
-  std::mt19937 g{42};
-  std::uniform_real_distribution<double> u{-1.0, 1.0};
-  Vector3<double> vec(double s) { return s * Vector3<double>(u(g), u(g), u(g)); }
-  Quaternion<double> quat() { return quatExp(vec(2.0)); }
+struct Random : test::RandomDraw {
+  Random() : RandomDraw(42) {}
 };
 
 TEST(Jacobians, RseProcessModelMatchesAutoDiff) {
@@ -69,11 +67,7 @@ TEST(Jacobians, RseProcessModelMatchesAutoDiff) {
   RseProcessModel<AD<12>> modelAD;
   modelAD.body = castBody<AD<12>>(model.body);
   for (int trial = 0; trial < 20; ++trial) {
-    NavState<double> x;
-    x.p = rnd.vec(10);
-    x.v = rnd.vec(5);
-    x.q = rnd.quat();
-    x.Omega = rnd.vec(3);
+    const NavState<double> x = rnd.navState();
     RseInput<double> in;
     in.u.force = Vector3<double>(0.5, -0.3, -19.6) + rnd.vec(1);
     in.u.torque = rnd.vec(0.2);
@@ -120,23 +114,8 @@ TEST(Jacobians, RseDisturbanceModelMatchesAutoDiff) {
   modelAD.disturbance.forceTimeS = AD<21>(model.disturbance.forceTimeS);
   modelAD.disturbance.torqueTimeS = AD<21>(model.disturbance.torqueTimeS);
   for (int trial = 0; trial < 20; ++trial) {
-    DisturbedNavState<double> x;
-    x.p = rnd.vec(10);
-    x.v = rnd.vec(5);
-    x.q = rnd.quat();
-    x.Omega = rnd.vec(3);
-    x.wind = rnd.vec(4);
-    x.force = rnd.vec(1);
-    x.torque = rnd.vec(0.05);
-    RseInput<double> in;
-    in.u.force = Vector3<double>(0.5, -0.3, -19.6) + rnd.vec(1);
-    in.u.torque = rnd.vec(0.2);
-    for (int c = 0; c < 3; ++c) {
-      in.velocityJacobian.col(c) << rnd.vec(0.3), rnd.vec(0.02);
-      in.rateJacobian.col(c) << rnd.vec(0.1), rnd.vec(0.01);
-    }
-    in.airVelocity = rnd.vec(3);
-    in.rate = rnd.vec(1);
+    const DisturbedNavState<double> x = rnd.disturbedState();
+    const RseInput<double> in = rnd.rseInput();
     const double dt = 0.004 + 0.01 * std::abs(rnd.u(rnd.g));
     Eigen::Matrix<double, 21, 21> F, Q;
     model.propagate(x, in, dt, &F, &Q);
@@ -189,11 +168,7 @@ TEST(Jacobians, ImuProcessModelMatchesAutoDiff) {
 TEST(Jacobians, MeasurementModelsMatchAutoDiff) {
   Random rnd;
   for (int trial = 0; trial < 50; ++trial) {
-    NavState<double> x;
-    x.p = rnd.vec(10);
-    x.v = rnd.vec(5);
-    x.q = rnd.quat();
-    x.Omega = rnd.vec(3);
+    const NavState<double> x = rnd.navState();
     const NavState<AD<12>> xAD = castNav<AD<12>>(x).plus(seeds<double, 12>());
 
     Eigen::Matrix<double, 1, 12> Hh;

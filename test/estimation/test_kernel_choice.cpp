@@ -52,7 +52,7 @@ TYPED_TEST(KernelChoice, BothKernelsInOneProgramGiveTheSameEstimates) {
     const ImuSample<S> u{imu.gyro.template cast<S>(), imu.accel.template cast<S>()};
     ASSERT_EQ(fast.predict(t, u), compact.predict(t, u));
     const RotorSpeeds<S, 4> w = flight.tachometers().template cast<S>();
-    ASSERT_EQ(rseFast.propagate(t, w), rseCompact.propagate(t, w));
+    ASSERT_EQ(rseFast.predict(t, w), rseCompact.predict(t, w));
     if (gps) {
       const Vector3<S> p = flight.gpsPosition().template cast<S>(), v = flight.gpsVelocity().template cast<S>();
       ASSERT_EQ(fast.updatePositionVelocity(t, p, v), compact.updatePositionVelocity(t, p, v));

@@ -26,7 +26,7 @@ TEST(ReferenceRse, MatchesTheFixedSizeEstimatorStepForStep) {
   std::int64_t t = 0;
   for (int k = 1; k <= 250; ++k) {
     t += 4000;
-    ASSERT_EQ(rse.propagate(t, w), Status::Ok);
+    ASSERT_EQ(rse.predict(t, w), Status::Ok);
     ref.predict(w, 0.004);
     if (k % 10 == 0) {
       const Vector3<double> p(0.01 * k / 10, -0.02, -0.001 * k), v(0.05, 0.0, -0.1);

@@ -39,20 +39,20 @@ TYPED_TEST(Robust, ResilientEstimatorRejectsBadInput) {
   const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
   ResilientEstimator<S, 4> fresh(RseParams<S, 4>{});
   const RotorSpeeds<S, 4> hover = RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed());
-  EXPECT_EQ(fresh.propagate(1000, hover), Status::NotInitialized);
+  EXPECT_EQ(fresh.predict(1000, hover), Status::NotInitialized);
   EXPECT_EQ(fresh.updateHeading(1000, S(0)), Status::NotInitialized);
 
   auto rse = hoveringRse<S>();
-  ASSERT_EQ(rse.propagate(1004000, hover), Status::Ok);
+  ASSERT_EQ(rse.predict(1004000, hover), Status::Ok);
   ASSERT_EQ(rse.updatePositionVelocity(1004000, Vector3<S>(0, 0, -5), Vector3<S>::Zero()), Status::Ok);
   ASSERT_EQ(rse.updateHeading(1004000, S(0.2)), Status::Ok);
   const Snapshot<ResilientEstimator<S, 4>> snap(rse);
 
   RotorSpeeds<S, 4> bad = hover;
   bad(2) = nan;
-  EXPECT_EQ(rse.propagate(1008000, bad), Status::NonFinite);
+  EXPECT_EQ(rse.predict(1008000, bad), Status::NonFinite);
   bad(2) = inf;
-  EXPECT_EQ(rse.propagate(1008000, bad), Status::NonFinite);
+  EXPECT_EQ(rse.predict(1008000, bad), Status::NonFinite);
   RseInput<S> in;
   in.u.force = Vector3<S>(0, 0, -S(19.6));
   in.u.torque(1) = nan;
@@ -60,9 +60,9 @@ TYPED_TEST(Robust, ResilientEstimatorRejectsBadInput) {
   in.u.torque(1) = 0;
   in.covariance(3, 3) = inf;
   EXPECT_EQ(rse.predict(1008000, in), Status::NonFinite);
-  EXPECT_EQ(rse.propagate(1004000, hover), Status::BadTimeStep);  // dt = 0
-  EXPECT_EQ(rse.propagate(1000000, hover), Status::OutOfOrder);   // back in time
-  EXPECT_EQ(rse.propagate(1104001, hover), Status::BadTimeStep);  // dt > 0.1 s
+  EXPECT_EQ(rse.predict(1004000, hover), Status::BadTimeStep);  // dt = 0
+  EXPECT_EQ(rse.predict(1000000, hover), Status::OutOfOrder);   // back in time
+  EXPECT_EQ(rse.predict(1104001, hover), Status::BadTimeStep);  // dt > 0.1 s
   EXPECT_EQ(rse.updatePositionVelocity(1004500, Vector3<S>(nan, 0, 0), Vector3<S>::Zero()), Status::NonFinite);
   EXPECT_EQ(rse.updatePositionVelocity(1004500, Vector3<S>::Zero(), Vector3<S>(0, inf, 0)), Status::NonFinite);
   EXPECT_EQ(rse.updatePositionVelocity(1004000, Vector3<S>(0, 0, -5), Vector3<S>::Zero()), Status::OutOfOrder);
@@ -72,7 +72,7 @@ TYPED_TEST(Robust, ResilientEstimatorRejectsBadInput) {
   EXPECT_TRUE(snap.same(rse));
 
   // A fix older than maxMeasurementAgeUs is stale.
-  for (std::int64_t t = 1008000; t <= 1400000; t += 4000) ASSERT_EQ(rse.propagate(t, hover), Status::Ok);
+  for (std::int64_t t = 1008000; t <= 1400000; t += 4000) ASSERT_EQ(rse.predict(t, hover), Status::Ok);
   const Snapshot<ResilientEstimator<S, 4>> snap2(rse);
   EXPECT_EQ(rse.updatePositionVelocity(1100000, Vector3<S>(0, 0, -5), Vector3<S>::Zero()), Status::Stale);
   EXPECT_EQ(rse.updateHeading(1100000, S(0.2)), Status::Stale);
@@ -138,7 +138,7 @@ TYPED_TEST(Robust, OneHourRunKeepsCovarianceSpdAndQuaternionUnit) {
     t += 4000;
     RotorSpeeds<S, 4> w;
     for (int i = 0; i < 4; ++i) w(i) = hover + S(2) * n(g);
-    failures += rse.propagate(t, w) != Status::Ok;
+    failures += rse.predict(t, w) != Status::Ok;
     if (k % 12 == 0) {
       const Vector3<S> p(S(0.05) * n(g), S(0.05) * n(g), S(-5) + S(0.05) * n(g));
       const Vector3<S> v(S(0.05) * n(g), S(0.05) * n(g), S(0.05) * n(g));

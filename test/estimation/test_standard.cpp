@@ -76,7 +76,7 @@ template <typename Rse> void handOverConverges(double bound) {
   for (int k = 0; k < 250 * 5; ++k) {
     const bool gps = run.flight.tick();
     const std::int64_t t = run.flight.timeUs();
-    ASSERT_EQ(rse.propagate(t, run.flight.tachometers().template cast<S>()), Status::Ok);
+    ASSERT_EQ(rse.predict(t, run.flight.tachometers().template cast<S>()), Status::Ok);
     if (gps) {
       ASSERT_EQ(rse.updatePositionVelocity(t, run.flight.gpsPosition().template cast<S>(),
                                            run.flight.gpsVelocity().template cast<S>()),

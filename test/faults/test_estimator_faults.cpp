@@ -57,7 +57,7 @@ template <typename S> struct Flight {
       const ImuSample<double> imu = sim.imu();
       std::int64_t tt = t, tg = t;
       const int what = drop(t, w, p, tt, tg);  // bit 0 drop tach, 1 drop imu, 2 drop gps, 8: expect refusal ok
-      if (!(what & 1)) count(rse.propagate(tt, w), what);
+      if (!(what & 1)) count(rse.predict(tt, w), what);
       if (!(what & 2))
         count(std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()}), what);
       if (gpsDue && !(what & 4)) {
@@ -207,7 +207,7 @@ TYPED_TEST(Faults, FutureAndExtremeTimeStampsAreRefusedOnceAndLeaveNoTrace) {
         tt = bad == 10000000 ? t + bad : bad;
         tg = tt;
         const RotorSpeeds<S, 4> w = f.sim.tachometers().template cast<S>();
-        refusedBad += !accepted(f.rse.propagate(tt, w));
+        refusedBad += !accepted(f.rse.predict(tt, w));
         refusedBad += !accepted(f.rse.updatePositionVelocity(tg, Vector3<S>::Zero(), Vector3<S>::Zero()));
         refusedBad += !accepted(f.rse.updateHeading(tg, S(0)));
         refusedBad += !accepted(f.std.updatePositionVelocity(tg, Vector3<S>::Zero(), Vector3<S>::Zero()));
@@ -299,21 +299,21 @@ TYPED_TEST(Faults, ImplausibleRotorSpeedsAreSubstitutedAndFlagged) {
   ResilientEstimator<S, 4> rse(x500Rse<S>());
   ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
   RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed());
-  ASSERT_EQ(rse.propagate(1004000, w), Status::Ok);
+  ASSERT_EQ(rse.predict(1004000, w), Status::Ok);
   RotorSpeeds<S, 4> bad = w;
   bad(2) = S(1e6);
-  EXPECT_EQ(rse.propagate(1008000, bad), Status::Substituted);
+  EXPECT_EQ(rse.predict(1008000, bad), Status::Substituted);
   EXPECT_EQ(rse.currentInput().u.force, rse.inputFrom(w).u.force);
   bad(2) = w(2) + S(900);  // within the speed bound, beyond what the motor can do in 4 ms
-  EXPECT_EQ(rse.propagate(1012000, bad), Status::Substituted);
-  EXPECT_EQ(rse.propagate(1016000, w), Status::Ok);
+  EXPECT_EQ(rse.predict(1012000, bad), Status::Substituted);
+  EXPECT_EQ(rse.predict(1016000, w), Status::Ok);
   // a slew the bound did not foresee, held for longer than maxSubstitutions, is accepted
   RotorSpeeds<S, 4> step = w;
   step(0) += S(600);
   Status last = Status::Ok;
   int substituted = 0;
   for (int k = 0; k < 40; ++k) {
-    last = rse.propagate(1020000 + 4000 * k, step);
+    last = rse.predict(1020000 + 4000 * k, step);
     substituted += last == Status::Substituted;
   }
   EXPECT_EQ(last, Status::Ok);

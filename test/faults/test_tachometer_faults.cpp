@@ -210,20 +210,20 @@ TYPED_TEST(TachometerMonitorTest, PerRotorSigmaWidensTheWrenchCovarianceOfThatRo
   ASSERT_EQ(b.initializeStationary(0, Vector3<S>(0, 0, -10), S(0)), Status::Ok);
   const RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
   RotorSpeeds<S, 4> sigma = RotorSpeeds<S, 4>::Constant(p.tachometerSigma);
-  ASSERT_EQ(a.propagate(4000, w), Status::Ok);
-  ASSERT_EQ(b.propagate(4000, w, sigma), Status::Ok);
+  ASSERT_EQ(a.predict(4000, w), Status::Ok);
+  ASSERT_EQ(b.predict(4000, w, sigma), Status::Ok);
   EXPECT_LT((a.currentInput().covariance - b.currentInput().covariance).norm(),
             S(1e-5) * a.currentInput().covariance.norm());
   sigma(3) = S(30);
-  ASSERT_EQ(b.propagate(8000, w, sigma), Status::Ok);
-  ASSERT_EQ(a.propagate(8000, w), Status::Ok);
+  ASSERT_EQ(b.predict(8000, w, sigma), Status::Ok);
+  ASSERT_EQ(a.predict(8000, w), Status::Ok);
   EXPECT_GT(b.currentInput().covariance(2, 2), S(50) * a.currentInput().covariance(2, 2));  // (3 * 4 + 900) / 16
   const Eigen::Matrix<S, 6, 6> C = b.currentInput().covariance;
   EXPECT_EQ(C, C.transpose());
   sigma(0) = -1;
-  EXPECT_EQ(b.propagate(12000, w, sigma), Status::InvalidArgument);
+  EXPECT_EQ(b.predict(12000, w, sigma), Status::InvalidArgument);
   sigma(0) = std::numeric_limits<S>::quiet_NaN();
-  EXPECT_EQ(b.propagate(12000, w, sigma), Status::InvalidArgument);
+  EXPECT_EQ(b.predict(12000, w, sigma), Status::InvalidArgument);
   EXPECT_EQ(b.timeUs(), 8000);
 }
 

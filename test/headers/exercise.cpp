@@ -32,7 +32,7 @@ template <typename S> S exerciseEstimation() {
   acc += S(int(std_.initializeStationary(0, init, Vector3<S>::Zero(), S(0))));
   const RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
   for (int k = 1; k <= 25; ++k) {
-    acc += S(int(rse.propagate(k * 4000, w)));
+    acc += S(int(rse.predict(k * 4000, w)));
     acc += S(int(std_.predict(k * 4000, imu)));
   }
   acc += S(int(rse.updatePositionVelocity(100000, Vector3<S>::Zero(), Vector3<S>::Zero())));

@@ -8,6 +8,10 @@ tool=$1 good=$2 d=$3
 limit=1
 [ "${4:-}" = "--no-memory-limit" ] && limit=0  # sanitizer builds reserve terabytes of address space
 rm -rf "$d" && mkdir -p "$d" || exit 2
+# The first 20 s of the good log: the cases below are about refusals, not about the fit, and the
+# reference fits they need run seven times (under the sanitizers a fit of the whole 90 s log takes
+# about 45 s; 20 s of the identification manoeuvres still give a usable fit).
+head -n 5001 "$2" > "$d/good.csv" && good=$d/good.csv
 failures=0
 fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
 

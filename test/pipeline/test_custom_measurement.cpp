@@ -12,6 +12,7 @@
 #include <mars/testing.hpp>
 
 #include "../scalar_types.hpp"
+#include "../support/random_states.hpp"
 
 namespace custom_measurement_test {  // named: test_pipeline compiles as one unity translation unit
 using namespace mars;
@@ -174,28 +175,15 @@ TEST(CustomMeasurement, ExternalEstimatorAcceptsAndLeavesTheFusionToTheAutopilot
 
 // ---- model checkers (mars/testing)
 
-struct Random {
-  std::mt19937 g{7};
-  std::uniform_real_distribution<double> u{-1.0, 1.0};
-  Vector3<double> vec(double s) { return s * Vector3<double>(u(g), u(g), u(g)); }
-  Quaternion<double> quat() { return quatExp(vec(2.0)); }
-};
-
-RseInput<double> randomInput(Random& rnd) {
-  RseInput<double> in;
-  in.u.force = Vector3<double>(0.5, -0.3, -19.6) + rnd.vec(1);
-  in.u.torque = rnd.vec(0.2);
-  for (int c = 0; c < 3; ++c) {
-    in.velocityJacobian.col(c) << rnd.vec(0.3), rnd.vec(0.02);
-    in.rateJacobian.col(c) << rnd.vec(0.1), rnd.vec(0.01);
-  }
-  in.airVelocity = rnd.vec(3);
-  in.rate = rnd.vec(1);
-  return in;
+/// The Jacobian (finite differences) and block-pattern checks of one process model at x, u.
+template <typename Model, typename State, typename Input>
+void expectModelPasses(const Model& model, const State& x, const Input& u, double dt) {
+  const auto r = mars::testing::checkProcessJacobian(model, x, u, dt);
+  EXPECT_TRUE(r.ok) << r.row << "," << r.col << ": " << r.maxError;
+  EXPECT_TRUE(mars::testing::checkJacobianBlocks(model, x, u, dt).ok);
 }
 
 TEST(ModelCheckers, TheShippedProcessModelsPassTheJacobianAndBlockChecks) {
-  Random rnd;
   auto af = x500<double>();
   af.drag = {0.3, 0.25, 0.4, 0.05};
   RseDisturbanceModel<double> rse;
@@ -204,37 +192,24 @@ TEST(ModelCheckers, TheShippedProcessModelsPassTheJacobianAndBlockChecks) {
   RseProcessModel<double> paper;
   paper.body = rse.body;
   ImuProcessModel<double> imu;
+  test::RandomDraw rnd(7);
   for (int trial = 0; trial < 5; ++trial) {
-    DisturbedNavState<double> x;
-    x.p = rnd.vec(10);
-    x.v = rnd.vec(5);
-    x.q = rnd.quat();
-    x.Omega = rnd.vec(3);
-    x.wind = rnd.vec(4);
-    x.force = rnd.vec(1);
-    x.torque = rnd.vec(0.05);
-    const RseInput<double> in = randomInput(rnd);
-    const auto a = mars::testing::checkProcessJacobian(rse, x, in, 0.005);
-    EXPECT_TRUE(a.ok) << a.row << "," << a.col << ": " << a.maxError;
-    EXPECT_TRUE(mars::testing::checkJacobianBlocks(rse, x, in, 0.005).ok);
+    const DisturbedNavState<double> x = rnd.disturbedState();
+    const RseInput<double> in = rnd.rseInput();
+    expectModelPasses(rse, x, in, 0.005);
     NavState<double> n;
     n.p = x.p;
     n.v = x.v;
     n.q = x.q;
     n.Omega = x.Omega;
-    const auto b = mars::testing::checkProcessJacobian(paper, n, in, 0.005);
-    EXPECT_TRUE(b.ok) << b.row << "," << b.col << ": " << b.maxError;
-    EXPECT_TRUE(mars::testing::checkJacobianBlocks(paper, n, in, 0.005).ok);
+    expectModelPasses(paper, n, in, 0.005);
     ImuNavState<double> s;
     s.p = x.p;
     s.v = x.v;
     s.q = x.q;
     s.bg = rnd.vec(0.01);
     s.ba = rnd.vec(0.1);
-    const ImuSample<double> u{rnd.vec(1), Vector3<double>(0, 0, -9.8) + rnd.vec(1)};
-    const auto c = mars::testing::checkProcessJacobian(imu, s, u, 0.004);
-    EXPECT_TRUE(c.ok) << c.row << "," << c.col << ": " << c.maxError;
-    EXPECT_TRUE(mars::testing::checkJacobianBlocks(imu, s, u, 0.004).ok);
+    expectModelPasses(imu, s, ImuSample<double>{rnd.vec(1), Vector3<double>(0, 0, -9.8) + rnd.vec(1)}, 0.004);
     // measurement models, one of them a template over the state
     EXPECT_TRUE(mars::testing::checkMeasurementJacobian(HeadingMeasurement<DisturbedNavState<double>>{}, x).ok);
     EXPECT_TRUE(mars::testing::checkMeasurementJacobian(HeadingMeasurement<ImuNavState<double>>{}, s).ok);
@@ -251,11 +226,7 @@ struct WrongImuModel {
   using Matrix15 = Eigen::Matrix<double, 15, 15>;
   ImuProcessModel<double> inner;
   // velocity-on-attitude declared zero, which it is not
-  static constexpr unsigned char kJacobianBlocks[5][5] = {{kIdentity, kScaled, kZero, kZero, kZero},
-                                                          {kZero, kIdentity, kZero, kZero, kGeneral},
-                                                          {kZero, kZero, kGeneral, kGeneral, kZero},
-                                                          {kZero, kZero, kZero, kIdentity, kZero},
-                                                          {kZero, kZero, kZero, kZero, kIdentity}};
+  static constexpr BlockPattern<5> kJacobianBlocks = blockPattern("IS000", "0I00G", "00GG0", "000I0", "0000I");
   bool inputFinite(const Input& u) const { return inner.inputFinite(u); }
   State propagate(const State& x, const Input& u, double dt, Matrix15* F, Matrix15* Q) const {
     const State y = inner.propagate(x, u, dt, F, Q);

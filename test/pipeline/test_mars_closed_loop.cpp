@@ -19,6 +19,7 @@ struct MarsRun {
   double firstAlarmS{-1};
   bool visited[4]{};
   bool falseAlarm{false};
+  int handBacks{0}, failedHandBacks{0};  // restarts of the standard estimator from the resilient one
 };
 
 class RecordingMars : public MarsComputer<4> {
@@ -29,6 +30,8 @@ class RecordingMars : public MarsComputer<4> {
     const MarsOutput<double>& o = lastOutput();
     out_->visited[int(o.policy.mode)] = true;
     if (o.alarm && out_->firstAlarmS < 0) out_->firstAlarmS = double(tUs) * 1e-6;
+    out_->handBacks += o.handBack;
+    out_->failedHandBacks += o.handBack && o.handBackStatus != Status::Ok;
   }
 
  private:
@@ -103,6 +106,8 @@ TEST(MarsClosedLoop, ReturnsToNominalAfterTheAttack) {
   EXPECT_EQ(fc.lastOutput().policy.mode, RecoveryMode::Nominal);
   EXPECT_FALSE(fc.lastOutput().alarm);
   EXPECT_TRUE(run.visited[int(RecoveryMode::RecoveredFlight)]);
+  EXPECT_GE(run.handBacks, 1);  // the standard estimator restarted from the resilient estimate, and said so
+  EXPECT_EQ(run.failedHandBacks, 0);
 }
 
 TEST(Baselines, LpfAndCafFlyStablyWithoutAttack) {

@@ -15,7 +15,7 @@ struct Step {
   double speed;  // m/s (along x)
   double tilt;   // rad (roll)
   RecoveryMode expect;
-  std::uint8_t events;  // expected event bits this step
+  RecoveryEvents events;  // expected events this step
 };
 
 PolicyOutput run(RecoveryPolicy<double>& p, const Step& s) {
@@ -45,29 +45,29 @@ using M = RecoveryMode;
 
 TEST(RecoveryPolicy, FullSequence) {
   runTable({
-      {0.00, false, 3.0, 0.3, M::Nominal, kEventNone},
-      {1.00, true, 3.0, 0.3, M::Braking, kEventAlarmRaised},
-      {1.50, true, 1.0, 0.2, M::Braking, kEventNone},
-      {2.00, true, 0.4, 0.2, M::NearHoverRestore, kEventBrakingDone},
-      {2.50, true, 0.2, 0.05, M::NearHoverRestore, kEventNone},  // near hover from here
-      {3.40, true, 0.2, 0.05, M::NearHoverRestore, kEventNone},
-      {3.50, true, 0.2, 0.05, M::RecoveredFlight, kEventHoverRestored},  // 1 s dwell
-      {10.0, true, 2.0, 0.3, M::RecoveredFlight, kEventNone},            // mission resumed: speed is fine now
-      {20.0, false, 1.0, 0.1, M::RecoveredFlight, kEventAlarmCleared},
-      {21.9, false, 1.0, 0.1, M::RecoveredFlight, kEventNone},
-      {22.0, false, 1.0, 0.1, M::Nominal, kEventBackToNominal},  // clear for 2 s
+      {0.00, false, 3.0, 0.3, M::Nominal, RecoveryEvents{}},
+      {1.00, true, 3.0, 0.3, M::Braking, RecoveryEvent::AlarmRaised},
+      {1.50, true, 1.0, 0.2, M::Braking, RecoveryEvents{}},
+      {2.00, true, 0.4, 0.2, M::NearHoverRestore, RecoveryEvent::BrakingDone},
+      {2.50, true, 0.2, 0.05, M::NearHoverRestore, RecoveryEvents{}},  // near hover from here
+      {3.40, true, 0.2, 0.05, M::NearHoverRestore, RecoveryEvents{}},
+      {3.50, true, 0.2, 0.05, M::RecoveredFlight, RecoveryEvent::HoverRestored},  // 1 s dwell
+      {10.0, true, 2.0, 0.3, M::RecoveredFlight, RecoveryEvents{}},               // mission resumed: speed is fine now
+      {20.0, false, 1.0, 0.1, M::RecoveredFlight, RecoveryEvent::AlarmCleared},
+      {21.9, false, 1.0, 0.1, M::RecoveredFlight, RecoveryEvents{}},
+      {22.0, false, 1.0, 0.1, M::Nominal, RecoveryEvent::BackToNominal},  // clear for 2 s
   });
 }
 
 TEST(RecoveryPolicy, DwellRestartsWhenNearHoverIsLost) {
   runTable({
-      {0.0, true, 0.2, 0.0, M::Braking, kEventAlarmRaised},
-      {0.1, true, 0.2, 0.0, M::NearHoverRestore, kEventBrakingDone},
-      {0.2, true, 0.2, 0.0, M::NearHoverRestore, kEventNone},
-      {0.9, true, 0.2, 0.4, M::NearHoverRestore, kEventNone},  // tilt beyond hoverTilt: dwell restarts
-      {1.0, true, 0.2, 0.0, M::NearHoverRestore, kEventNone},
-      {1.9, true, 0.2, 0.0, M::NearHoverRestore, kEventNone},
-      {2.0, true, 0.2, 0.0, M::RecoveredFlight, kEventHoverRestored},
+      {0.0, true, 0.2, 0.0, M::Braking, RecoveryEvent::AlarmRaised},
+      {0.1, true, 0.2, 0.0, M::NearHoverRestore, RecoveryEvent::BrakingDone},
+      {0.2, true, 0.2, 0.0, M::NearHoverRestore, RecoveryEvents{}},
+      {0.9, true, 0.2, 0.4, M::NearHoverRestore, RecoveryEvents{}},  // tilt beyond hoverTilt: dwell restarts
+      {1.0, true, 0.2, 0.0, M::NearHoverRestore, RecoveryEvents{}},
+      {1.9, true, 0.2, 0.0, M::NearHoverRestore, RecoveryEvents{}},
+      {2.0, true, 0.2, 0.0, M::RecoveredFlight, RecoveryEvent::HoverRestored},
   });
 }
 
@@ -75,59 +75,59 @@ TEST(RecoveryPolicy, DwellRestartsWhenNearHoverIsLost) {
 // by velocity and body rate converging: restored after the 1 s dwell.
 TEST(RecoveryPolicy, WindTrimTiltStillRestores) {
   runTable({
-      {0.0, true, 0.2, 0.2, M::Braking, kEventAlarmRaised},
-      {0.1, true, 0.2, 0.2, M::NearHoverRestore, kEventBrakingDone},
-      {0.2, true, 0.1, 0.2, M::NearHoverRestore, kEventNone},
-      {1.2, true, 0.1, 0.2, M::RecoveredFlight, kEventHoverRestored},
+      {0.0, true, 0.2, 0.2, M::Braking, RecoveryEvent::AlarmRaised},
+      {0.1, true, 0.2, 0.2, M::NearHoverRestore, RecoveryEvent::BrakingDone},
+      {0.2, true, 0.1, 0.2, M::NearHoverRestore, RecoveryEvents{}},
+      {1.2, true, 0.1, 0.2, M::RecoveredFlight, RecoveryEvent::HoverRestored},
   });
 }
 
 // Gusts keep the speed above brakeSpeed: braking ends after maxBrakeS (5 s) all the same.
 TEST(RecoveryPolicy, BrakingEndsAfterMaxBrakeS) {
   runTable({
-      {0.0, true, 1.0, 0.1, M::Braking, kEventAlarmRaised},
-      {4.9, true, 1.0, 0.1, M::Braking, kEventNone},
-      {5.0, true, 1.0, 0.1, M::NearHoverRestore, std::uint8_t(kEventBrakingDone | kEventBrakeTimeout)},
+      {0.0, true, 1.0, 0.1, M::Braking, RecoveryEvent::AlarmRaised},
+      {4.9, true, 1.0, 0.1, M::Braking, RecoveryEvents{}},
+      {5.0, true, 1.0, 0.1, M::NearHoverRestore, RecoveryEvent::BrakingDone | RecoveryEvent::BrakeTimeout},
   });
 }
 
 // The speed never settles under hoverSpeed: the restore stage ends after maxRestoreS (8 s).
 TEST(RecoveryPolicy, RestoreEndsAfterMaxRestoreS) {
   runTable({
-      {0.0, true, 0.4, 0.1, M::Braking, kEventAlarmRaised},
-      {0.1, true, 0.4, 0.1, M::NearHoverRestore, kEventBrakingDone},
-      {8.0, true, 0.4, 0.1, M::NearHoverRestore, kEventNone},
-      {8.1, true, 0.4, 0.1, M::RecoveredFlight, std::uint8_t(kEventHoverRestored | kEventRestoreTimeout)},
+      {0.0, true, 0.4, 0.1, M::Braking, RecoveryEvent::AlarmRaised},
+      {0.1, true, 0.4, 0.1, M::NearHoverRestore, RecoveryEvent::BrakingDone},
+      {8.0, true, 0.4, 0.1, M::NearHoverRestore, RecoveryEvents{}},
+      {8.1, true, 0.4, 0.1, M::RecoveredFlight, RecoveryEvent::HoverRestored | RecoveryEvent::RestoreTimeout},
   });
 }
 
 TEST(RecoveryPolicy, AlarmDuringBrakingKeepsBraking) {
   runTable({
-      {0.0, true, 4.0, 0.3, M::Braking, kEventAlarmRaised},
-      {0.1, false, 3.0, 0.3, M::Braking, kEventAlarmCleared},  // clearing does not abort the recovery
-      {0.2, true, 2.0, 0.3, M::Braking, kEventAlarmReasserted},
-      {0.3, true, 1.0, 0.3, M::Braking, kEventNone},
-      {0.4, true, 0.3, 0.1, M::NearHoverRestore, kEventBrakingDone},
+      {0.0, true, 4.0, 0.3, M::Braking, RecoveryEvent::AlarmRaised},
+      {0.1, false, 3.0, 0.3, M::Braking, RecoveryEvent::AlarmCleared},  // clearing does not abort the recovery
+      {0.2, true, 2.0, 0.3, M::Braking, RecoveryEvent::AlarmReasserted},
+      {0.3, true, 1.0, 0.3, M::Braking, RecoveryEvents{}},
+      {0.4, true, 0.3, 0.1, M::NearHoverRestore, RecoveryEvent::BrakingDone},
   });
 }
 
 TEST(RecoveryPolicy, FlappingAlarmStaysResilient) {
   std::vector<Step> t = {
-      {0.0, true, 0.1, 0.0, M::Braking, kEventAlarmRaised},
-      {0.1, true, 0.1, 0.0, M::NearHoverRestore, kEventBrakingDone},
-      {0.2, true, 0.1, 0.0, M::NearHoverRestore, kEventNone},
-      {1.2, true, 0.1, 0.0, M::RecoveredFlight, kEventHoverRestored},
+      {0.0, true, 0.1, 0.0, M::Braking, RecoveryEvent::AlarmRaised},
+      {0.1, true, 0.1, 0.0, M::NearHoverRestore, RecoveryEvent::BrakingDone},
+      {0.2, true, 0.1, 0.0, M::NearHoverRestore, RecoveryEvents{}},
+      {1.2, true, 0.1, 0.0, M::RecoveredFlight, RecoveryEvent::HoverRestored},
   };
   // the alarm toggles every 0.5 s for 10 s: never clear for 2 s, so never back to Nominal
   bool a = true;
   for (double s = 1.5; s < 11.5; s += 0.5) {
     a = !a;
-    t.push_back({s, a, 1.0, 0.1, M::RecoveredFlight, std::uint8_t(a ? kEventAlarmReasserted : kEventAlarmCleared)});
+    t.push_back({s, a, 1.0, 0.1, M::RecoveredFlight, a ? RecoveryEvent::AlarmReasserted : RecoveryEvent::AlarmCleared});
   }
-  t.push_back({11.5, false, 1.0, 0.1, M::RecoveredFlight, kEventAlarmCleared});
-  t.push_back({13.4, false, 1.0, 0.1, M::RecoveredFlight, kEventNone});
-  t.push_back({13.5, false, 1.0, 0.1, M::Nominal, kEventBackToNominal});
-  t.push_back({14.0, true, 1.0, 0.1, M::Braking, kEventAlarmRaised});  // a new attack starts over
+  t.push_back({11.5, false, 1.0, 0.1, M::RecoveredFlight, RecoveryEvent::AlarmCleared});
+  t.push_back({13.4, false, 1.0, 0.1, M::RecoveredFlight, RecoveryEvents{}});
+  t.push_back({13.5, false, 1.0, 0.1, M::Nominal, RecoveryEvent::BackToNominal});
+  t.push_back({14.0, true, 1.0, 0.1, M::Braking, RecoveryEvent::AlarmRaised});  // a new attack starts over
   runTable(t);
 }
 }  // namespace

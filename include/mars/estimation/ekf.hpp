@@ -77,8 +77,9 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     static_assert(isProcessModel<Process, State>,
                   "Process must meet the process-model contract (mars/concepts.hpp): Input, inputFinite, propagate");
     static_assert(detail::validJacobianBlocks<Process, N / 3>(),
-                  "kJacobianBlocks must be a DoF/3 x DoF/3 array of BlockKind values");
-    static_assert(detail::validNoiseBlocks<Process, N / 3>(), "kNoiseBlocks must be a DoF/3 x DoF/3 array of bool");
+                  "kJacobianBlocks must be a valid BlockPattern<DoF/3> (blockPattern rows of 0 I S G)");
+    static_assert(detail::validNoiseBlocks<Process, N / 3>(),
+                  "kNoiseBlocks must be a valid, symmetric BlockPattern<DoF/3> (blockPattern rows of 0 G)");
     if (!initialized_) return Status::NotInitialized;
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
@@ -94,10 +95,10 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
       if (!x.allFinite()) return Status::NonFinite;
       Scalar sum;
       if constexpr (kCompact) {
-        const bool* noise = nullptr;
-        if constexpr (detail::HasNoiseBlocks<Process>::value) noise = &Process::kNoiseBlocks[0][0];
+        const unsigned char* noise = nullptr;
+        if constexpr (detail::HasNoiseBlocks<Process>::value) noise = Process::kNoiseBlocks.data();
         Covariance V;
-        sum = detail::compactSandwich(N, &Process::kJacobianBlocks[0][0], noise, F.data(), P_[cur_].data(), Q.data(),
+        sum = detail::compactSandwich(N, Process::kJacobianBlocks.data(), noise, F.data(), P_[cur_].data(), Q.data(),
                                       V.data(), P.data());
       } else {
         sum = Kernels::template columnSandwich<Process>(F, P_[cur_], Q, P);

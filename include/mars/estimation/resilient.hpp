@@ -156,16 +156,20 @@ class ResilientEstimator {
   /// propagated into its covariance. The first call after initialisation uses omega for both.
   /// An implausible rotor speed is replaced by the rotor's last plausible one (see
   /// RseParams::plausibleSpeedFactor); the call then returns Substituted.
-  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) { return propagate(tUs, omega, nullptr); }
+  Status predict(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) { return predictFrom(tUs, omega, nullptr); }
   /// The same with a standard deviation per rotor (rad/s) in place of RseParams::tachometerSigma,
   /// e.g. a rotor whose speed comes from the motor model (TachometerMonitor).
-  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>& sigma) {
+  Status predict(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>& sigma) {
     if (!(sigma.allFinite() && sigma.minCoeff() >= Scalar(0))) return Status::InvalidArgument;
-    return propagate(tUs, omega, &sigma);
+    return predictFrom(tUs, omega, &sigma);
+  }
+  /// The name before API v1 (predict is the estimators' time update; propagate is the process model's).
+  [[deprecated("use predict(tUs, omega)")]] Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
+    return predict(tUs, omega);
   }
 
  private:
-  Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma) {
+  Status predictFrom(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma) {
     if (!filter_.initialized()) return Status::NotInitialized;
     if (!omega.allFinite()) return Status::NonFinite;
     RotorSpeeds<Scalar, N> w = omega;

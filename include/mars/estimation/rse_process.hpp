@@ -86,19 +86,12 @@ template <typename Scalar> struct RseProcessModel {
   RseProcessNoise<Scalar> noise{};
 
   /// Block structure of F below (rows/columns: p, v, attitude, Omega).
-  // clang-format off
-  static constexpr unsigned char kJacobianBlocks[4][4] = {{kIdentity, kScaled, kZero, kZero},
-                                                          {kZero, kGeneral, kGeneral, kZero},
-                                                          {kZero, kZero, kGeneral, kGeneral},
-                                                          {kZero, kZero, kZero, kGeneral}};
-  // clang-format on
+  static constexpr BlockPattern<4> kJacobianBlocks = blockPattern("IS00",   // p
+                                                                  "0GG0",   // v
+                                                                  "00GG",   // attitude
+                                                                  "000G");  // Omega
   /// Q below: block diagonal plus the velocity-rate coupling of the wrench covariance.
-  // clang-format off
-  static constexpr bool kNoiseBlocks[4][4] = {{true, false, false, false},
-                                              {false, true, false, true},
-                                              {false, false, true, false},
-                                              {false, true, false, true}};
-  // clang-format on
+  static constexpr BlockPattern<4> kNoiseBlocks = blockPattern("G000", "0G0G", "00G0", "0G0G");
 
   /// A NaN or Inf anywhere in the input makes the sum non-finite (a finite input whose sum
   /// overflows, beyond any real wrench, is rejected too): one pass instead of 42 tests.
@@ -107,8 +100,8 @@ template <typename Scalar> struct RseProcessModel {
     return isfinite(in.u.force.sum() + in.u.torque.sum() + in.covariance.sum());
   }
 
-  /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares kScaled or
-  /// kGeneral and kNoiseBlocks declares non-zero (what the filter reads); the rest is left as is.
+  /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares Scaled or
+  /// General and kNoiseBlocks declares non-zero (what the filter reads); the rest is left as is.
   State propagate(const State& x, const Input& in, Scalar dt, Matrix12* F, Matrix12* Q, bool blocksOnly = false) const {
     const Matrix3<Scalar> R = x.q.toRotationMatrix();
     const Vector3<Scalar> IOm = body.inertia * x.Omega;
@@ -209,26 +202,16 @@ template <typename Scalar> struct RseDisturbanceModel {
   RseDisturbanceNoise<Scalar> disturbance{};
 
   /// Block structure of F (rows/columns: p, v, attitude, Omega, wind, force, torque).
-  // clang-format off
-  static constexpr unsigned char kJacobianBlocks[7][7] = {
-      {kIdentity, kScaled, kZero, kZero, kZero, kZero, kZero},
-      {kZero, kGeneral, kGeneral, kGeneral, kGeneral, kGeneral, kZero},
-      {kZero, kZero, kGeneral, kGeneral, kZero, kZero, kZero},
-      {kZero, kGeneral, kZero, kGeneral, kGeneral, kZero, kGeneral},
-      {kZero, kZero, kZero, kZero, kScaled, kZero, kZero},
-      {kZero, kZero, kZero, kZero, kZero, kScaled, kZero},
-      {kZero, kZero, kZero, kZero, kZero, kZero, kScaled}};
-  // clang-format on
+  static constexpr BlockPattern<7> kJacobianBlocks = blockPattern("IS00000",   // p
+                                                                  "0GGGGG0",   // v
+                                                                  "00GG000",   // attitude
+                                                                  "0G0GG0G",   // Omega
+                                                                  "0000S00",   // wind
+                                                                  "00000S0",   // force
+                                                                  "000000S");  // torque
   /// Q: block diagonal plus the velocity-rate coupling of the wrench covariance.
-  // clang-format off
-  static constexpr bool kNoiseBlocks[7][7] = {{true, false, false, false, false, false, false},
-                                              {false, true, false, true, false, false, false},
-                                              {false, false, true, false, false, false, false},
-                                              {false, true, false, true, false, false, false},
-                                              {false, false, false, false, true, false, false},
-                                              {false, false, false, false, false, true, false},
-                                              {false, false, false, false, false, false, true}};
-  // clang-format on
+  static constexpr BlockPattern<7> kNoiseBlocks =
+      blockPattern("G000000", "0G0G000", "00G0000", "0G0G000", "0000G00", "00000G0", "000000G");
 
   bool inputFinite(const Input& in) const {
     using std::isfinite;

@@ -39,26 +39,18 @@ template <typename Scalar> struct ImuProcessModel {
   Scalar gravity{kGravity<Scalar>};
 
   /// Block structure of F below (p, v, attitude, gyro bias, accelerometer bias).
-  // clang-format off
-  static constexpr unsigned char kJacobianBlocks[5][5] = {{kIdentity, kScaled, kZero, kZero, kZero},
-                                                          {kZero, kIdentity, kGeneral, kZero, kGeneral},
-                                                          {kZero, kZero, kGeneral, kGeneral, kZero},
-                                                          {kZero, kZero, kZero, kIdentity, kZero},
-                                                          {kZero, kZero, kZero, kZero, kIdentity}};
-  // clang-format on
+  static constexpr BlockPattern<5> kJacobianBlocks = blockPattern("IS000",   // p
+                                                                  "0IG0G",   // v
+                                                                  "00GG0",   // attitude
+                                                                  "000I0",   // gyro bias
+                                                                  "0000I");  // accelerometer bias
   /// Q below is block diagonal.
-  // clang-format off
-  static constexpr bool kNoiseBlocks[5][5] = {{true, false, false, false, false},
-                                              {false, true, false, false, false},
-                                              {false, false, true, false, false},
-                                              {false, false, false, true, false},
-                                              {false, false, false, false, true}};
-  // clang-format on
+  static constexpr BlockPattern<5> kNoiseBlocks = blockPattern("G0000", "0G000", "00G00", "000G0", "0000G");
 
   bool inputFinite(const Input& u) const { return u.gyro.allFinite() && u.accel.allFinite(); }
 
-  /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares kScaled or
-  /// kGeneral and kNoiseBlocks declares non-zero (what the filter reads); the rest is left as is.
+  /// With blocksOnly, F and Q are written only on the blocks kJacobianBlocks declares Scaled or
+  /// General and kNoiseBlocks declares non-zero (what the filter reads); the rest is left as is.
   State propagate(const State& x, const Input& u, Scalar dt, Matrix15* F, Matrix15* Q, bool blocksOnly = false) const {
     const Matrix3<Scalar> R = x.q.toRotationMatrix();
     const Vector3<Scalar> a = u.accel - x.ba;

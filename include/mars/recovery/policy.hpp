@@ -44,18 +44,34 @@ enum class MissionOverride : unsigned char {
   Hold    ///< keep hovering at the held point
 };
 
-/// Events of one step (bit mask).
-enum RecoveryEvent : std::uint8_t {
-  kEventNone = 0,
-  kEventAlarmRaised = 1 << 0,      ///< alarm rose while Nominal: recovery starts
-  kEventBrakingDone = 1 << 1,      ///< Braking -> NearHoverRestore
-  kEventHoverRestored = 1 << 2,    ///< NearHoverRestore -> RecoveredFlight
-  kEventAlarmCleared = 1 << 3,     ///< alarm fell (any resilient mode)
-  kEventBackToNominal = 1 << 4,    ///< RecoveredFlight -> Nominal
-  kEventAlarmReasserted = 1 << 5,  ///< alarm rose again during recovery
-  kEventBrakeTimeout = 1 << 6,     ///< Braking ended by maxBrakeS, not by the speed
-  kEventRestoreTimeout = 1 << 7    ///< NearHoverRestore ended by maxRestoreS, not by convergence
+/// What happened in one policy step; several may happen in one step (RecoveryEvents).
+enum class RecoveryEvent : std::uint8_t {
+  AlarmRaised = 1 << 0,      ///< alarm rose while Nominal: recovery starts
+  BrakingDone = 1 << 1,      ///< Braking -> NearHoverRestore
+  HoverRestored = 1 << 2,    ///< NearHoverRestore -> RecoveredFlight
+  AlarmCleared = 1 << 3,     ///< alarm fell (any resilient mode)
+  BackToNominal = 1 << 4,    ///< RecoveredFlight -> Nominal
+  AlarmReasserted = 1 << 5,  ///< alarm rose again during recovery
+  BrakeTimeout = 1 << 6,     ///< Braking ended by maxBrakeS, not by the speed
+  RestoreTimeout = 1 << 7    ///< NearHoverRestore ended by maxRestoreS, not by convergence
 };
+
+/// The set of RecoveryEvent of one step.
+struct RecoveryEvents {
+  std::uint8_t bits{0};
+  constexpr RecoveryEvents() = default;
+  constexpr RecoveryEvents(RecoveryEvent e) : bits(std::uint8_t(e)) {}  // NOLINT: a one-event set
+  constexpr bool has(RecoveryEvent e) const { return (bits & std::uint8_t(e)) != 0; }
+  constexpr bool empty() const { return bits == 0; }
+  constexpr RecoveryEvents& operator|=(RecoveryEvents e) {
+    bits = std::uint8_t(bits | e.bits);
+    return *this;
+  }
+  friend constexpr RecoveryEvents operator|(RecoveryEvents a, RecoveryEvents b) { return a |= b; }
+  friend constexpr bool operator==(RecoveryEvents a, RecoveryEvents b) { return a.bits == b.bits; }
+  friend constexpr bool operator!=(RecoveryEvents a, RecoveryEvents b) { return a.bits != b.bits; }
+};
+constexpr RecoveryEvents operator|(RecoveryEvent a, RecoveryEvent b) { return RecoveryEvents(a) | b; }
 
 template <typename Scalar> struct PolicyParams {
   Scalar brakeSpeed{Scalar(0.5)};  ///< m/s: braking is over below this speed
@@ -77,7 +93,7 @@ struct PolicyOutput {
   EstimateSource source{EstimateSource::Standard};
   MissionOverride mission{MissionOverride::None};
   int rateLoopHz{250};
-  std::uint8_t events{kEventNone};
+  RecoveryEvents events{};
 };
 
 template <typename Scalar> class RecoveryPolicy {
@@ -87,15 +103,15 @@ template <typename Scalar> class RecoveryPolicy {
   /// One step at time tUs with the system alarm and the resilient estimate.
   PolicyOutput update(std::int64_t tUs, bool alarm, const Estimate<Scalar>& resilient) {
     using std::acos;
-    std::uint8_t ev = kEventNone;
+    RecoveryEvents ev;
     const Scalar speed = resilient.v.norm();
     const Vector3<Scalar> zb = resilient.q * Vector3<Scalar>::UnitZ();
     const Scalar c = zb.z() > Scalar(1) ? Scalar(1) : (zb.z() < Scalar(-1) ? Scalar(-1) : zb.z());
     const Scalar tilt = acos(c);
     const Scalar rate = resilient.Omega.norm();
-    if (alarm && !lastAlarm_ && mode_ != RecoveryMode::Nominal) ev |= kEventAlarmReasserted;
+    if (alarm && !lastAlarm_ && mode_ != RecoveryMode::Nominal) ev |= RecoveryEvent::AlarmReasserted;
     if (!alarm && lastAlarm_) {
-      ev |= kEventAlarmCleared;
+      ev |= RecoveryEvent::AlarmCleared;
       clearSinceUs_ = tUs;
     }
     lastAlarm_ = alarm;
@@ -104,7 +120,7 @@ template <typename Scalar> class RecoveryPolicy {
         if (alarm) {
           mode_ = RecoveryMode::Braking;
           modeSinceUs_ = tUs;
-          ev |= kEventAlarmRaised;
+          ev |= RecoveryEvent::AlarmRaised;
         }
         break;
       case RecoveryMode::Braking: {
@@ -113,8 +129,8 @@ template <typename Scalar> class RecoveryPolicy {
           mode_ = RecoveryMode::NearHoverRestore;
           modeSinceUs_ = tUs;
           hoverSinceUs_ = -1;
-          ev |= kEventBrakingDone;
-          if (!(speed < p_.brakeSpeed)) ev |= kEventBrakeTimeout;
+          ev |= RecoveryEvent::BrakingDone;
+          if (!(speed < p_.brakeSpeed)) ev |= RecoveryEvent::BrakeTimeout;
         }
         break;
       }
@@ -128,15 +144,15 @@ template <typename Scalar> class RecoveryPolicy {
         const bool settled = near && seconds(tUs - hoverSinceUs_) >= p_.dwellS;
         if (settled || !(seconds(tUs - modeSinceUs_) < p_.maxRestoreS)) {
           mode_ = RecoveryMode::RecoveredFlight;
-          ev |= kEventHoverRestored;
-          if (!settled) ev |= kEventRestoreTimeout;
+          ev |= RecoveryEvent::HoverRestored;
+          if (!settled) ev |= RecoveryEvent::RestoreTimeout;
         }
         break;
       }
       case RecoveryMode::RecoveredFlight:
         if (!alarm && seconds(tUs - clearSinceUs_) >= p_.clearHoldS) {
           mode_ = RecoveryMode::Nominal;
-          ev |= kEventBackToNominal;
+          ev |= RecoveryEvent::BackToNominal;
         }
         break;
     }

@@ -135,7 +135,7 @@ template <int N> class ResilientComputer : public FlightComputer<N> {
     sig.rate = 0.05;
     rse_.initialize(estimateOf(tUs, x0), sig);
   }
-  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) override { rse_.propagate(tUs, w); }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, N>& w) override { rse_.predict(tUs, w); }
   void onGps(const GpsFix& f) override { rse_.updatePositionVelocity(f.timeUs, f.p, f.v); }
   void onCompass(std::int64_t tUs, double psi) override { rse_.updateHeading(tUs, psi); }
   Estimate<double> estimate() const override { return rse_.estimate(); }

@@ -99,16 +99,19 @@ JacobianReport checkMeasurementJacobian(const Meas& m, const State& x,
   return r;
 }
 
-/// Outcome of a block-pattern check: the first block of F that breaks its declared kind.
+/// Outcome of a block-pattern check: the first block of F (or of Q) that breaks its
+/// declared kind.
 struct BlockPatternReport {
   bool ok{true};
+  bool noise{false};               ///< the offending block is one of Q (kNoiseBlocks), not of F
   int blockRow{-1}, blockCol{-1};  ///< the offending 3x3 block (-1: none)
-  unsigned char declared{kGeneral};
+  BlockKind declared{BlockKind::General};
 };
 
 /// The F a process model computes at x, u, dt has the 3x3 block kinds its kJacobianBlocks
-/// declares (zero, identity, scaled identity): the filter reads only those blocks, so a wrong
-/// declaration silently drops terms of the covariance propagation.
+/// declares (zero, identity, scaled identity), and Q is zero where its kNoiseBlocks (if any)
+/// says so: the filter reads only the declared blocks, so a wrong declaration silently drops
+/// terms of the covariance propagation.
 template <typename Process, typename State>
 BlockPatternReport checkJacobianBlocks(const Process& model, const State& x, const typename Process::Input& u,
                                        typename State::Scalar dt) {
@@ -118,26 +121,35 @@ BlockPatternReport checkJacobianBlocks(const Process& model, const State& x, con
   constexpr int N = State::DoF;
   static_assert(N % 3 == 0, "block patterns describe states made of 3-vectors");
   static_assert(::mars::detail::validJacobianBlocks<Process, N / 3>(),
-                "kJacobianBlocks must be a DoF/3 x DoF/3 array of BlockKind values");
+                "kJacobianBlocks must be a valid BlockPattern<DoF/3> (blockPattern rows of 0 I S G)");
+  static_assert(::mars::detail::validNoiseBlocks<Process, N / 3>(),
+                "kNoiseBlocks must be a valid, symmetric BlockPattern<DoF/3> (blockPattern rows of 0 G)");
   Eigen::Matrix<Scalar, N, N> F, Q;
   model.propagate(x, u, dt, &F, &Q);  // the dense form: every block written
+  using Block = Eigen::Matrix<Scalar, 3, 3>;
   BlockPatternReport r;
+  const auto fail = [&r](bool noise, int I, int K, BlockKind kind) {
+    r.ok = false;
+    r.noise = noise;
+    r.blockRow = I;
+    r.blockCol = K;
+    r.declared = kind;
+  };
   for (int I = 0; I < N / 3 && r.ok; ++I)
     for (int K = 0; K < N / 3 && r.ok; ++K) {
-      const Eigen::Matrix<Scalar, 3, 3> b = F.template block<3, 3>(3 * I, 3 * K);
-      const unsigned char kind = Process::kJacobianBlocks[I][K];
+      const Block b = F.template block<3, 3>(3 * I, 3 * K);
+      const BlockKind kind = Process::kJacobianBlocks(I, K);
       bool good = true;
-      if (kind == kZero)
+      if (kind == BlockKind::Zero)
         good = b.isZero(Scalar(0));
-      else if (kind == kIdentity)
-        good = b == Eigen::Matrix<Scalar, 3, 3>::Identity();
-      else if (kind == kScaled)
-        good = b == b(0, 0) * Eigen::Matrix<Scalar, 3, 3>::Identity();
-      if (!good) {
-        r.ok = false;
-        r.blockRow = I;
-        r.blockCol = K;
-        r.declared = kind;
+      else if (kind == BlockKind::Identity)
+        good = b == Block::Identity();
+      else if (kind == BlockKind::Scaled)
+        good = b == b(0, 0) * Block::Identity();
+      if (!good) fail(false, I, K, kind);
+      if constexpr (::mars::detail::HasNoiseBlocks<Process>::value) {
+        if (r.ok && Process::kNoiseBlocks.zero(I, K) && !Q.template block<3, 3>(3 * I, 3 * K).isZero(Scalar(0)))
+          fail(true, I, K, BlockKind::Zero);
       }
     }
   return r;

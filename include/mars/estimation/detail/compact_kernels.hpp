@@ -86,12 +86,12 @@ MARS_NOINLINE void compactPanel(int len, const Scalar* a, int lda, bool diag, co
 
 /// o = F P F^T + Q for a state of n / 3 three-vectors (n a multiple of 3), F's 3x3 block kinds given (kinds[I * nb + J], row-major like a process
 /// model's kJacobianBlocks; blocks declared zero or identity are not read), Q read only on the
-/// blocks noise[I * nb + K] marks (all blocks when noise is null). Two passes of compactPanel,
+/// blocks noise[I * nb + K] marks non-zero (all blocks when noise is null). Two passes of compactPanel,
 /// one call per non-zero block of F: row blocks of V = F P (v: n x n scratch), from the first
 /// column the second pass reads, then the upper block triangle of V F^T + Q, mirrored: exactly
 /// symmetric. Returns the sum of the upper triangle (a finiteness check).
 template <typename Scalar>
-MARS_NOINLINE Scalar compactSandwich(int n, const unsigned char* kinds, const bool* noise, const Scalar* f,
+MARS_NOINLINE Scalar compactSandwich(int n, const unsigned char* kinds, const unsigned char* noise, const Scalar* f,
                                      const Scalar* p, const Scalar* q, Scalar* v, Scalar* o) {
   const int nb = n / 3;
   const Scalar one = Scalar(1);
@@ -121,7 +121,7 @@ MARS_NOINLINE Scalar compactSandwich(int n, const unsigned char* kinds, const bo
   for (int K = 0; K < nb; ++K) {
     for (int c = 3 * K; c < 3 * K + 3; ++c)
       for (int R = 0; R <= K; ++R) {
-        const bool withQ = !noise || noise[R * nb + K];
+        const bool withQ = !noise || noise[R * nb + K] != kCompactZero;
         for (int r = 3 * R; r < 3 * R + 3; ++r) o[r + c * n] = withQ ? q[r + c * n] : Scalar(0);
       }
     for (int J = 0; J < nb; ++J) {

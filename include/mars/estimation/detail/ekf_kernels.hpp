@@ -6,6 +6,7 @@
 /// vocabulary (BlockKind) and the traits that read a model's declarations.
 
 #include <array>
+#include <cstddef>
 #include <type_traits>
 #include <utility>
 
@@ -17,16 +18,61 @@
 namespace mars {
 
 /// Kind of a 3x3 block of a Jacobian.
-enum BlockKind : unsigned char {
-  kZero = 0,      ///< all zeros (not read)
-  kIdentity = 1,  ///< exactly the identity
-  kScaled = 2,    ///< s * I, s read from the block's (0, 0) entry
-  kGeneral = 3    ///< anything
+enum class BlockKind : unsigned char {
+  Zero = 0,      ///< all zeros (not read)
+  Identity = 1,  ///< exactly the identity
+  Scaled = 2,    ///< s * I, s read from the block's (0, 0) entry
+  General = 3    ///< anything
 };
 
-static_assert(int(kZero) == int(detail::kCompactZero) && int(kIdentity) == int(detail::kCompactIdentity) &&
-                  int(kScaled) == int(detail::kCompactScaled) && int(kGeneral) == int(detail::kCompactGeneral),
+static_assert(int(BlockKind::Zero) == int(detail::kCompactZero) &&
+                  int(BlockKind::Identity) == int(detail::kCompactIdentity) &&
+                  int(BlockKind::Scaled) == int(detail::kCompactScaled) &&
+                  int(BlockKind::General) == int(detail::kCompactGeneral),
               "the compact kernels read BlockKind values");
+
+/// The 3x3 block structure of a B x B block matrix, a compile-time constant: a process model's
+/// kJacobianBlocks (the kind of each block of F) and kNoiseBlocks (which blocks of Q are not
+/// zero). Written with blockPattern(), one string per block row.
+template <int B> struct BlockPattern {
+  static constexpr int kBlocks = B;
+  unsigned char kinds[B][B]{};  ///< BlockKind values, row-major (the compact kernels read them)
+  bool valid{true};             ///< every character was one of 0 . I S G and every row had B of them
+
+  constexpr BlockKind operator()(int i, int j) const { return BlockKind(kinds[i][j]); }
+  constexpr bool zero(int i, int j) const { return kinds[i][j] == (unsigned char)BlockKind::Zero; }
+  constexpr const unsigned char* data() const { return &kinds[0][0]; }
+  /// Zero and non-zero blocks mirror each other (a covariance's pattern must).
+  constexpr bool symmetric() const {
+    for (int i = 0; i < B; ++i)
+      for (int j = 0; j < B; ++j)
+        if (zero(i, j) != zero(j, i)) return false;
+    return true;
+  }
+};
+
+/// A BlockPattern from its block rows, e.g. blockPattern("IS00", "0GG0", "00GG", "000G"):
+/// '0' or '.' zero, 'I' identity, 'S' scaled identity, 'G' general. A wrong character or row
+/// length makes the pattern invalid, which the EKF's static_assert reports.
+template <std::size_t L, typename... Rows>
+constexpr BlockPattern<int(sizeof...(Rows)) + 1> blockPattern(const char (&first)[L], const Rows&... rest) {
+  constexpr int B = int(sizeof...(Rows)) + 1;
+  BlockPattern<B> p{};
+  const char* rows[B] = {first, rest...};
+  constexpr bool lengths = L == std::size_t(B) + 1 && ((sizeof(Rows) == L) && ...);
+  p.valid = lengths;
+  for (int i = 0; i < B && p.valid; ++i)
+    for (int j = 0; j < B; ++j) {
+      const char c = rows[i][j];
+      const BlockKind k = c == 'I'   ? BlockKind::Identity
+                          : c == 'S' ? BlockKind::Scaled
+                          : c == 'G' ? BlockKind::General
+                                     : BlockKind::Zero;
+      if (k == BlockKind::Zero && c != '0' && c != '.') p.valid = false;
+      p.kinds[i][j] = (unsigned char)k;
+    }
+  return p;
+}
 
 namespace detail {
 template <typename P, typename = void> struct HasJacobianBlocks : std::false_type {};
@@ -41,28 +87,28 @@ struct WritesBlocksOnly<P, S, C,
 template <typename P, typename = void> struct HasNoiseBlocks : std::false_type {};
 template <typename P> struct HasNoiseBlocks<P, std::void_t<decltype(P::kNoiseBlocks)>> : std::true_type {};
 
-/// A declared block pattern has B x B entries, each a BlockKind.
+/// A declared Jacobian pattern is a valid BlockPattern<B>.
 template <typename P, int B> constexpr bool validJacobianBlocks() {
   if constexpr (!HasJacobianBlocks<P>::value) {
     return true;
   } else {
     using T = std::remove_cv_t<std::remove_reference_t<decltype(P::kJacobianBlocks)>>;
-    if constexpr (std::rank_v<T> != 2 || std::extent_v<T, 0> != B || std::extent_v<T, 1> != B) {
+    if constexpr (!std::is_same_v<T, BlockPattern<B>>)
       return false;
-    } else {
-      for (int i = 0; i < B; ++i)
-        for (int j = 0; j < B; ++j)
-          if (P::kJacobianBlocks[i][j] > 3) return false;
-      return true;
-    }
+    else
+      return P::kJacobianBlocks.valid;
   }
 }
+/// A declared noise pattern is a valid, symmetric BlockPattern<B>.
 template <typename P, int B> constexpr bool validNoiseBlocks() {
   if constexpr (!HasNoiseBlocks<P>::value) {
     return true;
   } else {
     using T = std::remove_cv_t<std::remove_reference_t<decltype(P::kNoiseBlocks)>>;
-    return std::rank_v<T> == 2 && std::extent_v<T, 0> == B && std::extent_v<T, 1> == B;
+    if constexpr (!std::is_same_v<T, BlockPattern<B>>)
+      return false;
+    else
+      return P::kNoiseBlocks.valid && P::kNoiseBlocks.symmetric();
   }
 }
 }  // namespace detail
@@ -73,7 +119,7 @@ namespace detail {
 template <typename Scalar, int N> struct EkfKernels {
   using Covariance = Eigen::Matrix<Scalar, N, N>;
   /// 3x3 block kinds of a Jacobian (see BlockKind), N/3 x N/3; used when N is a multiple of 3.
-  using BlockKinds = std::array<std::array<unsigned char, (N % 3 == 0 ? N / 3 : 1)>, (N % 3 == 0 ? N / 3 : 1)>;
+  using BlockKinds = std::array<std::array<BlockKind, (N % 3 == 0 ? N / 3 : 1)>, (N % 3 == 0 ? N / 3 : 1)>;
 
   /// A P A^T for a symmetric P, exactly symmetric, skipping the zeros of A: the Jacobians here
   /// are identity plus a few blocks (F) or identity plus a few dense columns (I - K H). States
@@ -102,19 +148,19 @@ template <typename Scalar, int N> struct EkfKernels {
   /// Row block I of F is the identity block alone, so (F P)_I = P_I.
   template <typename Pr> static constexpr bool identityRow(int I) {
     for (int J = 0; J < kB; ++J)
-      if (Pr::kJacobianBlocks[I][J] != (J == I ? kIdentity : kZero)) return false;
+      if (Pr::kJacobianBlocks(I, J) != (J == I ? BlockKind::Identity : BlockKind::Zero)) return false;
     return true;
   }
   template <typename Pr> static constexpr bool noiseBlock(int I, int K) {
     if constexpr (HasNoiseBlocks<Pr>::value)
-      return Pr::kNoiseBlocks[I][K];
+      return !Pr::kNoiseBlocks.zero(I, K);
     else
       return (void)I, (void)K, true;
   }
   /// Block (I, J) of F P is read by the second product: F(K, J) != 0 for some K >= I.
   template <typename Pr> static constexpr bool neededFp(int I, int J) {
     for (int K = I; K < kB; ++K)
-      if (Pr::kJacobianBlocks[K][J] != kZero) return true;
+      if (!Pr::kJacobianBlocks.zero(K, J)) return true;
     return false;
   }
   template <int L> using Seg = Eigen::Map<Eigen::Matrix<Scalar, L, 1>>;
@@ -127,13 +173,13 @@ template <typename Scalar, int N> struct EkfKernels {
   }
   template <int L> using Vec = Eigen::Matrix<Scalar, L, 1>;
   /// w += F(i, 3K..3K+2) P(r0.., 3K..3K+2)^T for one block K of row i of F (fRow = &F(i, 0)).
-  template <unsigned char Kind, int Len>
+  template <BlockKind Kind, int Len>
   static void wTerm(const Scalar* fRow, const Scalar* p, int k0, int c, Vec<Len>& w) {
-    if constexpr (Kind == kIdentity)
+    if constexpr (Kind == BlockKind::Identity)
       w += ConstSeg<Len>(p + (k0 + c) * N);
-    else if constexpr (Kind == kScaled)
+    else if constexpr (Kind == BlockKind::Scaled)
       w += fRow[(k0 + c) * N] * ConstSeg<Len>(p + (k0 + c) * N);
-    else if constexpr (Kind == kGeneral)
+    else if constexpr (Kind == BlockKind::General)
       for (int t = 0; t < 3; ++t) w += fRow[(k0 + t) * N] * ConstSeg<Len>(p + (k0 + t) * N);
   }
   /// Column i = 3 I + c of W = P F^T, rows from block firstNeeded(I) on.
@@ -143,7 +189,7 @@ template <typename Scalar, int N> struct EkfKernels {
     if constexpr (len > 0 && !identityRow<Pr>(I)) {
       const int i = 3 * I + c;
       Vec<len> acc = Vec<len>::Zero();  // in registers; stored once
-      (wTerm<Pr::kJacobianBlocks[I][K], len>(f + i, p + r0, 3 * K, c, acc), ...);
+      (wTerm<Pr::kJacobianBlocks(I, K), len>(f + i, p + r0, 3 * K, c, acc), ...);
       Seg<len>(w + i * N + r0) = acc;
     }
   }
@@ -151,12 +197,12 @@ template <typename Scalar, int N> struct EkfKernels {
   /// row block has its own 3-vector accumulator: sums into 3-row segments of one long vector at
   /// odd offsets would split its packets and keep it in memory (store-forwarding stalls on x86).
   template <typename Pr, int I, int J, int K> static void outTerm(const Scalar* f, const Scalar* b, Vec<3>& acc) {
-    constexpr unsigned char kind = Pr::kJacobianBlocks[K][J];
-    if constexpr (K >= I && kind == kIdentity) {
+    constexpr BlockKind kind = Pr::kJacobianBlocks(K, J);
+    if constexpr (K >= I && kind == BlockKind::Identity) {
       acc += ConstSeg<3>(b + 3 * J);
-    } else if constexpr (K >= I && kind == kScaled) {
+    } else if constexpr (K >= I && kind == BlockKind::Scaled) {
       acc += f[3 * J * N + 3 * K] * ConstSeg<3>(b + 3 * J);
-    } else if constexpr (K >= I && kind == kGeneral) {
+    } else if constexpr (K >= I && kind == BlockKind::General) {
       for (int t = 0; t < 3; ++t) acc += b[3 * J + t] * ConstSeg<3>(f + (3 * J + t) * N + 3 * K);
     }
   }
@@ -230,22 +276,22 @@ template <typename Scalar, int N> struct EkfKernels {
             zero = zero && v == Scalar(0);
             identity = identity && v == (r == c ? Scalar(1) : Scalar(0));
           }
-        kinds[I][J] = zero ? kZero : identity ? kIdentity : kGeneral;
+        kinds[I][J] = zero ? BlockKind::Zero : identity ? BlockKind::Identity : BlockKind::General;
       }
     return sandwichBlocks(A, P, kinds);
   }
 
-  /// A P A^T with A's 3x3 block structure given (kinds[I][J]: kZero, kIdentity, kScaled = a
-  /// multiple of the identity, read from A, or kGeneral). Blocks declared zero are not read.
+  /// A P A^T with A's 3x3 block structure given (kinds[I][J]: Zero, Identity, Scaled = a
+  /// multiple of the identity, read from A, or General). Blocks declared zero are not read.
   template <typename Kinds>
   static Covariance sandwichBlocks(const Covariance& A, const Covariance& P, const Kinds& kinds) {
     constexpr int B = N / 3;
     int nnz[B], col[B][B];
-    unsigned char kind[B][B];
+    BlockKind kind[B][B];
     for (int I = 0; I < B; ++I) {
       nnz[I] = 0;
       for (int J = 0; J < B; ++J)
-        if (kinds[I][J] != kZero) {
+        if (kinds[I][J] != BlockKind::Zero) {
           kind[I][nnz[I]] = kinds[I][J];
           col[I][nnz[I]++] = J;
         }
@@ -260,9 +306,9 @@ template <typename Scalar, int N> struct EkfKernels {
         for (int t = 0; t < nnz[I]; ++t) {
           const int J = col[I][t];
           const Scalar* pb = p + 3 * J + 3 * K * N;
-          if (kind[I][t] == kGeneral)
+          if (kind[I][t] == BlockKind::General)
             detail::mac3(a + 3 * I + 3 * J * N, N, pb, N, c);
-          else if (kind[I][t] == kIdentity)
+          else if (kind[I][t] == BlockKind::Identity)
             detail::add3(pb, N, c);
           else
             detail::axpy3(a[3 * I + 3 * J * N], pb, N, c);
@@ -280,9 +326,9 @@ template <typename Scalar, int N> struct EkfKernels {
         for (int t = 0; t < nnz[K]; ++t) {
           const int J = col[K][t];
           const Scalar* apb = ap + 3 * I + 3 * J * N;
-          if (kind[K][t] == kGeneral)
+          if (kind[K][t] == BlockKind::General)
             detail::mac3t(apb, N, a + 3 * K + 3 * J * N, N, c);
-          else if (kind[K][t] == kIdentity)
+          else if (kind[K][t] == BlockKind::Identity)
             detail::add3(apb, N, c);
           else
             detail::axpy3(a[3 * K + 3 * J * N], apb, N, c);
