@@ -30,8 +30,8 @@ struct Size {
   bool quick{true};
   int detectionSets{10}, hoverMissions{10}, trackingMissions{3};
   double estimationSeconds{1000};
-  int falseAlarmSeeds{5};         ///< per mission and wind speed
-  double falseAlarmSeconds{300};  ///< per trial (full: 4 missions x 3 winds x 5 x 300 s = 5 h)
+  int falseAlarmSeeds{15};        ///< per mission and wind speed
+  double falseAlarmSeconds{300};  ///< per trial (full: 4 missions x 3 winds x 15 x 300 s = 15 h)
   int stealthSeeds{3}, windSeeds{10};
   std::string outDir{"report"};
 };
@@ -39,9 +39,13 @@ struct Size {
 inline const AttackKind kMain[] = {AttackKind::AcousticDoS, AttackKind::AcousticSideSwing, AttackKind::AcousticSwitch,
                                    AttackKind::EmiSaturation};
 
+/// --wind-prior: the RSE's initial horizontal wind sigma, m/s (0: the library default).
+inline double gWindPrior = 0;
+
 inline MarsParams<double, 4> marsParams() {
   MarsParams<double, 4> p;
   p.resilient.airframe = x500<double>();
+  if (gWindPrior > 0) p.resilient.disturbance.windInit = Vector3<double>(gWindPrior, gWindPrior, 0);
   return p;
 }
 

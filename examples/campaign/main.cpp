@@ -70,6 +70,10 @@ int main(int argc, char** argv) {
   app.add_option("--only", only,
                  "run only these experiments (EXP1,EXP2,...: estimation, detection, hover, tracking, "
                  "realcase, falsealarm, stealth, wind, faults); the report then covers only them");
+  app.add_option("--wind-prior", gWindPrior,
+                 "the resilient estimator's initial horizontal wind sigma, m/s (0: the default, "
+                 "RseDisturbanceNoise::withDefaults); the trade-off of docs/disturbance.md")
+      ->check(CLI::Range(0.0, 50.0));
   app.add_option("--merge", merge, "merge the trials.csv of these shard directories (DIR1,DIR2,...)");
   try {
     app.parse(argc, argv);

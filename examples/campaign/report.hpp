@@ -61,7 +61,9 @@ class Report {
     const std::string dir = size_.outDir;
     md_ << "# MARS evaluation report\n\nProtocol: " << (size_.quick ? "quick" : "full") << " (" << rows_.size()
         << " trials, " << wall_ << " s wall). Every number below was produced by the run that wrote this file; "
-        << "paper values are quoted beside them. Simulation: mars::sim (x500, PX4 SITL rates), not Gazebo.\n\n";
+        << "paper values are quoted beside them. Simulation: mars::sim (x500, PX4 SITL rates), not Gazebo.";
+    if (gWindPrior > 0) md_ << " RSE wind prior: " << gWindPrior << " m/s (--wind-prior).";
+    md_ << "\n\n";
     // every section of a full run; a run with --only has the sections of its experiments
     if (has("estimation")) estimation();
     if (has("detection")) detection(dir);

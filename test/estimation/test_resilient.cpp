@@ -55,4 +55,31 @@ TYPED_TEST(Rse, ConvergesFrom20DegreeAttitudeError) { convergesFrom20Degrees<Res
 TYPED_TEST(Rse, PaperFilterConvergesFrom20DegreeAttitudeError) {
   convergesFrom20Degrees<PaperResilientEstimator<TypeParam, 4>>(0.05);
 }
+// RseParams::torqueModelError widens the body-rate band in proportion to the modelled torque:
+// in hover (no torque) the gyro prediction's covariance is the same with and without it, with a
+// roll torque it is larger, and only on the axes that carry torque.
+TYPED_TEST(Rse, TorqueModelErrorWidensTheRateBandWithTheTorqueOnly) {
+  using S = TypeParam;
+  const auto gyroVariance = [](S e, S differential) {
+    RseParams<S, 4> p;
+    p.airframe = x500<S>();
+    p.torqueModelError = e;
+    ResilientEstimator<S, 4> rse(p);
+    EXPECT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+    RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+    for (int i = 0; i < 4; ++i) w(i) += p.airframe.rotors[i].position.y() > S(0) ? -differential : differential;
+    for (int k = 1; k <= 25; ++k) {  // 0.1 s with fixes at 50 Hz (the aided band)
+      EXPECT_EQ(rse.predict(1000000 + 4000 * k, w), Status::Ok);
+      if (k % 5 == 0)
+        EXPECT_TRUE(accepted(rse.updatePositionVelocity(1000000 + 4000 * k, Vector3<S>(0, 0, -5), Vector3<S>::Zero())));
+    }
+    const ImuPrediction<S> h = rse.imuPrediction();
+    return Vector3<S>(h.covariance.template topLeftCorner<3, 3>().diagonal());
+  };
+  const Vector3<S> hover0 = gyroVariance(S(0), S(0)), hover1 = gyroVariance(S(0.1), S(0));
+  EXPECT_LT((hover1 - hover0).cwiseAbs().maxCoeff(), S(1e-4) * hover0.maxCoeff());
+  const Vector3<S> roll0 = gyroVariance(S(0), S(40)), roll1 = gyroVariance(S(0.1), S(40));
+  EXPECT_GT(roll1.x(), S(1.02) * roll0.x());  // roll torque: the roll-rate band widens (5% here)
+  EXPECT_LT(std::abs(roll1.z() - roll0.z()), S(0.05) * roll0.z());
+}
 }  // namespace

@@ -82,7 +82,9 @@ TEST(PipelineFaults, ImuDropoutsRaiseTheAlarmWithin50msAndTheVehicleFliesThrough
 }
 
 // 4e36add: after a 150 ms gap on all sensors 1,499 of 1,500 IMU and tachometer calls were
-// rejected, the output estimate was 6 s old and the mode stayed nominal.
+// rejected, the output estimate was 6 s old and the mode stayed nominal. Every sensor includes
+// the compass (without one the hover's heading is unobservable: the resilient yaw wandered
+// 100-180 deg here and the return to Nominal depended on the rate error that left).
 TEST(PipelineFaults, AGapOnEverySensorRaisesTheAlarmAndEveryStreamResumes) {
   for (double gap : {0.15, 2.0}) {
     test::SimFlight sim(3);
@@ -104,7 +106,8 @@ TEST(PipelineFaults, AGapOnEverySensorRaisesTheAlarmAndEveryStreamResumes) {
         if (!justAfter) refused += !accepted(a) + !accepted(b);
         if (gps) {
           const Status c = mars.onPositionVelocity(t, sim.gpsPosition(), sim.gpsVelocity());
-          if (!justAfter) refused += !accepted(c) && c != Status::Rejected;
+          const Status h = mars.onHeading(t, sim.compass());
+          if (!justAfter) refused += (!accepted(c) && c != Status::Rejected) + (!accepted(h) && h != Status::Rejected);
         }
       }
       const MarsOutput<double> o = mars.step(t);

@@ -62,6 +62,11 @@ template <typename Scalar, int N> struct RseParams {
   /// Disturbance-aware model: scale of the hold uncertainty of the wrench (see holdUncertainty;
   /// 0 = off).
   Scalar holdUncertainty{Scalar(1)};
+  /// Relative error of the modelled torque (1 sigma): adds (e tau_k)^2 to the torque variance of
+  /// each axis (disturbance-aware model). The rotor model's torque is its least certain output
+  /// (coefficient and geometry errors scale with it); near hover tau ~ 0 and the band is
+  /// unchanged, in aggressive flight it widens with the torque. 0: off.
+  Scalar torqueModelError{Scalar(0.1)};
   /// Re-acquisition: while the tilt's standard deviation exceeds reacquireTiltSigma (rad; it
   /// grows without aiding) or the body rate maxBodyRate, the attitude counts as lost, and the next accepted position fix
   /// restarts the filter level at the fused position and velocity, body rate zero, heading and
@@ -510,11 +515,16 @@ class ResilientEstimator {
     }
   }
 
-  /// The wrench is held between tachometer samples while the rotors keep changing: the held
-  /// value is off by up to the change the next sample will show, taken as the last change du,
-  /// uniformly distributed over the interval: covariance += du du^T / 3 (widens the residual's
-  /// band and the rate uncertainty in aggressive flight, nothing in hover).
+  /// Model-error terms of the next interval's wrench covariance. The wrench is held between
+  /// tachometer samples while the rotors keep changing: the held value is off by up to the change
+  /// the next sample will show, taken as the last change du, uniformly distributed over the
+  /// interval: covariance += du du^T / 3 (widens the residual's band and the rate uncertainty in
+  /// aggressive flight, nothing in hover). The modelled torque has a relative error
+  /// (RseParams::torqueModelError): covariance += diag(e tau)^2 on the torque axes.
   void holdUncertainty(const RseInput<Scalar>& previous, RseInput<Scalar>& next) const {
+    const Scalar e = params_.torqueModelError;
+    if (e > Scalar(0))
+      for (int k = 0; k < 3; ++k) next.covariance(3 + k, 3 + k) += e * e * next.u.torque(k) * next.u.torque(k);
     if (!(params_.holdUncertainty > Scalar(0))) return;
     Eigen::Matrix<Scalar, 6, 1> du;
     du << next.u.force - previous.u.force, next.u.torque - previous.u.torque;
