@@ -39,16 +39,21 @@ cmake --build build/clang-asan -j"$jobs"
 lap "clang-asan build"
 # Under the sanitizers the numerics run 10-50x slower. Left to the Release run: tests that repeat
 # one code path many times to make a statistical claim (the one-hour runs of both builds of the
-# EKF, the NEES/NIS Monte Carlo of both RSE models, the closed-loop 10-of-10 hover trials and the
-# IMU-dropout sweep, the 10-seed tachometer-fault sweeps (223 s and 80 s here), the DAE training,
-# the full identification fits of the simulated x500 through CSV and ULog); their single-trial
-# neighbours run here (MarsClosedLoop.ReturnsToNominal*, Tracking*, PipelineFaults.*,
-# TachometerFaultsClosedLoop.{AZeroTachometer*,Hexarotor*}, IdentifySim.CoefficientFile*, the
-# fuzzers and identify_cli_*).
+# EKF, the NEES/NIS Monte Carlo of both RSE models, the closed-loop 10-of-10 hover trials, the
+# IMU-dropout and GPS-outage sweeps (the outage sweep 47 s here), the 10-seed tachometer-fault
+# sweeps (223 s and 80 s), the DAE training, the full identification fits of the simulated x500
+# (22-50 s each here)); their single-trial neighbours run here (MarsClosedLoop.ReturnsToNominal*,
+# Tracking*, PipelineFaults.DetectionResumes* and the rest of PipelineFaults.*,
+# TachometerFaultsClosedLoop.{AZeroTachometer*,Hexarotor*}, the IdentifySim.* error paths, the
+# fuzzers and identify_cli_*, whose fits of 90 s and 20 s of the simulated log run the fit code
+# under the sanitizers).
 long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\..*|PipelineFaults\.ImuDropouts.*'
+long+='|PipelineFaults\.AGpsOutageInNormalFlight.*'
 long+='|MarsClosedLoop\.(HoverSurvivesEachAttackInTenOfTenTrials|NoFalseAlarmInTenAttackFreeHovers)|Dae\.Trains.*'
 long+='|TachometerFaultsClosedLoop\.(OneFailedTachometerWithAHealthyImu.*|AZeroOrLostTachometerDuringAnAttack.*)'
-long+='|IdentifySim\.(UlogPathMatchesTheCsvPath|FullModelRecoversTheX500Coefficients|NearHoverModelMeetsTheAccuracyTargets))$'
+long+='|IdentifySim\.(UlogPathMatchesTheCsvPath|FullModelRecoversTheX500Coefficients|NearHoverModelMeetsTheAccuracyTargets'
+long+='|CoefficientFileRoundTripsIntoTheEstimatorTypes|RotorSpeedsThatCannotExplainTheThrustAreNotAUsableFit'
+long+='|HoverOnlyHoldsWhatItCannotDetermineAndWarns))$'
 ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
   ctest --test-dir build/clang-asan -j"$jobs" --timeout 900 -E "$long"
 lap "clang-asan tests"
