@@ -235,6 +235,11 @@ struct WrongImuModel {
   }
 };
 
+/// The IMU model with the position block of Q declared zero, which it is not.
+struct WrongNoiseImuModel : ImuProcessModel<double> {
+  static constexpr BlockPattern<5> kNoiseBlocks = blockPattern("00000", "0G000", "00G00", "000G0", "0000G");
+};
+
 /// A heading model whose H has the wrong sign.
 struct WrongHeading {
   static constexpr int Dim = 1;
@@ -261,6 +266,12 @@ TEST(ModelCheckers, AWrongJacobianOrBlockDeclarationIsCaught) {
   EXPECT_FALSE(b.ok);
   EXPECT_EQ(b.blockRow, 1);
   EXPECT_EQ(b.blockCol, 2);
+  EXPECT_FALSE(b.noise);
+  const auto q = mars::testing::checkJacobianBlocks(WrongNoiseImuModel{}, s, u, 0.01);
+  EXPECT_FALSE(q.ok);
+  EXPECT_TRUE(q.noise);
+  EXPECT_EQ(q.blockRow, 0);
+  EXPECT_EQ(q.blockCol, 0);
   EXPECT_FALSE(mars::testing::checkMeasurementJacobian(WrongHeading{}, s).ok);
 }
 

@@ -172,6 +172,11 @@ class ResilientEstimator {
   [[deprecated("use predict(tUs, omega)")]] Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
     return predict(tUs, omega);
   }
+  [[deprecated("use predict(tUs, omega, sigma)")]] Status propagate(std::int64_t tUs,
+                                                                    const RotorSpeeds<Scalar, N>& omega,
+                                                                    const RotorSpeeds<Scalar, N>& sigma) {
+    return predict(tUs, omega, sigma);
+  }
 
  private:
   Status predictFrom(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma) {
