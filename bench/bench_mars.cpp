@@ -1,6 +1,8 @@
 // Per-step costs of every MARS component, in float and double, beside a dynamic-size reference.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+
 #include <mars/mars.hpp>
 
 #include "reference_rse.hpp"
@@ -70,32 +72,82 @@ template <typename S, typename Rse = ResilientEstimator<S, 4>> Rse rse() {
   return r;
 }
 
+/// The estimator benchmarks fly an aided hover: tachometer samples every 4 ms, a position and
+/// velocity fix every 12 of them (about 20 Hz), every status checked (a refused call fails the
+/// benchmark). Each iteration times one call with steady_clock (manual time; the clock reads add a
+/// few tens of ns), the rest of the flight runs between the timed calls. Without the fixes the
+/// covariance of an unaided hover grows until it overflows (46 s in float, 383 s in double) and
+/// every later call is refused cheaply: the figures before this change timed mostly refusals.
+constexpr int kTicksPerFix = 12;
+template <typename F> double timed(F&& f, Status& s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  s = f();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+template <typename S, typename Rse> bool aidedTick(benchmark::State& st, Rse& r, std::int64_t& t, int& tick) {
+  t += 4000;
+  if (++tick == kTicksPerFix) {
+    tick = 0;
+    if (!accepted(r.updatePositionVelocity(t - 4000, Vector3<S>(0, 0, -5), Vector3<S>::Zero()))) {
+      st.SkipWithError("a fix was refused");
+      return false;
+    }
+  }
+  return true;
+}
+
 template <typename S, typename Rse = ResilientEstimator<S, 4>> void BM_RsePredict(benchmark::State& st) {
   auto r = rse<S, Rse>();
   const RotorSpeeds<S, 4> w = hoverW<S>();
   std::int64_t t = 0;
+  int tick = 0;
   for (auto _ : st) {
-    t += 4000;
-    benchmark::DoNotOptimize(r.predict(t, w));
+    if (!aidedTick<S>(st, r, t, tick)) break;
+    Status s;
+    st.SetIterationTime(timed([&] { return r.predict(t, w); }, s));
+    if (!accepted(s)) {
+      st.SkipWithError("a prediction was refused");
+      break;
+    }
   }
   rate(st);
 }
+/// One fix, after the kTicksPerFix predictions that lead up to it (not timed).
 template <typename S, typename Rse = ResilientEstimator<S, 4>> void BM_RseGpsUpdate(benchmark::State& st) {
   auto r = rse<S, Rse>();
+  const RotorSpeeds<S, 4> w = hoverW<S>();
   const Vector3<S> p(0, 0, -5), v = Vector3<S>::Zero();
   std::int64_t t = 0;
   for (auto _ : st) {
-    ++t;  // distinct stamps; staleness never triggers since the state time stays at 0
-    benchmark::DoNotOptimize(r.updatePositionVelocity(t - 1, p, v));
+    bool ok = true;
+    for (int k = 0; k < kTicksPerFix; ++k) ok = ok && accepted(r.predict(t += 4000, w));
+    Status s;
+    st.SetIterationTime(timed([&] { return r.updatePositionVelocity(t, p, v); }, s));
+    if (!ok || !accepted(s)) {
+      st.SkipWithError("a prediction or a fix was refused");
+      break;
+    }
   }
   rate(st);
 }
+/// One heading, in the aided hover (its predictions and fixes not timed).
 template <typename S> void BM_RseCompassUpdate(benchmark::State& st) {
   auto r = rse<S>();
+  const RotorSpeeds<S, 4> w = hoverW<S>();
   std::int64_t t = 0;
+  int tick = 0;
   for (auto _ : st) {
-    ++t;
-    benchmark::DoNotOptimize(r.updateHeading(t - 1, S(0.1)));
+    if (!aidedTick<S>(st, r, t, tick)) break;
+    Status s;
+    if (!accepted(r.predict(t, w))) {
+      st.SkipWithError("a prediction was refused");
+      break;
+    }
+    st.SetIterationTime(timed([&] { return r.updateHeading(t, S(0)); }, s));
+    if (!accepted(s)) {
+      st.SkipWithError("a heading was refused");
+      break;
+    }
   }
   rate(st);
 }
@@ -141,6 +193,8 @@ template <typename S> void BM_Policy(benchmark::State& st) {
 /// The whole control-rate step: IMU sample (standard prediction, residual, detector), tachometer
 /// sample (RSE prediction) and the policy step: what runs every 4 ms between GPS fixes. With
 /// ExternalEstimator, the autopilot's estimate is handed over instead and Mars runs no EKF on it.
+/// In the aided hover of the estimator benchmarks: a fix and a heading every kTicksPerFix ticks,
+/// not timed (BM_RseGpsUpdate times the fix), every status checked.
 template <typename S, typename Standard> void marsControlStep(benchmark::State& st) {
   MarsParams<S, 4> p;
   p.resilient.airframe = af<S>();
@@ -152,15 +206,32 @@ template <typename S, typename Standard> void marsControlStep(benchmark::State& 
   const RotorSpeeds<S, 4> w = hoverW<S>();
   const Vector3<S> gyro = Vector3<S>::Zero(), acc(S(0), S(0), -kGravity<S>);
   std::int64_t t = 0;
+  int tick = 0;
   for (auto _ : st) {
     t += 4000;
+    if (++tick == kTicksPerFix) {
+      tick = 0;
+      // at the last tick's time stamp, where both estimators' states are
+      const FusionStatus a = m.onPositionVelocity(t - 4000, e0.p, e0.v), b = m.onHeading(t - 4000, S(0));
+      if (!accepted(a.standard) || !accepted(a.resilient) || !accepted(b.standard) || !accepted(b.resilient)) {
+        st.SkipWithError("a fix was refused");
+        break;
+      }
+    }
+    Status imu = Status::Ok, tach = Status::Ok;
+    const auto t0 = std::chrono::steady_clock::now();
     if constexpr (std::is_same_v<Standard, ExternalEstimator<S>>) {
       e0.timeUs = t;
       m.standard().set(e0);
     }
-    m.onImu(t, gyro, acc);
-    m.onTachometers(t, w);
+    imu = m.onImu(t, gyro, acc);
+    tach = m.onTachometers(t, w);
     benchmark::DoNotOptimize(m.step(t));
+    st.SetIterationTime(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (!accepted(imu) || !accepted(tach)) {
+      st.SkipWithError("an IMU or tachometer sample was refused");
+      break;
+    }
   }
   rate(st);
 }
@@ -169,20 +240,41 @@ template <typename S> void BM_MarsControlStepExternalEkf(benchmark::State& st) {
   marsControlStep<S, ExternalEstimator<S>>(st);
 }
 
+/// The dynamic-size reference in the same aided hover (a fix every kTicksPerFix predictions).
 void BM_ReferenceDynamicRsePredict(benchmark::State& st) {
   bench::ReferenceRse r(x500<double>());
   const RotorSpeeds<double, 4> w = hoverW<double>();
+  const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
+  int tick = 0;
   for (auto _ : st) {
-    r.predict(w, 0.004);
+    if (++tick == kTicksPerFix) {
+      tick = 0;
+      r.updateGps(p, v);
+    }
+    Status s;
+    st.SetIterationTime(timed(
+        [&] {
+          r.predict(w, 0.004);
+          return Status::Ok;
+        },
+        s));
     benchmark::DoNotOptimize(r.state().data());
   }
   rate(st);
 }
 void BM_ReferenceDynamicRseGpsUpdate(benchmark::State& st) {
   bench::ReferenceRse r(x500<double>());
-  const Eigen::Vector3d p(0, 0, 0), v(0, 0, 0);
+  const RotorSpeeds<double, 4> w = hoverW<double>();
+  const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
   for (auto _ : st) {
-    r.updateGps(p, v);
+    for (int k = 0; k < kTicksPerFix; ++k) r.predict(w, 0.004);
+    Status s;
+    st.SetIterationTime(timed(
+        [&] {
+          r.updateGps(p, v);
+          return Status::Ok;
+        },
+        s));
     benchmark::DoNotOptimize(r.state().data());
   }
   rate(st);
@@ -196,26 +288,30 @@ BENCHMARK_TEMPLATE(BM_RotorWrenchJacobianMap, float);
 BENCHMARK_TEMPLATE(BM_RotorWrenchJacobianMap, double);
 BENCHMARK_TEMPLATE(BM_RotorWrenchFull, float);
 BENCHMARK_TEMPLATE(BM_RotorWrenchFull, double);
-BENCHMARK_TEMPLATE(BM_RsePredict, float);
-BENCHMARK_TEMPLATE(BM_RsePredict, double);
-BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>)->Name("BM_PaperRsePredict<double>");
-BENCHMARK(BM_ReferenceDynamicRsePredict);
-BENCHMARK_TEMPLATE(BM_RseGpsUpdate, float);
-BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double);
-BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double, PaperResilientEstimator<double, 4>)->Name("BM_PaperRseGpsUpdate<double>");
-BENCHMARK(BM_ReferenceDynamicRseGpsUpdate);
-BENCHMARK_TEMPLATE(BM_RseCompassUpdate, float);
-BENCHMARK_TEMPLATE(BM_RseCompassUpdate, double);
+BENCHMARK_TEMPLATE(BM_RsePredict, float)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RsePredict, double)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>)
+    ->Name("BM_PaperRsePredict<double>")
+    ->UseManualTime();
+BENCHMARK(BM_ReferenceDynamicRsePredict)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RseGpsUpdate, float)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double, PaperResilientEstimator<double, 4>)
+    ->Name("BM_PaperRseGpsUpdate<double>")
+    ->UseManualTime();
+BENCHMARK(BM_ReferenceDynamicRseGpsUpdate)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RseCompassUpdate, float)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RseCompassUpdate, double)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, float);
 BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, double);
 BENCHMARK_TEMPLATE(BM_ResidualPrepare, float);
 BENCHMARK_TEMPLATE(BM_ResidualPrepare, double);
 BENCHMARK_TEMPLATE(BM_Policy, float);
 BENCHMARK_TEMPLATE(BM_Policy, double);
-BENCHMARK_TEMPLATE(BM_MarsControlStep, float);
-BENCHMARK_TEMPLATE(BM_MarsControlStep, double);
-BENCHMARK_TEMPLATE(BM_MarsControlStepExternalEkf, float);
-BENCHMARK_TEMPLATE(BM_MarsControlStepExternalEkf, double);
+BENCHMARK_TEMPLATE(BM_MarsControlStep, float)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_MarsControlStep, double)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_MarsControlStepExternalEkf, float)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_MarsControlStepExternalEkf, double)->UseManualTime();
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -92,15 +92,17 @@ target_link_libraries(test_estimation PRIVATE mars::sim)
 set_source_files_properties(estimation/test_jacobians.cpp PROPERTIES
   COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU>:-Wno-use-after-free>")
 
-# The size-optimised build (MARS_COMPACT=1: run-time-dimension EKF kernels) passes the same EKF,
-# propagation, robustness and estimator tests; CTest names carry the prefix "compact.".
-# MARS_TEST_COMPACT=OFF leaves it out (test/run.sh's sanitizer build: the compact kernels still
-# run there in KernelChoice.* and BlockStructure.CompactKernelMatchesDense*, this suite in the
-# GCC build, and the compact firmware on the Cortex-M7; it is the second-longest compile, 190 s).
-option(MARS_TEST_COMPACT "Build test_estimation_compact (the estimation suite on the compact kernels)" ON)
+# The size-optimised build (MARS_COMPACT=1: run-time-dimension EKF kernels) passes the kernel-level
+# suites: the EKF, the block-structure checks against the dense products, and the bad-input and
+# one-hour robustness runs; CTest names carry the prefix "compact.". The estimator-level accuracy
+# suites (test_standard, test_resilient) are not repeated: KernelChoice.* runs both kernels side by
+# side in one program and checks the same estimates and covariances to rounding for the standard
+# estimator and both resilient models (it also runs in the sanitizer build). MARS_TEST_COMPACT=OFF
+# leaves this suite out (test/run.sh's sanitizer build; the compact firmware runs on the Cortex-M7).
+option(MARS_TEST_COMPACT "Build test_estimation_compact (the kernel-level suites on the compact kernels)" ON)
 if(MARS_TEST_COMPACT)
 mars_add_gtest(test_estimation_compact PREFIX compact. estimation/test_ekf.cpp estimation/test_block_structure.cpp
-               estimation/test_robustness.cpp estimation/test_standard.cpp estimation/test_resilient.cpp)
+               estimation/test_robustness.cpp)
 target_link_libraries(test_estimation_compact PRIVATE mars::sim)
 target_compile_definitions(test_estimation_compact PRIVATE MARS_COMPACT=1)
 endif()

@@ -116,6 +116,37 @@ TYPED_TEST(Faults, EveryStreamResumesAfterAGapOfAnyLength) {
   }
 }
 
+// 5628dc2: without aiding the RSE's covariance grew without bound (exponentially, through the
+// linearised rotor and drag terms) until it overflowed: after 46 s of hover without fixes (float;
+// 383 s in double) every prediction was refused as NonFinite, and when the fixes came back they
+// were gated and the predictions Singular, for good (10 s of good fixes did not bring it back).
+// Every variance is now held under its state's ceiling (kMaxSigma), so the filter stays finite
+// and its lost attitude is seen; a fix whose prior variance dwarfs its own resets position and
+// velocity to it (the update would cancel catastrophically, in float first), and the RSE's
+// confirmed fix restarts it even when the lost covariance refuses the update (float: Singular).
+TYPED_TEST(Faults, ALongLossOfAidingNeverLocksAnEstimatorOut) {
+  using S = TypeParam;
+  Flight<S> f;
+  f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  const std::int64_t to = f.sim.timeUs() + 150000000;  // 150 s without GPS and compass
+  bool finite = true;
+  f.run(150.0, [&](std::int64_t t, auto&, auto&, auto&, auto&) {
+    finite = finite && f.rse.covariance().allFinite() && f.std.covariance().allFinite();
+    return t < to ? 4 : kNone;
+  });
+  EXPECT_TRUE(finite);
+  EXPECT_EQ(f.refused, 0) << "predictions refused during the outage";
+  EXPECT_TRUE(f.rse.attitudeLost());
+  f.refused = 0;
+  f.run(10.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  EXPECT_EQ(f.refused, 0) << "calls refused after the outage";
+  EXPECT_FALSE(f.rse.attitudeLost());
+  std::printf("150 s without aiding, 10 s of fixes: RSE position error %.3f m, tilt error %.2f deg\n",
+              f.positionError(), f.tiltError() * 180 / kPi);
+  EXPECT_LT(f.positionError(), 0.5);
+  EXPECT_LT(f.tiltError(), 2.0 * kPi / 180);
+}
+
 // After a long loss of aiding the attitude is lost (tilt sigma beyond reacquireTiltSigma) and the
 // covariance bounds nothing: a fix 10 km off passes the gate of the lost filter. A fix restarts
 // the filter only when the next one confirms it: the outlier restarts nothing, two good ones

@@ -5,7 +5,9 @@
 /// compass updates, and a health verdict. Every call returns a Status; one that is not
 /// accepted() leaves state, covariance and clock as they were.
 
+#include <array>
 #include <cstdint>
+#include <type_traits>
 
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
@@ -14,6 +16,23 @@
 #include "mars/estimation/measurements.hpp"
 
 namespace mars {
+
+namespace detail {
+/// The state's variance ceilings (State::kMaxSigma, one standard deviation per 3-block), or 1e6
+/// for every block of a state that declares none: enough to keep a float covariance finite.
+template <typename State, typename = void> struct MaxSigmaOf {
+  static constexpr std::array<double, State::DoF / 3> make() {
+    std::array<double, State::DoF / 3> a{};
+    for (double& v : a) v = 1e6;
+    return a;
+  }
+  static constexpr std::array<double, State::DoF / 3> value = make();
+  static constexpr const double* data() { return value.data(); }
+};
+template <typename State> struct MaxSigmaOf<State, std::void_t<decltype(State::kMaxSigma)>> {
+  static constexpr const double* data() { return State::kMaxSigma; }
+};
+}  // namespace detail
 
 /// Measurement noise, gates and timing limits shared by both estimators.
 template <typename Scalar> struct AidingParams {
@@ -187,6 +206,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
           return s;
         }
       }
+      ekf_.capVariances(detail::MaxSigmaOf<State>::data());
       clock_.stateUs = tUs;
       return bridge ? Status::Bridged : Status::Ok;
     }
@@ -204,6 +224,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     }
     const Status s = ekf_.reset(ekf_.state(), P);
     if (s != Status::Ok) return s;
+    ekf_.capVariances(detail::MaxSigmaOf<State>::data());
     clock_.stateUs = tUs;
     return Status::Reanchored;
   }
@@ -218,6 +239,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     z.template tail<3>() = v;
     sig.template head<3>().setConstant(a.positionSigma);
     sig.template tail<3>().setConstant(a.velocitySigma);
+    if (z.allFinite() && beyondUpdate(sig)) return resetPositionVelocity(tUs, z, sig);
     Innovation<Scalar, 6> local;
     Innovation<Scalar, 6>* inn = info ? info : &local;
     const Status s = fuse(PositionVelocityMeasurement<State>{}, z, detail::diagonalCovariance<State, 6>(sig), inn,
@@ -298,6 +320,41 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   bool initialized() const { return ekf_.initialized(); }
 
  private:
+  /// A prior position or velocity variance above kResetVarianceRatio times the fix's (after a
+  /// long loss of aiding): the update's P - U U^T would cancel catastrophically, in float first
+  /// (measured after 150 s without fixes: every fix refused as Singular, for good).
+  static constexpr double kResetVarianceRatio = 1e6;
+  bool beyondUpdate(const Eigen::Matrix<Scalar, 6, 1>& sig) const {
+    const Covariance& P = ekf_.covariance();
+    for (int i = 0; i < 6; ++i) {
+      const int k = i < 3 ? State::kPos + i : State::kVel + i - 3;
+      if (P(k, k) > Scalar(kResetVarianceRatio) * sig(i) * sig(i)) return true;
+    }
+    return false;
+  }
+  /// The update's limit for such a prior: position and velocity at the fix, their variances the
+  /// fix's, their correlations with the other states zero (Reanchored; the gate is moot).
+  Status resetPositionVelocity(std::int64_t tUs, const Eigen::Matrix<Scalar, 6, 1>& z,
+                               const Eigen::Matrix<Scalar, 6, 1>& sig) {
+    State x = ekf_.state();
+    x.p = z.template head<3>();
+    x.v = z.template tail<3>();
+    Covariance P = ekf_.covariance();
+    for (int i = 0; i < 6; ++i) {
+      const int k = i < 3 ? State::kPos + i : State::kVel + i - 3;
+      P.row(k).setZero();
+      P.col(k).setZero();
+      P(k, k) = sig(i) * sig(i);
+    }
+    const Status s = ekf_.reset(x, P);
+    if (s != Status::Ok) return s;
+    clock_.lastPosVelUs = clock_.fusedPosVelUs = tUs;
+    posVelGateOpen_ = false;
+    rejectedInRow_ = 0;
+    nisAverage_ = Scalar(0);
+    return Status::Reanchored;
+  }
+
   /// Gated update. After timeoutUs without a fused fix the gate opens: fixes are fused past it
   /// (Ungated) until one falls within it again. One call site of the (inlined) update.
   template <typename Meas, int M>

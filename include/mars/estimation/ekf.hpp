@@ -206,6 +206,28 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     return Status::Ok;
   }
 
+  /// Holds every variance at or under its ceiling, maxSigma[i / 3]^2 for tangent index i: an
+  /// entry above it has its row and column scaled by maxSigma / sigma (P <- D P D, D diagonal and
+  /// positive), which keeps P symmetric positive definite and every correlation as it was.
+  /// Returns whether any variance was capped. A non-finite variance is left for the caller's
+  /// finiteness checks.
+  bool capVariances(const double* maxSigma) {
+    Covariance& P = P_[cur_];
+    bool capped = false;
+    for (int i = 0; i < N; ++i) {
+      const Scalar cap = Scalar(maxSigma[i / 3]);
+      const Scalar var = P(i, i);
+      if (!(var > cap * cap) || !std::isfinite(var)) continue;
+      using std::sqrt;
+      const Scalar d = cap / sqrt(var);
+      P.row(i) *= d;
+      P.col(i) *= d;
+      P(i, i) = cap * cap;
+      capped = true;
+    }
+    return capped;
+  }
+
   const State& state() const { return x_; }
   const Covariance& covariance() const { return P_[cur_]; }
   bool initialized() const { return initialized_; }

@@ -249,8 +249,13 @@ class ResilientEstimator {
     const bool spun = !(before.Omega.norm() <= params_.maxBodyRate);
     // after an outage the disturbances were dead-reckoned with the rest: they restart too
     const bool outage = outageEnded(tUs);
+    // The update only books the fix: the restart below replaces its state and covariance. It may
+    // be refused by a covariance the fix no longer fits (gated) or that the loss of aiding left
+    // too ill-conditioned to update (Singular: measured in float after 150 s without fixes); the
+    // confirmed fix restarts the filter all the same. A fix the filter cannot take at all (not
+    // finite, stale, out of order) restarts nothing.
     const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
-    if (!accepted(s)) return s;
+    if (!accepted(s) && s != Status::Rejected && s != Status::Singular) return s;
     ++revision_;
     return reacquire(before, P0, !spun && !outage, p, v);
   }

@@ -18,6 +18,10 @@ template <typename Scalar_> struct NavState {
   using Scalar = Scalar_;
   static constexpr int DoF = 12;
   static constexpr int kPos = 0, kVel = 3, kAtt = 6, kRate = 9;
+  /// Ceiling of each 3-block's standard deviation (m, m/s, rad, rad/s): the filter holds every
+  /// variance under it (Ekf::capVariances), so a long loss of aiding leaves it finite and lost,
+  /// not overflowed. Far above anything a flight meets; an attitude sigma of pi means unknown.
+  static constexpr double kMaxSigma[DoF / 3] = {1e4, 1e3, kPi, 1e2};
   using Tangent = Eigen::Matrix<Scalar, DoF, 1>;
 
   Vector3<Scalar> p{Vector3<Scalar>::Zero()};            ///< position, NED, m
@@ -56,6 +60,8 @@ template <typename Scalar_> struct DisturbedNavState {
   using Scalar = Scalar_;
   static constexpr int DoF = 21;
   static constexpr int kPos = 0, kVel = 3, kAtt = 6, kRate = 9, kWind = 12, kForce = 15, kTorque = 18;
+  /// Ceiling of each 3-block's standard deviation (m, m/s, rad, rad/s, m/s, N, N m): see NavState.
+  static constexpr double kMaxSigma[DoF / 3] = {1e4, 1e3, kPi, 1e2, 1e2, 1e3, 1e2};
   using Tangent = Eigen::Matrix<Scalar, DoF, 1>;
 
   Vector3<Scalar> p{Vector3<Scalar>::Zero()};            ///< position, NED, m
@@ -100,6 +106,8 @@ template <typename Scalar_> struct ImuNavState {
   using Scalar = Scalar_;
   static constexpr int DoF = 15;
   static constexpr int kPos = 0, kVel = 3, kAtt = 6, kGyroBias = 9, kAccBias = 12;
+  /// Ceiling of each 3-block's standard deviation (m, m/s, rad, rad/s, m/s^2): see NavState.
+  static constexpr double kMaxSigma[DoF / 3] = {1e4, 1e3, kPi, 1.0, 10.0};
   using Tangent = Eigen::Matrix<Scalar, DoF, 1>;
 
   Vector3<Scalar> p{Vector3<Scalar>::Zero()};
