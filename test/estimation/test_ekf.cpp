@@ -136,4 +136,47 @@ TYPED_TEST(GenericEkf, UpdateThatWouldLeaveANonPositiveVarianceIsRejected) {
   EXPECT_NEAR(info.nis, S(0.25) / S(4), S(1e-6));  // the innovation is still reported
   EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1.5)), Eigen::Matrix<S, 1, 1>(S(1e-2))), Status::Ok);
 }
+/// Six flat states in two 3-blocks.
+template <typename S> struct Flat6 {
+  using Scalar = S;
+  static constexpr int DoF = 6;
+  Eigen::Matrix<S, 6, 1> x{Eigen::Matrix<S, 6, 1>::Zero()};
+  Flat6 plus(const Eigen::Matrix<S, 6, 1>& d) const { return Flat6{x + d}; }
+  Eigen::Matrix<S, 6, 1> minus(const Flat6& o) const { return x - o.x; }
+  bool allFinite() const { return x.allFinite(); }
+};
+
+// The variance ceiling (what keeps a filter without aiding finite): only the variances above
+// their block's ceiling change, each lands on it, every correlation coefficient is kept, and the
+// result is still positive definite.
+TYPED_TEST(GenericEkf, VarianceCeilingScalesOnlyTheEntriesAboveItAndKeepsCorrelations) {
+  using S = TypeParam;
+  using M6 = Eigen::Matrix<S, 6, 6>;
+  Eigen::Matrix<S, 6, 6> A;
+  A << 1, 2, 0, 1, 0, 3, 0, 1, 4, 0, 2, 0, 5, 0, 1, 0, 0, 1, 0, 3, 0, 2, 1, 0, 1, 0, 0, 1, 3, 1, 2, 1, 0, 0, 0, 4;
+  M6 P0 = A * A.transpose() + M6::Identity();
+  P0.row(1) *= S(300);  // variance 9e4 x the rest
+  P0.col(1) *= S(300);
+  P0.row(4) *= S(40);
+  P0.col(4) *= S(40);
+  Ekf<Flat6<S>> f;
+  ASSERT_EQ(f.reset(Flat6<S>{}, P0), Status::Ok);
+  const S maxVariance[6] = {S(1e4), S(1e4), S(1e4), S(400), S(400), S(400)};
+  EXPECT_TRUE(f.capVariances(maxVariance));
+  const M6& P = f.covariance();
+  for (int i = 0; i < 6; ++i) {
+    const S cap = maxVariance[i];
+    if (P0(i, i) > cap)
+      EXPECT_NEAR(P(i, i), cap, test::tol<S>(1e-12, 1e-6) * cap) << i;
+    else
+      EXPECT_EQ(P(i, i), P0(i, i)) << i;
+    for (int j = 0; j < 6; ++j) {
+      const S r0 = P0(i, j) / std::sqrt(P0(i, i) * P0(j, j)), r = P(i, j) / std::sqrt(P(i, i) * P(j, j));
+      EXPECT_NEAR(r, r0, test::tol<S>(1e-12, 1e-5)) << i << "," << j;
+    }
+  }
+  EXPECT_TRUE((SmallCholesky<S, 6>().compute(P)));
+  EXPECT_FALSE(f.capVariances(maxVariance));  // nothing above the ceiling any more
+}
+
 }  // namespace

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "mars/core/compiler.hpp"
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
 #include "mars/core/time.hpp"
@@ -18,19 +19,26 @@
 namespace mars {
 
 namespace detail {
-/// The state's variance ceilings (State::kMaxSigma, one standard deviation per 3-block), or 1e6
-/// for every block of a state that declares none: enough to keep a float covariance finite.
+/// The state's variance ceilings (State::kMaxSigma, one standard deviation per 3-block) squared,
+/// per tangent index; 1e6 for every block of a state that declares none (enough to keep a float
+/// covariance finite).
 template <typename State, typename = void> struct MaxSigmaOf {
-  static constexpr std::array<double, State::DoF / 3> make() {
-    std::array<double, State::DoF / 3> a{};
-    for (double& v : a) v = 1e6;
-    return a;
-  }
-  static constexpr std::array<double, State::DoF / 3> value = make();
-  static constexpr const double* data() { return value.data(); }
+  static constexpr double block(int) { return 1e6; }
 };
 template <typename State> struct MaxSigmaOf<State, std::void_t<decltype(State::kMaxSigma)>> {
-  static constexpr const double* data() { return State::kMaxSigma; }
+  static constexpr double block(int b) { return State::kMaxSigma[b]; }
+};
+template <typename State> struct MaxVarianceOf {
+  using Scalar = typename State::Scalar;
+  static constexpr std::array<Scalar, State::DoF> make() {
+    std::array<Scalar, State::DoF> a{};
+    for (int i = 0; i < State::DoF; ++i) {
+      const double s = MaxSigmaOf<State>::block(i / 3);
+      a[std::size_t(i)] = Scalar(s * s);
+    }
+    return a;
+  }
+  static constexpr std::array<Scalar, State::DoF> value = make();
 };
 }  // namespace detail
 
@@ -206,7 +214,10 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
           return s;
         }
       }
-      ekf_.capVariances(detail::MaxSigmaOf<State>::data());
+      // the variance ceilings, once without a fused fix for the gate timeout (health Degraded):
+      // with fixes the covariance stays far below them, and the check costs a comparison per
+      // variance (about 300 instructions per step of both filters on the Cortex-M7)
+      if (tUs - clock_.fusedPosVelUs > a.gateTimeoutUs) ekf_.capVariances(detail::MaxVarianceOf<State>::value.data());
       clock_.stateUs = tUs;
       return bridge ? Status::Bridged : Status::Ok;
     }
@@ -224,7 +235,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     }
     const Status s = ekf_.reset(ekf_.state(), P);
     if (s != Status::Ok) return s;
-    ekf_.capVariances(detail::MaxSigmaOf<State>::data());
+    ekf_.capVariances(detail::MaxVarianceOf<State>::value.data());
     clock_.stateUs = tUs;
     return Status::Reanchored;
   }
@@ -334,8 +345,8 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   }
   /// The update's limit for such a prior: position and velocity at the fix, their variances the
   /// fix's, their correlations with the other states zero (Reanchored; the gate is moot).
-  Status resetPositionVelocity(std::int64_t tUs, const Eigen::Matrix<Scalar, 6, 1>& z,
-                               const Eigen::Matrix<Scalar, 6, 1>& sig) {
+  MARS_NOINLINE Status resetPositionVelocity(std::int64_t tUs, const Eigen::Matrix<Scalar, 6, 1>& z,
+                                             const Eigen::Matrix<Scalar, 6, 1>& sig) {
     State x = ekf_.state();
     x.p = z.template head<3>();
     x.v = z.template tail<3>();

@@ -52,8 +52,9 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
   /// Size-optimised kernels (the Compact parameter; default MARS_COMPACT, core/compiler.hpp).
   static constexpr bool kCompact = Compact;
 
-  /// Sets the state and covariance. Rejects non-finite or non-positive-definite input.
-  Status reset(const State& x0, const Covariance& P0) {
+  /// Sets the state and covariance. Rejects non-finite or non-positive-definite input. Out of
+  /// line: initialisations and resets are rare, and each inlined copy held an N x N Cholesky.
+  MARS_NOINLINE Status reset(const State& x0, const Covariance& P0) {
     if (!x0.allFinite() || !P0.allFinite()) return Status::NonFinite;
     Covariance Ps = P0;
     if constexpr (kCompact) {
@@ -206,26 +207,17 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     return Status::Ok;
   }
 
-  /// Holds every variance at or under its ceiling, maxSigma[i / 3]^2 for tangent index i: an
-  /// entry above it has its row and column scaled by maxSigma / sigma (P <- D P D, D diagonal and
-  /// positive), which keeps P symmetric positive definite and every correlation as it was.
-  /// Returns whether any variance was capped. A non-finite variance is left for the caller's
-  /// finiteness checks.
-  bool capVariances(const double* maxSigma) {
-    Covariance& P = P_[cur_];
-    bool capped = false;
-    for (int i = 0; i < N; ++i) {
-      const Scalar cap = Scalar(maxSigma[i / 3]);
-      const Scalar var = P(i, i);
-      if (!(var > cap * cap) || !std::isfinite(var)) continue;
-      using std::sqrt;
-      const Scalar d = cap / sqrt(var);
-      P.row(i) *= d;
-      P.col(i) *= d;
-      P(i, i) = cap * cap;
-      capped = true;
-    }
-    return capped;
+  /// Holds every variance at or under its ceiling maxVariance[i] (one entry per tangent index):
+  /// an entry above it has its row and column scaled by sqrt(maxVariance / variance) (P <- D P D,
+  /// D diagonal and positive), which keeps P symmetric positive definite and every correlation as
+  /// it was. Returns whether any variance was capped. A non-finite variance is left for the
+  /// caller's finiteness checks. The check is one comparison per variance; the scaling, which a
+  /// flight never reaches, is out of line.
+  bool capVariances(const Scalar* maxVariance) {
+    const Covariance& P = P_[cur_];
+    bool above = false;
+    for (int i = 0; i < N; ++i) above |= P(i, i) > maxVariance[i];
+    return above && scaleToCeilings(maxVariance);
   }
 
   const State& state() const { return x_; }
@@ -277,6 +269,24 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
   /// prediction leaves the covariance untouched without copying it.
   Covariance P_[2]{identity(), identity()};
   int cur_{0};
+  MARS_NOINLINE bool scaleToCeilings(const Scalar* maxVariance) {
+    using std::sqrt;
+    Covariance& P = P_[cur_];
+    bool capped = false;
+    for (int i = 0; i < N; ++i) {
+      const Scalar var = P(i, i);
+      if (!(var > maxVariance[i]) || !std::isfinite(var)) continue;
+      const Scalar d = sqrt(maxVariance[i] / var);
+      for (int j = 0; j < N; ++j) {  // a plain loop: one copy of it, not N unrolled products
+        P(i, j) *= d;
+        P(j, i) *= d;
+      }
+      P(i, i) = maxVariance[i];
+      capped = true;
+    }
+    return capped;
+  }
+
   bool initialized_{false};
 };
 
