@@ -343,8 +343,10 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     }
     return false;
   }
-  /// The update's limit for such a prior: position and velocity at the fix, their variances the
-  /// fix's, their correlations with the other states zero (Reanchored; the gate is moot).
+  /// A reset instead of the update for such a prior: position and velocity at the fix, their
+  /// variances the fix's, their correlations with the other states zero (Reanchored; the gate is
+  /// moot). For position and velocity this is the update's limit; what the fix would tell the
+  /// other states through their correlations is given up, and their covariance kept (conservative).
   MARS_NOINLINE Status resetPositionVelocity(std::int64_t tUs, const Eigen::Matrix<Scalar, 6, 1>& z,
                                              const Eigen::Matrix<Scalar, 6, 1>& sig) {
     State x = ekf_.state();
