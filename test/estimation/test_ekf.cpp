@@ -8,15 +8,17 @@
 namespace {
 using namespace mars;
 
-/// 1-D constant-velocity state [position, velocity] on a flat manifold.
-template <typename S> struct Cv {
+/// D flat states (a vector space as the manifold).
+template <typename S, int D> struct Flat {
   using Scalar = S;
-  static constexpr int DoF = 2;
-  Eigen::Matrix<S, 2, 1> x{Eigen::Matrix<S, 2, 1>::Zero()};
-  Cv plus(const Eigen::Matrix<S, 2, 1>& d) const { return Cv{x + d}; }
-  Eigen::Matrix<S, 2, 1> minus(const Cv& o) const { return x - o.x; }
+  static constexpr int DoF = D;
+  Eigen::Matrix<S, D, 1> x{Eigen::Matrix<S, D, 1>::Zero()};
+  Flat plus(const Eigen::Matrix<S, D, 1>& d) const { return Flat{x + d}; }
+  Eigen::Matrix<S, D, 1> minus(const Flat& o) const { return x - o.x; }
   bool allFinite() const { return x.allFinite(); }
 };
+/// 1-D constant-velocity state [position, velocity].
+template <typename S> using Cv = Flat<S, 2>;
 
 template <typename S> struct CvProcess {
   using Input = S;  // acceleration
@@ -136,16 +138,6 @@ TYPED_TEST(GenericEkf, UpdateThatWouldLeaveANonPositiveVarianceIsRejected) {
   EXPECT_NEAR(info.nis, S(0.25) / S(4), S(1e-6));  // the innovation is still reported
   EXPECT_EQ(ekf.update(PosMeas<S>{}, Eigen::Matrix<S, 1, 1>(S(1.5)), Eigen::Matrix<S, 1, 1>(S(1e-2))), Status::Ok);
 }
-/// Six flat states in two 3-blocks.
-template <typename S> struct Flat6 {
-  using Scalar = S;
-  static constexpr int DoF = 6;
-  Eigen::Matrix<S, 6, 1> x{Eigen::Matrix<S, 6, 1>::Zero()};
-  Flat6 plus(const Eigen::Matrix<S, 6, 1>& d) const { return Flat6{x + d}; }
-  Eigen::Matrix<S, 6, 1> minus(const Flat6& o) const { return x - o.x; }
-  bool allFinite() const { return x.allFinite(); }
-};
-
 // The variance ceiling (what keeps a filter without aiding finite): only the variances above
 // their block's ceiling change, each lands on it, every correlation coefficient is kept, and the
 // result is still positive definite.
@@ -159,8 +151,8 @@ TYPED_TEST(GenericEkf, VarianceCeilingScalesOnlyTheEntriesAboveItAndKeepsCorrela
   P0.col(1) *= S(300);
   P0.row(4) *= S(40);
   P0.col(4) *= S(40);
-  Ekf<Flat6<S>> f;
-  ASSERT_EQ(f.reset(Flat6<S>{}, P0), Status::Ok);
+  Ekf<Flat<S, 6>> f;  // two 3-blocks
+  ASSERT_EQ(f.reset(Flat<S, 6>{}, P0), Status::Ok);
   const S maxVariance[6] = {S(1e4), S(1e4), S(1e4), S(400), S(400), S(400)};
   EXPECT_TRUE(f.capVariances(maxVariance));
   const M6& P = f.covariance();

@@ -19,8 +19,8 @@ enum class Status : unsigned char {
   InvalidArgument,  ///< a parameter is out of its documented domain
   BadTimestamp,     ///< time stamp outside [0, kMaxTimeUs], or too far ahead of the estimator's time
   // accepted, with a note:
-  Bridged,  ///< a gap in the stream was bridged by bounded sub-steps with the held input
-  Reanchored,  ///< a gap too long to bridge (clock re-anchored, covariance inflated), or a fix after one that reset the state to it
+  Bridged,      ///< a gap in the stream was bridged by bounded sub-steps with the held input
+  Reanchored,   ///< gap too long to bridge (clock re-anchored), or a fix that reset p and v to it
   Substituted,  ///< an implausible input value was replaced by its prediction
   Ungated       ///< fused past the gate after the gate's timeout of continuous rejections
 };

@@ -216,7 +216,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
       }
       // the variance ceilings, once without a fused fix for the gate timeout (health Degraded):
       // with fixes the covariance stays far below them, and the check costs a comparison per
-      // variance (about 300 instructions per step of both filters on the Cortex-M7)
+      // variance (about 350 instructions per step of both filters on the Cortex-M7)
       if (tUs - clock_.fusedPosVelUs > a.gateTimeoutUs) ekf_.capVariances(detail::MaxVarianceOf<State>::value.data());
       clock_.stateUs = tUs;
       return bridge ? Status::Bridged : Status::Ok;
@@ -335,12 +335,12 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// long loss of aiding): the update's P - U U^T would cancel catastrophically, in float first
   /// (measured after 150 s without fixes: every fix refused as Singular, for good).
   static constexpr double kResetVarianceRatio = 1e6;
+  /// Tangent index of the i-th entry of a position/velocity fix [p; v].
+  static constexpr int posVelIndex(int i) { return i < 3 ? State::kPos + i : State::kVel + i - 3; }
   bool beyondUpdate(const Eigen::Matrix<Scalar, 6, 1>& sig) const {
     const Covariance& P = ekf_.covariance();
-    for (int i = 0; i < 6; ++i) {
-      const int k = i < 3 ? State::kPos + i : State::kVel + i - 3;
-      if (P(k, k) > Scalar(kResetVarianceRatio) * sig(i) * sig(i)) return true;
-    }
+    for (int i = 0; i < 6; ++i)
+      if (P(posVelIndex(i), posVelIndex(i)) > Scalar(kResetVarianceRatio) * sig(i) * sig(i)) return true;
     return false;
   }
   /// A reset instead of the update for such a prior: position and velocity at the fix, their
@@ -354,7 +354,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     x.v = z.template tail<3>();
     Covariance P = ekf_.covariance();
     for (int i = 0; i < 6; ++i) {
-      const int k = i < 3 ? State::kPos + i : State::kVel + i - 3;
+      const int k = posVelIndex(i);
       P.row(k).setZero();
       P.col(k).setZero();
       P(k, k) = sig(i) * sig(i);
