@@ -81,6 +81,7 @@ template <typename S, typename Standard = StandardEstimator<S>> void exercisePip
     if (k % 12 == 0) {
       mars.onPositionVelocity(t, Vector3<S>(0, 0, -5), Vector3<S>::Zero());
       mars.onHeading(t, S(0));
+      mars.onMagneticField(t + 1, Vector3<S>(S(0.45), S(0), S(0.89)));
     }
     if constexpr (std::is_same_v<Standard, ExternalEstimator<S>>) {
       e.timeUs = t;

@@ -1,7 +1,8 @@
 #pragma once
 // Campaign jobs of sensor faults (issue 19): IMU gaps and periodic losses, a failed tachometer
 // per rotor (quadrotor and hexarotor, healthy IMU and under attack), GPS/compass outages during
-// resilient flight (how long the resilient attitude holds), and compass loss.
+// resilient flight (how long the resilient attitude holds, with a heading or a 3-axis
+// magnetometer), and compass loss.
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -109,20 +110,37 @@ Row tachometerJob(const Airframe<double, N>& af, const std::string& vehicle, con
   return faultRow(vehicle + " " + mission + (attack ? " AR-DoS" : "") + "/tachometer " + faultName(kind), r, fc, 6.0);
 }
 
-/// Resilient flight without aiding: AR-DoS from 10 s for 40 s (hover), GPS and compass (or the
-/// compass alone) lost from 12 s for outageS.
-inline Row outageJob(double outageS, bool compassOnly, std::uint64_t seed) {
+/// What an outage in resilient flight takes away: GPS and compass, the compass alone, or GPS
+/// alone with the heading kept or with a 3-axis magnetometer in place of the compass.
+enum class OutageKind { GpsCompass, Compass, GpsHeading, GpsMagnetometer };
+
+/// Resilient flight without aiding: AR-DoS from 10 s for 40 s (hover), the aiding of `kind`
+/// lost from 12 s for outageS.
+inline Row outageJob(double outageS, OutageKind kind, std::uint64_t seed) {
   TrialConfig cfg;
   cfg.seed = seed;
   cfg.durationS = 12.0 + outageS + 10.0;
   cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, 10.0, 40.0);
   cfg.outage.startS = 12.0;
   cfg.outage.durationS = outageS;
-  cfg.outage.gps = !compassOnly;
+  cfg.outage.gps = kind != OutageKind::Compass;
+  cfg.outage.compass = kind == OutageKind::GpsCompass || kind == OutageKind::Compass;
+  MarsParams<double, 4> p = marsParams();
+  if (kind == OutageKind::GpsMagnetometer) {
+    // a site other than MarsParams' default, told to MARS as a user would from a world magnetic model
+    cfg.sensors.magnetometer = true;
+    cfg.sensors.magInclinationDeg = 66.9;
+    cfg.sensors.magDeclinationDeg = 2.4;
+    p.magnetometer.earthField = earthMagneticField(66.9 * kPi / 180.0, 2.4 * kPi / 180.0);
+  }
   Mission m = Mission::hover(cfg.start, 1.0);
-  FaultWatch<4> fc(marsParams(), 12.0, 12.0);
+  FaultWatch<4> fc(p, 12.0, 12.0);
   const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
-  return faultRow(std::string(compassOnly ? "compass" : "gps+compass") + " out " + sig(outageS) + " s", r, fc, 12.0);
+  const char* what = kind == OutageKind::GpsCompass   ? "gps+compass"
+                     : kind == OutageKind::Compass    ? "compass"
+                     : kind == OutageKind::GpsHeading ? "gps"
+                                                      : "magnetometer/gps";
+  return faultRow(std::string(what) + " out " + sig(outageS) + " s", r, fc, 12.0);
 }
 
 /// Normal flight (healthy IMU) without aiding: GPS (and the compass, or not) lost for outageS
@@ -186,8 +204,9 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
   for (double d : kOutages) {
     if (s.quick && d > 5) continue;
     for (int i = 1; i <= (s.quick ? 1 : 5); ++i) {
-      jobs.push_back({"faults", "outage", [d, i] { return outageJob(d, false, std::uint64_t(990 + i)); }});
-      jobs.push_back({"faults", "outage", [d, i] { return outageJob(d, true, std::uint64_t(990 + i)); }});
+      for (OutageKind k :
+           {OutageKind::GpsCompass, OutageKind::Compass, OutageKind::GpsHeading, OutageKind::GpsMagnetometer})
+        jobs.push_back({"faults", "outage", [d, k, i] { return outageJob(d, k, std::uint64_t(990 + i)); }});
     }
   }
   for (const char* mission : {"hover", "tracking"})

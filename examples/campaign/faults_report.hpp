@@ -23,9 +23,10 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "rad/s) or "
         "missing (NaN) from 6 s of 20 s, rotor (seed - 1) mod N, with the motor commands given to MARS; \"AR-DoS\": "
         "the IMU "
-        "attacked from 5 s to 15 s as well. Outage: AR-DoS from 10 s, GPS and compass (or the compass alone) lost from "
-        "12 s, "
-        "hover on the resilient estimate; \"normal\": the same outages (GPS alone, or GPS and compass) with a healthy "
+        "attacked from 5 s to 15 s as well. Outage: AR-DoS from 10 s, GPS and compass, the compass alone or GPS "
+        "alone (\"gps\": the heading kept; \"magnetometer/gps\": a 3-axis magnetometer, 1 deg of misalignment, in "
+        "place of the compass) lost from 12 s, hover on the resilient estimate; \"normal\": the same outages (GPS "
+        "alone, or GPS and compass) with a healthy "
         "IMU, "
         "hover or tracking. Alarm delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
@@ -35,7 +36,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "back to "
         "IMU | max RSE tilt error, deg | held, s |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   double imuMinSurvived = 1, imuWorstDelay = 0, tachMinSurvived = 1, tachAlarms = 0, tachUnflagged = 0,
-         outageMinHeld = 1e9;
+         outageMinHeld = 1e9, headingMinHeld = 1e9, magMinHeld = 1e9;
   double hexaMinSurvived = 1, imuMissed = 0, cleanOutageAlarms = 0, cleanOutageMinSurvived = 1;
   for (const std::string& l : labels) {
     int n = 0;
@@ -80,9 +81,13 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
       cleanOutageAlarms += alarm * n;
       cleanOutageMinSurvived = std::min(cleanOutageMinSurvived, surv);
     }
-    if (isOutage && l.rfind("gps", 0) == 0 && everAbove) {
+    if (isOutage && everAbove) {
       const double d = std::stod(l.substr(l.find(" out ") + 5));
-      if (held < d) outageMinHeld = std::min(outageMinHeld, held);
+      double* into = l.rfind("gps+compass", 0) == 0     ? &outageMinHeld
+                     : l.rfind("gps out", 0) == 0       ? &headingMinHeld
+                     : l.rfind("magnetometer/", 0) == 0 ? &magMinHeld
+                                                        : nullptr;
+      if (into && held < d) *into = std::min(*into, held);
     }
   }
   md << "\nA tachometer stuck at its value while the rotor barely changes is harmless and may go unflagged; a flagged "
@@ -97,6 +102,24 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   // the shortest time the RSE tilt stayed within 5 deg of the truth in a GPS+compass outage it
   // did not outlast (-1: it held through every outage)
   num("faults_outage_endurance_s", outageMinHeld < 1e9 ? outageMinHeld : -1);
+  // the same for GPS alone lost, the heading kept, and with a 3-axis magnetometer instead of the compass
+  num("faults_outage_endurance_heading_s", headingMinHeld < 1e9 ? headingMinHeld : -1);
+  num("faults_outage_endurance_magnetometer_s", magMinHeld < 1e9 ? magMinHeld : -1);
+  // issue 19's goal per trial: with the magnetometer, outages of 5 s or more during which the RSE
+  // tilt error stayed under 5 deg for at least 5 s (fraction of such trials), and survival
+  double magHeld = 0, magTrials = 0, magSurvived = 0, magAll = 0;
+  for (const Row& r : rows) {
+    if (r.experiment != "faults" || r.label.rfind("magnetometer/", 0) != 0) continue;
+    magSurvived += r.v.at("survived");
+    ++magAll;
+    const double d = std::stod(r.label.substr(r.label.find(" out ") + 5));
+    if (d < 5) continue;
+    const double held = r.v.at("rse_tilt_ok_s");
+    magHeld += held < 0 || held >= 5;
+    ++magTrials;
+  }
+  num("faults_outage_magnetometer_held_5s", magTrials > 0 ? magHeld / magTrials : -1);
+  num("faults_outage_magnetometer_survived", magAll > 0 ? magSurvived / magAll : -1);
   // GPS (with or without the compass) lost in normal flight: alarms raised, and survival
   num("faults_clean_outage_alarms", cleanOutageAlarms);
   num("faults_clean_outage_min_survived", cleanOutageMinSurvived);

@@ -6,6 +6,7 @@
 /// policy turns the system alarm into the estimate source, a mission override and the rate-loop
 /// frequency. One entry point per sensor plus step() per control tick. No heap, no exceptions.
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <type_traits>
@@ -23,6 +24,21 @@
 #include "mars/recovery/policy.hpp"
 
 namespace mars {
+
+/// A 3-axis magnetometer (Mars::onMagneticField): the earth field where the vehicle flies and
+/// the reading's noise. Its calibration residual (hard and soft iron, misalignment) is a bias
+/// of the attitude it gives; sigma should cover it.
+template <typename Scalar> struct MagnetometerParams {
+  /// unit vector, NED: earthMagneticField(inclination, declination) from a world magnetic model
+  /// at the flight's location (the default, 63 deg dip and no declination, is mid-latitude Europe)
+  Vector3<Scalar> earthField{earthMagneticField(Scalar(1.1), Scalar(0))};
+  /// of the normalised reading, per axis. Larger than the noise alone: measured (x500 hover under
+  /// AR-DoS, GPS lost for 10 s, 10 seeds), 0.03 let the RSE tilt error pass 5 deg after 3.1 s in
+  /// one hover with 1 deg of misalignment and 0.015 after 1.3 s; 0.08-0.12 held it under 5 deg
+  /// for the whole outage with 0-1 deg, 0.12 the longest with 3 deg (7 s in the worst seed)
+  Scalar sigma{Scalar(0.1)};
+  Scalar gate{Scalar(30.66)};  ///< chi-square gate on the 3-dof NIS (false rejection 1e-6), 0 = off
+};
 
 template <typename Scalar, int N> struct MarsParams {
   RseParams<Scalar, N> resilient{};
@@ -51,6 +67,7 @@ template <typename Scalar, int N> struct MarsParams {
   /// With commands flowing and no tachometer sample for this long, the resilient estimator is
   /// driven by the motor model's speeds at each command (a lost tachometer stream).
   Scalar tachometerTimeoutS{Scalar(0.05)};
+  MagnetometerParams<Scalar> magnetometer{};  ///< for onMagneticField
 };
 
 /// Both estimators' health after a control tick, and what the pipeline did about it.
@@ -298,6 +315,33 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     s.standard = std_.updateHeading(tUs, psi);
     return s;
   }
+  /// A 3-axis magnetometer reading (body frame FRD, calibrated, any unit): its direction
+  /// (MagneticFieldMeasurement against MarsParams::magnetometer), both estimators. Use it instead
+  /// of onHeading from the same sensor, not with it. Unlike a heading it gives the resilient
+  /// estimator tilt as well: through a GPS outage under attack it holds the attitude that the
+  /// rotor model alone lets drift. A reading that is not finite is NonFinite, a zero one
+  /// InvalidArgument.
+  FusionStatus onMagneticField(std::int64_t tUs, const Vector3<Scalar>& field) {
+    FusionStatus s;
+    const Scalar n = field.norm();
+    if (!field.allFinite() || !std::isfinite(n)) {
+      s.resilient = s.standard = Status::NonFinite;
+      return s;
+    }
+    if (!(n > Scalar(0))) {
+      s.resilient = s.standard = Status::InvalidArgument;
+      return s;
+    }
+    const Vector3<Scalar> z = field / n;
+    const MagnetometerParams<Scalar>& mp = p_.magnetometer;
+    const Matrix3<Scalar> R = Matrix3<Scalar>::Identity() * (mp.sigma * mp.sigma);
+    magChannels_.resilient.gate = magChannels_.standard.gate = mp.gate;
+    s.resilient = rse_.update(tUs, MagneticFieldMeasurement<typename Resilient::State>{mp.earthField}, z, R,
+                              magChannels_.resilient);
+    s.standard = std_.update(tUs, MagneticFieldMeasurement<typename Standard::State>{mp.earthField}, z, R,
+                             magChannels_.standard);
+    return s;
+  }
   /// Any other sensor (a barometer, a range finder, optical flow, ...): one measurement z of
   /// model (mars/concepts.hpp; its predict a template over the state, so that it serves both
   /// estimators) with noise covariance R, stamped tUs, on the sensor's channels (gate, timing
@@ -424,7 +468,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   Policy policy_;
   TachometerMonitor<Scalar, N> tach_{};
   Innovation<Scalar, 6> stdInnovation_{};
-  std::uint32_t preparedRevision_{0};  ///< rse_.revision() the residual was prepared for
+  SensorChannels<Scalar> magChannels_{};  ///< onMagneticField's gates and clocks
+  std::uint32_t preparedRevision_{0};     ///< rse_.revision() the residual was prepared for
   Scalar lastScore_{0};
   std::int64_t armAtUs_{0};
   std::int64_t lastImuUs_{-1};

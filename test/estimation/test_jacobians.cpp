@@ -184,6 +184,17 @@ TEST(Jacobians, MeasurementModelsMatchAutoDiff) {
     EXPECT_LT((Hp - jacobianOf<decltype(zp), 3, 12>(zp)).cwiseAbs().maxCoeff(), 1e-9);
     EXPECT_LT((Hv - jacobianOf<decltype(zv), 3, 12>(zv)).cwiseAbs().maxCoeff(), 1e-9);
 
+    // a field direction at a random dip and declination
+    MagneticFieldMeasurement<NavState<double>> mag;
+    mag.earthField = earthMagneticField(rnd.vec(1.5).x(), rnd.vec(3).y());
+    MagneticFieldMeasurement<NavState<AD<12>>> magAD;
+    magAD.earthField = mag.earthField.cast<AD<12>>();
+    Eigen::Matrix<double, 3, 12> Hm;
+    mag.predict(x, &Hm);
+    const auto zm = magAD.predict(xAD, nullptr);
+    EXPECT_LT((Hm - jacobianOf<decltype(zm), 3, 12>(zm)).cwiseAbs().maxCoeff(), 1e-9) << "trial " << trial;
+    EXPECT_NEAR(mag.predict(x, nullptr).norm(), 1.0, 1e-12);
+
     Eigen::Matrix<double, 6, 12> Hg;
     PositionVelocityMeasurement<NavState<double>>{}.predict(x, &Hg);
     const auto zg = PositionVelocityMeasurement<NavState<AD<12>>>{}.predict(xAD, nullptr);

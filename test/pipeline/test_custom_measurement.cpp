@@ -215,6 +215,8 @@ TEST(ModelCheckers, TheShippedProcessModelsPassTheJacobianAndBlockChecks) {
     EXPECT_TRUE(mars::testing::checkMeasurementJacobian(HeadingMeasurement<ImuNavState<double>>{}, s).ok);
     EXPECT_TRUE(mars::testing::checkMeasurementJacobian(PositionVelocityMeasurement<NavState<double>>{}, n).ok);
     EXPECT_TRUE(mars::testing::checkMeasurementJacobian(Altitude<double>{}, x).ok);
+    EXPECT_TRUE(mars::testing::checkMeasurementJacobian(MagneticFieldMeasurement<DisturbedNavState<double>>{}, x).ok);
+    EXPECT_TRUE(mars::testing::checkMeasurementJacobian(MagneticFieldMeasurement<ImuNavState<double>>{}, s).ok);
     EXPECT_TRUE(mars::testing::checkMeasurementJacobian(Altitude<double>{}, s).ok);
   }
 }

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 
+#include "mars/core/cholesky.hpp"
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
 #include "mars/estimation/aided_filter.hpp"
@@ -127,6 +128,7 @@ class ResilientEstimator {
     if (s == Status::Ok) {
       hasHeld_ = false;
       lastOmegaUs_ = -1;
+      tiltAidedUs_ = -1;
       candidateUs_ = -1;
       for (int& k : substitutions_) k = 0;
       ++revision_;
@@ -254,10 +256,16 @@ class ResilientEstimator {
     // too ill-conditioned to update (Singular: measured in float after 150 s without fixes); the
     // confirmed fix restarts the filter all the same. A fix the filter cannot take at all (not
     // finite, stale, out of order) restarts nothing.
+    // an outage with a tilt-observing sensor fused until its end (within reacquireAfterS) left the
+    // attitude known: only position, velocity and the disturbances restart (measured, x500 under
+    // AR-DoS with a magnetometer: a level restart after the outage put the controller's tilt
+    // 6-14 deg off while it flew back to its set-point)
+    const bool attitudeKept = outage && !spun && !attitudeLost() && tiltAidedUs_ >= 0 &&
+                              filter_.timeUs() - tiltAidedUs_ <= durationUs(params_.reacquireAfterS);
     const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
     if (!accepted(s) && s != Status::Rejected && s != Status::Singular) return s;
     ++revision_;
-    return reacquire(before, P0, !spun && !outage, p, v);
+    return reacquire(before, P0, !spun && !outage, attitudeKept, p, v);
   }
 
   /// A fix stamped tUs ends an outage longer than RseParams::reacquireAfterS.
@@ -289,13 +297,38 @@ class ResilientEstimator {
 
   /// Fuses one measurement of any model (a barometer, a range finder, ...; mars/concepts.hpp) on
   /// the caller's channel: see AidedFilter::update.
+  /// A measurement that observes the tilt (a 3-axis magnetometer; see observesTilt) keeps the
+  /// attitude through a GPS outage: the re-acquisition after it keeps the attitude and body rate.
   template <typename Meas, int M = Meas::Dim>
   Status update(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
                 const Eigen::Matrix<Scalar, M, M>& R, MeasurementChannel<Scalar>& channel,
                 Innovation<Scalar, M>* info = nullptr) {
+    const bool tilt = filter_.initialized() && observesTilt(model, R);
     const Status s = filter_.update(model, z, R, tUs, channel, info);
-    if (accepted(s)) ++revision_;
+    if (accepted(s)) {
+      ++revision_;
+      if (tilt && (s == Status::Ok || s == Status::Ungated)) tiltAidedUs_ = tUs;
+    }
     return s;
+  }
+
+  /// Whether one sample of model with noise R pins the tilt at the current estimate tighter than
+  /// the re-acquisition's attitude sigma: the information of its Jacobian's attitude columns
+  /// about rotations normal to the vertical, trace(Ht^T R^-1 Ht) >= 1 / reacquire.attitude^2.
+  /// A heading (it observes rotation about the vertical only) and a barometer do not; a
+  /// magnetometer's field direction does wherever the field is not vertical.
+  template <typename Meas, int M = Meas::Dim>
+  bool observesTilt(const Meas& model, const Eigen::Matrix<Scalar, M, M>& R) const {
+    Eigen::Matrix<Scalar, M, State::DoF> H;
+    model.predict(filter_.state(), &H);
+    SmallCholesky<Scalar, M> chol;
+    if (!H.allFinite() || !chol.compute(R)) return false;
+    const Vector3<Scalar> down = filter_.state().q.conjugate() * Vector3<Scalar>::UnitZ();  // body frame
+    Eigen::Matrix<Scalar, M, 3> Ht = H.template middleCols<3>(State::kAtt);
+    Ht -= (Ht * down) * down.transpose();  // without the part about the vertical (heading)
+    const Scalar information = chol.solveLower(Ht).squaredNorm();
+    const Scalar s = params_.reacquire.attitude;
+    return information >= Scalar(1) / (s * s);
   }
 
   /// The current estimate (q, Omega, p, v) at the state time.
@@ -443,18 +476,23 @@ class ResilientEstimator {
   /// Restarts level at the fix (p, v), with the heading and its variance of
   /// `before` / P0 and, with keepDisturbances, its disturbances (else their priors; see
   /// RseParams::reacquireTiltSigma).
-  Status reacquire(const State& before, const Covariance& P0, bool keepDisturbances, const Vector3<Scalar>& p,
-                   const Vector3<Scalar>& v) {
+  Status reacquire(const State& before, const Covariance& P0, bool keepDisturbances, bool keepAttitude,
+                   const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     State x = before;
     // the fix itself: one linearised update from a state far off corrects it only in part
     // (measured after a 10 s GPS outage: 61 m/s of vertical velocity error became 8 m/s)
     x.p = p;
     x.v = v;
-    x.q = quatFromEuler(Scalar(0), Scalar(0), yawOf(before.q));
-    x.Omega.setZero();
     Covariance P = covarianceFrom(params_.reacquire);
-    constexpr int yaw = State::kAtt + 2;
-    if (P0(yaw, yaw) > P(yaw, yaw)) P(yaw, yaw) = P0(yaw, yaw);  // the heading fix follows
+    constexpr int a = State::kAtt;
+    static_assert(State::kRate == a + 3, "attitude and rate are adjacent");
+    if (keepAttitude) {  // attitude and rate as they were, uncorrelated with the rest
+      P.template block<6, 6>(a, a) = P0.template block<6, 6>(a, a);
+    } else {
+      x.q = quatFromEuler(Scalar(0), Scalar(0), yawOf(before.q));
+      x.Omega.setZero();
+      if (P0(a + 2, a + 2) > P(a + 2, a + 2)) P(a + 2, a + 2) = P0(a + 2, a + 2);  // the heading fix follows
+    }
     if constexpr (kDisturbance) {
       constexpr int d = State::kWind, n = State::DoF - State::kWind;
       if (keepDisturbances) {
@@ -462,7 +500,14 @@ class ResilientEstimator {
       } else {
         x.wind.setZero();
         x.force.setZero();
-        x.torque.setZero();
+        if (keepAttitude) {  // the torque disturbance acts on the attitude, which stayed observed
+          constexpr int t = State::kTorque;
+          P.template block<3, 3>(t, t) = P0.template block<3, 3>(t, t);
+          P.template block<6, 3>(a, t) = P0.template block<6, 3>(a, t);
+          P.template block<3, 6>(t, a) = P0.template block<3, 6>(t, a);
+        } else {
+          x.torque.setZero();
+        }
       }
     }
     const Status s = initialize(filter_.timeUs(), x, P);
@@ -588,6 +633,7 @@ class ResilientEstimator {
   int substitutions_[N]{};  ///< slew substitutions in a row, per rotor
   Eigen::Matrix<Scalar, 6, 1> gapWrenchVariance_{Eigen::Matrix<Scalar, 6, 1>::Zero()};
   std::int64_t candidateUs_{-1};  ///< re-acquisition: the fix awaiting confirmation (-1: none)
+  std::int64_t tiltAidedUs_{-1};  ///< last fused measurement that observes tilt (-1: none)
   Vector3<Scalar> candidateP_{Vector3<Scalar>::Zero()};
   Vector3<Scalar> candidateV_{Vector3<Scalar>::Zero()};
   std::uint32_t revision_{0};

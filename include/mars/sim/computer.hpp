@@ -68,6 +68,12 @@ template <int N> class FlightComputer {
     (void)tUs;
     (void)psi;
   }
+  /// 3-axis magnetometer reading (body frame), delivered instead of onCompass when the sensor
+  /// profile has a magnetometer; a computer that does not override it flies without heading.
+  virtual void onMagnetometer(std::int64_t tUs, const Vector3<double>& field) {
+    (void)tUs;
+    (void)field;
+  }
   /// The estimate the controller uses now.
   virtual Estimate<double> estimate() const = 0;
   /// Rate-loop frequency (Hz) to run now (the paper: 250 Hz, 200 Hz in resilient mode).

@@ -31,6 +31,7 @@ template <int N, typename Point = Cusum<double>, int L = 250> class MarsComputer
   }
   void onGps(const GpsFix& f) override { mars_.onPositionVelocity(f.timeUs, f.p, f.v); }
   void onCompass(std::int64_t tUs, double psi) override { mars_.onHeading(tUs, psi); }
+  void onMagnetometer(std::int64_t tUs, const Vector3<double>& field) override { mars_.onMagneticField(tUs, field); }
 
   Estimate<double> estimate() const override {
     return out_.policy.source == EstimateSource::Resilient ? mars_.resilient().estimate() : mars_.standard().estimate();

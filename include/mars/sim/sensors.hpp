@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// Simulated sensors with realistic errors: IMU (white noise, bias random walk, full-scale
-/// range), tachometers (noise, quantisation), GPS position/velocity (noise, latency), compass.
+/// range), tachometers (noise, quantisation), GPS position/velocity (noise, latency), compass
+/// or 3-axis magnetometer.
 /// Rates are given as divisors of the plant's base rate so sampling is exact and deterministic.
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <limits>
 
 #include "mars/core/math.hpp"
+#include "mars/estimation/measurements.hpp"
 #include "mars/model/wrench.hpp"
 #include "mars/sim/random.hpp"
 
@@ -39,6 +41,13 @@ struct SensorProfile {
   int gpsLatencyUs{0};       ///< delivery delay, multiple of the base period
   // compass
   double compassNoise{0.02};  ///< rad
+  /// A 3-axis magnetometer in place of the compass: the compass stream (compassHz) delivers the
+  /// body-frame field (FlightComputer::onMagnetometer) instead of a heading.
+  bool magnetometer{false};
+  double magNoise{0.02};            ///< of the normalised reading, per axis
+  double magMisalignmentDeg{1.0};   ///< calibration residual: a fixed rotation, random axis per seed
+  double magInclinationDeg{63.03};  ///< dip of the earth field (positive down)
+  double magDeclinationDeg{0.0};    ///< east of true north
 
   /// The paper's PX4 SITL rates (Table 5): IMU and tachometers 250 Hz, GPS and compass 20 Hz.
   static SensorProfile sitl() { return SensorProfile{}; }
@@ -214,6 +223,31 @@ class Gps {
   Rng rng_;
   std::array<GpsFix, kQueue> queue_{};
   std::uint64_t head_{0}, tail_{0};
+};
+
+/// 3-axis magnetometer: the earth field (unit strength) in the body frame, turned by a fixed
+/// calibration misalignment, plus white noise.
+class Magnetometer {
+ public:
+  Magnetometer(const SensorProfile& p, std::uint64_t seed) : p_(p), rng_(seed) {
+    const double d2r = kPi / 180.0;
+    field_ = earthMagneticField(p.magInclinationDeg * d2r, p.magDeclinationDeg * d2r);
+    Vector3<double> axis(rng_.gauss(), rng_.gauss(), rng_.gauss());
+    axis /= std::max(axis.norm(), 1e-12);
+    misalignment_ = quatExp(Vector3<double>(axis * (p.magMisalignmentDeg * d2r)));
+  }
+  Vector3<double> sample(const Quaternion<double>& q) {
+    const Vector3<double> b = misalignment_ * (q.conjugate() * field_);
+    return b + p_.magNoise * Vector3<double>(rng_.gauss(), rng_.gauss(), rng_.gauss());
+  }
+  /// The earth field's unit vector (NED) it measures.
+  const Vector3<double>& earthField() const { return field_; }
+
+ private:
+  SensorProfile p_;
+  Rng rng_;
+  Vector3<double> field_{Vector3<double>::UnitX()};
+  Quaternion<double> misalignment_{Quaternion<double>::Identity()};
 };
 
 class Compass {

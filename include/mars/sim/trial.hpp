@@ -68,6 +68,7 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
   Tachometers<N> tach(sp, substream(cfg.seed, 3));
   Gps gps(sp, substream(cfg.seed, 4));
   Compass compass(sp, substream(cfg.seed, 5));
+  Magnetometer magnetometer(sp, substream(cfg.seed, 7));
   std::array<AttackInjector, TrialConfig::kMaxAttacks> attacks{
       AttackInjector(cfg.attacks[0], sp, substream(cfg.seed, 10)),
       AttackInjector(cfg.attacks[1], sp, substream(cfg.seed, 11)),
@@ -137,7 +138,10 @@ TrialResult runTrial(const Airframe<double, N>& af, const TrialConfig& cfg, Miss
       row.compass = compass.sample(plant.state().q);
       if (!(cfg.outage.compass && cfg.outage.active(t))) {
         row.compassFresh = true;
-        fc.onCompass(t, row.compass);
+        if (sp.magnetometer)
+          fc.onMagnetometer(t, magnetometer.sample(plant.state().q));
+        else
+          fc.onCompass(t, row.compass);
       }
     }
     const int rateDiv = sp.divisor(fc.rateLoopHz());
