@@ -63,10 +63,12 @@ template <typename S> void BM_RotorWrenchFull(benchmark::State& st) {
   rate(st);
 }
 
-/// The RSE, disturbance-aware (21 states, default) or the paper's (Rse = PaperResilientEstimator).
-template <typename S, typename Rse = ResilientEstimator<S, 4>> Rse rse() {
+/// The RSE, disturbance-aware (21 states, default) or the paper's (Rse = PaperResilientEstimator);
+/// Interval > 0 sets RseParams::propagationInterval (1: the covariance every prediction).
+template <typename S, typename Rse = ResilientEstimator<S, 4>, int Interval = 0> Rse rse() {
   RseParams<S, 4> p;
   p.airframe = af<S>();
+  if (Interval > 0) p.propagationInterval = Interval;
   Rse r(p);
   r.initializeStationary(0, Vector3<S>(0, 0, -5), S(0.1));
   return r;
@@ -96,8 +98,9 @@ template <typename S, typename Rse> bool aidedTick(benchmark::State& st, Rse& r,
   return true;
 }
 
-template <typename S, typename Rse = ResilientEstimator<S, 4>> void BM_RsePredict(benchmark::State& st) {
-  auto r = rse<S, Rse>();
+template <typename S, typename Rse = ResilientEstimator<S, 4>, int Interval = 0>
+void BM_RsePredict(benchmark::State& st) {
+  auto r = rse<S, Rse, Interval>();
   const RotorSpeeds<S, 4> w = hoverW<S>();
   std::int64_t t = 0;
   int tick = 0;
@@ -292,6 +295,13 @@ BENCHMARK_TEMPLATE(BM_RsePredict, float)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RsePredict, double)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>)
     ->Name("BM_PaperRsePredict<double>")
+    ->UseManualTime();
+// the covariance propagated on every prediction, as the dynamic-size reference does
+BENCHMARK_TEMPLATE(BM_RsePredict, double, ResilientEstimator<double, 4>, 1)
+    ->Name("BM_RsePredictEveryStep<double>")
+    ->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>, 1)
+    ->Name("BM_PaperRsePredictEveryStep<double>")
     ->UseManualTime();
 BENCHMARK(BM_ReferenceDynamicRsePredict)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, float)->UseManualTime();

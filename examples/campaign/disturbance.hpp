@@ -15,11 +15,21 @@ inline std::string sig(double v) {
   return buf;
 }
 
+/// A 3-axis magnetometer in place of the compass heading, at a site other than MarsParams'
+/// default, told to MARS as a user would from a world magnetic model.
+inline void withMagnetometer(TrialConfig& cfg, MarsParams<double, 4>& p) {
+  cfg.sensors.magnetometer = true;
+  cfg.sensors.magInclinationDeg = 66.9;
+  cfg.sensors.magDeclinationDeg = 2.4;
+  p.magnetometer.earthField = earthMagneticField(66.9 * kPi / 180.0, 2.4 * kPi / 180.0);
+}
+
 /// MARS with the truth beside it: counts alarms, and records the true deviation from the
 /// start point, the true tilt and the first alarm after a given time.
 class WatchedMars : public MarsComputer<4> {
  public:
-  explicit WatchedMars(double watchFromS = 0) : MarsComputer<4>(marsParams()), fromS_(watchFromS) {}
+  explicit WatchedMars(double watchFromS = 0, const MarsParams<double, 4>& p = marsParams())
+      : MarsComputer<4>(p), fromS_(watchFromS) {}
   void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, 4>&) override { x_ = x; }
   void onTachometers(std::int64_t t, const RotorSpeeds<double, 4>& w) override {
     MarsComputer<4>::onTachometers(t, w);
@@ -66,18 +76,22 @@ inline Mission missionOf(const std::string& name, const Vector3<double>& p0, std
   return Mission::hover(p0, 1.0);
 }
 
-/// Clean flight: system alarms of one mission in wind (all of them are false alarms).
-inline Row falseAlarmJob(const std::string& mission, double windSpeed, std::uint64_t seed, double seconds) {
+/// Clean flight: system alarms of one mission in wind (all of them are false alarms); with the
+/// magnetometer, a 3-axis magnetometer replaces the compass heading (label suffix "/mag").
+inline Row falseAlarmJob(const std::string& mission, double windSpeed, std::uint64_t seed, double seconds,
+                         bool magnetometer = false) {
   TrialConfig cfg;
   cfg.seed = seed;
   cfg.durationS = seconds;
   cfg.wind = windOf(windSpeed, seed);
+  MarsParams<double, 4> p = marsParams();
+  if (magnetometer) withMagnetometer(cfg, p);
   Mission m = missionOf(mission, cfg.start, seed);
-  WatchedMars fc;
+  WatchedMars fc(0, p);
   const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
   Row row;
   row.experiment = "falsealarm";
-  row.label = mission + "/" + std::to_string(int(windSpeed));
+  row.label = mission + "/" + std::to_string(int(windSpeed)) + (magnetometer ? "/mag" : "");
   row.v["alarms"] = fc.raised;
   row.v["hours"] = r.simulatedS / 3600.0;
   row.v["crashed"] = r.crashed;
@@ -145,6 +159,9 @@ inline void disturbanceJobs(const Size& s, std::vector<Job>& jobs) {
         const double secs = s.falseAlarmSeconds;
         jobs.push_back(
             {"falsealarm", ms, [ms, wind, i, secs] { return falseAlarmJob(ms, wind, std::uint64_t(500 + i), secs); }});
+        if (wind == 6.0)  // the same flights with a 3-axis magnetometer for the heading (it observes the tilt)
+          jobs.push_back({"falsealarm", ms + "/mag",
+                          [ms, wind, i, secs] { return falseAlarmJob(ms, wind, std::uint64_t(500 + i), secs, true); }});
       }
   for (int axis = 0; axis < 6; ++axis)
     for (int j = 0; j < 4; ++j) {

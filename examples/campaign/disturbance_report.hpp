@@ -38,6 +38,20 @@ inline void falseAlarmSection(const std::vector<Row>& rows, std::ostream& md, co
   }
   md << "\nIn all: " << alarms << " system alarms in " << sig(hours) << " simulated hours ("
      << sig(hours > 0 ? alarms / hours : 0) << " per hour); " << crashed << " crashes.\n\n";
+  // the 6 m/s flights again with a 3-axis magnetometer in place of the compass heading
+  double magAlarms = 0, magHours = 0;
+  for (const Row& r : rows)
+    if (r.experiment == "falsealarm" && r.label.size() > 4 && r.label.compare(r.label.size() - 4, 4, "/mag") == 0) {
+      magAlarms += r.v.at("alarms");
+      magHours += r.v.at("hours");
+      crashed += r.v.at("crashed");
+    }
+  if (magHours > 0)
+    md << "The 6 m/s flights again with a 3-axis magnetometer in place of the compass heading (onMagneticField; it "
+          "observes the tilt, which steady wind otherwise leaves ambiguous): "
+       << magAlarms << " system alarms in " << sig(magHours) << " h.\n\n";
+  num("falsealarm_magnetometer_alarms", magHours > 0 ? magAlarms : -1);
+  num("falsealarm_magnetometer_hours", magHours);
   num("falsealarm_alarms", alarms);
   num("falsealarm_hours", hours);
   num("falsealarm_per_hour", hours > 0 ? alarms / hours : 0);

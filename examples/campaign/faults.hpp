@@ -126,13 +126,7 @@ inline Row outageJob(double outageS, OutageKind kind, std::uint64_t seed) {
   cfg.outage.gps = kind != OutageKind::Compass;
   cfg.outage.compass = kind == OutageKind::GpsCompass || kind == OutageKind::Compass;
   MarsParams<double, 4> p = marsParams();
-  if (kind == OutageKind::GpsMagnetometer) {
-    // a site other than MarsParams' default, told to MARS as a user would from a world magnetic model
-    cfg.sensors.magnetometer = true;
-    cfg.sensors.magInclinationDeg = 66.9;
-    cfg.sensors.magDeclinationDeg = 2.4;
-    p.magnetometer.earthField = earthMagneticField(66.9 * kPi / 180.0, 2.4 * kPi / 180.0);
-  }
+  if (kind == OutageKind::GpsMagnetometer) withMagnetometer(cfg, p);
   Mission m = Mission::hover(cfg.start, 1.0);
   FaultWatch<4> fc(p, 12.0, 12.0);
   const TrialResult r = runTrial(x500<double>(), cfg, m, fc);

@@ -241,7 +241,15 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     if (!rse_.initialized()) return Status::NotInitialized;
     if (!validTimeUs(tUs)) return Status::BadTimestamp;
     if (rse_.revision() != preparedRevision_) {  // h_r and its normaliser follow the estimate
-      residual_.prepare(rse_.imuPrediction());
+      // the normaliser is formed again when the RSE covariance changed (every propagation
+      // interval and at each fix), the means on every change of the estimate
+      const bool covariance = !residual_.ready() || rse_.covarianceRevision() != preparedCovarianceRevision_;
+      const bool ok =
+          covariance ? residual_.prepare(rse_.imuPrediction()) : residual_.prepareMean(rse_.imuPrediction(false));
+      if (!ok)
+        residual_.prepare(ImuPrediction<Scalar>{});  // invalid: no residual until a valid one
+      else if (covariance)
+        preparedCovarianceRevision_ = rse_.covarianceRevision();
       preparedRevision_ = rse_.revision();
     }
     if (residual_.ready()) {  // h_r needs the wrench acting now
@@ -468,8 +476,9 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   Policy policy_;
   TachometerMonitor<Scalar, N> tach_{};
   Innovation<Scalar, 6> stdInnovation_{};
-  SensorChannels<Scalar> magChannels_{};  ///< onMagneticField's gates and clocks
-  std::uint32_t preparedRevision_{0};     ///< rse_.revision() the residual was prepared for
+  SensorChannels<Scalar> magChannels_{};         ///< onMagneticField's gates and clocks
+  std::uint32_t preparedRevision_{0};            ///< rse_.revision() the residual was prepared for
+  std::uint32_t preparedCovarianceRevision_{0};  ///< rse_.covarianceRevision() of its normaliser
   Scalar lastScore_{0};
   std::int64_t armAtUs_{0};
   std::int64_t lastImuUs_{-1};

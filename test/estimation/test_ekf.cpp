@@ -171,4 +171,103 @@ TYPED_TEST(GenericEkf, VarianceCeilingScalesOnlyTheEntriesAboveItAndKeepsCorrela
   EXPECT_FALSE(f.capVariances(maxVariance));  // nothing above the ceiling any more
 }
 
+/// F = [1 u; 0 1] with the state held: a finite input that makes the covariance overflow.
+template <typename S> struct ShearProcess {
+  using Input = S;
+  bool inputFinite(const Input& u) const { return std::isfinite(u); }
+  Cv<S> propagate(const Cv<S>& s, const Input& u, S, Eigen::Matrix<S, 2, 2>* F, Eigen::Matrix<S, 2, 2>* Q) const {
+    if (F) *F << 1, u, 0, 1;
+    if (Q) *Q = Eigen::Matrix<S, 2, 2>::Identity() * S(1e-4);
+    return s;
+  }
+};
+
+// A propagation interval k: the state is predicted every call, the covariance every k-th from
+// the summed steps. For this F (F - I nilpotent) the sum is the product; what differs is the
+// noise's own propagation within the interval (the summed Q enters at its end: for the
+// position-velocity covariance (k-1) k / 2 dt q dt per interval, 6e-5 here); an update
+// propagates what is pending first.
+TYPED_TEST(GenericEkf, DecimatedPropagationMatchesEveryStepAndUpdatesCompleteIt) {
+  using S = TypeParam;
+  using M2 = Eigen::Matrix<S, 2, 2>;
+  using V2 = Eigen::Matrix<S, 2, 1>;
+  Ekf<Cv<S>> every, decimated;
+  CvProcess<S> f;
+  EXPECT_EQ(decimated.setPropagationInterval(0), Status::InvalidArgument);
+  EXPECT_EQ(decimated.setPropagationInterval(Ekf<Cv<S>>::kMaxPropagationInterval + 1), Status::InvalidArgument);
+  EXPECT_EQ(decimated.propagationInterval(), 1);
+  ASSERT_EQ(decimated.setPropagationInterval(4), Status::Ok);
+  ASSERT_EQ(every.reset(Cv<S>{V2(1, 0.5)}, M2::Identity()), Status::Ok);
+  ASSERT_EQ(decimated.reset(Cv<S>{V2(1, 0.5)}, M2::Identity()), Status::Ok);
+  const S dt = S(0.01), a = S(0.3);
+  for (int k = 1; k <= 40; ++k) {
+    const M2 before = decimated.covariance();
+    ASSERT_EQ(every.predict(f, a, dt), Status::Ok);
+    ASSERT_EQ(decimated.predict(f, a, dt), Status::Ok);
+    EXPECT_EQ(decimated.state().x, every.state().x) << k;  // the mean every step, bit for bit
+    EXPECT_EQ(decimated.pendingPredictions(), k % 4) << k;
+    if (k % 4 != 0) {
+      EXPECT_EQ(decimated.covariance(), before) << k;  // held until the interval completes
+    } else {
+      EXPECT_LT((decimated.covariance() - every.covariance()).norm(), S(1e-3) * every.covariance().norm()) << k;
+      EXPECT_NE(decimated.covariance(), before) << k;
+    }
+  }
+  // two pending predictions, then an update: propagated first, the same posterior
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_EQ(every.predict(f, a, dt), Status::Ok);
+    ASSERT_EQ(decimated.predict(f, a, dt), Status::Ok);
+  }
+  ASSERT_EQ(decimated.pendingPredictions(), 2);
+  const Eigen::Matrix<S, 1, 1> z(S(1.2)), R(S(0.04));
+  ASSERT_EQ(every.update(PosMeas<S>{}, z, R), Status::Ok);
+  ASSERT_EQ(decimated.update(PosMeas<S>{}, z, R), Status::Ok);
+  EXPECT_EQ(decimated.pendingPredictions(), 0);
+  EXPECT_LT((decimated.covariance() - every.covariance()).norm(), S(1e-3) * every.covariance().norm());
+  EXPECT_LT((decimated.state().x - every.state().x).norm(), S(1e-4));
+  // completePrediction with one pending; reset drops what is pending
+  ASSERT_EQ(decimated.predict(f, a, dt), Status::Ok);
+  ASSERT_EQ(decimated.completePrediction(), Status::Ok);
+  EXPECT_EQ(decimated.pendingPredictions(), 0);
+  EXPECT_EQ(decimated.completePrediction(), Status::Ok);  // nothing pending
+  ASSERT_EQ(decimated.predict(f, a, dt), Status::Ok);
+  ASSERT_EQ(decimated.reset(Cv<S>{V2(0, 0)}, M2::Identity()), Status::Ok);
+  EXPECT_EQ(decimated.pendingPredictions(), 0);
+  EXPECT_EQ(decimated.covariance(), M2::Identity());
+  EXPECT_EQ(decimated.propagationInterval(), 4);  // a reset keeps the interval
+}
+
+// A propagation that overflows (finite input, F P F^T not finite) is refused when the interval
+// completes: NonFinite, the covariance and the state as before that call, nothing left pending;
+// the next predictions go on (no lock-out).
+TYPED_TEST(GenericEkf, DecimatedPropagationThatOverflowsIsDroppedAndTheFilterGoesOn) {
+  using S = TypeParam;
+  using M2 = Eigen::Matrix<S, 2, 2>;
+  using V2 = Eigen::Matrix<S, 2, 1>;
+  Ekf<Cv<S>> ekf;
+  ShearProcess<S> f;
+  ASSERT_EQ(ekf.setPropagationInterval(3), Status::Ok);
+  ASSERT_EQ(ekf.reset(Cv<S>{V2(1, 2)}, M2::Identity()), Status::Ok);
+  const S huge = std::numeric_limits<S>::max() / S(4);
+  EXPECT_EQ(ekf.predict(f, huge, S(0.01)), Status::Ok);
+  EXPECT_EQ(ekf.predict(f, huge, S(0.01)), Status::Ok);
+  const V2 x0 = ekf.state().x;
+  EXPECT_EQ(ekf.predict(f, huge, S(0.01)), Status::NonFinite);
+  EXPECT_EQ(ekf.pendingPredictions(), 0);
+  EXPECT_EQ(ekf.covariance(), M2::Identity());
+  EXPECT_EQ(ekf.state().x, x0);
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(ekf.predict(f, S(0.01), S(0.01)), Status::Ok);
+  EXPECT_EQ(ekf.pendingPredictions(), 0);
+  EXPECT_TRUE(ekf.covariance().allFinite());
+  EXPECT_GT(ekf.covariance()(0, 0), S(1));
+  // an update that completes an overflowing interval is refused the same way, then works
+  EXPECT_EQ(ekf.predict(f, huge, S(0.01)), Status::Ok);
+  EXPECT_EQ(ekf.predict(f, huge, S(0.01)), Status::Ok);
+  const M2 P1 = ekf.covariance();
+  const Eigen::Matrix<S, 1, 1> z(S(1)), R(S(0.04));
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, z, R), Status::NonFinite);
+  EXPECT_EQ(ekf.covariance(), P1);
+  EXPECT_EQ(ekf.update(PosMeas<S>{}, z, R), Status::Ok);
+}
+
 }  // namespace

@@ -14,6 +14,7 @@ TEST(ReferenceRse, MatchesTheFixedSizeEstimatorStepForStep) {
   RseParams<double, 4> prm;
   prm.airframe = x500<double>();
   prm.airframe.drag.kdx = prm.airframe.drag.kdy = 0.2;
+  prm.propagationInterval = 1;  // the reference propagates the covariance on every prediction
   prm.compensation =
       TorqueCompensation<double>::diagonal(Vector3<double>(0.02, -0.03, 0.0), Vector3<double>(1e-3, 0, 0));
   prm.aiding.positionVelocityGate = prm.aiding.headingGate =

@@ -32,6 +32,47 @@ TYPED_TEST(Rse, NearHoverAccuracyWithX500Noise) {
   EXPECT_LE(st.rateRmse(), 0.05);
 }
 
+// The default propagation interval against every-step propagation (RseParams::
+// propagationInterval 1) over a minute of noisy hover with fixes: the estimate and covariance
+// stay close, and both meet the same accuracy; the covariance is current after every fix.
+TYPED_TEST(Rse, DecimatedCovariancePropagationMatchesEveryStepPropagation) {
+  using S = TypeParam;
+  auto every = mars::test::x500RseParams<S>();
+  every.propagationInterval = 1;
+  const auto decimated = mars::test::x500RseParams<S>();
+  ASSERT_GT(decimated.propagationInterval, 1);
+  RseRun<S> a(7, every), b(7, decimated);
+  ASSERT_EQ(a.start(), Status::Ok);
+  ASSERT_EQ(b.start(), Status::Ok);
+  double worstAtt = 0, worstP = 0;
+  int worstIndex = -1;
+  mars::test::RseRunStats sa, sb;
+  for (int k = 0; k < 250 * 60; ++k) {
+    const bool gps = a.step();
+    ASSERT_EQ(b.step(), gps);
+    const Vector3<double> ea = a.attitudeError(), eb = b.attitudeError();
+    if (k >= 250 * 5) {
+      sa.rollPitchSq += ea.x() * ea.x() + ea.y() * ea.y();
+      sb.rollPitchSq += eb.x() * eb.x() + eb.y() * eb.y();
+      ++sa.samples, ++sb.samples;
+    }
+    worstAtt = std::max(worstAtt, (ea - eb).norm());
+    if (gps) {
+      const auto Pa = a.rse.covariance().template cast<double>(), Pb = b.rse.covariance().template cast<double>();
+      const auto d = (Pa.diagonal() - Pb.diagonal()).cwiseQuotient(Pa.diagonal()).cwiseAbs();
+      int at = 0;
+      if (d.maxCoeff(&at) > worstP) worstP = d(at), worstIndex = at;
+    }
+  }
+  std::printf(
+      "propagation interval %d vs 1: worst attitude difference %.5f rad, worst relative variance "
+      "difference %.4f (tangent index %d); roll/pitch RMSE %.4f vs %.4f rad\n",
+      decimated.propagationInterval, worstAtt, worstP, worstIndex, sb.rollPitchRmse(), sa.rollPitchRmse());
+  EXPECT_LT(worstAtt, 0.005);
+  EXPECT_LT(worstP, 0.1);  // the body-rate variance: 8% measured (its noise enters at the end of the interval)
+  EXPECT_LE(sb.rollPitchRmse(), 0.02);
+}
+
 // The paper's 12-state filter settles under 0.05 rad within 3 s; the disturbance-aware one
 // takes a little longer (0.049-0.054 rad measured at 3 s), as part of a tilt error looks like a
 // horizontal wind or force to the fixes at first.

@@ -4,6 +4,7 @@
 ///   MARS_FLATTEN   inline every call inside the function (one straight-line body per hot path:
 ///                  no call overhead between the many small fixed-size Eigen operations)
 ///   MARS_NOINLINE  keep a small kernel out of line (one copy shared by every caller)
+///   MARS_RESTRICT  a kernel's pointer arguments do not alias (its output is not its input)
 ///   MARS_COMPACT   1: the size-optimised build for flash-constrained flight controllers. Ekf's
 ///                  covariance propagation and updates run in rolled, run-time-dimension kernels
 ///                  (estimation/detail/compact_kernels.hpp), one copy per Scalar shared by every filter
@@ -31,11 +32,17 @@ inline constexpr bool kCompactDefault = MARS_COMPACT != 0;
 #ifndef MARS_NOINLINE
 #define MARS_NOINLINE __attribute__((noinline))
 #endif
+#ifndef MARS_RESTRICT
+#define MARS_RESTRICT __restrict__
+#endif
 #else
 #ifndef MARS_FLATTEN
 #define MARS_FLATTEN
 #endif
 #ifndef MARS_NOINLINE
 #define MARS_NOINLINE
+#endif
+#ifndef MARS_RESTRICT
+#define MARS_RESTRICT
 #endif
 #endif

@@ -77,6 +77,18 @@ template <typename Scalar> class ResidualGenerator {
     prediction_ = p;
     return ready_ = true;
   }
+  /// Takes a new prediction's means (gyro, accel, q) and keeps the normaliser of the last
+  /// prepare(): for an estimate whose covariance has not changed since (the RSE's propagation
+  /// interval; the normaliser then lags the state's effect on h_r's Jacobian by at most that
+  /// interval). Returns false, and keeps the old prediction, if nothing was prepared or the
+  /// means are not finite.
+  bool prepareMean(const ImuPrediction<Scalar>& p) {
+    if (!ready_ || !p.valid) return false;
+    prediction_.gyro = p.gyro;
+    prediction_.accel = p.accel;
+    prediction_.q = p.q;
+    return true;
+  }
   bool ready() const { return ready_; }
 
   /// Residual of one gyro/accelerometer sample against the prepared prediction, and of the

@@ -203,12 +203,15 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
       const bool bridge = steps > 1;
       State x0{};
       Covariance P0;
-      if (bridge) {
+      if (bridge) {  // from the covariance of every step so far, each sub-step propagated
+        const Status c = ekf_.completePrediction();
+        if (c != Status::Ok) return c;
         x0 = ekf_.state();
         P0 = ekf_.covariance();
       }
       for (int k = 0; k < steps; ++k) {
-        const Status s = ekf_.predict(model, bridge && gapInput ? *gapInput : u, dt / Scalar(steps), a.maxDt);
+        Status s = ekf_.predict(model, bridge && gapInput ? *gapInput : u, dt / Scalar(steps), a.maxDt);
+        if (s == Status::Ok && bridge) s = ekf_.completePrediction();
         if (s != Status::Ok) {
           if (k > 0) ekf_.reset(x0, P0);
           return s;
@@ -228,6 +231,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     using std::min;
     const Scalar g = min(dt, a.maxBridgeS * Scalar(10));
     const Scalar sv = a.gapAcceleration * g, sp = a.gapVelocity * g;
+    ekf_.completePrediction();  // pending steps dropped if not finite: the covariance as it was
     Covariance P = ekf_.covariance();
     for (int i = 0; i < 3; ++i) {
       P(State::kPos + i, State::kPos + i) += sp * sp;
@@ -324,7 +328,14 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   Scalar averageNis() const { return nisAverage_; }
 
   const State& state() const { return ekf_.state(); }
+  /// As of the last covariance propagation (Ekf::setPropagationInterval).
   const Covariance& covariance() const { return ekf_.covariance(); }
+  /// Covariance propagation once every k predictions: Ekf::setPropagationInterval.
+  Status setPropagationInterval(int k) { return ekf_.setPropagationInterval(k); }
+  int propagationInterval() const { return ekf_.propagationInterval(); }
+  std::uint32_t covarianceRevision() const { return ekf_.covarianceRevision(); }
+  /// Propagates the pending predictions' covariance now: Ekf::completePrediction.
+  Status completePrediction() { return ekf_.completePrediction(); }
   std::int64_t timeUs() const { return clock_.stateUs; }
   /// Stamp of the last fused (not gated) position/velocity fix; initialisation counts as one.
   std::int64_t lastFixUs() const { return clock_.fusedPosVelUs; }
@@ -349,6 +360,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// other states through their correlations is given up, and their covariance kept (conservative).
   MARS_NOINLINE Status resetPositionVelocity(std::int64_t tUs, const Eigen::Matrix<Scalar, 6, 1>& z,
                                              const Eigen::Matrix<Scalar, 6, 1>& sig) {
+    ekf_.completePrediction();  // the other states' covariance as of now
     State x = ekf_.state();
     x.p = z.template head<3>();
     x.v = z.template tail<3>();

@@ -10,6 +10,7 @@
 /// blocking code is instantiated, which keeps compile time and flash small on flight controllers.
 
 #include <array>
+#include <cstdint>
 #include <cmath>
 #include <limits>
 #include <type_traits>
@@ -67,11 +68,15 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     }
     x_ = x0;
     P_[cur_] = Ps;
+    pending_ = 0;
+    ++covarianceRevision_;
     initialized_ = true;
     return Status::Ok;
   }
 
-  /// x <- f(x, u), P <- F P F^T + Q (eq. 11). dt must be in (0, maxDt].
+  /// x <- f(x, u), P <- F P F^T + Q (eq. 11). dt must be in (0, maxDt]. With a propagation
+  /// interval k > 1 the state is predicted on every call and the covariance on every k-th (see
+  /// setPropagationInterval); a call that only accumulates returns Ok once its state is finite.
   template <typename Process>
   MARS_FLATTEN Status predict(const Process& model, const typename Process::Input& u, Scalar dt,
                               Scalar maxDt = Scalar(0.1)) {
@@ -84,38 +89,51 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     if (!initialized_) return Status::NotInitialized;
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
-    Covariance F, Q;
-    Covariance& P = P_[cur_ ^ 1];  // the spare buffer: becomes the covariance on success
+    // the first step of an interval writes F and Q into the sums, later ones into locals
+    const bool first = pending_ == 0;
+    Covariance Fl, Ql;
+    Covariance& F = first ? Fsum_ : Fl;
+    Covariance& Q = first ? Qsum_ : Ql;
     State x;
-    if constexpr (N % 3 == 0 && detail::HasJacobianBlocks<Process>::value) {
-      // a model that can write only the blocks read here is asked to (no dense fill of F and Q)
-      if constexpr (detail::WritesBlocksOnly<Process, State, Covariance>::value)
-        x = model.propagate(x_, u, dt, &F, &Q, true);
-      else
-        x = model.propagate(x_, u, dt, &F, &Q);
-      if (!x.allFinite()) return Status::NonFinite;
-      Scalar sum;
-      if constexpr (kCompact) {
-        const unsigned char* noise = nullptr;
-        if constexpr (detail::HasNoiseBlocks<Process>::value) noise = Process::kNoiseBlocks.data();
-        Covariance V;
-        sum = detail::compactSandwich(N, Process::kJacobianBlocks.data(), noise, F.data(), P_[cur_].data(), Q.data(),
-                                      V.data(), P.data());
-      } else {
-        sum = Kernels::template columnSandwich<Process>(F, P_[cur_], Q, P);
-      }
-      if (!std::isfinite(sum)) return Status::NonFinite;
-    } else {
+    if constexpr (kBlocksOf<Process> && detail::WritesBlocksOnly<Process, State, Covariance>::value)
+      x = model.propagate(x_, u, dt, &F, &Q, true);  // no dense fill of F and Q
+    else
       x = model.propagate(x_, u, dt, &F, &Q);
-      if (!x.allFinite()) return Status::NonFinite;
-      P = Kernels::sandwich(F, P_[cur_]);
-      P += Q;
-      if (!P.allFinite()) return Status::NonFinite;
+    if (!x.allFinite()) return Status::NonFinite;
+    if (!first) accumulate<Process>(Fl, Ql);
+    propagate_ = &propagateWith<Process>;
+    if (++pending_ < (decimable<Process>() ? interval_ : 1)) {
+      x_ = x;
+      return Status::Ok;
     }
-    x_ = x;
-    cur_ ^= 1;
-    return Status::Ok;
+    const Status s = propagateWith<Process>(*this);
+    if (s == Status::Ok) x_ = x;
+    return s;
   }
+
+  /// Largest propagation interval (setPropagationInterval).
+  static constexpr int kMaxPropagationInterval = 16;
+
+  /// Propagates the covariance once every k predictions (1, the default: every one). Between
+  /// propagations the steps' Jacobians and noises are summed, F_k...F_1 ~ I + sum(F_i - I) and
+  /// Q ~ sum Q_i: exact to first order in the interval, the error of one Euler step of k dt, so
+  /// k dt must stay well below the model's time constants. covariance() is the covariance as of
+  /// the last propagation; update() and completePrediction() propagate what is pending first. A
+  /// model with an off-diagonal identity block (not kept by the sum) propagates every step.
+  /// k outside [1, kMaxPropagationInterval]: InvalidArgument, nothing changed.
+  Status setPropagationInterval(int k) {
+    if (k < 1 || k > kMaxPropagationInterval) return Status::InvalidArgument;
+    const Status s = completePrediction();
+    interval_ = k;
+    return s;
+  }
+  int propagationInterval() const { return interval_; }
+  /// Predictions whose covariance propagation is still pending (0 .. interval - 1).
+  int pendingPredictions() const { return pending_; }
+
+  /// Propagates the covariance over the pending predictions now (Ok when none is pending). A
+  /// propagation that is not finite drops them (NonFinite): the covariance stays as it was.
+  Status completePrediction() { return pending_ > 0 ? propagate_(*this) : Status::Ok; }
 
   /// Measurement update (eq. 13). With S = H P H^T + R = L L^T (Cholesky), w = L^-1 nu and
   /// U = P H^T L^-T: dx = U w, P <- P - U U^T (symmetric, upper triangle mirrored), NIS = |w|^2.
@@ -131,6 +149,10 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
                   "residual, finite");
     if (!initialized_) return Status::NotInitialized;
     if (!model.finite(z) || !R.allFinite()) return Status::NonFinite;
+    if (pending_ > 0) {
+      const Status s = propagate_(*this);
+      if (s != Status::Ok) return s;
+    }
     Eigen::Matrix<Scalar, M, N> H;
     const Eigen::Matrix<Scalar, M, 1> zHat = model.predict(x_, &H);
     const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
@@ -204,6 +226,7 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     for (int j = 0; j < N; ++j)
       for (int i = j + 1; i < N; ++i) P0(i, j) = P0(j, i);
     x_ = x;
+    ++covarianceRevision_;
     return Status::Ok;
   }
 
@@ -222,10 +245,78 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
 
   const State& state() const { return x_; }
   const Covariance& covariance() const { return P_[cur_]; }
+  /// Counts changes of covariance(): what depends on it alone need be formed again only then.
+  std::uint32_t covarianceRevision() const { return covarianceRevision_; }
   bool initialized() const { return initialized_; }
 
  private:
   using Kernels = detail::EkfKernels<Scalar, N>;
+  template <typename Process> static constexpr bool kBlocksOf = N % 3 == 0 && detail::HasJacobianBlocks<Process>::value;
+  template <typename Process>
+  static constexpr bool kNoiseBlocksOf = kBlocksOf<Process>&& detail::HasNoiseBlocks<Process>::value;
+
+  /// No off-diagonal identity block: the sum of the steps keeps the declared block pattern.
+  template <typename Process> static constexpr bool decimable() {
+    if constexpr (kBlocksOf<Process>) {
+      for (int I = 0; I < N / 3; ++I)
+        for (int J = 0; J < N / 3; ++J)
+          if (I != J && Process::kJacobianBlocks(I, J) == BlockKind::Identity) return false;
+    }
+    return true;
+  }
+
+  /// Fsum += F - I and Qsum += Q on the entries the propagation reads (eq. 11 summed).
+  template <typename Process> void accumulate(const Covariance& F, const Covariance& Q) {
+    if constexpr (kBlocksOf<Process>) {
+      for (int I = 0; I < N / 3; ++I)
+        for (int J = 0; J < N / 3; ++J) {
+          const BlockKind kind = Process::kJacobianBlocks(I, J);
+          if (kind == BlockKind::Scaled) {
+            for (int c = 0; c < 3; ++c)
+              Fsum_(3 * I + c, 3 * J + c) += F(3 * I + c, 3 * J + c) - (I == J ? Scalar(1) : Scalar(0));
+          } else if (kind == BlockKind::General) {
+            Fsum_.template block<3, 3>(3 * I, 3 * J) += F.template block<3, 3>(3 * I, 3 * J);
+            if (I == J) Fsum_.template block<3, 3>(3 * I, 3 * J).diagonal().array() -= Scalar(1);
+          }
+          if constexpr (kNoiseBlocksOf<Process>) {
+            if (!Process::kNoiseBlocks.zero(I, J))
+              Qsum_.template block<3, 3>(3 * I, 3 * J) += Q.template block<3, 3>(3 * I, 3 * J);
+          }
+        }
+      if constexpr (!kNoiseBlocksOf<Process>) Qsum_ += Q;
+    } else {
+      Fsum_ += F;
+      Fsum_.diagonal().array() -= Scalar(1);
+      Qsum_ += Q;
+    }
+  }
+
+  /// P <- Fsum P Fsum^T + Qsum into the spare buffer, flipped on success; drops what is pending.
+  /// Out of line: one copy for predict and update.
+  template <typename Process> MARS_NOINLINE MARS_FLATTEN static Status propagateWith(Ekf& e) {
+    e.pending_ = 0;
+    Covariance& P = e.P_[e.cur_ ^ 1];  // the spare buffer: becomes the covariance on success
+    if constexpr (kBlocksOf<Process>) {
+      Scalar sum;
+      if constexpr (kCompact) {
+        const unsigned char* noise = nullptr;
+        if constexpr (detail::HasNoiseBlocks<Process>::value) noise = Process::kNoiseBlocks.data();
+        Covariance V;
+        sum = detail::compactSandwich(N, Process::kJacobianBlocks.data(), noise, e.Fsum_.data(), e.P_[e.cur_].data(),
+                                      e.Qsum_.data(), V.data(), P.data());
+      } else {
+        sum = Kernels::template columnSandwich<Process>(e.Fsum_, e.P_[e.cur_], e.Qsum_, P);
+      }
+      if (!std::isfinite(sum)) return Status::NonFinite;
+    } else {
+      P = Kernels::sandwich(e.Fsum_, e.P_[e.cur_]);
+      P += e.Qsum_;
+      if (!P.allFinite()) return Status::NonFinite;
+    }
+    e.cur_ ^= 1;
+    ++e.covarianceRevision_;
+    return Status::Ok;
+  }
 
   /// update() in the size-optimised build: the shared run-time-dimension kernels.
   template <int M>
@@ -250,6 +341,7 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     if (!x.allFinite()) return Status::NonFinite;
     detail::compactDowndate(N, M, U.data(), P_[cur_].data());
     x_ = x;
+    ++covarianceRevision_;
     return Status::Ok;
   }
 
@@ -283,10 +375,16 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
       }
       P(i, i) = maxVariance[i];
       capped = true;
+      ++covarianceRevision_;
     }
     return capped;
   }
 
+  /// Summed Jacobian and noise of the pending predictions (setPropagationInterval).
+  Covariance Fsum_, Qsum_;
+  Status (*propagate_)(Ekf&){nullptr};
+  int pending_{0}, interval_{1};
+  std::uint32_t covarianceRevision_{0};
   bool initialized_{false};
 };
 

@@ -55,6 +55,10 @@ template <typename Scalar, int N> struct RseParams {
   Scalar gapTorqueSigma{Scalar(0)};
   RseProcessNoise<Scalar> processNoise{};
   RseDisturbanceNoise<Scalar> disturbance{};  ///< unknown inputs (disturbance-aware model only)
+  /// Covariance propagation once every this many predictions (Ekf::setPropagationInterval; the
+  /// state is predicted on every one), clamped to [1, Ekf::kMaxPropagationInterval]. 1: the
+  /// paper's filter, every prediction.
+  int propagationInterval{4};
   /// Disturbance-aware model: the wrench from the full rotor model (eq. 1) at the RSE's own
   /// attitude and body rate (body-frame air velocity; hub velocities Omega x CA_i, the yaw
   /// damping of the rotor drag), instead of eq. (2) at the heading-frame velocity. The paper's
@@ -109,6 +113,11 @@ class ResilientEstimator {
     params_ = params;
     model_.body = RigidBodyParams<Scalar>::fromAirframe(params.airframe);
     model_.noise = params.processNoise;
+    using Filter = typename AidedFilter<State, Compact>::Filter;
+    const int k = params.propagationInterval;
+    filter_.setPropagationInterval(k < 1                                 ? 1
+                                   : k > Filter::kMaxPropagationInterval ? Filter::kMaxPropagationInterval
+                                                                         : k);
     wrench_.set(params.airframe);
     Scalar arm(0);
     for (const auto& r : params.airframe.rotors) arm = r.position.norm() > arm ? r.position.norm() : arm;
@@ -244,6 +253,7 @@ class ResilientEstimator {
     candidateUs_ = -1;
     // the restart keeps the disturbances as they were before this update (a linearised update
     // with tens of degrees of tilt error drives them far off)
+    filter_.completePrediction();
     const State before = filter_.state();
     const Covariance P0 = filter_.covariance();
     // a spin is a divergence, and the disturbances fed it (measured on a real flight: 5 m/s of
@@ -380,6 +390,10 @@ class ResilientEstimator {
   /// Counts accepted changes of the estimate (initialisation, predictions, updates): what
   /// depends on the estimate alone (ImuPrediction) need be formed again only when it changes.
   std::uint32_t revision() const { return revision_; }
+  /// Counts changes of covariance() (Ekf::covarianceRevision): with a propagation interval k the
+  /// covariance, and what is formed from it (imuPrediction's covariance), changes every k-th
+  /// prediction and at each update.
+  std::uint32_t covarianceRevision() const { return filter_.covarianceRevision(); }
 
   /// Estimated wind (earth frame, m/s), force (body, N) and torque (body, N m) disturbances;
   /// zero for the paper's model.
@@ -405,8 +419,9 @@ class ResilientEstimator {
   /// h_r (Sec. III-B) from the current estimate and the wrench acting now, and its covariance
   /// H P H^T plus the wrench's force covariance / m^2. h_gyro = Omega; h_acc = (f + d_f +
   /// R^T f_a(a)) / m with f the held wrench at the current air velocity a (disturbance model), or
-  /// (f + R^T f_a(v)) / m (paper). Invalid before the first tachometer sample.
-  ImuPrediction<Scalar> imuPrediction() const {
+  /// (f + R^T f_a(v)) / m (paper). Invalid before the first tachometer sample. Without
+  /// withCovariance only the means (gyro, accel, q) are formed, the covariances left zero.
+  ImuPrediction<Scalar> imuPrediction(bool withCovariance = true) const {
     ImuPrediction<Scalar> out;
     if (!filter_.initialized() || !hasHeld_) return out;
     const State& x = filter_.state();
@@ -424,6 +439,11 @@ class ResilientEstimator {
     out.gyro = x.Omega;
     out.accel = (f + drag) / m;
     Hv += Rt * params_.airframe.drag.jacobian(a) / m;
+    out.q = x.q;
+    if (!withCovariance) {
+      out.valid = out.gyro.allFinite() && out.accel.allFinite();
+      return out;
+    }
     const Matrix3<Scalar> Ha = skew(Vector3<Scalar>(drag / m));  // d(R^T f_a)/d theta = [R^T f_a]x
     // accelerometer rows: blocks (attitude Ha, velocity Hv, wind -Hv P, force I/m)
     constexpr int kB = State::DoF / 3;
@@ -455,7 +475,6 @@ class ResilientEstimator {
     out.covariance.template block<3, 3>(0, 3) = Sga;
     out.covariance.template block<3, 3>(3, 0) = Sga.transpose();
     out.covariance.template block<3, 3>(3, 3) = Saa + in.covariance.template block<3, 3>(0, 0) / (m * m);
-    out.q = x.q;
     out.attitudeCovariance = P.template block<3, 3>(State::kAtt, State::kAtt);
     out.valid = out.gyro.allFinite() && out.accel.allFinite() && out.covariance.allFinite() &&
                 out.attitudeCovariance.allFinite();

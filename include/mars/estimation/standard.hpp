@@ -88,6 +88,9 @@ template <typename Scalar> struct StandardParams {
   AidingParams<Scalar> aiding{};
   Scalar gyroBiasSigma{Scalar(0.01)};  ///< rad/s, initial
   Scalar accelBiasSigma{Scalar(0.1)};  ///< m/s^2, initial
+  /// Covariance propagation once every this many IMU predictions (Ekf::setPropagationInterval;
+  /// the state is predicted on every one), clamped to [1, Ekf::kMaxPropagationInterval].
+  int propagationInterval{4};
 };
 
 /// Averages IMU samples over a stationary period and yields roll, pitch and gyro bias.
@@ -134,6 +137,11 @@ template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimat
   void setParams(const Params& params) {
     params_ = params;
     model_.noise = params.imuNoise;
+    using Filter = typename AidedFilter<State, Compact>::Filter;
+    const int k = params.propagationInterval;
+    filter_.setPropagationInterval(k < 1                                 ? 1
+                                   : k > Filter::kMaxPropagationInterval ? Filter::kMaxPropagationInterval
+                                                                         : k);
   }
   const Params& params() const { return params_; }
 

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "mars/core/block3.hpp"
+#include "mars/core/compiler.hpp"
 #include "mars/estimation/detail/compact_kernels.hpp"
 
 namespace mars {
@@ -184,7 +185,8 @@ template <typename Scalar, int N> struct EkfKernels {
   }
   /// Column i = 3 I + c of W = P F^T, rows from block firstNeeded(I) on.
   template <typename Pr, int I, int... K>
-  static void wColumn(const Scalar* f, const Scalar* p, Scalar* w, int c, std::integer_sequence<int, K...>) {
+  static void wColumn(const Scalar* MARS_RESTRICT f, const Scalar* MARS_RESTRICT p, Scalar* MARS_RESTRICT w, int c,
+                      std::integer_sequence<int, K...>) {
     constexpr int r0 = 3 * firstNeeded<Pr>(I), len = N - r0;
     if constexpr (len > 0 && !identityRow<Pr>(I)) {
       const int i = 3 * I + c;
@@ -208,8 +210,8 @@ template <typename Scalar, int N> struct EkfKernels {
   }
   /// Row block K (>= I) of column i of F W + Q, stored; returns its sum.
   template <typename Pr, int I, int K, int... J>
-  static Scalar outBlock(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o,
-                         std::integer_sequence<int, J...>) {
+  static Scalar outBlock(const Scalar* MARS_RESTRICT f, const Scalar* MARS_RESTRICT b, const Scalar* MARS_RESTRICT q,
+                         Scalar* MARS_RESTRICT o, std::integer_sequence<int, J...>) {
     if constexpr (K < I) {
       return Scalar(0);
     } else {
@@ -225,8 +227,8 @@ template <typename Scalar, int N> struct EkfKernels {
   }
   /// Column i = 3 I + c of F W + Q from row block I down; returns its sum.
   template <typename Pr, int I, int... K>
-  static Scalar outColumn(const Scalar* f, const Scalar* b, const Scalar* q, Scalar* o, int c,
-                          std::integer_sequence<int, K...>) {
+  static Scalar outColumn(const Scalar* MARS_RESTRICT f, const Scalar* MARS_RESTRICT b, const Scalar* MARS_RESTRICT q,
+                          Scalar* MARS_RESTRICT o, int c, std::integer_sequence<int, K...>) {
     const int i = 3 * I + c;
     constexpr auto seq = std::make_integer_sequence<int, kB>{};
     return (Scalar(0) + ... + outBlock<Pr, I, K>(f, b + i * N, q + i * N, o + i * N, seq));
@@ -246,7 +248,8 @@ template <typename Scalar, int N> struct EkfKernels {
     (mirrorBlock<L>(out), ...);
   }
   template <typename Pr, int... I>
-  static Scalar columnBlocks(const Scalar* f, const Scalar* p, const Scalar* q, Scalar* w, Scalar* o,
+  static Scalar columnBlocks(const Scalar* MARS_RESTRICT f, const Scalar* MARS_RESTRICT p,
+                             const Scalar* MARS_RESTRICT q, Scalar* MARS_RESTRICT w, Scalar* MARS_RESTRICT o,
                              std::integer_sequence<int, I...>) {
     constexpr auto seq = std::make_integer_sequence<int, kB>{};
     for (int c = 0; c < 3; ++c) (wColumn<Pr, I>(f, p, w, c, seq), ...);
