@@ -270,4 +270,34 @@ TYPED_TEST(GenericEkf, DecimatedPropagationThatOverflowsIsDroppedAndTheFilterGoe
   EXPECT_EQ(ekf.update(PosMeas<S>{}, z, R), Status::Ok);
 }
 
+// Steps of two process models are never summed together: a prediction with another model
+// propagates what the first left pending, then starts an interval of its own.
+TYPED_TEST(GenericEkf, DecimatedPropagationOfAnotherModelCompletesThePendingStepsFirst) {
+  using S = TypeParam;
+  using M2 = Eigen::Matrix<S, 2, 2>;
+  using V2 = Eigen::Matrix<S, 2, 1>;
+  Ekf<Cv<S>> ekf, every;
+  ASSERT_EQ(ekf.setPropagationInterval(4), Status::Ok);
+  ASSERT_EQ(ekf.reset(Cv<S>{V2(1, 2)}, M2::Identity()), Status::Ok);
+  ASSERT_EQ(every.reset(Cv<S>{V2(1, 2)}, M2::Identity()), Status::Ok);
+  CvProcess<S> cv;
+  ShearProcess<S> shear;
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_EQ(ekf.predict(cv, S(0.1), S(0.01)), Status::Ok);
+    ASSERT_EQ(every.predict(cv, S(0.1), S(0.01)), Status::Ok);
+  }
+  ASSERT_EQ(ekf.pendingPredictions(), 2);
+  const M2 afterCv = [&] {
+    Ekf<Cv<S>> copy = ekf;
+    EXPECT_EQ(copy.completePrediction(), Status::Ok);
+    return copy.covariance();
+  }();
+  ASSERT_EQ(ekf.predict(shear, S(0.5), S(0.01)), Status::Ok);
+  EXPECT_EQ(ekf.pendingPredictions(), 1);
+  EXPECT_EQ(ekf.covariance(), afterCv);  // the constant-velocity steps, propagated alone
+  ASSERT_EQ(every.predict(shear, S(0.5), S(0.01)), Status::Ok);
+  ASSERT_EQ(ekf.completePrediction(), Status::Ok);
+  EXPECT_LT((ekf.covariance() - every.covariance()).norm(), S(1e-3) * every.covariance().norm());
+}
+
 }  // namespace

@@ -89,6 +89,9 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     if (!initialized_) return Status::NotInitialized;
     if (!(dt == dt) || !model.inputFinite(u)) return Status::NonFinite;
     if (!(dt > Scalar(0)) || dt > maxDt) return Status::BadTimeStep;
+    // steps of another process model are not summed with this one's (their block patterns may
+    // differ): what they left pending is propagated first
+    if (pending_ > 0 && propagate_ != &propagateWith<Process>) propagate_(*this);
     // the first step of an interval writes F and Q into the sums, later ones into locals
     const bool first = pending_ == 0;
     Covariance Fl, Ql;
