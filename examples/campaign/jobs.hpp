@@ -41,11 +41,14 @@ inline const AttackKind kMain[] = {AttackKind::AcousticDoS, AttackKind::Acoustic
 
 /// --wind-prior: the RSE's initial horizontal wind sigma, m/s (0: the library default).
 inline double gWindPrior = 0;
+/// --wind-density: the RSE's horizontal wind density, m/s/sqrt(s) (0: the library default).
+inline double gWindDensity = 0;
 
 inline MarsParams<double, 4> marsParams() {
   MarsParams<double, 4> p;
   p.resilient.airframe = x500<double>();
   if (gWindPrior > 0) p.resilient.disturbance.windInit = Vector3<double>(gWindPrior, gWindPrior, 0);
+  if (gWindDensity > 0) p.resilient.disturbance.wind.template head<2>().setConstant(gWindDensity);
   return p;
 }
 

@@ -74,6 +74,9 @@ int main(int argc, char** argv) {
                  "the resilient estimator's initial horizontal wind sigma, m/s (0: the default, "
                  "RseDisturbanceNoise::withDefaults); the trade-off of docs/disturbance.md")
       ->check(CLI::Range(0.0, 50.0));
+  app.add_option("--wind-density", gWindDensity,
+                 "the resilient estimator's horizontal wind density, m/s/sqrt(s) (0: the default)")
+      ->check(CLI::Range(0.0, 10.0));
   app.add_option("--merge", merge, "merge the trials.csv of these shard directories (DIR1,DIR2,...)");
   try {
     app.parse(argc, argv);

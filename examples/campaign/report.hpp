@@ -63,6 +63,7 @@ class Report {
         << " trials, " << wall_ << " s wall). Every number below was produced by the run that wrote this file; "
         << "paper values are quoted beside them. Simulation: mars::sim (x500, PX4 SITL rates), not Gazebo.";
     if (gWindPrior > 0) md_ << " RSE wind prior: " << gWindPrior << " m/s (--wind-prior).";
+    if (gWindDensity > 0) md_ << " RSE wind density: " << gWindDensity << " m/s/sqrt(s) (--wind-density).";
     md_ << "\n\n";
     // every section of a full run; a run with --only has the sections of its experiments
     if (has("estimation")) estimation();

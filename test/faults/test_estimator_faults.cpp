@@ -107,11 +107,14 @@ TYPED_TEST(Faults, EveryStreamResumesAfterAGapOfAnyLength) {
       EXPECT_GT(f.rse.timeUs(), to + 4000000) << "gap " << gap << " s, stream " << stream;
       EXPECT_GT(f.std.timeUs(), to + 4000000) << "gap " << gap << " s, stream " << stream;
       // back on track 10 s after the gap (measured worst: 0.23 m and 0.6 deg after 5 s without
-      // GPS; bridging a 5 s tachometer gap on the held wrench instead of re-anchoring left 76 deg)
+      // GPS; bridging a 5 s tachometer gap on the held wrench instead of re-anchoring left 76 deg).
+      // The tilt bound is 3 deg since the wind density of turbulence (0.4 m/s/sqrt(s), for 6 m/s
+      // of wind): in this calm hover the wandering wind estimate costs tilt, worst 2.4 deg after
+      // a 0.5 s gap (under 2 deg with the calm-air density 0.1)
       std::printf("gap %.3f s, stream %d: RSE position error %.3f m, tilt error %.2f deg 10 s later\n", gap, stream,
                   f.positionError(), f.tiltError() * 180 / kPi);
       EXPECT_LT(f.positionError(), 0.5) << "gap " << gap << " s, stream " << stream;
-      EXPECT_LT(f.tiltError(), 2.0 * kPi / 180) << "gap " << gap << " s, stream " << stream;
+      EXPECT_LT(f.tiltError(), 3.0 * kPi / 180) << "gap " << gap << " s, stream " << stream;
     }
   }
 }
@@ -166,7 +169,7 @@ TYPED_TEST(Faults, ALostAttitudeIsReacquiredByAGoodFixNotByAnOutlier) {
   EXPECT_FALSE(f.rse.attitudeLost());
   EXPECT_EQ(f.refused, 0);
   EXPECT_LT(f.positionError(), 0.5);
-  EXPECT_LT(f.tiltError(), 2.0 * kPi / 180);
+  EXPECT_LT(f.tiltError(), 3.0 * kPi / 180);  // measured 2.1 deg (the wind density, above)
   // the first good fix after the loss says so
   Flight<S> g;
   g.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });

@@ -142,14 +142,17 @@ template <typename Scalar> struct RseProcessModel {
 /// centre-of-mass offset, a thrust-coefficient error, the wind at take-off) and a density (for
 /// its variation in flight). Zero takes the default from the airframe (withDefaults), with W
 /// the weight and l the largest arm:
-///   wind: initial 2 m/s, density 0.1 m/s/sqrt(s), horizontal (vertical air motion is not
-///   modelled: it acts like the thrust disturbance);
+///   wind: initial 2 m/s, density 0.4 m/s/sqrt(s), time constant 600 s (a steady-state sigma
+///   of 7 m/s), horizontal (vertical air motion is not modelled: it acts like the thrust
+///   disturbance). The density is that of Dryden turbulence in about 5 m/s of mean wind
+///   (MIL-F-8785C low altitude: sigma_u ~ 0.19 W, L_u ~ 36 m at 5 m height, air speed ~ W in
+///   hover, sigma_u sqrt(2 W / L_u) ~ 0.045 W^1.5); 0.1 suits calm air (docs/disturbance.md);
 ///   force: initial 0.02 W horizontal and 0.05 W along the thrust axis, density 0.002 W/sqrt(s)
 ///   and 0.01 W/sqrt(s) (a horizontal body force looks like tilt to the fixes: kept tight);
 ///   torque: initial 0.02 W l, density 0.0002 W l/sqrt(s) per axis (every bit of torque
 ///   uncertainty is body-rate uncertainty, and that bounds how small a gyro attack the residual
 ///   sees);
-///   time constants 600 s.
+///   force and torque time constants 600 s.
 template <typename Scalar> struct RseDisturbanceNoise {
   Vector3<Scalar> wind{Vector3<Scalar>::Zero()};        ///< m/s/sqrt(s), earth x, y, z
   Vector3<Scalar> force{Vector3<Scalar>::Zero()};       ///< N/sqrt(s), body x, y, z
@@ -157,13 +160,13 @@ template <typename Scalar> struct RseDisturbanceNoise {
   Vector3<Scalar> windInit{Vector3<Scalar>::Zero()};    ///< m/s
   Vector3<Scalar> forceInit{Vector3<Scalar>::Zero()};   ///< N
   Vector3<Scalar> torqueInit{Vector3<Scalar>::Zero()};  ///< N m
-  Scalar windTimeS{Scalar(3600)}, forceTimeS{Scalar(600)}, torqueTimeS{Scalar(600)};
+  Scalar windTimeS{Scalar(600)}, forceTimeS{Scalar(600)}, torqueTimeS{Scalar(600)};
 
   /// Zero densities replaced by the airframe defaults above (mass m, largest arm l).
   RseDisturbanceNoise withDefaults(Scalar mass, Scalar arm) const {
     RseDisturbanceNoise n = *this;
     const Scalar W = mass * kGravity<Scalar>;
-    const Vector3<Scalar> w(Scalar(0.1), Scalar(0.1), Scalar(0.001)), w0(Scalar(2), Scalar(2), Scalar(0.01));
+    const Vector3<Scalar> w(Scalar(0.4), Scalar(0.4), Scalar(0.001)), w0(Scalar(2), Scalar(2), Scalar(0.01));
     const Vector3<Scalar> f(Scalar(0.002) * W, Scalar(0.002) * W, Scalar(0.01) * W);
     const Vector3<Scalar> f0(Scalar(0.02) * W, Scalar(0.02) * W, Scalar(0.05) * W);
     const Vector3<Scalar> t = Vector3<Scalar>::Constant(Scalar(0.0002) * W * arm);
