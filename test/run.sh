@@ -39,9 +39,9 @@ cmake --build build/clang-asan -j"$jobs"
 lap "clang-asan build"
 # Under the sanitizers the numerics run 10-50x slower. Left to the Release run: tests that repeat
 # one code path many times to make a statistical claim (the one-hour runs of both builds of the
-# EKF, the NEES/NIS Monte Carlo of both RSE models, the closed-loop 10-of-10 hover trials, the
-# IMU-dropout and GPS-outage sweeps (the outage sweep 47 s here), the 10-seed tachometer-fault
-# sweeps (223 s and 80 s), the DAE training, the full identification fits of the simulated x500
+# EKF, the NEES/NIS Monte Carlo of both RSE models, the closed-loop 10-of-10 hover trials and
+# 6 m/s wind flights, the IMU-dropout and GPS-outage sweeps (the outage sweep 47 s here), the
+# 10-seed tachometer-fault sweeps (223 s and 80 s), the DAE training, the full identification fits of the simulated x500
 # (22-50 s each here)); their single-trial neighbours run here (MarsClosedLoop.ReturnsToNominal*,
 # Tracking*, PipelineFaults.DetectionResumes* and the rest of PipelineFaults.*,
 # TachometerFaultsClosedLoop.{AZeroTachometer*,Hexarotor*}, the IdentifySim.* error paths, the
@@ -50,6 +50,7 @@ lap "clang-asan build"
 long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\..*|PipelineFaults\.ImuDropouts.*'
 long+='|PipelineFaults\.AGpsOutageInNormalFlight.*'
 long+='|MarsClosedLoop\.(HoverSurvivesEachAttackInTenOfTenTrials|NoFalseAlarmInTenAttackFreeHovers)|Dae\.Trains.*'
+long+='|MagnetometerClosedLoop\.NoFalseAlarmInSixMetresPerSecondOfTurbulentWind'
 long+='|TachometerFaultsClosedLoop\.(OneFailedTachometerWithAHealthyImu.*|AZeroOrLostTachometerDuringAnAttack.*)'
 long+='|IdentifySim\.(UlogPathMatchesTheCsvPath|FullModelRecoversTheX500Coefficients|NearHoverModelMeetsTheAccuracyTargets'
 long+='|CoefficientFileRoundTripsIntoTheEstimatorTypes|RotorSpeedsThatCannotExplainTheThrustAreNotAUsableFit'

@@ -164,4 +164,64 @@ TEST(MagnetometerClosedLoop, HoldsTheResilientTiltThroughAGpsOutageThatAHeadingD
   EXPECT_GT(headingWorst, 10.0);  // the same outages with the heading alone: the rotor model drifts
 }
 
+// --- clean flight in 6 m/s of mean wind with Dryden turbulence, a magnetometer for the heading
+namespace windy {
+
+class AlarmCount : public sim::MarsComputer<4> {
+ public:
+  using sim::MarsComputer<4>::MarsComputer;
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    sim::MarsComputer<4>::onTachometers(tUs, w);
+    raised += lastOutput().policy.events.has(RecoveryEvent::AlarmRaised);
+  }
+  int raised{0};
+};
+
+/// System alarms of one attack-free 300 s flight (the campaign's false-alarm trial: mean wind
+/// of 6 m/s from a direction drawn from the seed, site field 66.9 / 2.4 deg).
+int alarmsOf(int mission, std::uint64_t seed, const RseDisturbanceNoise<double>& wind) {
+  sim::TrialConfig cfg;
+  cfg.seed = seed;
+  cfg.durationS = 300;
+  const double dir = 2.0 * kPi * std::fmod(double(seed) * 0.6180339887498949, 1.0);
+  cfg.wind.mean = Vector3<double>(6.0 * std::cos(dir), 6.0 * std::sin(dir), 0.0);
+  cfg.wind.windAt6m = 6.0;
+  cfg.sensors.magnetometer = true;
+  cfg.sensors.magInclinationDeg = 66.9;
+  cfg.sensors.magDeclinationDeg = 2.4;
+  MarsParams<double, 4> p = params<double>();
+  p.magnetometer.earthField = earthMagneticField(66.9 * kPi / 180.0, 2.4 * kPi / 180.0);
+  p.resilient.disturbance = wind;
+  sim::Mission m = mission == 0   ? sim::Mission::hover(cfg.start, 1.0)
+                   : mission == 1 ? sim::Mission::trackingX(cfg.start)
+                   : mission == 2 ? sim::Mission::square(cfg.start)
+                                  : sim::Mission::randomWaypoints(cfg.start, seed);
+  AlarmCount fc(p);
+  EXPECT_FALSE(sim::runTrial(x500<double>(), cfg, m, fc).crashed) << "mission " << mission << " seed " << seed;
+  return fc.raised;
+}
+
+}  // namespace windy
+
+// The flights of the campaign's 6 m/s mix that alarmed with the calm-air wind density
+// (0.1 m/s/sqrt(s), 3600 s: 9 alarms in these 8 flights, 2026-12-21). With the default, the density
+// of Dryden turbulence, the wind's uncertainty widens the accelerometer's predicted band by the
+// drag it may cause, and none does (campaign: 0 in 5 h, probe: 0 in 13.3 h over 40 seeds).
+TEST(MagnetometerClosedLoop, NoFalseAlarmInSixMetresPerSecondOfTurbulentWind) {
+  const std::pair<int, std::uint64_t> flights[] = {{0, 508}, {0, 514}, {1, 508}, {1, 514},
+                                                   {2, 514}, {3, 508}, {3, 509}, {3, 513}};
+  RseDisturbanceNoise<double> calm;
+  calm.wind = Vector3<double>(0.1, 0.1, 0.001);
+  calm.windTimeS = 3600;
+  int withDefault = 0, withCalm = 0;
+  for (const auto& [mission, seed] : flights) {
+    const int a = windy::alarmsOf(mission, seed, RseDisturbanceNoise<double>{});
+    EXPECT_EQ(a, 0) << "mission " << mission << " seed " << seed;
+    withDefault += a;
+    withCalm += windy::alarmsOf(mission, seed, calm);
+  }
+  EXPECT_EQ(withDefault, 0);
+  EXPECT_GE(withCalm, 3);  // the cases still separate the two densities
+}
+
 }  // namespace magnetometer_test

@@ -194,21 +194,19 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
       return Status::Rejected;
     }
     // U = P H^T L^-T column by column (forward substitution over the columns of L^T), then
-    // dx = U w and the posterior variances diag(P) - rowsum(U .* U); all loops run down columns
+    // dx = U w and the posterior variances diag(P) - rowsum(U .* U); one pass down each column,
+    // each entry of U formed in a register (a scalar FPU loads and stores it once)
     const auto& L = chol.matrixL();
     Eigen::Matrix<Scalar, N, M> U;
     Tangent dx = Tangent::Zero();
     Tangent var = P0.diagonal();
     for (int m = 0; m < M; ++m) {
       const Scalar inv = Scalar(1) / L(m, m);
-      for (int i = 0; i < N; ++i) U(i, m) = PHt(i, m);
-      for (int k = 0; k < m; ++k) {
-        const Scalar lmk = L(m, k);
-        for (int i = 0; i < N; ++i) U(i, m) -= U(i, k) * lmk;
-      }
       const Scalar wm = w(m);
       for (int i = 0; i < N; ++i) {
-        const Scalar u = U(i, m) * inv;
+        Scalar u = PHt(i, m);
+        for (int k = 0; k < m; ++k) u -= U(i, k) * L(m, k);
+        u *= inv;
         U(i, m) = u;
         dx(i) += u * wm;
         var(i) -= u * u;
@@ -220,12 +218,13 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     const State x = x_.plus(dx);
     if (!x.allFinite()) return Status::NonFinite;
     // P <- P - U U^T on the upper triangle, then mirrored; finite diagonal entries bound the
-    // off-diagonal ones (|(U U^T)_ij| <= |U_i| |U_j|)
-    for (int j = 0; j < N; ++j)
-      for (int m = 0; m < M; ++m) {
-        const Scalar ujm = U(j, m);
-        for (int i = 0; i <= j; ++i) P0(i, j) -= U(i, m) * ujm;
-      }
+    // off-diagonal ones (|(U U^T)_ij| <= |U_i| |U_j|). Row j of U is held in registers and each
+    // entry of P is loaded and stored once, not M times (Cortex-M7, RSE GPS update: 27,856
+    // instructions, 31,524 before)
+    for (int j = 0; j < N; ++j) {
+      const Eigen::Matrix<Scalar, 1, M> uj = U.row(j);
+      for (int i = 0; i <= j; ++i) P0(i, j) -= U.row(i).dot(uj);  // fixed-size: unrolled
+    }
     for (int j = 0; j < N; ++j)
       for (int i = j + 1; i < N; ++i) P0(i, j) = P0(j, i);
     x_ = x;
