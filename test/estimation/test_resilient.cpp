@@ -111,8 +111,9 @@ TYPED_TEST(Rse, TorqueModelErrorWidensTheRateBandWithTheTorqueOnly) {
     for (int i = 0; i < 4; ++i) w(i) += p.airframe.rotors[i].position.y() > S(0) ? -differential : differential;
     for (int k = 1; k <= 25; ++k) {  // 0.1 s with fixes at 50 Hz (the aided band)
       EXPECT_EQ(rse.predict(1000000 + 4000 * k, w), Status::Ok);
-      if (k % 5 == 0)
+      if (k % 5 == 0) {
         EXPECT_TRUE(accepted(rse.updatePositionVelocity(1000000 + 4000 * k, Vector3<S>(0, 0, -5), Vector3<S>::Zero())));
+      }
     }
     const ImuPrediction<S> h = rse.imuPrediction();
     return Vector3<S>(h.covariance.template topLeftCorner<3, 3>().diagonal());

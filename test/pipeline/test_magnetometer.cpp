@@ -213,14 +213,12 @@ TEST(MagnetometerClosedLoop, NoFalseAlarmInSixMetresPerSecondOfTurbulentWind) {
   RseDisturbanceNoise<double> calm;
   calm.wind = Vector3<double>(0.1, 0.1, 0.001);
   calm.windTimeS = 3600;
-  int withDefault = 0, withCalm = 0;
+  int withCalm = 0;
   for (const auto& [mission, seed] : flights) {
-    const int a = windy::alarmsOf(mission, seed, RseDisturbanceNoise<double>{});
-    EXPECT_EQ(a, 0) << "mission " << mission << " seed " << seed;
-    withDefault += a;
+    EXPECT_EQ(windy::alarmsOf(mission, seed, RseDisturbanceNoise<double>{}), 0)
+        << "mission " << mission << " seed " << seed;
     withCalm += windy::alarmsOf(mission, seed, calm);
   }
-  EXPECT_EQ(withDefault, 0);
   EXPECT_GE(withCalm, 3);  // the cases still separate the two densities
 }
 

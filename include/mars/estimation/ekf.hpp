@@ -219,8 +219,7 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     if (!x.allFinite()) return Status::NonFinite;
     // P <- P - U U^T on the upper triangle, then mirrored; finite diagonal entries bound the
     // off-diagonal ones (|(U U^T)_ij| <= |U_i| |U_j|). Row j of U is held in registers and each
-    // entry of P is loaded and stored once, not M times (Cortex-M7, RSE GPS update: 27,856
-    // instructions, 31,524 before)
+    // entry of P is loaded and stored once, not M times (the cost: docs/performance.md)
     for (int j = 0; j < N; ++j) {
       const Eigen::Matrix<Scalar, 1, M> uj = U.row(j);
       for (int i = 0; i <= j; ++i) P0(i, j) -= U.row(i).dot(uj);  // fixed-size: unrolled
