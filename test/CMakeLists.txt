@@ -29,7 +29,14 @@ endfunction()
 
 mars_add_gtest(test_core core/test_math.cpp)
 mars_add_gtest(test_model model/test_rotor.cpp model/test_airframe.cpp model/test_dynamics.cpp)
-mars_add_gtest(test_no_malloc test_no_malloc.cpp)
+# MARS_TEST_NO_MALLOC / MARS_TEST_SIM OFF leave test_no_malloc / test_sim out (test/run.sh's
+# sanitizer build: the no-heap claim does not depend on the compiler, and the simulator runs
+# there inside the closed-loop tests).
+option(MARS_TEST_NO_MALLOC "Build test_no_malloc (no heap allocation on any per-step path)" ON)
+option(MARS_TEST_SIM "Build test_sim (the simulator's plant, sensors, wind and attacks)" ON)
+if(MARS_TEST_NO_MALLOC)
+  mars_add_gtest(test_no_malloc test_no_malloc.cpp)
+endif()
 # Fault tolerance (issue 19): gaps, time stamps, outliers, IMU silence, health, failed tachometers.
 mars_add_gtest(test_faults faults/test_estimator_faults.cpp faults/test_pipeline_faults.cpp
                faults/test_tachometer_faults.cpp)
@@ -107,8 +114,10 @@ target_link_libraries(test_estimation_compact PRIVATE mars::sim)
 target_compile_definitions(test_estimation_compact PRIVATE MARS_COMPACT=1)
 endif()
 
-mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
-target_link_libraries(test_sim PRIVATE mars::sim)
+if(MARS_TEST_SIM)
+  mars_add_gtest(test_sim sim/test_attacks.cpp sim/test_plant.cpp sim/test_closed_loop.cpp)
+  target_link_libraries(test_sim PRIVATE mars::sim)
+endif()
 
 mars_add_gtest(test_detection detection/test_detectors.cpp recovery/test_policy.cpp)
 mars_add_gtest(test_pipeline pipeline/test_mars_closed_loop.cpp pipeline/test_dae.cpp pipeline/test_external_estimator.cpp
