@@ -51,9 +51,9 @@ lap "clang-asan build"
 # Tracking*, PipelineFaults.DetectionResumes* and the rest of PipelineFaults.*,
 # TachometerFaultsClosedLoop.{AZeroTachometer*,Hexarotor*}, the IdentifySim.* error paths, the
 # fuzzers and identify_cli_*, whose fits of 90 s and 20 s of the simulated log run the fit code
-# under the sanitizers), and the fits of the shared real flights in IdentifyRealFlight.* (115 s
-# here; identify_cli_real_flights runs the same fits and replays here through the README's
-# commands).
+# under the sanitizers), and the fits and replays of the shared real flights in
+# IdentifyRealFlight.* (115 s here; identify_cli_real_flights runs the same fits here through the
+# documented commands, on the same files, and identify_cli_replay_sim the replay code).
 long='^((compact\.)?Robust\.(OneHour|StandardEstimatorOneHour).*|RseConsistency\..*|PipelineFaults\.ImuDropouts.*'
 long+='|PipelineFaults\.AGpsOutageInNormalFlight.*'
 long+='|MarsClosedLoop\.(HoverSurvivesEachAttackInTenOfTenTrials|NoFalseAlarmInTenAttackFreeHovers)|Dae\.Trains.*'
