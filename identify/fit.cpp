@@ -88,13 +88,17 @@ template <typename T> RotorCoefficients<T> coefficientsOf(const Layout& L, const
   return c;
 }
 
-/// Net wrench of the model for one sample, eq. (3), with eq. (1) or eq. (2) per rotor, plus the
-/// rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i when omegaDot is given.
+/// Net wrench of the model for one sample, eq. (3), with eq. (1) or eq. (2) per rotor (the
+/// library's rotor model, mu5 included), plus the rotors' angular-momentum torque
+/// (rotorMomentTorque: the spin-up reaction -eps_i J_r domega_i/dt k_i and the gyroscopic term)
+/// when omegaDot is given.
 template <typename T>
-void netWrench(const RotorCoefficients<T>& c, const VehicleModel& veh, const double* omega, const Vector3<double>& v,
-               const Vector3<double>& Omega, bool full, Vector3<T>& F, Vector3<T>& M,
+void netWrench(const RotorCoefficients<T>& coefficients, const VehicleModel& veh, const double* omega,
+               const Vector3<double>& v, const Vector3<double>& Omega, bool full, Vector3<T>& F, Vector3<T>& M,
                const Vector3<T>& com = Vector3<T>::Zero(), const double* omegaDot = nullptr, T jr = T(0), T mu5 = T(0),
                T kx = T(1)) {
+  RotorCoefficients<T> c = coefficients;
+  c.mu5 = mu5;
   F.setZero();
   M.setZero();
   const Vector3<T> vT = v.cast<T>(), wT = Omega.cast<T>();
@@ -106,11 +110,13 @@ void netWrench(const RotorCoefficients<T>& c, const VehicleModel& veh, const dou
                              : rotorNearHover(c, g, T(omega[i]), vT);
     F += w.force;
     M += g.position.cross(w.force) + w.torque;
-    if (omegaDot) M -= g.normal * (g.epsilon * jr * T(omegaDot[i]));
-    if (mu5 != T(0)) {
-      const Vector3<T> vA = full ? Vector3<T>(vT + wT.cross(g.position)) : vT;
-      M -= T(omega[i]) * mu5 * vA.cross(g.normal);
-    }
+  }
+  if (omegaDot) {  // linear in J_r: the library's torque per unit J_r, times jr
+    RotorCoefficients<double> unit;
+    unit.rotorInertia = 1;
+    const auto n = Eigen::Index(veh.rotors.size());
+    const Eigen::Map<const Eigen::VectorXd> w(omega, n), wd(omegaDot, n);
+    M += jr * rotorMomentTorque(unit, veh.rotors, w, wd, Omega).cast<T>();
   }
 }
 
@@ -603,6 +609,7 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
                                      ? Vector3<double>(thetaHat[std::size_t(L.cg)], thetaHat[std::size_t(L.cg + 1)], 0)
                                      : Vector3<double>::Zero();
   const double jrHat = L.jr >= 0 ? thetaHat[std::size_t(L.jr)] : 0.0;
+
   const double kxHat = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
   auto accelBiasOf = [&](std::size_t i) {
     if (L.ba < 0) return Vector3<double>::Zero().eval();
@@ -640,6 +647,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   };
   auto tauNh = [&](std::size_t i) {
     Vector3<double> F, M;
+    // K_cp compensates what eq. (2) alone leaves (the paper's stage); the RSE's mu5 and
+    // rotor-momentum torque come on top (measured both ways: docs/identify.md)
     netWrench(nh, veh, &s.omega[i * std::size_t(s.rotors)], s.vHeading[i], s.gyro[i], false, F, M, comHat, nullptr, 0.0,
               0.0, kxHat);
     return M;
@@ -721,14 +730,14 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   res.rotorInertia = jrHat;
   res.mu5 = L.m5 >= 0 ? thetaHat[std::size_t(L.m5)] : 0.0;
   res.armScaleX = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
-  cs.mu5 = res.mu5;
+  cs.rotor.mu5 = res.mu5;
   cs.rotors.clear();
   for (const auto& g : veh.rotors) {  // the geometry the fit used: the nominal one with the fitted arm scale
     RotorGeometry<double> r = g;
     r.position.x() *= res.armScaleX;
     cs.rotors.push_back(r);
   }
-  cs.rotorInertia = jrHat;
+  cs.rotor.rotorInertia = jrHat;
   res.accelBias = accelBiasOf(0);
 
   // -- training and held-out evaluation, the plotted series --

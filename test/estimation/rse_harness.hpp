@@ -23,8 +23,13 @@ struct RseRunStats {
 template <typename S, typename Estimator = ResilientEstimator<S, 4>> struct RseRun {
   SimFlight flight;
   Estimator rse;
+  bool strict = true;  ///< every call must return Ok (else they are counted in refused)
+  int refused = 0;
 
   RseRun(unsigned seed, const RseParams<S, 4>& params = x500RseParams<S>()) : flight(seed), rse(params) {}
+  /// The flight of params.airframe (the truth's airframe, in double), with yaw steps every yawStepS.
+  RseRun(unsigned seed, const Airframe<double, 4>& truth, const RseParams<S, 4>& params, double yawStepS)
+      : flight(seed, truth, yawStepS), rse(params) {}
 
   /// Initialises from the truth, rotated by an attitude error (rad, body rotation vector).
   Status start(const Vector3<double>& attitudeError = Vector3<double>::Zero(), double attSigma = 0.05) {
@@ -45,13 +50,19 @@ template <typename S, typename Estimator = ResilientEstimator<S, 4>> struct RseR
     const bool gps = flight.tick();
     const std::int64_t t = flight.timeUs();
     const Status s = rse.predict(t, flight.tachometers().cast<S>());
-    EXPECT_EQ(s, Status::Ok);
+    if (strict) EXPECT_EQ(s, Status::Ok);
+    refused += s != Status::Ok;
     if (gps) {
       Innovation<S, 6> info;
-      EXPECT_EQ(rse.updatePositionVelocity(t, flight.gpsPosition().cast<S>(), flight.gpsVelocity().cast<S>(), &info),
-                Status::Ok);
+      const Status f =
+          rse.updatePositionVelocity(t, flight.gpsPosition().cast<S>(), flight.gpsVelocity().cast<S>(), &info);
       if (nis) *nis = double(info.nis);
-      EXPECT_EQ(rse.updateHeading(t, S(flight.compass())), Status::Ok);
+      const Status h = rse.updateHeading(t, S(flight.compass()));
+      if (strict) {
+        EXPECT_EQ(f, Status::Ok);
+        EXPECT_EQ(h, Status::Ok);
+      }
+      refused += (f != Status::Ok) + (h != Status::Ok);
     }
     return gps;
   }

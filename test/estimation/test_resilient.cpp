@@ -1,6 +1,8 @@
 // Accuracy, convergence and robustness of the resilient state estimator.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "../scalar_types.hpp"
 #include "rse_harness.hpp"
 
@@ -123,5 +125,91 @@ TYPED_TEST(Rse, TorqueModelErrorWidensTheRateBandWithTheTorqueOnly) {
   const Vector3<S> roll0 = gyroVariance(S(0), S(40)), roll1 = gyroVariance(S(0.1), S(40));
   EXPECT_GT(roll1.x(), S(1.02) * roll0.x());  // roll torque: the roll-rate band widens (5% here)
   EXPECT_LT(std::abs(roll1.z() - roll0.z()), S(0.05) * roll0.z());
+}
+
+// A vehicle whose rotors carry angular momentum (J_r = 6e-5 kg m^2, about an x500 propeller):
+// yaw steps of 1.2 rad every 2 s make the rotors' spin-up reaction the largest yaw torque. The
+// RSE that knows J_r (the rotor accelerations from its tachometers) follows the yaw rate; the
+// one that does not (eqs. 1-2 only) lags it.
+TYPED_TEST(Rse, RotorInertiaTorqueFromTachometersFollowsYawSteps) {
+  using S = TypeParam;
+  Airframe<double, 4> truth = x500<double>();
+  truth.rotor.rotorInertia = 6e-5;
+  const auto yawRateRmse = [&](double jr, double* nees) {
+    auto p = mars::test::x500RseParams<S>();
+    p.airframe.rotor.rotorInertia = S(jr);
+    RseRun<S> run(11, truth, p, 2.0);
+    run.strict = jr > 0;  // without J_r the heading gate may refuse fixes
+    EXPECT_EQ(run.start(), Status::Ok);
+    double sq = 0, nz = 0;
+    long n = 0;
+    for (int k = 0; k < 250 * 20; ++k) {
+      run.step();
+      if (k < 250 * 3) continue;
+      const double e = run.rateError().z();
+      sq += e * e;
+      nz += e * e /
+            double(run.rse.covariance()(ResilientEstimator<S, 4>::State::kRate + 2,
+                                        ResilientEstimator<S, 4>::State::kRate + 2));
+      ++n;
+    }
+    *nees = nz / double(n);
+    if (jr == 0) std::printf("without J_r: %d fixes refused\n", run.refused);
+    return std::sqrt(sq / double(n));
+  };
+  double neesWith = 0, neesWithout = 0;
+  const double with = yawRateRmse(6e-5, &neesWith), without = yawRateRmse(0, &neesWithout);
+  std::printf("yaw-rate RMSE with J_r %.4f rad/s (NEES %.2f), without %.4f rad/s (NEES %.2f)\n", with, neesWith,
+              without, neesWithout);
+  EXPECT_LT(with, 0.5 * without);
+  EXPECT_LT(neesWith, 3.0);  // its band covers what is left
+}
+
+// The rotor accelerations behind the rotor-inertia torque: a steady ramp of the tachometers is
+// read at its slope; a refused sample leaves them as they were; after a gap longer than
+// rotorAccelerationMaxGapS the next accepted sample restarts them from its own difference
+// quotient; and the spin-up shows in the yaw torque the RSE predicts with (rotor 1 is CCW:
+// nose-right, +z).
+TYPED_TEST(Rse, RotorAccelerationsFromTachometers) {
+  using S = TypeParam;
+  auto p = mars::test::x500RseParams<S>();
+  p.airframe.rotor.rotorInertia = S(6e-5);
+  ResilientEstimator<S, 4> rse(p);
+  ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+  std::int64_t t = 1000000;
+  for (int k = 0; k < 50; ++k) {  // 0.2 s of rotor 1 spinning up at 500 rad/s^2
+    t += 4000;
+    w(0) += S(2);
+    ASSERT_TRUE(accepted(rse.predict(t, w)));
+  }
+  EXPECT_NEAR(rse.rotorAccelerations()(0), S(500), S(1));
+  EXPECT_NEAR(rse.rotorAccelerations()(1), S(0), S(1e-3));
+  const S tauWith = rse.currentInput().u.torque.z();
+  const RotorSpeeds<S, 4> before = rse.rotorAccelerations();
+  RotorSpeeds<S, 4> bad = w;
+  bad(2) = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(rse.predict(t + 4000, bad), Status::NonFinite);
+  EXPECT_EQ(rse.rotorAccelerations(), before);
+  // the same speeds and state without a rotor inertia: the yaw torque differs by J_r * 500 N m
+  auto q = p;
+  q.airframe.rotor.rotorInertia = S(0);
+  ResilientEstimator<S, 4> plain(q);
+  ASSERT_EQ(plain.initialize(t, rse.state(), rse.covariance()), Status::Ok);
+  EXPECT_NEAR(tauWith - plain.inputFrom(w).u.torque.z(), S(6e-5 * 500), S(2e-4));
+  // 0.2 s without a sample, then rotor 1 100 rad/s faster: the jump waits for confirmation
+  // (BadTimeStep, nothing changed), the next sample bridges the gap and restarts the rotor
+  // accelerations from its own difference quotient, 100 rad/s over 0.204 s
+  const RotorSpeeds<S, 4> held = rse.rotorAccelerations();
+  t += 200000;
+  w(0) += S(100);
+  EXPECT_EQ(rse.predict(t, w), Status::BadTimeStep);
+  EXPECT_EQ(rse.rotorAccelerations(), held);
+  t += 4000;
+  ASSERT_TRUE(accepted(rse.predict(t, w)));
+  EXPECT_NEAR(rse.rotorAccelerations()(0), S(100 / 0.204), S(1));
+  t += 4000;
+  ASSERT_TRUE(accepted(rse.predict(t, w)));  // steady again: the low-pass decays towards 0
+  EXPECT_LT(rse.rotorAccelerations()(0), S(100 / 0.204) * S(0.5));
 }
 }  // namespace

@@ -379,7 +379,7 @@ TEST(IdentifyRealFlight, FittedOnOneFlightExplainsTheOther) {
                 v[2].r2Test, v[3].r2Test, v[4].r2Test, v[5].r2Test);
     EXPECT_GE(v[2].r2Test, 0.97) << "thrust, direction " << dir;
     EXPECT_GE(v[3].r2Test, 0.8) << "roll torque, direction " << dir;
-    EXPECT_GE(v[4].r2Test, 0.55) << "pitch torque, direction " << dir;
+    EXPECT_GE(v[4].r2Test, 0.6) << "pitch torque, direction " << dir;
     EXPECT_GE(v[5].r2Test, 0.5) << "yaw torque, direction " << dir;
   }
   // both flights together: the shared coefficients, one accelerometer bias per flight
@@ -397,8 +397,9 @@ TEST(IdentifyRealFlight, FittedOnOneFlightExplainsTheOther) {
 // the model error was recorded and applied, and before a spin counted as a lost attitude, the
 // resilient estimator spun away within a second and stayed there: near-hover tilt error 98 and
 // 94 deg RMS. Measured on 2026-12-17: 32.8 deg (okt25, okt24's coefficients) and 9.9 deg (okt24,
-// okt25's); p95 69 and 17 deg (the command line's fits, a fifth held out: 32.4 and 12.9). Issue 20 asks 5 deg near hover and 15 deg p95: not reached; the
-// bounds guard what is. Every episode above 30 deg that lasts 0.5 s is flagged Diverged within it.
+// okt25's); p95 69 and 17 deg. With the rotor inertia and mu5 in the RSE (2026-12-21): 11.8 and
+// 8.6 deg, p95 33.4 and 15.8 deg. Issue 20 asks 5 deg near hover and 15 deg p95: not reached;
+// the bounds guard what is. Every episode above 30 deg that lasts 0.5 s is flagged Diverged.
 TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence) {
   const VehicleModel* veh = nullptr;
   const Samples a = realFlight("indiflight-okt24", &veh), b = realFlight("indiflight-okt25", &veh);
@@ -411,7 +412,8 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
   opt.fitInertia = true;
   opt.holdOut = 0;
   const char* names[2] = {"indiflight-okt24", "indiflight-okt25"};
-  const double bound[2] = {40, 20};  // near-hover RMS bound for flight okt24's coefficients on okt25, and back
+  const double bound[2] = {16, 12};     // near-hover RMS bound for flight okt24's coefficients on okt25, and back
+  const double boundP95[2] = {45, 20};  // and for the p95 over the airborne flight
   for (int dir = 0; dir < 2; ++dir) {
     FitResult fit;
     ASSERT_FALSE(fitCoefficients(dir ? b : a, *veh, opt, fit));
@@ -424,13 +426,14 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
     ASSERT_FALSE(e) << e.message;
     std::printf(
         "replay of %s with %s's coefficients: near-hover tilt error %.1f deg RMS, p95 %.1f, max %.1f, "
-        ">30 deg episodes %d (flagged %d, missed %d), alarms %d\n",
+        ">30 deg episodes %d (flagged %d, missed %d), alarms %d (%d under 30 deg)\n",
         names[1 - dir], names[dir], r.tiltErrRmsNearHover, r.tiltErrP95, r.tiltErrMax, r.divergenceEpisodes,
-        r.divergenceFlagged, r.divergenceMissed, r.alarmsTotal);
+        r.divergenceFlagged, r.divergenceMissed, r.alarmsTotal, r.alarmsUnderTilt);
     EXPECT_TRUE(r.modelError);
     EXPECT_GT(r.ticks, 2000u);
     EXPECT_GT(r.nearHoverFraction, 0.2);
     EXPECT_LT(r.tiltErrRmsNearHover, bound[dir]) << names[1 - dir];
+    EXPECT_LT(r.tiltErrP95, boundP95[dir]) << names[1 - dir];
     EXPECT_EQ(r.divergenceMissed, 0) << names[1 - dir];
     // the library's simulator-grade process noise on the same flight: what the model error buys
     ReplayOptions defaults;

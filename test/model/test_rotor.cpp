@@ -11,7 +11,7 @@ using namespace mars;
 template <typename S> class Rotor : public ::testing::Test {};
 TYPED_TEST_SUITE(Rotor, mars::test::Scalars);
 
-template <typename S> RotorCoefficients<S> allTen() {
+template <typename S> RotorCoefficients<S> allCoefficients() {
   RotorCoefficients<S> c;
   c.a = S(8e-6);
   c.b = S(1.3e-7);
@@ -23,6 +23,7 @@ template <typename S> RotorCoefficients<S> allTen() {
   c.mu2 = S(2e-6);
   c.mu3 = S(3e-6);
   c.mu4 = S(4e-6);
+  c.mu5 = S(5e-6);
   return c;
 }
 
@@ -89,7 +90,7 @@ TYPED_TEST(Rotor, RotorDragOpposesVelocity) {
 TYPED_TEST(Rotor, FullModelEqualsNearHoverAtZeroRate) {
   using S = TypeParam;
   auto af = x500<S>();
-  af.rotor = allTen<S>();
+  af.rotor = allCoefficients<S>();
   af.rotors[2].normal = Vector3<S>(0.05, -0.03, 1).normalized();  // a tilted rotor too
   RotorSpeeds<S, 4> w;
   w << 700, 720, 690, 710;
@@ -115,6 +116,48 @@ TYPED_TEST(Rotor, FullModelBodyRateTermsMatchTheirDefinition) {
   const Vector3<S> k = Vector3<S>::UnitZ();
   EXPECT_LT((w.force - S(500) * c.lambda2 * Om.cross(k)).norm(), S(1e-6));
   EXPECT_LT((w.torque + S(500) * c.mu4 * Vector3<S>(Om.x(), Om.y(), 0)).norm(), S(1e-6));
+}
+
+// mu5 (beyond the paper): the flapping moment -omega mu5 (V x k_b), the same for both spins.
+TYPED_TEST(Rotor, Mu5IsASpinIndependentFlappingMoment) {
+  using S = TypeParam;
+  RotorCoefficients<S> c;
+  c.mu5 = S(5e-6);
+  RotorGeometry<S> g;
+  const Vector3<S> v(2, -1, 0.5), expected = -S(600) * c.mu5 * v.cross(Vector3<S>::UnitZ());
+  for (const Spin spin : {Spin::Clockwise, Spin::CounterClockwise}) {
+    g.epsilon = spinSign<S>(spin);
+    EXPECT_LT((rotorNearHover(c, g, S(600), v).torque - expected).norm(), S(1e-9));
+    EXPECT_LT((rotorFull(c, g, S(600), v, Vector3<S>::Zero()).torque - expected).norm(), S(1e-9));
+  }
+  // air from ahead (+x) gives a nose-up (+y) moment for positive mu5, as the disc flapping back does
+  EXPECT_GT(expected.y(), S(0));
+}
+
+// The rotors' angular momentum h = J_r sum eps_i omega_i k_b,i acts on the body as
+// -(dh/dt + Omega x h): a CCW rotor (eps = -1) spinning up yaws the body nose-right, as its drag
+// reaction does; the gyroscopic term is -Omega x h.
+TYPED_TEST(Rotor, RotorMomentTorqueIsMinusTheRateOfTheRotorsAngularMomentum) {
+  using S = TypeParam;
+  auto af = x500<S>();
+  af.rotor.rotorInertia = S(6e-5);
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(S(700)), wd = RotorSpeeds<S, 4>::Zero();
+  wd(0) = S(1000);  // rotor 1: CCW
+  const Vector3<S> tauUp = rotorMomentTorque(af.rotor, af.rotors, w, wd, Vector3<S>::Zero());
+  EXPECT_NEAR(tauUp.z(), S(6e-5 * 1000), S(1e-9));
+  EXPECT_LT(tauUp.template head<2>().norm(), S(1e-9));
+  EXPECT_GT(tauUp.z() * rotorNearHover(af.rotor, af.rotors[0], S(700), Vector3<S>::Zero()).torque.z(), S(0));
+  // balanced speeds carry no net momentum: no gyroscopic torque at any rate
+  const Vector3<S> Om(1.0, -0.5, 0.3);
+  EXPECT_LT(rotorMomentTorque(af.rotor, af.rotors, w, RotorSpeeds<S, 4>::Zero(), Om).norm(), S(1e-9));
+  // an imbalance: h = J_r (-100) z, torque -Omega x h
+  w(0) += S(100);
+  const Vector3<S> h(0, 0, S(6e-5 * -100));
+  EXPECT_LT((rotorMomentTorque(af.rotor, af.rotors, w, RotorSpeeds<S, 4>::Zero(), Om) + Om.cross(h)).norm(),
+            mars::test::tol<S>(1e-12, 1e-7));
+  // J_r = 0: nothing
+  af.rotor.rotorInertia = S(0);
+  EXPECT_EQ(rotorMomentTorque(af.rotor, af.rotors, w, wd, Om).norm(), S(0));
 }
 
 TYPED_TEST(Rotor, TorqueCompensation) {
@@ -156,7 +199,7 @@ template <typename S, int N> void expectMapMatchesDirect(const Airframe<S, N>& a
 TYPED_TEST(Rotor, PrecomputedNearHoverMapMatchesDirectModel) {
   using S = TypeParam;
   auto af = x500<S>();
-  af.rotor = allTen<S>();
+  af.rotor = allCoefficients<S>();
   af.rotors[2].normal = Vector3<S>(0.05, -0.03, 1).normalized();
   af.rotors[1].position.z() = S(-0.04);
   RotorSpeeds<S, 4> w;
@@ -164,7 +207,7 @@ TYPED_TEST(Rotor, PrecomputedNearHoverMapMatchesDirectModel) {
   expectMapMatchesDirect(af, w);
 
   Hexarotor<S> hex;
-  hex.rotor = allTen<S>();
+  hex.rotor = allCoefficients<S>();
   hex.rotors = radialGeometry<S, 6>(S(0.3), {0, 60, 120, 180, 240, 300},
                                     {Spin::Clockwise, Spin::CounterClockwise, Spin::Clockwise, Spin::CounterClockwise,
                                      Spin::Clockwise, Spin::CounterClockwise});

@@ -37,6 +37,45 @@ TEST(Plant, MotorsFollowFirstOrderWithSeparateTimeConstants) {
   EXPECT_EQ(p.commandedSpeeds()(0), 1000.0);  // speed limit
 }
 
+// With a rotor inertia the body and its rotors exchange angular momentum: with every
+// aerodynamic coefficient zero (no external torque) the total, R (I Omega + h) with
+// h = J_r sum eps_i omega_i k_i, is conserved while the rotors change speed and the body tumbles.
+TEST(Plant, RotorInertiaConservesTotalAngularMomentum) {
+  Airframe<double, 4> af = x500<double>();
+  af.rotor = RotorCoefficients<double>{};
+  af.rotor.rotorInertia = 6e-5;
+  af.rotors[2].normal = Vector3<double>(0.1, -0.05, 1).normalized();  // off-axis too: roll/pitch coupling
+  Plant<4> p(af, {}, 1);
+  RigidBodyState<double> x;
+  x.p = Vector3<double>(0, 0, -40);
+  x.Omega = Vector3<double>(0.3, -0.2, 0.1);
+  const double w0 = 700;
+  p.reset(x, RotorSpeeds<double, 4>::Constant(w0));
+  auto total = [&] {
+    Vector3<double> h = Vector3<double>::Zero();
+    for (int i = 0; i < 4; ++i)
+      h += af.rotor.rotorInertia * p.rotorSpeeds()(i) * af.rotors[i].epsilon * af.rotors[i].normal;
+    return Vector3<double>(p.state().q * (af.inertia * p.state().Omega + h));
+  };
+  const Vector3<double> L0 = total();
+  RotorSpeeds<double, 4> cmd;
+  cmd << 900, 850, 500, 600;  // the CCW rotors (1, 2) speed up, the CW ones slow down
+  p.command(cmd);
+  double worst = 0;
+  for (int i = 0; i < 2000; ++i) {  // 0.2 s at 0.1 ms
+    p.step(100);
+    worst = std::max(worst, (total() - L0).norm());
+  }
+  ASSERT_FALSE(p.crashed());
+  // J_r sum eps_i d omega_i = 6e-5 * -650 N m s: the body yaws nose-right (+z) by ~0.98 rad/s,
+  // the way a CCW rotor's drag reaction turns it
+  EXPECT_NEAR(p.state().Omega.z() - x.Omega.z(), 6e-5 * 650 / 0.04, 0.1);
+  EXPECT_LT(worst, 1e-3 * L0.norm());  // ... and the total stayed put
+  // the mean acceleration of the last step is what the plant applied
+  EXPECT_GT(p.rotorAccelerations()(0), 0.0);
+  EXPECT_LT(p.rotorAccelerations()(2), 0.0);
+}
+
 TEST(Plant, GroundImpactFasterThanOneMeterPerSecondIsACrash) {
   Plant<4> p(x500<double>(), {}, 1);
   RigidBodyState<double> x;

@@ -13,18 +13,22 @@ class SimFlight {
  public:
   using S = double;
 
-  explicit SimFlight(unsigned seed)
+  explicit SimFlight(unsigned seed) : SimFlight(seed, x500<S>()) {}
+  /// The same flight of another airframe; yawStepS > 0 steps the yaw set-point by +-0.6 rad
+  /// every yawStepS seconds.
+  SimFlight(unsigned seed, const Airframe<S, 4>& af, double yawStepS = 0)
       : sp_(sim::SensorProfile::sitl()),
-        plant_(x500<S>(), {}, sim::substream(seed, 1)),
+        plant_(af, {}, sim::substream(seed, 1)),
         imu_(sp_, sim::substream(seed, 2)),
         tach_(sp_, sim::substream(seed, 3)),
         gps_(sp_, sim::substream(seed, 4)),
         compass_(sp_, sim::substream(seed, 5)),
-        ctrl_(x500<S>()) {
+        ctrl_(af),
+        yawStepS_(yawStepS) {
     RigidBodyState<S> x;
     x.p = Vector3<S>(0, 0, -10);
     x.q = quatFromEuler(0.0, 0.0, 0.3);
-    plant_.reset(x, RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed()));
+    plant_.reset(x, RotorSpeeds<S, 4>::Constant(af.hoverSpeed()));
     control();
   }
 
@@ -69,6 +73,7 @@ class SimFlight {
     sim::Setpoint sp;
     sp.p = Vector3<S>(0.5 * std::sin(ph), 0.5 * std::sin(0.7 * ph), -10 + 0.15 * std::sin(1.3 * ph));
     sp.yaw = 0.3;
+    if (yawStepS_ > 0) sp.yaw += int(t / yawStepS_) % 2 ? 0.6 : -0.6;
     const Estimate<S> e = sim::estimateOf(timeUs(), plant_.state());
     if (base_ % 20 == 0) ctrl_.positionStep(e, sp, 0.02);
     plant_.command(ctrl_.attitudeRateStep(e, 0.004));
@@ -84,6 +89,7 @@ class SimFlight {
   sim::GpsFix fix_{};
   std::int64_t fixUs_{-1};
   std::int64_t base_{0};
+  double yawStepS_{0};
 };
 
 }  // namespace mars::test

@@ -40,6 +40,13 @@ template <typename Scalar, int N> struct RseParams {
   Airframe<Scalar, N> airframe{};
   TorqueCompensation<Scalar> compensation{};  ///< eq. 4, zero by default
   Scalar tachometerSigma{Scalar(2)};          ///< rad/s per rotor, propagated into the wrench covariance
+  /// With a rotor inertia (airframe.rotor.rotorInertia > 0) the wrench carries the rotors'
+  /// angular-momentum torque (rotorMomentTorque) from the rotor accelerations: the tachometers'
+  /// difference quotient through a causal first-order low-pass of this cutoff (Hz); the noise that
+  /// leaves (tachometer sigma, differentiated and filtered) enters the wrench covariance. After more
+  /// than rotorAccelerationMaxGapS without a sample the filter restarts from the next quotient.
+  Scalar rotorAccelerationCutoffHz{Scalar(40)};
+  Scalar rotorAccelerationMaxGapS{Scalar(0.05)};
   /// A rotor speed beyond this multiple of airframe.motor.maxSpeed (or below minus the same
   /// margin), or changing faster than the motor can (motor limits and time constants, plus 6
   /// tachometerSigma), is replaced by the rotor's last plausible speed (Status::Substituted).
@@ -137,6 +144,8 @@ class ResilientEstimator {
     if (s == Status::Ok) {
       hasHeld_ = false;
       lastOmegaUs_ = -1;
+      omegaDot_.setZero();
+      omegaDotVar_.setZero();
       tiltAidedUs_ = -1;
       candidateUs_ = -1;
       for (int& k : substitutions_) k = 0;
@@ -204,6 +213,7 @@ class ResilientEstimator {
     ++revision_;
     last_ = held_;  // the slots swap roles: no copy of the inputs
     held_ ^= 1;
+    if (params_.airframe.rotor.rotorInertia > Scalar(0)) rotorAcceleration(tUs, w, sigma);
     formInput(w, inputs_[held_], sigma);
     if constexpr (kDisturbance) holdUncertainty(inputs_[last_], inputs_[held_]);
     hasHeld_ = true;
@@ -214,6 +224,10 @@ class ResilientEstimator {
   }
 
  public:
+  /// Filtered rotor accelerations (rad/s^2) the rotor-inertia torque uses (zero without a rotor
+  /// inertia; RseParams::rotorAccelerationCutoffHz).
+  const RotorSpeeds<Scalar, N>& rotorAccelerations() const { return omegaDot_; }
+
   /// The wrench input the rotor speeds omega give at the current estimate.
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
     RseInput<Scalar> in;
@@ -570,6 +584,22 @@ class ResilientEstimator {
       in.u = wrench_(omega, vH, G);
     }
     in.u.torque = params_.compensation.apply(in.u.torque, vH);
+    const Scalar Jr = params_.airframe.rotor.rotorInertia;
+    if (Jr > Scalar(0)) {
+      // the rotors' angular momentum, -(dh/dt + Omega x h): its sensitivities to the body rate
+      // (J_r [h]x) and to each rotor speed (-J_r Omega x n_i); the filtered acceleration's noise
+      // is added below
+      const auto& rotors = params_.airframe.rotors;
+      in.u.torque += rotorMomentTorque(params_.airframe.rotor, rotors, omega, omegaDot_, x.Omega);
+      Vector3<Scalar> h = Vector3<Scalar>::Zero();
+      for (int i = 0; i < N; ++i) {
+        const Vector3<Scalar> n = rotors[std::size_t(i)].epsilon * rotors[std::size_t(i)].normal;
+        h += omega(i) * n;
+        G.template block<3, 1>(3, i) -= Jr * x.Omega.cross(n);
+      }
+      if constexpr (kDisturbance)
+        if (params_.fullRotorModel) in.rateJacobian.template bottomRows<3>() += Jr * skew(h);
+    }
     // covariance sigma^2 G G^T column by column (sum_i G(j, i) G.col(i)): exactly symmetric,
     // as both triangles sum the same products in the same order
     if (sigma) {  // the same with G's columns scaled by the rotors' sigmas
@@ -579,13 +609,42 @@ class ResilientEstimator {
         for (int i = 1; i < N; ++i) cj += G(j, i) * G.col(i);
         in.covariance.col(j) = cj;
       }
+    } else {
+      const Scalar var = params_.tachometerSigma * params_.tachometerSigma;
+      for (int j = 0; j < 6; ++j) {
+        Eigen::Matrix<Scalar, 6, 1> cj = G(j, 0) * G.col(0);
+        for (int i = 1; i < N; ++i) cj += G(j, i) * G.col(i);
+        in.covariance.col(j) = var * cj;
+      }
+    }
+    if (Jr > Scalar(0))
+      for (int i = 0; i < N; ++i) {
+        const auto& g = params_.airframe.rotors[std::size_t(i)];
+        const Vector3<Scalar> n = (Jr * g.epsilon) * g.normal;
+        in.covariance.template bottomRightCorner<3, 3>() += omegaDotVar_(i) * n * n.transpose();
+      }
+  }
+
+  /// The filtered rotor accelerations for the sample w at tUs (RseParams::rotorAccelerationCutoffHz)
+  /// and their variances: a first-order low-pass y += alpha (dw/dt - y) of white speed noise sigma
+  /// has the variance 2 alpha^2 sigma^2 / ((2 - alpha) dt^2).
+  void rotorAcceleration(std::int64_t tUs, const RotorSpeeds<Scalar, N>& w, const RotorSpeeds<Scalar, N>* sigma) {
+    using std::exp;
+    const Scalar dt = lastOmegaUs_ >= 0 && tUs > lastOmegaUs_ ? Scalar(double(tUs - lastOmegaUs_) * 1e-6) : Scalar(0);
+    if (!(dt > Scalar(0))) {  // the first sample: nothing to differentiate
+      omegaDot_.setZero();
+      omegaDotVar_.setZero();
       return;
     }
-    const Scalar var = params_.tachometerSigma * params_.tachometerSigma;
-    for (int j = 0; j < 6; ++j) {
-      Eigen::Matrix<Scalar, 6, 1> cj = G(j, 0) * G.col(0);
-      for (int i = 1; i < N; ++i) cj += G(j, i) * G.col(i);
-      in.covariance.col(j) = var * cj;
+    const Scalar fc = params_.rotorAccelerationCutoffHz;
+    const bool restart = dt > params_.rotorAccelerationMaxGapS;
+    const Scalar alpha = restart || !(fc > Scalar(0)) ? Scalar(1) : Scalar(1) - exp(-Scalar(2 * EIGEN_PI) * fc * dt);
+    const Scalar k = Scalar(2) * alpha * alpha / ((Scalar(2) - alpha) * dt * dt);
+    for (int i = 0; i < N; ++i) {
+      const Scalar raw = (w(i) - lastOmega_(i)) / dt;
+      omegaDot_(i) = restart ? raw : omegaDot_(i) + alpha * (raw - omegaDot_(i));
+      const Scalar s = sigma ? (*sigma)(i) : params_.tachometerSigma;
+      omegaDotVar_(i) = k * s * s;
     }
   }
 
@@ -647,7 +706,9 @@ class ResilientEstimator {
   int held_{0};                   ///< index of currentInput()
   int last_{1};                   ///< index of lastInput()
   bool hasHeld_{false};
-  RotorSpeeds<Scalar, N> lastOmega_{RotorSpeeds<Scalar, N>::Zero()};  ///< last plausible rotor speeds
+  RotorSpeeds<Scalar, N> lastOmega_{RotorSpeeds<Scalar, N>::Zero()};    ///< last plausible rotor speeds
+  RotorSpeeds<Scalar, N> omegaDot_{RotorSpeeds<Scalar, N>::Zero()};     ///< filtered rotor accelerations, rad/s^2
+  RotorSpeeds<Scalar, N> omegaDotVar_{RotorSpeeds<Scalar, N>::Zero()};  ///< their variances
   std::int64_t lastOmegaUs_{-1};
   int substitutions_[N]{};  ///< slew substitutions in a row, per rotor
   Eigen::Matrix<Scalar, 6, 1> gapWrenchVariance_{Eigen::Matrix<Scalar, 6, 1>::Zero()};

@@ -41,9 +41,8 @@ struct CoefficientSet {
   double massKg{0};                                    ///< mass the fit assumed or found (0: unknown)
   Matrix3<double> inertia{Matrix3<double>::Zero()};    ///< inertia the fit assumed or found (0: unknown)
   Vector3<double> comOffset{Vector3<double>::Zero()};  ///< centre of mass from the rotor geometry's origin, m
+  /// eq. 1's coefficients, mu5 and J_r (rotor.rotor_inertia; per kg when perUnitMass)
   RotorCoefficients<double> rotor{};
-  double rotorInertia{0};  ///< J_r, kg m^2 (per kg when perUnitMass); not yet used by the estimators
-  double mu5{0};           ///< spin-independent flapping moment coefficient; not yet used by the estimators
   TorqueCompensation<double> compensation{};
   /// Rotor geometry the fit used (positions from the geometry's origin, spin, normal), motor order;
   /// empty in files that do not record it.
@@ -67,10 +66,12 @@ inline double* rotorField(RotorCoefficients<double>& c, std::string_view name) {
   if (name == "mu2") return &c.mu2;
   if (name == "mu3") return &c.mu3;
   if (name == "mu4") return &c.mu4;
+  if (name == "mu5") return &c.mu5;
+  if (name == "rotor_inertia") return &c.rotorInertia;
   return nullptr;
 }
-inline constexpr const char* kRotorNames[] = {"a",       "b",   "lambda1", "lambda2", "lambda3",
-                                              "lambda4", "mu1", "mu2",     "mu3",     "mu4"};
+inline constexpr const char* kRotorNames[] = {"a",   "b",   "lambda1", "lambda2", "lambda3", "lambda4",
+                                              "mu1", "mu2", "mu3",     "mu4",     "mu5",     "rotor_inertia"};
 
 inline bool fail(std::string* err, const std::string& msg) {
   if (err) *err = msg;
@@ -147,15 +148,13 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   const Json* rotor = member(root, "rotor");
   if (!rotor || !rotor->is_object()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
   for (const auto& m : rotor->items()) {
-    double* f = m.key() == "rotor_inertia" ? &c.rotorInertia
-                : m.key() == "mu5"         ? &c.mu5
-                                           : detail::rotorField(c.rotor, m.key());
+    double* f = detail::rotorField(c.rotor, m.key());
     if (!f) continue;
     if (!finiteNumber(m.value(), *f))
       return detail::fail(err, "coefficient file: rotor." + m.key() + " is not a finite number");
   }
   if (!(c.rotor.a > 0)) return detail::fail(err, "coefficient file: rotor.a must be positive");
-  if (c.rotorInertia < 0) return detail::fail(err, "coefficient file: rotor.rotor_inertia must be >= 0");
+  if (c.rotor.rotorInertia < 0) return detail::fail(err, "coefficient file: rotor.rotor_inertia must be >= 0");
   if (const Json* rs = member(root, "rotors")) {
     if (!rs->is_array() || rs->empty() || rs->size() > 16)
       return detail::fail(err, "coefficient file: \"rotors\" must be an array of 1 to 16 rotors");
@@ -240,8 +239,6 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   Json rotor = Json::object();
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) rotor[name] = *detail::rotorField(r, name);
-  rotor["rotor_inertia"] = c.rotorInertia;
-  rotor["mu5"] = c.mu5;
   root["rotor"] = std::move(rotor);
   if (!c.rotors.empty()) {
     Json rs = Json::array();

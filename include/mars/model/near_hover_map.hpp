@@ -7,7 +7,7 @@
 ///   W      = sum_i omega_i (H_i vC + omega_i q_i)
 ///   dW/domega_i = H_i vC + 2 omega_i q_i          (column i of the speed Jacobian G)
 /// with H_i = [A_i; [CA_i]x A_i + M_i], A_i = -lambda1 (I - k k^T) - eps lambda3 [k]x,
-/// M_i = -mu1 (I - k k^T) + eps mu3 [k]x, q_i = [-a k; -a CA_i x k - b eps k]. The same values
+/// M_i = -mu1 (I - k k^T) + (eps mu3 + mu5) [k]x, q_i = [-a k; -a CA_i x k - b eps k]. The same values
 /// as netWrenchNearHover with G (to rounding), every operation an axpy on contiguous 6-vectors:
 /// 3-4x faster on x86 (BM_RotorWrenchJacobian*). The resilient estimator evaluates it at every
 /// tachometer sample.

@@ -19,21 +19,25 @@ enum class Spin : signed char { Clockwise = 1, CounterClockwise = -1 };
 /// The paper's epsilon_i for a spin direction (rotor angular velocity = epsilon*omega*k_b).
 template <typename Scalar> constexpr Scalar spinSign(Spin s) { return Scalar(static_cast<signed char>(s)); }
 
-/// The ten rotor coefficients of eq. (1), shared by all rotors of an airframe.
+/// The ten rotor coefficients of eq. (1), shared by all rotors of an airframe, and two terms
+/// beyond the paper (zero by default, then eqs. 1-2 exactly): a spin-independent flapping moment
+/// mu5 and the rotor inertia J_r of the spin-up reaction torque (rotorMomentTorque).
 /// Gazebo's multicopter motor model maps onto them as a = motorConstant [N/(rad/s)^2],
 /// b = a * momentConstant [N m/(rad/s)^2], lambda1 = rotorDragCoefficient [N/(m/s)/(rad/s)],
 /// mu1 = rollingMomentCoefficient [N m/(m/s)/(rad/s)]; Gazebo has no lambda2-4, mu2-4 (zero).
 template <typename Scalar> struct RotorCoefficients {
-  Scalar a{0};        ///< thrust coefficient, N/(rad/s)^2
-  Scalar b{0};        ///< drag-moment coefficient, N m/(rad/s)^2
-  Scalar lambda1{0};  ///< in-plane rotor drag from V_perp, N s/m per rad/s
-  Scalar lambda2{0};  ///< force from Omega x k_b, N s per rad/s
-  Scalar lambda3{0};  ///< side force from V x k_b (spin-dependent), N s/m per rad/s
-  Scalar lambda4{0};  ///< force from Omega_perp (spin-dependent), N s per rad/s
-  Scalar mu1{0};      ///< rolling moment from V_perp, N s per rad/s
-  Scalar mu2{0};      ///< moment from Omega x k_b, N m s per rad/s
-  Scalar mu3{0};      ///< moment from V x k_b (spin-dependent), N s per rad/s
-  Scalar mu4{0};      ///< moment from Omega_perp (spin-dependent), N m s per rad/s
+  Scalar a{0};             ///< thrust coefficient, N/(rad/s)^2
+  Scalar b{0};             ///< drag-moment coefficient, N m/(rad/s)^2
+  Scalar lambda1{0};       ///< in-plane rotor drag from V_perp, N s/m per rad/s
+  Scalar lambda2{0};       ///< force from Omega x k_b, N s per rad/s
+  Scalar lambda3{0};       ///< side force from V x k_b (spin-dependent), N s/m per rad/s
+  Scalar lambda4{0};       ///< force from Omega_perp (spin-dependent), N s per rad/s
+  Scalar mu1{0};           ///< rolling moment from V_perp, N s per rad/s
+  Scalar mu2{0};           ///< moment from Omega x k_b, N m s per rad/s
+  Scalar mu3{0};           ///< moment from V x k_b (spin-dependent), N s per rad/s
+  Scalar mu4{0};           ///< moment from Omega_perp (spin-dependent), N m s per rad/s
+  Scalar mu5{0};           ///< moment -omega mu5 (V x k_b), spin-independent (beyond the paper), N s per rad/s
+  Scalar rotorInertia{0};  ///< J_r, kg m^2: rotor and motor bell about the spin axis (beyond the paper)
 
   /// Coefficients from Gazebo's motor-model constants (see the mapping above).
   static RotorCoefficients fromGazebo(Scalar motorConstant, Scalar momentConstant, Scalar rotorDragCoefficient,
@@ -47,8 +51,8 @@ template <typename Scalar> struct RotorCoefficients {
   }
 
   template <typename Other> RotorCoefficients<Other> cast() const {
-    return {Other(a),       Other(b),   Other(lambda1), Other(lambda2), Other(lambda3),
-            Other(lambda4), Other(mu1), Other(mu2),     Other(mu3),     Other(mu4)};
+    return {Other(a),   Other(b),   Other(lambda1), Other(lambda2), Other(lambda3), Other(lambda4),
+            Other(mu1), Other(mu2), Other(mu3),     Other(mu4),     Other(mu5),     Other(rotorInertia)};
   }
 };
 
@@ -90,8 +94,8 @@ Wrench<Scalar> rotorFull(const RotorCoefficients<Scalar>& c, const RotorGeometry
   Wrench<Scalar> w;
   w.force = -c.a * omega * omega * k - omega * (c.lambda1 * vPerp - c.lambda2 * wxk) +
             e * omega * (c.lambda3 * vxk - c.lambda4 * wPerp);
-  w.torque =
-      -c.b * e * omega * omega * k - omega * (c.mu1 * vPerp + c.mu2 * wxk) - e * omega * (c.mu3 * vxk + c.mu4 * wPerp);
+  w.torque = -c.b * e * omega * omega * k - omega * (c.mu1 * vPerp + c.mu2 * wxk + c.mu5 * vxk) -
+             e * omega * (c.mu3 * vxk + c.mu4 * wPerp);
   return w;
 }
 
@@ -107,8 +111,24 @@ Wrench<Scalar> rotorNearHover(const RotorCoefficients<Scalar>& c, const RotorGeo
   const Vector3<Scalar> vxk = v.cross(k);
   Wrench<Scalar> w;
   w.force = -c.a * omega * omega * k - omega * c.lambda1 * vPerp + e * omega * c.lambda3 * vxk;
-  w.torque = -c.b * e * omega * omega * k - omega * c.mu1 * vPerp - e * omega * c.mu3 * vxk;
+  w.torque = -c.b * e * omega * omega * k - omega * (c.mu1 * vPerp + c.mu5 * vxk) - e * omega * c.mu3 * vxk;
   return w;
+}
+
+/// Torque on the body from the spinning rotors' angular momentum h = sum_i J_r eps_i omega_i k_b,i
+/// (beyond the paper; Euler's equation of a body carrying rotors): -(dh/dt + Omega x h), the
+/// spin-up reaction -eps_i J_r domega_i/dt k_b (a rotor speeding up yaws the body against its
+/// spin) and the gyroscopic term. omegaDot: rotor accelerations, rad/s^2; Omega: body rate.
+template <typename Scalar, typename Geometry, typename Speeds, typename Accelerations>
+Vector3<Scalar> rotorMomentTorque(const RotorCoefficients<Scalar>& c, const Geometry& rotors, const Speeds& omega,
+                                  const Accelerations& omegaDot, const NonDeduced<Vector3<Scalar>>& Omega) {
+  Vector3<Scalar> hDot = Vector3<Scalar>::Zero(), h = Vector3<Scalar>::Zero();
+  for (int i = 0; i < int(rotors.size()); ++i) {
+    const Vector3<Scalar> n = rotors[std::size_t(i)].epsilon * rotors[std::size_t(i)].normal;  // spin axis
+    hDot += omegaDot(i) * n;
+    h += omega(i) * n;
+  }
+  return -c.rotorInertia * (hDot + Omega.cross(h));
 }
 
 }  // namespace mars

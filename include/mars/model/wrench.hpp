@@ -57,7 +57,7 @@ Wrench<Scalar> netWrenchNearHover(const Airframe<Scalar, N>& af, const NonDeduce
     const Vector3<Scalar> vPerp = detail::inPlane(vC, k);
     const Vector3<Scalar> vxk = vC.cross(k);
     const Vector3<Scalar> Bf = e * c.lambda3 * vxk - c.lambda1 * vPerp;
-    const Vector3<Scalar> Bm = -c.mu1 * vPerp - e * c.mu3 * vxk;
+    const Vector3<Scalar> Bm = -c.mu1 * vPerp - (e * c.mu3 + c.mu5) * vxk;
     const Vector3<Scalar> Af = -c.a * w * k, Am = -c.b * e * w * k;  // omega_i A_i
     const Vector3<Scalar> f = w * (Af + Bf), dF = Scalar(2) * Af + Bf;
     total.force += f;
@@ -83,7 +83,8 @@ Eigen::Matrix<Scalar, 6, N> nearHoverSpeedJacobian(const Airframe<Scalar, N>& af
     const Vector3<Scalar> vPerp = detail::inPlane(vC, k);
     const Vector3<Scalar> vxk = vC.cross(k);
     const Vector3<Scalar> dF = -Scalar(2) * c.a * omega(i) * k - c.lambda1 * vPerp + g.epsilon * c.lambda3 * vxk;
-    const Vector3<Scalar> dM = -Scalar(2) * c.b * g.epsilon * omega(i) * k - c.mu1 * vPerp - g.epsilon * c.mu3 * vxk;
+    const Vector3<Scalar> dM =
+        -Scalar(2) * c.b * g.epsilon * omega(i) * k - c.mu1 * vPerp - (g.epsilon * c.mu3 + c.mu5) * vxk;
     G.template block<3, 1>(0, i) = dF;
     G.template block<3, 1>(3, i) = g.position.cross(dF) + dM;
   }

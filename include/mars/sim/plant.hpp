@@ -54,6 +54,7 @@ template <int N> class Plant {
     x_ = x;
     omega_ = omega;
     cmd_ = omega;
+    omegaDot_.setZero();
     timeUs_ = 0;
     crash_ = CrashCause::None;
     crashTimeUs_ = -1;
@@ -72,7 +73,11 @@ template <int N> class Plant {
       return;
     }
     const S dt = S(dtUs) * 1e-6;
-    for (int i = 0; i < N; ++i) omega_(i) = af_.motor.step(omega_(i), cmd_(i), dt);
+    for (int i = 0; i < N; ++i) {
+      const S before = omega_(i);
+      omega_(i) = af_.motor.step(omega_(i), cmd_(i), dt);
+      omegaDot_(i) = dt > 0 ? (omega_(i) - before) / dt : S(0);  // the step's mean rotor acceleration
+    }
     const S altitude = -x_.p.z();
     wind_.step(dt, altitude, (x_.v - wind_.velocity()).norm());
     const Vector3<S> w = wind_.velocity();
@@ -82,9 +87,13 @@ template <int N> class Plant {
     groundAndCrash();
   }
 
-  /// Net rotor wrench (full model) at state s, body frame, with air velocity wind.
+  /// Net rotor wrench (full model) at state s, body frame, with air velocity wind; with a rotor
+  /// inertia, plus the torque of the rotors' angular momentum (rotorMomentTorque).
   Wrench<S> rotorWrench(const RigidBodyState<S>& s, const Vector3<S>& wind) const {
-    return netWrenchFull(af_, omega_, Vector3<S>(s.q.conjugate() * (s.v - wind)), s.Omega);
+    Wrench<S> w = netWrenchFull(af_, omega_, Vector3<S>(s.q.conjugate() * (s.v - wind)), s.Omega);
+    if (af_.rotor.rotorInertia != S(0))
+      w.torque += rotorMomentTorque(af_.rotor, af_.rotors, omega_, omegaDot_, s.Omega);
+    return w;
   }
   /// Specific force the accelerometer senses, body frame (m/s^2); zero-g free fall gives 0.
   Vector3<S> specificForce() const {
@@ -96,6 +105,8 @@ template <int N> class Plant {
 
   const RigidBodyState<S>& state() const { return x_; }
   const RotorSpeeds<S, N>& rotorSpeeds() const { return omega_; }
+  /// Rotor accelerations over the last step, rad/s^2.
+  const RotorSpeeds<S, N>& rotorAccelerations() const { return omegaDot_; }
   const RotorSpeeds<S, N>& commandedSpeeds() const { return cmd_; }
   const Airframe<S, N>& airframe() const { return af_; }
   Vector3<S> wind() const { return wind_.velocity(); }
@@ -137,6 +148,7 @@ template <int N> class Plant {
   CrashRule rule_;
   RigidBodyState<S> x_{};
   RotorSpeeds<S, N> omega_, cmd_;
+  RotorSpeeds<S, N> omegaDot_{RotorSpeeds<S, N>::Zero()};
   std::int64_t timeUs_{0};
   CrashCause crash_{CrashCause::None};
   std::int64_t crashTimeUs_{-1};
