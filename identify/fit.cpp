@@ -738,6 +738,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     cs.rotors.push_back(r);
   }
   cs.rotor.rotorInertia = jrHat;
+  cs.gyroNoise = s.gyroNoise;
+  cs.accelNoise = s.accelNoise;
   res.accelBias = accelBiasOf(0);
 
   // -- training and held-out evaluation, the plotted series --
@@ -795,6 +797,12 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     if (!dts.empty()) {
       std::nth_element(dts.begin(), dts.begin() + long(dts.size() / 2), dts.end());
       const double dt = dts[dts.size() / 2];
+      auto rmsOf = [](const std::vector<double>& r) {
+        if (r.size() < 20) return 0.0;
+        double ss = 0;
+        for (double x : r) ss += x * x;
+        return std::sqrt(ss / double(r.size()));
+      };
       auto densityOf = [dt](const std::vector<double>& r) {
         if (r.size() < 20) return 0.0;
         double ss = 0;
@@ -804,9 +812,11 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       for (int k = 0; k < 6; ++k) {
         const double density =
             std::max(densityOf(residualAll[std::size_t(k)]), densityOf(residualTest[std::size_t(k)]));
-        if (k < 3)
+        if (k < 3) {
           cs.accelerationDensity(k) = density / veh.massKg;
-        else
+          cs.specificForceRms(k) =
+              std::max(rmsOf(residualAll[std::size_t(k)]), rmsOf(residualTest[std::size_t(k)])) / veh.massKg;
+        } else
           cs.angularAccelerationDensity(k - 3) = density / std::max(cs.inertia(k - 3, k - 3), 1e-12);
       }
     }

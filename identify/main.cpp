@@ -206,9 +206,10 @@ int main(int argc, char** argv) {
       if (std::size_t(k) < f.channels.size() && std::size_t(k) < result.channels.size() &&
           result.channels[std::size_t(k)].rmsTrain > 0)
         ratio = std::max(ratio, f.channels[std::size_t(k)].rmsTest / result.channels[std::size_t(k)].rmsTrain);
-    if (k < 3)
+    if (k < 3) {
       result.coefficients.accelerationDensity(k) *= ratio;
-    else
+      result.coefficients.specificForceRms(k) *= ratio;
+    } else
       result.coefficients.angularAccelerationDensity(k - 3) *= ratio;
   }
 

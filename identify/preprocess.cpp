@@ -162,9 +162,10 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   const std::vector<double> omegaS = filter(omega, N, ws, 1.0), omegaD = filter(omega, N, wd, 1.0 / dt),
                             gyroS = filter(gyro, 3, ws, 1.0), gyroD = filter(gyro, 3, wd, 1.0 / dt),
                             velS = filter(vel, 3, ws, 1.0);
-  std::vector<double> force(3 * n);
+  std::vector<double> force(3 * n), accelRaw;
   if (haveAccel) {
-    force = filter(resample(log.accel, tg), 3, ws, 1.0);
+    accelRaw = resample(log.accel, tg);
+    force = filter(accelRaw, 3, ws, 1.0);
   } else {  // specific force f = R^T (dv/dt - g e_z)
     const std::vector<double> velD = filter(vel, 3, wd, 1.0 / dt);
     for (std::size_t i = 0; i < n; ++i) {
@@ -213,6 +214,23 @@ Error prepareSamples(const FlightLog& log, const PrepareOptions& opt, Samples& o
   }
 
   Samples s;
+  {  // what the smoothing removed from the raw IMU in the air: its high-frequency noise
+    Vector3<double> g2 = Vector3<double>::Zero(), a2 = Vector3<double>::Zero();
+    long count = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!kept[i]) continue;
+      ++count;
+      for (int c = 0; c < 3; ++c) {
+        const std::size_t k = 3 * i + std::size_t(c);
+        g2(c) += (gyro[k] - gyroS[k]) * (gyro[k] - gyroS[k]);
+        if (haveAccel) a2(c) += (accelRaw[k] - force[k]) * (accelRaw[k] - force[k]);
+      }
+    }
+    if (count > 0) {
+      s.gyroNoise = (g2 / double(count)).cwiseSqrt();
+      s.accelNoise = (a2 / double(count)).cwiseSqrt();
+    }
+  }
   s.rotors = N;
   s.gridHz = rate;
   s.decimation = h;
@@ -260,6 +278,8 @@ Error appendSamples(Samples& into, const Samples& more) {
   cat(into.vEarth, more.vEarth);
   cat(into.q, more.q);
   into.airSeconds += more.airSeconds;
+  into.gyroNoise = into.gyroNoise.cwiseMax(more.gyroNoise);
+  into.accelNoise = into.accelNoise.cwiseMax(more.accelNoise);
   into.flights = base + more.flights;
   return {};
 }
@@ -292,6 +312,8 @@ Samples selectFlights(const Samples& s, int flight, bool except) {
     o.q.push_back(s.q[i]);
   }
   o.flights = std::max(1, next);
+  o.gyroNoise = s.gyroNoise;
+  o.accelNoise = s.accelNoise;
   o.airSeconds = s.gridHz > 0 ? double(o.size() * std::size_t(std::max(1, s.decimation))) / s.gridHz : 0;
   return o;
 }

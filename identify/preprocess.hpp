@@ -40,6 +40,9 @@ struct Samples {
   std::vector<Vector3<double>> vBody, vHeading, vEarth;  ///< m/s
   std::vector<Quaternion<double>> q;
   double airSeconds{0};
+  /// The IMU's high-frequency noise in the air: RMS of the raw samples (on the grid) about their
+  /// smoothed value, per body axis; the largest over the logs (0: no accelerometer stream).
+  Vector3<double> gyroNoise{Vector3<double>::Zero()}, accelNoise{Vector3<double>::Zero()};
   int flights{1};  ///< number of logs (1 + the largest flight index)
   std::size_t size() const { return t.size(); }
 };

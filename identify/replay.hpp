@@ -29,8 +29,9 @@ struct ReplayOptions {
   double alarmTiltDeg{30};      ///< "no alarm while the tilt is under" this (attack-free check)
   double divergedTiltDeg{30};   ///< a tilt error above this must be flagged Diverged ...
   double flagWithinS{0.5};      ///< ... within this long
-  /// Raise the RSE's process noise to the model error the coefficient file records
-  /// (io::applyModelError); false: the library defaults.
+  /// Raise the RSE's process noise (io::applyModelError) and the accelerometer residual's floor
+  /// (io::applyResidualFloor) to the model error the coefficient file records; false: the
+  /// library defaults.
   bool modelError{true};
 };
 
@@ -38,6 +39,7 @@ struct ReplayOptions {
 struct ReplayResult {
   std::string log;
   bool modelError{false};     ///< the file's model error was applied
+  bool residualFloor{false};  ///< the file's IMU noise and specific-force RMS raised the residual's floors
   double startS{0}, endS{0};  ///< log time of the replayed segment
   std::size_t ticks{0};
   double tiltErrRmsNearHover{0};        ///< RSE tilt error, RMS over near-hover ticks

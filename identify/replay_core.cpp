@@ -60,6 +60,8 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   p.resilient.airframe = af;
   // the vehicle's own model error, not the simulator-grade defaults (io::applyModelError)
   out.modelError = opt.modelError && io::applyModelError(c, p.resilient.processNoise);
+  // ... and the IMU residual's floors to the vehicle's IMU noise and force-model error (io::applyResidualFloor)
+  out.residualFloor = opt.modelError && io::applyResidualFloor(c, p.residualScale);
 
   // the first in-air segment
   const Stream& W = log.rotorSpeed;
@@ -262,12 +264,16 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
       buf, sizeof buf,
       "Coefficients: `%s`. Aiding (position, velocity, heading) at %.0f Hz; attack: %s. Tilt error: the angle "
       "between the resilient estimate's body z axis and the log's attitude; near hover: reference tilt under "
-      "%.0f deg. Process noise: %s.\n\n",
+      "%.0f deg. Process noise: %s. IMU residual floors: %s.\n\n",
       coefficientFile.c_str(), opt.aidingHz, opt.attack.c_str(), opt.nearHoverTiltDeg,
       !opt.modelError ? "the library defaults (--no-model-error)"
       : std::all_of(rs.begin(), rs.end(), [](const ReplayResult& r) { return r.modelError; })
           ? "raised to the file's model error"
-          : "the library defaults (the file records no model error)");
+          : "the library defaults (the file records no model error)",
+      !opt.modelError ? "the library defaults"
+      : std::all_of(rs.begin(), rs.end(), [](const ReplayResult& r) { return r.residualFloor; })
+          ? "raised to the file's IMU noise and specific-force RMS"
+          : "the library defaults (the file records neither IMU noise nor specific-force RMS)");
   o += buf;
   o += "| log | replayed s | tilt err RMS near hover (share) | p95 | max | rate err RMS rad/s | first >10 deg | first "
        ">30 deg "

@@ -151,6 +151,42 @@ TEST(IdentifySim, CoefficientFileRoundTripsIntoTheEstimatorTypes) {
       R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, "model_error": {"acceleration_density": [1, -1, 0]}})",
       reject, &err));
   EXPECT_NE(err.find("model_error.acceleration_density"), std::string::npos) << err;
+  // the specific-force RMS and the IMU noise: recorded, read back, and they raise (never lower)
+  // the residual's floors, the accelerometer's to the root sum square of the two
+  EXPECT_GT(back.specificForceRms.minCoeff(), 0.0);
+  EXPECT_GT(back.gyroNoise.minCoeff(), 0.0);
+  EXPECT_GT(back.accelNoise.minCoeff(), 0.0);
+  EXPECT_EQ(back.gyroNoise, f.result.coefficients.gyroNoise);
+  ResidualScale<double> floors;
+  const ResidualScale<double> defaults;
+  io::CoefficientSet loud = back;
+  loud.specificForceRms = Vector3<double>(0.3, 0.01, 0.01);
+  loud.accelNoise = Vector3<double>(0.4, 0.01, 0.01);
+  loud.gyroNoise = Vector3<double>(0.2, 0.001, 0.001);
+  ASSERT_TRUE(io::applyResidualFloor(loud, floors));
+  EXPECT_NEAR(floors.accel.x(), 0.5, 1e-12);
+  EXPECT_EQ(floors.accel.y(), defaults.accel.y());
+  EXPECT_NEAR(floors.gyro.x(), 0.2, 1e-12);
+  EXPECT_EQ(floors.gyro.z(), defaults.gyro.z());
+  io::CoefficientSet quiet = back;
+  quiet.specificForceRms.setZero();
+  quiet.accelNoise.setZero();
+  quiet.gyroNoise.setZero();
+  ResidualScale<double> same;
+  EXPECT_FALSE(io::applyResidualFloor(quiet, same));
+  EXPECT_EQ(same.accel, defaults.accel);
+  EXPECT_FALSE(io::parseCoefficients(
+      R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, "imu_noise": {"gyro": [0.1, -1, 0]}})",
+      reject, &err));
+  EXPECT_NE(err.find("imu_noise.gyro"), std::string::npos) << err;
+  // J_r and mu5 travel in the rotor member
+  io::CoefficientSet spun = back;
+  spun.rotor.rotorInertia = 3e-5;
+  spun.rotor.mu5 = 2e-6;
+  io::CoefficientSet spunBack;
+  ASSERT_TRUE(io::parseCoefficients(io::coefficientsJson(spun).dump(), spunBack, &err)) << err;
+  EXPECT_EQ(spunBack.rotor.rotorInertia, 3e-5);
+  EXPECT_EQ(spunBack.rotor.mu5, 2e-6);
   auto af = x500<float>();
   TorqueCompensation<float> comp;
   ASSERT_TRUE(io::applyCoefficients(back, af, comp, &err)) << err;

@@ -15,7 +15,9 @@
 ///                                          // the geometry the fit used, in motor order (optional)
 ///     "compensation": { "Kcp": [[…],[…],[…]] or [kx, ky, kz], "tau_b": [x, y, z] },
 ///     "model_error": { "acceleration_density": [x, y, z],          // m/s^2/sqrt(Hz) (optional)
-///                      "angular_acceleration_density": [x, y, z] }, // rad/s^2/sqrt(Hz) (optional)
+///                      "angular_acceleration_density": [x, y, z],  // rad/s^2/sqrt(Hz) (optional)
+///                      "specific_force_rms": [x, y, z] },          // m/s^2, body axes (optional)
+///     "imu_noise": { "gyro": [x, y, z], "accel": [x, y, z] },   // rad/s, m/s^2 per sample (optional)
 ///     "std_error": { same names as rotor/compensation, optional },
 ///     "fit": { free-form provenance, optional } }
 /// Missing rotor members are zero; unknown members are ignored (forward compatible).
@@ -52,6 +54,12 @@ struct CoefficientSet {
   /// Zero: not recorded. See applyModelError().
   Vector3<double> accelerationDensity{Vector3<double>::Zero()};
   Vector3<double> angularAccelerationDensity{Vector3<double>::Zero()};
+  /// RMS of the specific force the rotor model left unexplained, m/s^2 per body axis (what the
+  /// accelerometer residual shows with no attack; see applyResidualFloor). Zero: not recorded.
+  Vector3<double> specificForceRms{Vector3<double>::Zero()};
+  /// The IMU's noise per sample in the air on the logs the fit used (raw about smoothed, at the
+  /// log's rate), rad/s and m/s^2 per body axis: vibration included. Zero: not recorded.
+  Vector3<double> gyroNoise{Vector3<double>::Zero()}, accelNoise{Vector3<double>::Zero()};
 };
 
 namespace detail {
@@ -186,11 +194,20 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
     if (!me->is_object()) return detail::fail(err, "coefficient file: \"model_error\" must be an object");
     const std::pair<const char*, Vector3<double>*> fields[] = {
         {"acceleration_density", &c.accelerationDensity},
-        {"angular_acceleration_density", &c.angularAccelerationDensity}};
+        {"angular_acceleration_density", &c.angularAccelerationDensity},
+        {"specific_force_rms", &c.specificForceRms}};
     for (const auto& [name, v] : fields)
       if (const Json* d = member(*me, name))
         if (!detail::readVector3(*d, *v) || !(v->minCoeff() >= 0))
           return detail::fail(err, std::string("coefficient file: model_error.") + name + " must be 3 numbers >= 0");
+  }
+  if (const Json* in = member(root, "imu_noise")) {
+    if (!in->is_object()) return detail::fail(err, "coefficient file: \"imu_noise\" must be an object");
+    const std::pair<const char*, Vector3<double>*> fields[] = {{"gyro", &c.gyroNoise}, {"accel", &c.accelNoise}};
+    for (const auto& [name, v] : fields)
+      if (const Json* d = member(*in, name))
+        if (!detail::readVector3(*d, *v) || !(v->minCoeff() >= 0))
+          return detail::fail(err, std::string("coefficient file: imu_noise.") + name + " must be 3 numbers >= 0");
   }
   out = std::move(c);
   return true;
@@ -209,6 +226,23 @@ template <typename Noise> bool applyModelError(const CoefficientSet& c, Noise& n
   n.acceleration = n.acceleration.cwiseMax(c.accelerationDensity.cast<Scalar>());
   n.angularAcceleration = n.angularAcceleration.cwiseMax(c.angularAccelerationDensity.cast<Scalar>());
   return any;
+}
+
+/// Raises the IMU residual's noise floors (ResidualScale's gyro and accel, or any Scale with
+/// those Vector3 members) to what the file records of the vehicle, axis by axis; never lowers
+/// them: the gyro floor to the IMU's gyro noise, the accelerometer floor to the root sum square
+/// of its noise and the specific-force RMS the rotor model left (the accelerometer is predicted
+/// from that model, so its residual carries the model's error on every attack-free sample). A
+/// band narrower than these alarms on the vehicle's own flights; the floors are also the
+/// stealthy-attack bound (docs/disturbance.md): an offset below them hides in the vehicle's own
+/// noise and model error. Returns whether the file records any of them.
+template <typename Scale> bool applyResidualFloor(const CoefficientSet& c, Scale& scale) {
+  using Scalar = typename std::decay_t<decltype(scale.accel)>::Scalar;
+  const Vector3<double> accel =
+      (c.specificForceRms.cwiseProduct(c.specificForceRms) + c.accelNoise.cwiseProduct(c.accelNoise)).cwiseSqrt();
+  scale.accel = scale.accel.cwiseMax(accel.cast<Scalar>());
+  scale.gyro = scale.gyro.cwiseMax(c.gyroNoise.cast<Scalar>());
+  return accel.maxCoeff() > 0 || c.gyroNoise.maxCoeff() > 0;
 }
 
 /// Reads and parses a coefficient file (at most 16 MiB).
@@ -250,9 +284,15 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   }
   root["compensation"] = {{"Kcp", detail::matrixJson(c.compensation.Kcp)},
                           {"tau_b", detail::vectorJson(c.compensation.tauB)}};
-  if (c.accelerationDensity.maxCoeff() > 0 || c.angularAccelerationDensity.maxCoeff() > 0)
+  if (c.accelerationDensity.maxCoeff() > 0 || c.angularAccelerationDensity.maxCoeff() > 0 ||
+      c.specificForceRms.maxCoeff() > 0) {
     root["model_error"] = {{"acceleration_density", detail::vectorJson(c.accelerationDensity)},
                            {"angular_acceleration_density", detail::vectorJson(c.angularAccelerationDensity)}};
+    if (c.specificForceRms.maxCoeff() > 0)
+      root["model_error"]["specific_force_rms"] = detail::vectorJson(c.specificForceRms);
+  }
+  if (c.gyroNoise.maxCoeff() > 0 || c.accelNoise.maxCoeff() > 0)
+    root["imu_noise"] = {{"gyro", detail::vectorJson(c.gyroNoise)}, {"accel", detail::vectorJson(c.accelNoise)}};
   return root;
 }
 
