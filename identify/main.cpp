@@ -198,6 +198,7 @@ int main(int argc, char** argv) {
   FitResult result;
   if (Error e = fitCoefficients(samples, vehicle, fit, result)) return fail(source + ": " + e.message);
   for (const auto& w : result.warnings) std::fprintf(stderr, "mars-identify: warning: %s\n", w.c_str());
+  result.coefficients.rotorDelayS = prep.rotorDelayS;  // the RSE extrapolates the tachometers by it
   // the model error the file records: what a flight the fit did not see shows (the cross-flight RMS per
   // axis, relative to the final fit's own), never less than in-sample
   for (int k = 0; k < 6 && !crossFlight.empty(); ++k) {

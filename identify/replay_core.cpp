@@ -58,6 +58,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   std::string err;
   if (!io::applyCoefficients(c, af, p.resilient.compensation, &err, ao)) return {err};
   p.resilient.airframe = af;
+  p.resilient.tachometerDelayS = c.rotorDelayS;  // the delay the fit aligned the rotor speeds by
   // the vehicle's own model error, not the simulator-grade defaults (io::applyModelError)
   out.modelError = opt.modelError && io::applyModelError(c, p.resilient.processNoise);
   // ... and the IMU residual's floors to the vehicle's IMU noise and force-model error (io::applyResidualFloor)

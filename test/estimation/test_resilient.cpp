@@ -212,4 +212,41 @@ TYPED_TEST(Rse, RotorAccelerationsFromTachometers) {
   ASSERT_TRUE(accepted(rse.predict(t, w)));  // steady again: the low-pass decays towards 0
   EXPECT_LT(rse.rotorAccelerations()(0), S(100 / 0.204) * S(0.5));
 }
+
+// A tachometer delay (RseParams::tachometerDelayS): the wrench comes from the speeds extrapolated
+// to now, omega + delay * domega/dt, with the same rotor model as for the speeds themselves; the
+// extrapolation's noise widens the wrench covariance; no delay, no extrapolation.
+TYPED_TEST(Rse, TachometerDelayExtrapolatesTheRotorSpeeds) {
+  using S = TypeParam;
+  auto p = mars::test::x500RseParams<S>();
+  p.tachometerDelayS = S(0.02);
+  auto q = p;
+  q.tachometerDelayS = S(0);
+  ResilientEstimator<S, 4> rse(p), undelayed(q);
+  ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  ASSERT_EQ(undelayed.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+  std::int64_t t = 1000000;
+  for (int k = 0; k < 50; ++k) {  // rotors 1 and 3 speed up at 500 rad/s^2
+    t += 4000;
+    w(0) += S(2);
+    w(2) += S(2);
+    ASSERT_TRUE(accepted(rse.predict(t, w)));
+    ASSERT_TRUE(accepted(undelayed.predict(t, w)));
+  }
+  EXPECT_NEAR(rse.rotorAccelerations()(0), S(500), S(1));
+  // the same sequence without the delay: the same hold and model-error terms, no extrapolation noise
+  EXPECT_GT(rse.currentInput().covariance(2, 2), S(1.01) * undelayed.currentInput().covariance(2, 2));
+  ResilientEstimator<S, 4> plain(q);
+  ASSERT_EQ(plain.initialize(t, rse.state(), rse.covariance()), Status::Ok);
+  RotorSpeeds<S, 4> ahead = w;
+  ahead(0) += S(0.02 * 500);
+  ahead(2) += S(0.02 * 500);
+  const RseInput<S> now = rse.currentInput(), expected = plain.inputFrom(ahead), late = plain.inputFrom(w);
+  const S tol = mars::test::tol<S>(1e-9, 1e-4);
+  EXPECT_LT((now.u.force - expected.u.force).norm(), tol * expected.u.force.norm());
+  EXPECT_LT((now.u.torque - expected.u.torque).norm(), S(0.01) * (late.u.torque - expected.u.torque).norm());
+  // without a delay nothing is extrapolated (and, without a rotor inertia, nothing differentiated)
+  EXPECT_EQ(undelayed.rotorAccelerations(), (RotorSpeeds<S, 4>::Zero()));
+}
 }  // namespace

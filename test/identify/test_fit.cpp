@@ -187,6 +187,12 @@ TEST(IdentifySim, CoefficientFileRoundTripsIntoTheEstimatorTypes) {
   ASSERT_TRUE(io::parseCoefficients(io::coefficientsJson(spun).dump(), spunBack, &err)) << err;
   EXPECT_EQ(spunBack.rotor.rotorInertia, 3e-5);
   EXPECT_EQ(spunBack.rotor.mu5, 2e-6);
+  spun.rotorDelayS = 0.015;
+  ASSERT_TRUE(io::parseCoefficients(io::coefficientsJson(spun).dump(), spunBack, &err)) << err;
+  EXPECT_EQ(spunBack.rotorDelayS, 0.015);
+  EXPECT_FALSE(io::parseCoefficients(
+      R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, "rotor_delay_s": -0.01})", reject, &err));
+  EXPECT_NE(err.find("rotor_delay_s"), std::string::npos) << err;
   auto af = x500<float>();
   TorqueCompensation<float> comp;
   ASSERT_TRUE(io::applyCoefficients(back, af, comp, &err)) << err;

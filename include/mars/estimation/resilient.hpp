@@ -47,6 +47,11 @@ template <typename Scalar, int N> struct RseParams {
   /// than rotorAccelerationMaxGapS without a sample the filter restarts from the next quotient.
   Scalar rotorAccelerationCutoffHz{Scalar(40)};
   Scalar rotorAccelerationMaxGapS{Scalar(0.05)};
+  /// The tachometers lag the rotors by this much (s; telemetry and filtering): the wrench is
+  /// formed from the speeds extrapolated to now, omega + delay * domega/dt (the filtered rotor
+  /// accelerations above), their sigma widened by the extrapolation's noise. mars-identify
+  /// records the delay it fitted with (`--rotor-delay`) in the coefficient file. 0: none.
+  Scalar tachometerDelayS{Scalar(0)};
   /// A rotor speed beyond this multiple of airframe.motor.maxSpeed (or below minus the same
   /// margin), or changing faster than the motor can (motor limits and time constants, plus 6
   /// tachometerSigma), is replaced by the rotor's last plausible speed (Status::Substituted).
@@ -213,8 +218,20 @@ class ResilientEstimator {
     ++revision_;
     last_ = held_;  // the slots swap roles: no copy of the inputs
     held_ ^= 1;
-    if (params_.airframe.rotor.rotorInertia > Scalar(0)) rotorAcceleration(tUs, w, sigma);
-    formInput(w, inputs_[held_], sigma);
+    const Scalar d = params_.tachometerDelayS;
+    if (params_.airframe.rotor.rotorInertia > Scalar(0) || d > Scalar(0)) rotorAcceleration(tUs, w, sigma);
+    if (d > Scalar(0)) {  // the speeds now: the delayed reading extrapolated by its filtered rate
+      RotorSpeeds<Scalar, N> now, sigmaNow;
+      for (int i = 0; i < N; ++i) {
+        const Scalar e = w(i) + d * omegaDot_(i);
+        now(i) = e > Scalar(0) ? e : Scalar(0);
+        const Scalar si = sigma ? (*sigma)(i) : params_.tachometerSigma;
+        sigmaNow(i) = std::sqrt(si * si + d * d * omegaDotVar_(i));
+      }
+      formInput(now, inputs_[held_], &sigmaNow);
+    } else {
+      formInput(w, inputs_[held_], sigma);
+    }
     if constexpr (kDisturbance) holdUncertainty(inputs_[last_], inputs_[held_]);
     hasHeld_ = true;
     lastOmega_ = w;
@@ -224,8 +241,8 @@ class ResilientEstimator {
   }
 
  public:
-  /// Filtered rotor accelerations (rad/s^2) the rotor-inertia torque uses (zero without a rotor
-  /// inertia; RseParams::rotorAccelerationCutoffHz).
+  /// Filtered rotor accelerations (rad/s^2) the rotor-inertia torque and the delay extrapolation
+  /// use (zero without either; RseParams::rotorAccelerationCutoffHz).
   const RotorSpeeds<Scalar, N>& rotorAccelerations() const { return omegaDot_; }
 
   /// The wrench input the rotor speeds omega give at the current estimate.

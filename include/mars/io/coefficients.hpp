@@ -8,6 +8,7 @@
 ///     "per_unit_mass": false,            // true: every force/moment coefficient is per kg
 ///     "mass_kg": 2.0, "inertia_kg_m2": [Ixx, Iyy, Izz] or 3x3 rows,
 ///     "com_offset_m": [x, y, z],          // centre of mass relative to the geometry's origin
+///     "rotor_delay_s": d,                 // the rotor speeds lag the motion by d (optional, 0)
 ///     "rotor": { "a":…, "b":…, "lambda1":…, …, "mu4":…,        // SI, see RotorCoefficients
 ///                "rotor_inertia": J_r,    // kg m^2: reaction torque -eps_i J_r domega_i/dt k_i (optional, 0)
 ///                "mu5": mu5 },            // spin-independent flapping moment -omega mu5 (v_A x k_i) (optional, 0)
@@ -43,6 +44,7 @@ struct CoefficientSet {
   double massKg{0};                                    ///< mass the fit assumed or found (0: unknown)
   Matrix3<double> inertia{Matrix3<double>::Zero()};    ///< inertia the fit assumed or found (0: unknown)
   Vector3<double> comOffset{Vector3<double>::Zero()};  ///< centre of mass from the rotor geometry's origin, m
+  double rotorDelayS{0};  ///< the logged rotor speeds lag the motion by this much (RseParams::tachometerDelayS)
   /// eq. 1's coefficients, mu5 and J_r (rotor.rotor_inertia; per kg when perUnitMass)
   RotorCoefficients<double> rotor{};
   TorqueCompensation<double> compensation{};
@@ -150,6 +152,9 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   if (const Json* in = member(root, "inertia_kg_m2"))
     if (!detail::readMatrix3(*in, c.inertia))
       return detail::fail(err, "coefficient file: \"inertia_kg_m2\" must be 3 numbers or 3 rows of 3");
+  if (const Json* d = member(root, "rotor_delay_s"))
+    if (!finiteNumber(*d, c.rotorDelayS) || c.rotorDelayS < 0 || c.rotorDelayS > 1)
+      return detail::fail(err, "coefficient file: \"rotor_delay_s\" must be a number in [0, 1]");
   if (const Json* com = member(root, "com_offset_m"))
     if (!detail::readVector3(*com, c.comOffset))
       return detail::fail(err, "coefficient file: \"com_offset_m\" must be 3 numbers");
@@ -270,6 +275,7 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   root["mass_kg"] = c.massKg;
   root["inertia_kg_m2"] = detail::matrixJson(c.inertia);
   root["com_offset_m"] = detail::vectorJson(c.comOffset);
+  if (c.rotorDelayS > 0) root["rotor_delay_s"] = c.rotorDelayS;
   Json rotor = Json::object();
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) rotor[name] = *detail::rotorField(r, name);
