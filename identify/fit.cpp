@@ -803,11 +803,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
         for (double x : r) ss += x * x;
         return std::sqrt(ss / double(r.size()));
       };
-      auto densityOf = [dt](const std::vector<double>& r) {
-        if (r.size() < 20) return 0.0;
-        double ss = 0;
-        for (double x : r) ss += x * x;
-        return std::sqrt(ss / double(r.size())) * std::sqrt(integratedAutocorrelation(r) * dt);
+      auto densityOf = [dt, &rmsOf](const std::vector<double>& r) {
+        return r.size() < 20 ? 0.0 : rmsOf(r) * std::sqrt(integratedAutocorrelation(r) * dt);
       };
       for (int k = 0; k < 6; ++k) {
         const double density =
