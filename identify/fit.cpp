@@ -588,14 +588,21 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       const double value = thetaHat[std::size_t(h.index)];
       const double se = relError(h.index) * std::max(std::fabs(value), 1e-300);
       if (h.scaleFactor ? !(se > 0.5 * std::fabs(value)) : !(std::fabs(value - h.nullValue) < se)) continue;
-      char buf[320];
-      std::snprintf(buf, sizeof buf, "%s = %.4g +- %.2g is %s: %s at %g (fly %s to determine it)",
+      // A scale factor's null value is the nominal vehicle, itself a guess (scalePriorSigma): a weak
+      // estimate is combined with it (inverse-variance weights), not discarded for it.
+      const double sp = opt.scalePriorSigma;
+      const double heldAt = h.scaleFactor && sp > 0 && se > 0
+                                ? (value / (se * se) + h.nullValue / (sp * sp)) / (1 / (se * se) + 1 / (sp * sp))
+                                : h.nullValue;
+      char buf[400];
+      std::snprintf(buf, sizeof buf, "%s = %.4g +- %.2g is %s: %s at %.4g%s (fly %s to determine it)",
                     L.names[std::size_t(h.index)].c_str(), value, se,
                     h.scaleFactor ? "not determined (relative standard error above 50%)" : "not distinguishable from 0",
-                    opt.allowWeak ? "kept (--allow-weak)" : "held", h.nullValue, h.hint);
+                    opt.allowWeak ? "kept (--allow-weak)" : "held", opt.allowWeak ? value : heldAt,
+                    h.scaleFactor && !opt.allowWeak ? ", its weighted mean with the nominal 1" : "", h.hint);
       res.warnings.push_back(buf);
       if (opt.allowWeak) continue;
-      p[std::size_t(h.index)] = h.nullValue / scale[std::size_t(h.index)];
+      p[std::size_t(h.index)] = heldAt / scale[std::size_t(h.index)];
       add.push_back(h.index);
     }
     if (add.empty()) break;

@@ -40,6 +40,8 @@ struct FitOptions {
   bool diagonalKcp{true};     ///< the paper's per-axis K_cp (default); false: a full 3x3
   double holdOut{0.2};        ///< fraction kept for validation: every (1/holdOut)-th one-second block
   double huberDelta{3.0};     ///< Huber threshold, in units of the robust residual scale
+  double scalePriorSigma{0.5};  ///< uncertainty of the nominal vehicle's scales (inertia, arm ratio): a weak
+                                ///< scale is held at its inverse-variance mean with 1 (0: at 1)
   bool allowWeak{false};      ///< keep a poorly determined coefficient at its fitted value instead of holding it
   double maxThrustRmsFraction{0.15};  ///< usable: held-out thrust RMS error at most this fraction of the mean thrust
 };

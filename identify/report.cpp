@@ -67,7 +67,9 @@ std::string fitReport(const FitResult& r, const Samples& s, const std::string& s
     const double rel = std::fabs(p.value) > 0 ? p.stdError / std::fabs(p.value) : 0;
     if (!p.fitted)
       std::snprintf(buf, sizeof buf, "| %s | %.6g | held (%s) | | %s |\n", p.name.c_str(), p.value,
-                    p.name.rfind("com_offset", 0) == 0 ? "hover balance" : "too little excitation", p.unit.c_str());
+                    p.name.rfind("com_offset", 0) == 0 ? "hover balance"
+                    : p.unit == "1"                    ? "weak: weighted with the nominal 1"
+                                                       : "too little excitation", p.unit.c_str());
     else
       std::snprintf(buf, sizeof buf, "| %s | %.6g | %.3g | %.1f%% | %s |\n", p.name.c_str(), p.value, p.stdError,
                     100 * rel, p.unit.c_str());

@@ -272,7 +272,7 @@ TEST(IdentifySim, HoverOnlyHoldsWhatItCannotDetermineAndWarns) {
   // every coefficient is either determined within its limit, held at its null value, or (b) warned about
   for (const auto& p : f.result.parameters)
     if (!p.fitted) {
-      EXPECT_TRUE(p.value == 0.0 || p.value == 1.0) << p.name;
+      EXPECT_TRUE(p.value == 0.0 || p.unit == "1") << p.name;  // a scale: between its estimate and 1
       EXPECT_EQ(p.stdError, 0.0) << p.name;
     }
   const FitParameter* b = f.result.find("b");
@@ -433,6 +433,32 @@ TEST(IdentifyRealFlight, FittedOnOneFlightExplainsTheOther) {
   EXPECT_NE(r.find("accel_bias_x_2"), nullptr);
   EXPECT_EQ(selectFlights(both, 1, false).size(), b.size());
   EXPECT_EQ(selectFlights(both, 1, true).size(), a.size());
+}
+
+// The command line's fit (one second in five held out) of each real flight. On okt24 it held a
+// weak arm ratio (0.52 +- 0.26) at the nominal 1: its own training pitch torque came out at R^2
+// -0.12 and okt25's at 0.645. A weak scale is now held at its weighted mean with the nominal value.
+TEST(IdentifyRealFlight, TheCommandLineFitExplainsItsOwnTorquesAndTheOtherFlight) {
+  const VehicleModel* veh = nullptr;
+  const Samples a = realFlight("indiflight-okt24", &veh), b = realFlight("indiflight-okt25", &veh);
+  if (a.size() == 0 || b.size() == 0) GTEST_SKIP() << "absent: " MARS_SHARED_DIR "/data/indiflight-okt2{4,5}";
+  FitOptions opt;  // mars-identify --fit-inertia
+  opt.fitInertia = true;
+  for (int dir = 0; dir < 2; ++dir) {
+    FitResult r;
+    ASSERT_FALSE(fitCoefficients(dir ? b : a, *veh, opt, r));
+    for (int k = 3; k < 6; ++k) EXPECT_GT(r.channels[std::size_t(k)].r2Train, 0.5) << r.channels[std::size_t(k)].name;
+    for (const auto& p : r.parameters)
+      if (p.unit == "1") {
+        EXPECT_GT(p.value, 0.3) << p.name;  // a scale is never pulled far below its estimate
+      }
+    const std::vector<ChannelFit> v = scoreFit(r, dir ? a : b, *veh, opt);
+    // measured 2026-12-21 (okt24 -> okt25 / back): pitch 0.803 / 0.714, roll 0.916 / 0.837
+    std::printf("command-line fit of %s, scored on the other: roll %.3f pitch %.3f yaw %.3f\n", dir ? "okt25" : "okt24",
+                v[3].r2Test, v[4].r2Test, v[5].r2Test);
+    EXPECT_GE(v[3].r2Test, 0.8) << "roll torque, direction " << dir;
+    EXPECT_GE(v[4].r2Test, 0.68) << "pitch torque, direction " << dir;
+  }
 }
 
 // mars-replay's core on the real flights, each with the other's coefficients (issue 20). Before
