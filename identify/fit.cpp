@@ -652,12 +652,20 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   auto tauMeas = [&](std::size_t i) {
     return measuredTorque<double>(veh.inertia, s.gyro[i], s.gyroDot[i], sxHat, syHat);
   };
+  // Stage 2 compensates what the resilient estimator's own torque model leaves: with the full
+  // model (its default, RseParams::fullRotorModel) eq. (1) with mu5 and the rotor-momentum torque
+  // at the body-frame velocity and rate; with --model near-hover eq. (2) with them. Fitted to
+  // what eq. (2) alone leaves and applied on top of eq. (1), K_cp and tau_b counted the hub
+  // velocities, mu5 and J_r twice (okt25's file: tau_b_y 0.054 N m/kg, 16 rad/s^2 of pitch).
   auto tauNh = [&](std::size_t i) {
     Vector3<double> F, M;
-    // K_cp compensates what eq. (2) alone leaves (the paper's stage); the RSE's mu5 and
-    // rotor-momentum torque come on top (measured both ways: docs/identify.md)
-    netWrench(nh, veh, &s.omega[i * std::size_t(s.rotors)], s.vHeading[i], s.gyro[i], false, F, M, comHat, nullptr, 0.0,
-              0.0, kxHat);
+    const std::size_t o = i * std::size_t(s.rotors);
+    const double* wd = L.jr >= 0 ? &s.omegaDot[o] : nullptr;
+    const double m5 = L.m5 >= 0 ? thetaHat[std::size_t(L.m5)] : 0.0;
+    if (opt.fullModel)
+      netWrench(rc, veh, &s.omega[o], s.vBody[i], s.gyro[i], true, F, M, comHat, wd, jrHat, m5, kxHat);
+    else
+      netWrench(nh, veh, &s.omega[o], s.vHeading[i], s.gyro[i], false, F, M, comHat, wd, jrHat, m5, kxHat);
     return M;
   };
   Vector3<double> sigC;
@@ -680,15 +688,27 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
             : static_cast<ceres::CostFunction*>(new ceres::AutoDiffCostFunction<CompensationResidual, 3, 9, 3>(f));
     problem2.AddResidualBlock(cost, new ceres::HuberLoss(opt.huberDelta), K.data(), tb.data());
   }
-  ceres::Solver::Summary sum2;
-  ceres::Solve(so, &problem2, &sum2);
-  res.solverReport += "stage 2 (compensation): " + sum2.BriefReport() + "\n";
-  if (Error e = solverFailure(sum2, "stage 2 (compensation)")) return e;
-  ceres::Covariance cov2(co);
-  std::vector<std::pair<const double*, const double*>> b2 = {{K.data(), K.data()}, {tb.data(), tb.data()}};
+  // As in stage 1, a term the data cannot tell from zero (within one standard error) is held
+  // there and the rest solved again: a compensation of noise is a torque bias in the estimator.
+  const char* ax = "xyz";
+  std::vector<int> heldK, heldT;
   std::vector<double> CK(std::size_t(nK * nK), 0.0), CT(9, 0.0);
   double inflation2 = 1;
-  if (cov2.Compute(b2, &problem2)) {
+  for (int pass = 0;; ++pass) {
+    ceres::Solver::Summary sum2;
+    ceres::Solve(so, &problem2, &sum2);
+    res.solverReport +=
+        "stage 2 (compensation" + std::string(pass ? ", weak terms held" : "") + "): " + sum2.BriefReport() + "\n";
+    if (Error e = solverFailure(sum2, "stage 2 (compensation)")) return e;
+    ceres::Covariance cov2(co);
+    std::vector<std::pair<const double*, const double*>> b2 = {{K.data(), K.data()}, {tb.data(), tb.data()}};
+    std::fill(CK.begin(), CK.end(), 0.0);
+    std::fill(CT.begin(), CT.end(), 0.0);
+    inflation2 = 1;
+    if (!cov2.Compute(b2, &problem2)) {
+      res.warnings.push_back("compensation: velocity range too small for K_cp standard errors (rank deficient)");
+      break;
+    }
     cov2.GetCovarianceBlock(K.data(), K.data(), CK.data());
     cov2.GetCovarianceBlock(tb.data(), tb.data(), CT.data());
     std::vector<std::vector<double>> ch(3);
@@ -698,8 +718,35 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       for (int k = 0; k < 3; ++k) ch[std::size_t(k)].push_back(r[k]);
     }
     for (const auto& c : ch) inflation2 = std::max(inflation2, integratedAutocorrelation(c));
-  } else {
-    res.warnings.push_back("compensation: velocity range too small for K_cp standard errors (rank deficient)");
+    if (opt.allowWeak) break;
+    bool more = false;
+    auto hold = [&](std::vector<double>& v, std::vector<int>& held, const std::vector<double>& C, int n, int k,
+                    const std::string& name) {
+      if (std::find(held.begin(), held.end(), k) != held.end()) return;
+      const double se = std::sqrt(std::max(0.0, C[std::size_t(k * n + k)] * inflation2));
+      if (!(std::fabs(v[std::size_t(k)]) < se)) return;
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s = %.3g +- %.2g is not distinguishable from 0: held at 0", name.c_str(),
+                    v[std::size_t(k)], se);
+      res.notes.push_back(buf);
+      v[std::size_t(k)] = 0;
+      held.push_back(k);
+      more = true;
+    };
+    for (int k = 0; k < nK; ++k)
+      hold(K, heldK, CK, nK, k,
+           opt.diagonalKcp ? std::string("Kcp_") + ax[k] : std::string("Kcp_") + ax[k / 3] + ax[k % 3]);
+    for (int k = 0; k < 3; ++k) hold(tb, heldT, CT, 3, k, std::string("tau_b_") + ax[k]);
+    if (!more) break;
+    auto fix = [&](std::vector<double>& v, const std::vector<int>& held) {
+      if (held.empty()) return;
+      if (held.size() == v.size())
+        problem2.SetParameterBlockConstant(v.data());
+      else
+        problem2.SetManifold(v.data(), new ceres::SubsetManifold(int(v.size()), held));
+    };
+    fix(K, heldK);
+    fix(tb, heldT);
   }
   TorqueCompensation<double> comp;
   if (opt.diagonalKcp)
@@ -708,13 +755,13 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) comp.Kcp(r, c) = K[std::size_t(3 * r + c)];
   comp.tauB = Vector3<double>(tb[0], tb[1], tb[2]);
-  const char* ax = "xyz";
   for (int k = 0; k < nK; ++k) {
     FitParameter fp;
     fp.name = opt.diagonalKcp ? std::string("Kcp_") + ax[k] : std::string("Kcp_") + ax[k / 3] + ax[k % 3];
     fp.unit = veh.perUnitMass ? "N m/(m/s) per kg" : "N m/(m/s)";
     fp.value = K[std::size_t(k)];
-    fp.stdError = std::sqrt(std::max(0.0, CK[std::size_t(k * nK + k)] * inflation2));
+    fp.fitted = std::find(heldK.begin(), heldK.end(), k) == heldK.end();
+    fp.stdError = fp.fitted ? std::sqrt(std::max(0.0, CK[std::size_t(k * nK + k)] * inflation2)) : 0.0;
     res.parameters.push_back(fp);
   }
   for (int k = 0; k < 3; ++k) {
@@ -722,7 +769,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
     fp.name = std::string("tau_b_") + ax[k];
     fp.unit = veh.perUnitMass ? "N m per kg" : "N m";
     fp.value = tb[std::size_t(k)];
-    fp.stdError = std::sqrt(std::max(0.0, CT[std::size_t(4 * k)] * inflation2));
+    fp.fitted = std::find(heldT.begin(), heldT.end(), k) == heldT.end();
+    fp.stdError = fp.fitted ? std::sqrt(std::max(0.0, CT[std::size_t(4 * k)] * inflation2)) : 0.0;
     res.parameters.push_back(fp);
   }
 

@@ -33,16 +33,16 @@ struct FitOptions {
   bool fitInertia{false};       ///< fit roll and pitch inertia scale factors s_x, s_y
   bool fitCenterOfMass{true};   ///< estimate the centre of mass's x/y offset from the geometry's origin (m)
   bool comFromHoverBalance{
-      false};                 ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
-  bool flappingMoment{true};  ///< fit mu5: a spin-independent moment -omega mu5 (v_A x k_i) (blade flapping)
-  bool fitArmRatio{true};     ///< fit a scale of the rotors' x positions (stretched frames)
-  bool rotorInertia{true};    ///< fit the rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i (yaw)
-  bool diagonalKcp{true};     ///< the paper's per-axis K_cp (default); false: a full 3x3
-  double holdOut{0.2};        ///< fraction kept for validation: every (1/holdOut)-th one-second block
-  double huberDelta{3.0};     ///< Huber threshold, in units of the robust residual scale
+      false};                   ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
+  bool flappingMoment{true};    ///< fit mu5: a spin-independent moment -omega mu5 (v_A x k_i) (blade flapping)
+  bool fitArmRatio{true};       ///< fit a scale of the rotors' x positions (stretched frames)
+  bool rotorInertia{true};      ///< fit the rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i (yaw)
+  bool diagonalKcp{true};       ///< the paper's per-axis K_cp (default); false: a full 3x3
+  double holdOut{0.2};          ///< fraction kept for validation: every (1/holdOut)-th one-second block
+  double huberDelta{3.0};       ///< Huber threshold, in units of the robust residual scale
   double scalePriorSigma{0.5};  ///< uncertainty of the nominal vehicle's scales (inertia, arm ratio): a weak
                                 ///< scale is held at its inverse-variance mean with 1 (0: at 1)
-  bool allowWeak{false};      ///< keep a poorly determined coefficient at its fitted value instead of holding it
+  bool allowWeak{false};        ///< keep a poorly determined coefficient at its fitted value instead of holding it
   double maxThrustRmsFraction{0.15};  ///< usable: held-out thrust RMS error at most this fraction of the mean thrust
 };
 

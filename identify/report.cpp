@@ -69,7 +69,8 @@ std::string fitReport(const FitResult& r, const Samples& s, const std::string& s
       std::snprintf(buf, sizeof buf, "| %s | %.6g | held (%s) | | %s |\n", p.name.c_str(), p.value,
                     p.name.rfind("com_offset", 0) == 0 ? "hover balance"
                     : p.unit == "1"                    ? "weak: weighted with the nominal 1"
-                                                       : "too little excitation", p.unit.c_str());
+                                                       : "too little excitation",
+                    p.unit.c_str());
     else
       std::snprintf(buf, sizeof buf, "| %s | %.6g | %.3g | %.1f%% | %s |\n", p.name.c_str(), p.value, p.stdError,
                     100 * rel, p.unit.c_str());

@@ -50,7 +50,9 @@ template <typename S, typename Estimator = ResilientEstimator<S, 4>> struct RseR
     const bool gps = flight.tick();
     const std::int64_t t = flight.timeUs();
     const Status s = rse.predict(t, flight.tachometers().cast<S>());
-    if (strict) EXPECT_EQ(s, Status::Ok);
+    if (strict) {
+      EXPECT_EQ(s, Status::Ok);
+    }
     refused += s != Status::Ok;
     if (gps) {
       Innovation<S, 6> info;

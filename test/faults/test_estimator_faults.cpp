@@ -3,8 +3,10 @@
 // Each test reproduces a failure measured on 4e36add, in float and double.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <utility>
 
 #include <mars/mars.hpp>
 
@@ -225,6 +227,58 @@ TYPED_TEST(Faults, ASpinningEstimateIsReacquiredWithItsDisturbancesReset) {
   EXPECT_EQ(kept.updatePositionVelocity(1000000, p, v), Status::Rejected);
   EXPECT_EQ(kept.updatePositionVelocity(1020000, p, v), Status::Reanchored);
   EXPECT_NEAR(kept.wind().x(), S(5), S(0.5));
+}
+
+/// Flies `f` for `seconds`, position/velocity fixes offset by `offset`; returns the largest
+/// attitude step one fix made and the time (s from the start) of the first Reanchored (-1: none).
+template <typename S> std::pair<double, double> flyFixes(Flight<S>& f, double seconds, const Vector3<S>& offset) {
+  const std::int64_t start = f.sim.timeUs(), end = start + std::int64_t(seconds * 1e6);
+  double worstStep = 0, reanchoredS = -1;
+  while (f.sim.timeUs() < end) {
+    const bool gpsDue = f.sim.tick();
+    const std::int64_t t = f.sim.timeUs();
+    EXPECT_TRUE(accepted(f.rse.predict(t, f.sim.tachometers().template cast<S>())));
+    if (!gpsDue) continue;
+    const Quaternion<S> before = f.rse.state().q;
+    const Status s = f.rse.updatePositionVelocity(t, f.sim.gpsPosition().template cast<S>() + offset,
+                                                  f.sim.gpsVelocity().template cast<S>());
+    if (s == Status::Reanchored && reanchoredS < 0) reanchoredS = double(t - start) * 1e-6;
+    if (s != Status::Reanchored) worstStep = std::max(worstStep, double(before.angularDistance(f.rse.state().q)));
+    (void)f.rse.updateHeading(t, S(f.sim.compass()));
+  }
+  return {worstStep, reanchoredS};
+}
+
+// Real 5-inch flight (issue 20, okt25 with okt24's coefficients): the gate rejected the fixes
+// for 0.42 s while the dead-reckoned velocity drifted, then took one that turned the attitude by
+// 2.65 rad in a single linearised update; the estimate stayed 50-90 deg off for 2.5 s. A run of
+// fixes rejected for their velocity re-acquires the attitude after reacquireAfterRejectedS; a
+// position jump with a consistent velocity does not (the gate's timeout takes it).
+TYPED_TEST(Faults, FixesRejectedForTheirVelocityReacquireTheAttitudeInsteadOfAHugeStep) {
+  using S = TypeParam;
+  Flight<S> f;
+  f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  // an overconfident dead-reckoned velocity 3 m/s off (as a tilt error integrated for 0.4 s leaves it)
+  auto x = f.rse.state();
+  x.v += Vector3<S>(S(3), S(0), S(0));
+  InitSigmas<S> tight{};
+  tight.velocity = S(0.01);
+  tight.attitude = S(0.01);
+  auto P = f.rse.covarianceFrom(tight);
+  using State = typename ResilientEstimator<S, 4>::State;
+  for (int i = State::kWind; i < State::DoF; ++i) P(i, i) = S(1e-8);  // and disturbances it cannot move
+  ASSERT_EQ(f.rse.initialize(f.sim.timeUs(), x, P), Status::Ok);
+  const auto [step, reanchored] = flyFixes(f, 6.0, Vector3<S>(Vector3<S>::Zero()));
+  EXPECT_GT(reanchored, 0.0);
+  EXPECT_LT(reanchored, 0.6);  // reacquireAfterRejectedS (0.3 s) and the confirming fix; was reacquireAfterS (1 s)
+  EXPECT_LT(step, 0.5) << "a linearised update turned the attitude by " << step << " rad";
+  EXPECT_LT(f.tiltError(), 3.0 * kPi / 180);
+  // a GPS position jump of 30 m, velocity right: rejected, and re-acquired only after reacquireAfterS
+  Flight<S> g;
+  g.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  const auto jump = flyFixes(g, 3.0, Vector3<S>(S(30), S(0), S(0)));
+  EXPECT_GT(jump.second, 1.0);
+  EXPECT_LT(g.tiltError(), 3.0 * kPi / 180);
 }
 
 // 4e36add: a fix stamped 10 s ahead was accepted and the next 100 good fixes were OutOfOrder;

@@ -466,8 +466,11 @@ TEST(IdentifyRealFlight, TheCommandLineFitExplainsItsOwnTorquesAndTheOtherFlight
 // resilient estimator spun away within a second and stayed there: near-hover tilt error 98 and
 // 94 deg RMS. Measured on 2026-12-17: 32.8 deg (okt25, okt24's coefficients) and 9.9 deg (okt24,
 // okt25's); p95 69 and 17 deg. With the rotor inertia and mu5 in the RSE (2026-12-21): 11.8 and
-// 8.6 deg, p95 33.4 and 15.8 deg. Issue 20 asks 5 deg near hover and 15 deg p95: not reached;
-// the bounds guard what is. Every episode above 30 deg that lasts 0.5 s is flagged Diverged.
+// 8.6 deg, p95 33.4 and 15.8 deg. With the compensation fitted to what the estimator's own model
+// leaves and a run of rejected fixes re-acquired (2026-12-21, late): 13.0 and 5.9 deg, p95 20.7
+// and 17.1; before the second, okt25 spun off at 8.75 s (52 deg). Issue 20 asks 5 deg near hover
+// and 15 deg p95: not reached; the bounds guard what is. Every episode above 30 deg that lasts
+// 0.5 s is flagged Diverged.
 TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence) {
   const VehicleModel* veh = nullptr;
   const Samples a = realFlight("indiflight-okt24", &veh), b = realFlight("indiflight-okt25", &veh);
@@ -480,11 +483,12 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
   opt.fitInertia = true;
   opt.holdOut = 0;
   const char* names[2] = {"indiflight-okt24", "indiflight-okt25"};
-  const double bound[2] = {16, 12};     // near-hover RMS bound for flight okt24's coefficients on okt25, and back
-  const double boundP95[2] = {45, 20};  // and for the p95 over the airborne flight
+  const double bound[2] = {16, 8};      // near-hover RMS bound for flight okt24's coefficients on okt25, and back
+  const double boundP95[2] = {26, 20};  // and for the p95 over the airborne flight
   for (int dir = 0; dir < 2; ++dir) {
     FitResult fit;
     ASSERT_FALSE(fitCoefficients(dir ? b : a, *veh, opt, fit));
+    fit.coefficients.rotorDelayS = 0.015;  // as mars-identify records the delay the samples were aligned by
     EXPECT_GT(fit.coefficients.angularAccelerationDensity.minCoeff(), 0.1);  // rad/s^2/sqrt(Hz): a real vehicle's
     FlightLog log;
     const Error re = readCsvFile(std::string(MARS_SHARED_DIR "/data/") + names[1 - dir] + "/flight.csv", &map, log);

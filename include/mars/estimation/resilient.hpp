@@ -100,6 +100,13 @@ template <typename Scalar, int N> struct RseParams {
   /// the dead-reckoned disturbances kept, 10 s left it settled on a 0.42 rad tilt error with a
   /// 0.03 rad sigma. 0: never.
   Scalar reacquireAfterS{Scalar(1.0)};
+  /// The same when the fixes kept arriving but the gate rejected every one since the last fused
+  /// fix, the last for its velocity (its velocity part alone beyond half the gate): after this
+  /// long (s) the dead-reckoned motion disagrees with every fix, and the next two consistent ones
+  /// re-acquire it. A position jump with a consistent velocity is left to the gate's timeout. Measured on a real 5-inch flight: 0.42 s of rejected fixes,
+  /// then one accepted that turned the attitude by 2.65 rad (152 deg) in a linearised update, and
+  /// the estimate stayed 50-90 deg off for 2.5 s. 0: as reacquireAfterS.
+  Scalar reacquireAfterRejectedS{Scalar(0.3)};
   InitSigmas<Scalar> reacquire{Scalar(0.5), Scalar(0.5), Scalar(0.3), Scalar(0.5)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
 };
@@ -153,6 +160,7 @@ class ResilientEstimator {
       omegaDotVar_.setZero();
       tiltAidedUs_ = -1;
       candidateUs_ = -1;
+      rejectedFixUs_ = -1;
       for (int& k : substitutions_) k = 0;
       ++revision_;
     }
@@ -268,8 +276,14 @@ class ResilientEstimator {
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
     if (!attitudeLost() && !outageEnded(tUs)) {
-      const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
+      Innovation<Scalar, 6> local;
+      Innovation<Scalar, 6>& inn = info ? *info : local;
+      const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, &inn);
       if (accepted(s)) ++revision_;
+      // a rejected fix whose velocity alone is beyond half the gate: the dead-reckoned motion is
+      // off (a position jump with a consistent velocity is the fix's fault: the gate's timeout)
+      if (s == Status::Rejected && velocityNis(inn) > Scalar(0.5) * params_.aiding.positionVelocityGate)
+        rejectedFixUs_ = tUs;
       return s;
     }
     // Lost: the covariance no longer bounds anything (a fix kilometres off passes its gate), so
@@ -309,11 +323,24 @@ class ResilientEstimator {
     return reacquire(before, P0, !spun && !outage, attitudeKept, p, v);
   }
 
-  /// A fix stamped tUs ends an outage longer than RseParams::reacquireAfterS.
+  /// The velocity part of a position/velocity innovation, nu_v^T S_vv^-1 nu_v (0 if S_vv is not
+  /// positive definite).
+  static Scalar velocityNis(const Innovation<Scalar, 6>& inn) {
+    SmallCholesky<Scalar, 3> chol;
+    if (!chol.compute(inn.S.template block<3, 3>(3, 3))) return Scalar(0);
+    return chol.solveLower(Eigen::Matrix<Scalar, 3, 1>(inn.nu.template tail<3>())).squaredNorm();
+  }
+
+  /// A fix stamped tUs ends an outage longer than RseParams::reacquireAfterS, or a run of fixes
+  /// whose velocity the gate rejected longer than reacquireAfterRejectedS.
   bool outageEnded(std::int64_t tUs) const {
-    if (!filter_.initialized() || !(params_.reacquireAfterS > Scalar(0)) || !validTimeUs(tUs)) return false;
+    if (!filter_.initialized() || !validTimeUs(tUs)) return false;
     const std::int64_t last = filter_.lastFixUs();
-    return tUs > last && tUs - last > durationUs(params_.reacquireAfterS);
+    Scalar after = params_.reacquireAfterS;
+    const Scalar rejected = params_.reacquireAfterRejectedS;
+    if (rejectedFixUs_ > last && rejected > Scalar(0) && !(rejected >= after && after > Scalar(0))) after = rejected;
+    if (!(after > Scalar(0))) return false;
+    return tUs > last && tUs - last > durationUs(after);
   }
 
   /// The attitude counts as lost: the tilt's standard deviation beyond
@@ -729,8 +756,9 @@ class ResilientEstimator {
   std::int64_t lastOmegaUs_{-1};
   int substitutions_[N]{};  ///< slew substitutions in a row, per rotor
   Eigen::Matrix<Scalar, 6, 1> gapWrenchVariance_{Eigen::Matrix<Scalar, 6, 1>::Zero()};
-  std::int64_t candidateUs_{-1};  ///< re-acquisition: the fix awaiting confirmation (-1: none)
-  std::int64_t tiltAidedUs_{-1};  ///< last fused measurement that observes tilt (-1: none)
+  std::int64_t candidateUs_{-1};    ///< re-acquisition: the fix awaiting confirmation (-1: none)
+  std::int64_t tiltAidedUs_{-1};    ///< last fused measurement that observes tilt (-1: none)
+  std::int64_t rejectedFixUs_{-1};  ///< last position/velocity fix the gate rejected (-1: none)
   Vector3<Scalar> candidateP_{Vector3<Scalar>::Zero()};
   Vector3<Scalar> candidateV_{Vector3<Scalar>::Zero()};
   std::uint32_t revision_{0};
