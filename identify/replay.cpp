@@ -60,6 +60,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--hover-tilt", opt.nearHoverTiltDeg, "near hover: reference tilt below this, deg")
       ->capture_default_str();
+  app.add_option("--landing-height", opt.landingHeightM,
+                 "a log that starts on the ground ends at touchdown: back within this height of the take-off "
+                 "height, m (0: to the last in-air sample)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   bool libraryNoise = false;
   app.add_flag(
       "--no-model-error", libraryNoise,

@@ -8,7 +8,8 @@
 /// by one control tick (Mars::step); the tachometers are fed as logged, before the IMU sample
 /// they precede; position, velocity and the heading (the yaw of the log's attitude) at
 /// ReplayOptions::aidingHz. The replay runs from the first to the last sample with the mean rotor
-/// speed above 30% of its 95th percentile (0.3 s after take-off): the rotor model has no ground contact. The resilient estimator
+/// speed above 30% of its 95th percentile (0.3 s after take-off), or to touchdown
+/// (ReplayOptions::landingHeightM): the rotor model has no ground contact. The resilient estimator
 /// starts from the log's state at the first in-air sample.
 
 #include <string>
@@ -29,6 +30,10 @@ struct ReplayOptions {
   double alarmTiltDeg{30};      ///< "no alarm while the tilt is under" this (attack-free check)
   double divergedTiltDeg{30};   ///< a tilt error above this must be flagged Diverged ...
   double flagWithinS{0.5};      ///< ... within this long
+  /// A log that starts on the ground ends its replay at touchdown: the first return within this
+  /// height (m) of the take-off height after climbing minClimbM above it. 0: to the last in-air sample.
+  double landingHeightM{0.15};
+  double minClimbM{0.5};
   /// Raise the RSE's process noise (io::applyModelError) and the accelerometer residual's floor
   /// (io::applyResidualFloor) to the model error the coefficient file records; false: the
   /// library defaults.
@@ -41,6 +46,7 @@ struct ReplayResult {
   bool modelError{false};     ///< the file's model error was applied
   bool residualFloor{false};  ///< the file's IMU noise and specific-force RMS raised the residual's floors
   double startS{0}, endS{0};  ///< log time of the replayed segment
+  double touchdownS{-1};      ///< log time of the touchdown that ended it (-1: none found, or not looked for)
   std::size_t ticks{0};
   double tiltErrRmsNearHover{0};        ///< RSE tilt error, RMS over near-hover ticks
   double tiltErrP95{0}, tiltErrMax{0};  ///< over the whole replay
@@ -59,6 +65,9 @@ struct ReplayResult {
   int divergenceMissed{0};
   double worstFlagDelayS{0};          ///< longest time above divergedTiltDeg before Diverged
   double modeSeconds[4]{0, 0, 0, 0};  ///< time in nominal, braking, near-hover restore, recovered flight
+  double detectingS{0};               ///< time the residual detector ran (MarsHealth::detecting)
+  int reacquisitions{0};              ///< fixes that re-acquired the resilient attitude (Reanchored)
+  int nonlinearFixes{0};              ///< fixes refused as beyond the linearisation (Nonlinear)
   std::string csv;                    ///< per tick
 };
 

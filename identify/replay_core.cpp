@@ -82,7 +82,32 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   if (i0 >= W.size() || i1 - i0 < 10 || !(p95 > 1))
     return {"no in-air segment (the rotors never reach 30% of their 95th percentile)"};
   // leave 0.3 s after take-off for the rotors and the on-board estimate to settle
-  const double tStart = W.t[i0] + 0.3, tEnd = W.t[i1 - 1];
+  const double tStart = W.t[i0] + 0.3;
+  double tEnd = W.t[i1 - 1];
+  // A log that starts on the ground (rotors below the in-air threshold first) ends its replay at
+  // touchdown: the first return within landingHeightM of the take-off height after climbing
+  // minClimbM above it. Ground contact is outside the rotor model, and an autopilot stops
+  // detection there (its land detector): on the shared 5-inch flights both alarms under 30 deg of
+  // tilt were the touchdown impact (acc_z -25 and -37 m/s^2).
+  if (i0 > 0 && opt.landingHeightM > 0 && !log.position.empty()) {
+    std::size_t h = 0;
+    double p3[3];
+    sampleAt(log.position, W.t[i0], h, p3);
+    const double ground = p3[2];  // NED: height above the take-off point is ground - z
+    bool climbed = false;
+    for (std::size_t k = 0; k < log.position.size(); ++k) {
+      const double tk = log.position.t[k];
+      if (tk < tStart) continue;
+      if (tk > tEnd) break;
+      const double height = ground - log.position.at(k, 2);
+      climbed = climbed || height >= opt.minClimbM;
+      if (climbed && height < opt.landingHeightM) {
+        tEnd = tk;
+        out.touchdownS = tk;
+        break;
+      }
+    }
+  }
   if (!(tEnd > tStart + 1.0)) return {"the in-air segment is shorter than 1.3 s"};
   out.startS = tStart;
   out.endS = tEnd;
@@ -125,7 +150,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   std::string& csv = out.csv;
   csv =
       "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
-      "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z\n";
+      "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z,detecting\n";
   std::vector<double> errAll, errHover;
   double rateSq = 0;
   bool prevAlarm = false, above30 = false, wasAttacked = false;
@@ -145,7 +170,9 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     Quaternion<double> qRef;
     stateAt(t, pos, vel, qRef);
     if (t >= lastFix + fixPeriod) {
-      (void)mars.onPositionVelocity(tu, pos, vel);
+      const Status fs = mars.onPositionVelocity(tu, pos, vel).resilient;
+      out.reacquisitions += fs == Status::Reanchored;
+      out.nonlinearFixes += fs == Status::Nonlinear;
       (void)mars.onHeading(tu, yawOf(qRef));
       lastFix = t;
     }
@@ -207,13 +234,14 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     }
     prevAlarm = o.alarm;
     out.modeSeconds[int(o.policy.mode) & 3] += t - prevT;
+    out.detectingS += o.health.detecting ? t - prevT : 0.0;
     prevT = t;
     const Vector3<double> wind = mars.resilient().wind(), dtau = mars.resilient().torqueDisturbance();
     char buf[400];
-    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g\n", t,
-                  refTilt, err, errStd, rateErr, o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm),
+    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g,%d\n",
+                  t, refTilt, err, errStd, rateErr, o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm),
                   int(o.policy.mode), int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(),
-                  wind.y(), dtau.x(), dtau.y(), dtau.z());
+                  wind.y(), dtau.x(), dtau.y(), dtau.z(), int(o.health.detecting));
     csv += buf;
   }
   out.ticks = errAll.size();
@@ -296,10 +324,26 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
             : (r.alarmLatencyS < 0 ? "not detected" : std::to_string(r.alarmLatencyS).substr(0, 5).c_str()));
     o += buf;
   }
+  for (const auto& r : rs)
+    if (r.touchdownS >= 0) {
+      std::snprintf(buf, sizeof buf,
+                    "\n`%s`: the replay ends at touchdown, %.2f s (the first return within %.2f m of the take-off "
+                    "height after climbing %.2f m above it).\n",
+                    r.log.c_str(), r.touchdownS, opt.landingHeightM, opt.minClimbM);
+      o += buf;
+    }
   o += "\nTime per mode (s): nominal / braking / near-hover restore / recovered flight\n\n";
   for (const auto& r : rs) {
     std::snprintf(buf, sizeof buf, "- `%s`: %.2f / %.2f / %.2f / %.2f\n", r.log.c_str(), r.modeSeconds[0],
                   r.modeSeconds[1], r.modeSeconds[2], r.modeSeconds[3]);
+    o += buf;
+  }
+  o += "\nDetection and the resilient estimator: seconds the residual detector ran (it pauses while the "
+       "resilient attitude is lost or unaided, and for the arming delay after a re-acquisition), "
+       "re-acquisitions, fixes refused as beyond the linearisation (Nonlinear)\n\n";
+  for (const auto& r : rs) {
+    std::snprintf(buf, sizeof buf, "- `%s`: %.2f of %.2f s / %d / %d\n", r.log.c_str(), r.detectingS, r.endS - r.startS,
+                  r.reacquisitions, r.nonlinearFixes);
     o += buf;
   }
   o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <mars/estimation/ekf.hpp>
+#include <mars/estimation/measurements.hpp>
+#include <mars/estimation/state.hpp>
 
 #include "../scalar_types.hpp"
 
@@ -141,6 +143,40 @@ TYPED_TEST(GenericEkf, UpdateThatWouldLeaveANonPositiveVarianceIsRejected) {
 // The variance ceiling (what keeps a filter without aiding finite): only the variances above
 // their block's ceiling change, each lands on it, every correlation coefficient is kept, and the
 // result is still positive definite.
+// A velocity fix on a filter whose attitude and velocity are strongly correlated: the update
+// would turn the attitude by about 0.9 rad. Beyond maxAttitudeStep it is refused as Nonlinear
+// with state and covariance untouched and the innovation reported; within it, fused. Both the
+// fixed-size and the compact kernels.
+template <typename S, bool Compact> void attitudeStepLimit() {
+  using State = NavState<S>;
+  Ekf<State, Compact> ekf;
+  typename Ekf<State, Compact>::Covariance P = Ekf<State, Compact>::Covariance::Identity() * S(0.01);
+  const int a = State::kAtt, v = State::kVel;
+  P(a, a) = S(1);                       // 1 rad of roll uncertainty
+  P(v + 1, v + 1) = S(1);               // 1 m/s of east velocity uncertainty
+  P(a, v + 1) = P(v + 1, a) = S(-0.9);  // correlated: roll error shows as east velocity error
+  ASSERT_EQ(ekf.reset(State{}, P), Status::Ok);
+  typename PositionVelocityMeasurement<State>::Measurement z = PositionVelocityMeasurement<State>::Measurement::Zero();
+  z(4) = S(1);  // 1 m/s east
+  const Eigen::Matrix<S, 6, 6> R = Eigen::Matrix<S, 6, 6>::Identity() * S(0.0025);
+  Innovation<S, 6> inn;
+  EXPECT_EQ(ekf.update(PositionVelocityMeasurement<State>{}, z, R, &inn, S(0), S(0.35)), Status::Nonlinear);
+  EXPECT_TRUE(inn.gated);
+  EXPECT_NEAR(inn.nu(4), S(1), S(1e-6));
+  EXPECT_EQ(ekf.state().v, Vector3<S>::Zero());
+  EXPECT_EQ(ekf.state().q.coeffs(), Quaternion<S>::Identity().coeffs());
+  EXPECT_EQ(ekf.covariance(), P);
+  EXPECT_EQ(ekf.update(PositionVelocityMeasurement<State>{}, z, R, &inn, S(0), S(1.2)), Status::Ok);
+  const S turned = ekf.state().q.angularDistance(Quaternion<S>::Identity());
+  EXPECT_GT(turned, S(0.35));
+  EXPECT_LT(turned, S(1.2));
+}
+
+TYPED_TEST(GenericEkf, AnUpdateBeyondTheAttitudeStepLimitIsRefusedAsNonlinear) {
+  attitudeStepLimit<TypeParam, false>();
+  attitudeStepLimit<TypeParam, true>();
+}
+
 TYPED_TEST(GenericEkf, VarianceCeilingScalesOnlyTheEntriesAboveItAndKeepsCorrelations) {
   using S = TypeParam;
   using M6 = Eigen::Matrix<S, 6, 6>;

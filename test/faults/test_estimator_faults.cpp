@@ -251,28 +251,37 @@ template <typename S> std::pair<double, double> flyFixes(Flight<S>& f, double se
 
 // Real 5-inch flight (issue 20, okt25 with okt24's coefficients): the gate rejected the fixes
 // for 0.42 s while the dead-reckoned velocity drifted, then took one that turned the attitude by
-// 2.65 rad in a single linearised update; the estimate stayed 50-90 deg off for 2.5 s. A run of
-// fixes rejected for their velocity re-acquires the attitude after reacquireAfterRejectedS; a
-// position jump with a consistent velocity does not (the gate's timeout takes it).
+// 2.65 rad in a single linearised update; the estimate stayed 50-90 deg off for 2.5 s. An update
+// beyond 0.35 rad is refused (Nonlinear), and a run of fixes refused for their velocity
+// re-acquires the attitude after reacquireAfterRejectedS; a position jump with a consistent
+// velocity does not (reacquireAfterS takes it).
 TYPED_TEST(Faults, FixesRejectedForTheirVelocityReacquireTheAttitudeInsteadOfAHugeStep) {
   using S = TypeParam;
-  Flight<S> f;
-  f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
-  // an overconfident dead-reckoned velocity 3 m/s off (as a tilt error integrated for 0.4 s leaves it)
-  auto x = f.rse.state();
-  x.v += Vector3<S>(S(3), S(0), S(0));
-  InitSigmas<S> tight{};
-  tight.velocity = S(0.01);
-  tight.attitude = S(0.01);
-  auto P = f.rse.covarianceFrom(tight);
-  using State = typename ResilientEstimator<S, 4>::State;
-  for (int i = State::kWind; i < State::DoF; ++i) P(i, i) = S(1e-8);  // and disturbances it cannot move
-  ASSERT_EQ(f.rse.initialize(f.sim.timeUs(), x, P), Status::Ok);
-  const auto [step, reanchored] = flyFixes(f, 6.0, Vector3<S>(Vector3<S>::Zero()));
-  EXPECT_GT(reanchored, 0.0);
-  EXPECT_LT(reanchored, 0.6);  // reacquireAfterRejectedS (0.3 s) and the confirming fix; was reacquireAfterS (1 s)
-  EXPECT_LT(step, 0.5) << "a linearised update turned the attitude by " << step << " rad";
-  EXPECT_LT(f.tiltError(), 3.0 * kPi / 180);
+  // an overconfident dead-reckoned velocity 3 m/s off (as a tilt error integrated for 0.4 s leaves
+  // it), with the disturbances pinned (the fixes are rejected: 1.04 rad in one update before
+  // reacquireAfterRejectedS) or free (the first fix is accepted: it turned the attitude by 0.54 rad
+  // and a 33 m/s wind and a 4.7 N force held the 35 deg tilt error for good, health Ok, before
+  // AidingParams::maxAttitudeStep)
+  for (const bool pinned : {true, false}) {
+    Flight<S> f;
+    f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    auto x = f.rse.state();
+    x.v += Vector3<S>(S(3), S(0), S(0));
+    InitSigmas<S> tight{};
+    tight.velocity = S(0.01);
+    tight.attitude = S(0.01);
+    auto P = f.rse.covarianceFrom(tight);
+    using State = typename ResilientEstimator<S, 4>::State;
+    if (pinned)
+      for (int i = State::kWind; i < State::DoF; ++i) P(i, i) = S(1e-8);
+    ASSERT_EQ(f.rse.initialize(f.sim.timeUs(), x, P), Status::Ok);
+    const auto [step, reanchored] = flyFixes(f, 6.0, Vector3<S>(Vector3<S>::Zero()));
+    EXPECT_GT(reanchored, 0.0) << "pinned " << pinned;
+    EXPECT_LT(reanchored, 0.6) << "pinned " << pinned;  // reacquireAfterRejectedS (0.3 s) and the confirming fix
+    EXPECT_LT(step, 0.51) << "pinned " << pinned << ": a linearised update turned the attitude by " << step << " rad";
+    EXPECT_LT(f.tiltError(), 3.0 * kPi / 180) << "pinned " << pinned;
+    EXPECT_LT(f.rse.wind().norm(), S(2)) << "pinned " << pinned;
+  }
   // a GPS position jump of 30 m, velocity right: rejected, and re-acquired only after reacquireAfterS
   Flight<S> g;
   g.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });

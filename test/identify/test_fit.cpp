@@ -367,6 +367,43 @@ TEST(IdentifySim, SavitzkyGolayIsExactOnQuadratics) {
   EXPECT_NEAR(d, 0.5, 1e-12);
 }
 
+// A log that starts on the ground ends its replay at touchdown (issue 20: on the shared flights
+// both alarms under 30 deg of tilt were the touchdown impact); one that starts in the air, or
+// with landingHeightM 0, runs to its last in-air sample.
+TEST(IdentifyReplay, ALogThatStartsOnTheGroundEndsAtTouchdown) {
+  const std::string csv = simulatedLog(false, 12);
+  FlightLog log;
+  ASSERT_FALSE(readMappedCsvText(csv, simulationMapping(4), log));
+  VehicleModel veh;
+  vehiclePreset("x500", veh);
+  const Fitted f = fitText(csv, FitOptions{});
+  ASSERT_FALSE(f.error) << f.error.message;
+  ReplayResult air;
+  ASSERT_FALSE(replayFlight(log, veh, f.result.coefficients, ReplayOptions{}, air));
+  EXPECT_LT(air.touchdownS, 0);  // starts in the air: no take-off height to return to
+  // on the ground (rotors idle, 2 m below the hover) for the first second, lifting off 0.1 s after
+  // the rotors start, and back within 0.1 m of the ground from t = 9 s
+  const double t0 = log.rotorSpeed.t.front(), hoverZ = log.position.at(log.position.size() / 2, 2);
+  for (std::size_t i = 0; i < log.rotorSpeed.size(); ++i)
+    if (log.rotorSpeed.t[i] < t0 + 1.0)
+      for (int r = 0; r < 4; ++r) log.rotorSpeed.v[i * 4 + std::size_t(r)] = 0;
+  for (std::size_t i = 0; i < log.position.size(); ++i) {
+    const double t = log.position.t[i];
+    if (t < t0 + 1.1 || t >= t0 + 9.0) log.position.v[i * 3 + 2] = hoverZ + 2.0 - (t >= t0 + 9.0 ? 0.1 : 0.0);
+  }
+  ReplayResult landed;
+  ASSERT_FALSE(replayFlight(log, veh, f.result.coefficients, ReplayOptions{}, landed));
+  EXPECT_NEAR(landed.touchdownS, t0 + 9.0, 0.05);
+  EXPECT_DOUBLE_EQ(landed.endS, landed.touchdownS);
+  ReplayOptions whole;
+  whole.landingHeightM = 0;
+  ReplayResult all;
+  ASSERT_FALSE(replayFlight(log, veh, f.result.coefficients, whole, all));
+  EXPECT_LT(all.touchdownS, 0);
+  EXPECT_GT(all.endS, t0 + 11.0);
+  EXPECT_NE(replayReport({landed}, ReplayOptions{}, "x.json").find("ends at touchdown"), std::string::npos);
+}
+
 /// The real 5-inch flights (../shared/data/indiflight-okt24 and -okt25, not part of this
 /// repository): fitted on one, scored on the other, both directions (issue 20).
 Samples realFlight(const char* name, const VehicleModel** vehicle) {
@@ -468,9 +505,11 @@ TEST(IdentifyRealFlight, TheCommandLineFitExplainsItsOwnTorquesAndTheOtherFlight
 // okt25's); p95 69 and 17 deg. With the rotor inertia and mu5 in the RSE (2026-12-21): 11.8 and
 // 8.6 deg, p95 33.4 and 15.8 deg. With the compensation fitted to what the estimator's own model
 // leaves and a run of rejected fixes re-acquired (2026-12-21, late): 13.0 and 5.9 deg, p95 20.7
-// and 17.1; before the second, okt25 spun off at 8.75 s (52 deg). Issue 20 asks 5 deg near hover
-// and 15 deg p95: not reached; the bounds guard what is. Every episode above 30 deg that lasts
-// 0.5 s is flagged Diverged.
+// and 17.1; before the second, okt25 spun off at 8.75 s (52 deg). With updates beyond 0.5 rad of
+// attitude refused (Nonlinear) and the replay ending at touchdown: 5.5 and 2.8 deg, p95 16.2 and
+// 9.8, no alarm under 30 deg (both were the touchdown impact). Issue 20 asks 5 deg near hover and
+// 15 deg p95: okt24 meets both, okt25 neither; the bounds guard what is. Every episode above 30
+// deg that lasts 0.5 s is flagged Diverged.
 TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence) {
   const VehicleModel* veh = nullptr;
   const Samples a = realFlight("indiflight-okt24", &veh), b = realFlight("indiflight-okt25", &veh);
@@ -483,8 +522,8 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
   opt.fitInertia = true;
   opt.holdOut = 0;
   const char* names[2] = {"indiflight-okt24", "indiflight-okt25"};
-  const double bound[2] = {16, 8};      // near-hover RMS bound for flight okt24's coefficients on okt25, and back
-  const double boundP95[2] = {26, 20};  // and for the p95 over the airborne flight
+  const double bound[2] = {8, 4};       // near-hover RMS bound for flight okt24's coefficients on okt25, and back
+  const double boundP95[2] = {20, 13};  // and for the p95 over the airborne flight
   for (int dir = 0; dir < 2; ++dir) {
     FitResult fit;
     ASSERT_FALSE(fitCoefficients(dir ? b : a, *veh, opt, fit));
@@ -507,6 +546,8 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
     EXPECT_LT(r.tiltErrRmsNearHover, bound[dir]) << names[1 - dir];
     EXPECT_LT(r.tiltErrP95, boundP95[dir]) << names[1 - dir];
     EXPECT_EQ(r.divergenceMissed, 0) << names[1 - dir];
+    EXPECT_GT(r.touchdownS, r.startS) << names[1 - dir];  // both flights start on the ground and land
+    EXPECT_EQ(r.alarmsUnderTilt, 0) << names[1 - dir];    // issue 20: none while the tilt is under 30 deg
     // the library's simulator-grade process noise on the same flight: what the model error buys
     ReplayOptions defaults;
     defaults.modelError = false;

@@ -18,6 +18,7 @@ enum class Status : unsigned char {
   Singular,         ///< a matrix that must be inverted is not positive definite
   InvalidArgument,  ///< a parameter is out of its documented domain
   BadTimestamp,     ///< time stamp outside [0, kMaxTimeUs], or too far ahead of the estimator's time
+  Nonlinear,        ///< the update would turn the attitude beyond its linearisation (AidingParams::maxAttitudeStep)
   // accepted, with a note:
   Bridged,      ///< a gap in the stream was bridged by bounded sub-steps with the held input
   Reanchored,   ///< gap too long to bridge (clock re-anchored), or a fix that reset p and v to it
@@ -54,6 +55,8 @@ constexpr const char* toString(Status s) {
       return "invalid argument";
     case Status::BadTimestamp:
       return "time stamp out of range or too far ahead";
+    case Status::Nonlinear:
+      return "rejected: attitude step beyond the linearisation";
     case Status::Bridged:
       return "ok: gap bridged";
     case Status::Reanchored:

@@ -50,6 +50,10 @@ template <typename Scalar> struct AidingParams {
   /// chi-square gate on the 6-dof position/velocity NIS (38.26: false rejection 1e-6), 0 = off
   Scalar positionVelocityGate{Scalar(38.26)};
   Scalar headingGate{Scalar(23.93)};  ///< gate on the 1-dof heading NIS (false rejection 1e-6), 0 = off
+  /// A position/velocity fix whose update would turn the attitude by more than this (rad) is
+  /// refused (Status::Nonlinear): the linearisation does not reach that far. It counts as gated
+  /// for the gate's timeout, after which the fix is fused regardless (Ungated). 0 = off.
+  Scalar maxAttitudeStep{Scalar(0)};
   /// a sensor rejected by its gate for this long opens its gate: fixes are fused past it
   /// (Status::Ungated) until one passes again; a filter that drifted away is pulled back,
   /// never locked out, and a single outlier is still rejected
@@ -257,15 +261,16 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     if (z.allFinite() && beyondUpdate(sig)) return resetPositionVelocity(tUs, z, sig);
     Innovation<Scalar, 6> local;
     Innovation<Scalar, 6>* inn = info ? info : &local;
-    const Status s = fuse(PositionVelocityMeasurement<State>{}, z, detail::diagonalCovariance<State, 6>(sig), inn,
-                          a.positionVelocityGate, tUs, clock_.fusedPosVelUs, a.gateTimeoutUs, posVelGateOpen_);
-    if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) {
+    const Status s =
+        fuse(PositionVelocityMeasurement<State>{}, z, detail::diagonalCovariance<State, 6>(sig), inn,
+             a.positionVelocityGate, tUs, clock_.fusedPosVelUs, a.gateTimeoutUs, posVelGateOpen_, a.maxAttitudeStep);
+    if (s == Status::Rejected || s == Status::Nonlinear || s == Status::Ok || s == Status::Ungated) {
       clock_.lastPosVelUs = tUs;
       // health evidence: the NIS per degree of freedom, gated fixes included
       using std::min;
       const Scalar nis = min(inn->nis / Scalar(6), Scalar(1e6));
       nisAverage_ += a.nisAverageWeight * (nis - nisAverage_);
-      rejectedInRow_ = s == Status::Rejected ? rejectedInRow_ + 1 : 0;
+      rejectedInRow_ = s == Status::Rejected || s == Status::Nonlinear ? rejectedInRow_ + 1 : 0;
     }
     return s;
   }
@@ -380,23 +385,24 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     return Status::Reanchored;
   }
 
-  /// Gated update. After timeoutUs without a fused fix the gate opens: fixes are fused past it
-  /// (Ungated) until one falls within it again. One call site of the (inlined) update.
+  /// Gated update (and, with maxStep > 0, refused beyond that attitude step: Nonlinear). After
+  /// timeoutUs without a fused fix the gate opens: fixes are fused past it and past the step
+  /// limit (Ungated) until one falls within the gate again. One call site of the (inlined) update.
   template <typename Meas, int M>
   Status fuse(const Meas& m, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
               Innovation<Scalar, M>* info, Scalar gate, std::int64_t tUs, std::int64_t& fusedUs, std::int64_t timeoutUs,
-              bool& open) {
+              bool& open, Scalar maxStep = Scalar(0)) {
     Innovation<Scalar, M> local;
     Innovation<Scalar, M>* inn = info ? info : &local;
-    bool ungated = open && gate > Scalar(0);
+    bool ungated = open && (gate > Scalar(0) || maxStep > Scalar(0));
     Status s = Status::Ok;
     for (int pass = 0; pass < 2; ++pass) {  // a rejected fix after the timeout is tried again, ungated
-      s = ekf_.update(m, z, R, inn, ungated ? Scalar(0) : gate);
-      if (s != Status::Rejected || tUs - fusedUs <= timeoutUs) break;
+      s = ekf_.update(m, z, R, inn, ungated ? Scalar(0) : gate, ungated ? Scalar(0) : maxStep);
+      if ((s != Status::Rejected && s != Status::Nonlinear) || tUs - fusedUs <= timeoutUs) break;
       ungated = open = true;
     }
     if (ungated && s == Status::Ok) {
-      open = !(inn->nis <= gate);  // closes once a fix falls within the gate
+      open = gate > Scalar(0) && !(inn->nis <= gate);  // closes once a fix falls within the gate
       if (open) s = Status::Ungated;
     }
     if (s == Status::Ok || s == Status::Ungated) fusedUs = tUs;

@@ -28,6 +28,12 @@
 
 namespace mars {
 
+namespace detail {
+/// Whether State names an attitude block (State::kAtt, three tangent entries).
+template <typename State, typename = void> constexpr bool hasAttitudeBlock = false;
+template <typename State> constexpr bool hasAttitudeBlock<State, std::void_t<decltype(State::kAtt)>> = true;
+}  // namespace detail
+
 /// Innovation of the last update: what detectors consume.
 template <typename Scalar, int M> struct Innovation {
   Eigen::Matrix<Scalar, M, 1> nu{Eigen::Matrix<Scalar, M, 1>::Zero()};     ///< z [-] h(x)
@@ -143,10 +149,13 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
   /// The same posterior as K = P H^T S^-1 at a third of the Joseph form's cost; an update that
   /// would leave a variance non-positive or non-finite returns Status::Singular, state untouched.
   /// With gate > 0 a measurement whose NIS exceeds it is rejected (Status::Rejected, state
-  /// untouched). The innovation is written to *info whenever it could be computed, also when gated.
+  /// untouched). With maxAttitudeStep > 0 (a State with an attitude block kAtt) an update that
+  /// would turn the attitude by more than that (rad) is refused (Status::Nonlinear, state
+  /// untouched): the linearisation does not reach that far. The innovation is written to *info
+  /// whenever it could be computed, also when refused.
   template <typename Meas, int M = Meas::Dim>
   Status update(const Meas& model, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
-                Innovation<Scalar, M>* info = nullptr, Scalar gate = Scalar(0)) {
+                Innovation<Scalar, M>* info = nullptr, Scalar gate = Scalar(0), Scalar maxAttitudeStep = Scalar(0)) {
     static_assert(isMeasurementModel<Meas, State>,
                   "Meas must meet the measurement-model contract (mars/concepts.hpp): Dim, Measurement, predict, "
                   "residual, finite");
@@ -159,7 +168,7 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     Eigen::Matrix<Scalar, M, N> H;
     const Eigen::Matrix<Scalar, M, 1> zHat = model.predict(x_, &H);
     const Eigen::Matrix<Scalar, M, 1> nu = model.residual(z, zHat);
-    if constexpr (kCompact) return compactUpdate(H, nu, R, info, gate);
+    if constexpr (kCompact) return compactUpdate(H, nu, R, info, gate, maxAttitudeStep);
     // P H^T and S = H P H^T + R over the non-zero entries of H only: measurement Jacobians
     // select or combine a few states (a GPS fix reads 6 of the 90 entries of its H)
     Covariance& P0 = P_[cur_];  // updated in place
@@ -215,6 +224,10 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
     // a posterior variance that is not positive and finite: the update would break P
     for (int i = 0; i < N; ++i)
       if (!(var(i) > Scalar(0)) || !(var(i) <= std::numeric_limits<Scalar>::max())) return Status::Singular;
+    if (beyondAttitudeStep(dx, maxAttitudeStep)) {
+      if (info) info->gated = true;
+      return Status::Nonlinear;
+    }
     const State x = x_.plus(dx);
     if (!x.allFinite()) return Status::NonFinite;
     // P <- P - U U^T on the upper triangle, then mirrored; finite diagonal entries bound the
@@ -251,6 +264,17 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
   bool initialized() const { return initialized_; }
 
  private:
+  /// The correction turns the attitude (a State with kAtt) by more than limit > 0.
+  static bool beyondAttitudeStep(const Tangent& dx, Scalar limit) {
+    if constexpr (detail::hasAttitudeBlock<State>) {
+      return limit > Scalar(0) && !(dx.template segment<3>(State::kAtt).squaredNorm() <= limit * limit);
+    } else {
+      (void)dx;
+      (void)limit;
+      return false;
+    }
+  }
+
   using Kernels = detail::EkfKernels<Scalar, N>;
   template <typename Process> static constexpr bool kBlocksOf = N % 3 == 0 && detail::HasJacobianBlocks<Process>::value;
   template <typename Process>
@@ -322,7 +346,8 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
   /// update() in the size-optimised build: the shared run-time-dimension kernels.
   template <int M>
   Status compactUpdate(const Eigen::Matrix<Scalar, M, N>& H, const Eigen::Matrix<Scalar, M, 1>& nu,
-                       const Eigen::Matrix<Scalar, M, M>& R, Innovation<Scalar, M>* info, Scalar gate) {
+                       const Eigen::Matrix<Scalar, M, M>& R, Innovation<Scalar, M>* info, Scalar gate,
+                       Scalar maxAttitudeStep) {
     static_assert(M <= 8, "compactGain holds at most 8 measurement rows");
     Eigen::Matrix<Scalar, M, M> S = R, L;
     Eigen::Matrix<Scalar, N, M> U;
@@ -338,6 +363,10 @@ template <typename State, bool Compact = kCompactDefault> class Ekf {
       info->gated = s == Status::Rejected;
     }
     if (s != Status::Ok) return s;
+    if (beyondAttitudeStep(dx, maxAttitudeStep)) {
+      if (info) info->gated = true;
+      return Status::Nonlinear;
+    }
     const State x = x_.plus(dx);
     if (!x.allFinite()) return Status::NonFinite;
     detail::compactDowndate(N, M, U.data(), P_[cur_].data());

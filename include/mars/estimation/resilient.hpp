@@ -27,11 +27,15 @@ namespace mars {
 /// (wind acting on air-relative velocity, which the RSE does not yet model) its NIS runs far
 /// above chi-square, and the chi-square gate then rejects good fixes and starves the filter:
 /// measured in 3 m/s wind (x500, seeds 1-8), 8 of 8 hovers raised a false alarm with the 1e-6
-/// chi-square gate, 2 of 8 with this one: the same 2 as with no gate.
+/// chi-square gate, 2 of 8 with this one: the same 2 as with no gate. An update that would turn
+/// the attitude by more than 0.5 rad is refused (Nonlinear; see reacquireAfterRejectedS): on a
+/// real flight one fix turned it by 2.65 rad, in a simulated x500 one by 0.54 rad that a 33 m/s
+/// wind estimate then held for good.
 template <typename Scalar> AidingParams<Scalar> rseAiding() {
   AidingParams<Scalar> a;
   a.positionVelocityGate = Scalar(1000);
   a.headingGate = Scalar(100);
+  a.maxAttitudeStep = Scalar(0.5);
   return a;
 }
 
@@ -101,7 +105,8 @@ template <typename Scalar, int N> struct RseParams {
   /// 0.03 rad sigma. 0: never.
   Scalar reacquireAfterS{Scalar(1.0)};
   /// The same when the fixes kept arriving but the gate rejected every one since the last fused
-  /// fix, the last for its velocity (its velocity part alone beyond half the gate): after this
+  /// fix, the last for its velocity (its velocity part alone beyond half the gate) or as
+  /// Nonlinear (AidingParams::maxAttitudeStep): after this
   /// long (s) the dead-reckoned motion disagrees with every fix, and the next two consistent ones
   /// re-acquire it. A position jump with a consistent velocity is left to the gate's timeout. Measured on a real 5-inch flight: 0.42 s of rejected fixes,
   /// then one accepted that turned the attitude by 2.65 rad (152 deg) in a linearised update, and
@@ -280,9 +285,11 @@ class ResilientEstimator {
       Innovation<Scalar, 6>& inn = info ? *info : local;
       const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, &inn);
       if (accepted(s)) ++revision_;
-      // a rejected fix whose velocity alone is beyond half the gate: the dead-reckoned motion is
-      // off (a position jump with a consistent velocity is the fix's fault: the gate's timeout)
-      if (s == Status::Rejected && velocityNis(inn) > Scalar(0.5) * params_.aiding.positionVelocityGate)
+      // a rejected fix whose velocity alone is beyond half the gate, or one the update could only
+      // fuse by a step beyond its linearisation: the dead-reckoned motion is off (a position jump
+      // with a consistent velocity is the fix's fault: the gate's timeout)
+      if ((s == Status::Rejected && velocityNis(inn) > Scalar(0.5) * params_.aiding.positionVelocityGate) ||
+          s == Status::Nonlinear)
         rejectedFixUs_ = tUs;
       return s;
     }
@@ -318,7 +325,7 @@ class ResilientEstimator {
     const bool attitudeKept = outage && !spun && !attitudeLost() && tiltAidedUs_ >= 0 &&
                               filter_.timeUs() - tiltAidedUs_ <= durationUs(params_.reacquireAfterS);
     const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
-    if (!accepted(s) && s != Status::Rejected && s != Status::Singular) return s;
+    if (!accepted(s) && s != Status::Rejected && s != Status::Nonlinear && s != Status::Singular) return s;
     ++revision_;
     return reacquire(before, P0, !spun && !outage, attitudeKept, p, v);
   }
