@@ -55,6 +55,7 @@ struct ReplayResult {
   double firstTiltErr10S{-1}, firstTiltErr30S{-1};  ///< first time above 10 / 30 deg (-1: never)
   int alarmsUnderTilt{0};                           ///< system alarms raised while the reference tilt < alarmTiltDeg
   int alarmsTotal{0};
+  double alarmSecondsUnderTilt{0};  ///< time the alarm was raised (whenever raised) while the tilt < alarmTiltDeg
   double firstAlarmS{-1};
   double attackStartS{-1};        ///< with --inject
   double alarmLatencyS{-1};       ///< first alarm at or after the attack start, minus it (-1: none)

@@ -235,6 +235,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     prevAlarm = o.alarm;
     out.modeSeconds[int(o.policy.mode) & 3] += t - prevT;
     out.detectingS += o.health.detecting ? t - prevT : 0.0;
+    if (o.alarm && refTilt < opt.alarmTiltDeg) out.alarmSecondsUnderTilt += t - prevT;
     prevT = t;
     const Vector3<double> wind = mars.resilient().wind(), dtau = mars.resilient().torqueDisturbance();
     char buf[400];
@@ -339,15 +340,17 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
     o += buf;
   }
   o += "\nDetection and the resilient estimator: seconds the residual detector ran (it pauses while the "
-       "resilient attitude is lost or unaided, and for the arming delay after a re-acquisition), "
+       "resilient attitude is lost or unaided, and for the re-arming delay after a re-acquisition; the alarm "
+       "state is held meanwhile), seconds the alarm was raised while the tilt was under 30 deg, "
        "re-acquisitions, fixes refused as beyond the linearisation (Nonlinear)\n\n";
   for (const auto& r : rs) {
-    std::snprintf(buf, sizeof buf, "- `%s`: %.2f of %.2f s / %d / %d\n", r.log.c_str(), r.detectingS, r.endS - r.startS,
-                  r.reacquisitions, r.nonlinearFixes);
+    std::snprintf(buf, sizeof buf, "- `%s`: %.2f of %.2f s / %.2f s / %d / %d\n", r.log.c_str(), r.detectingS,
+                  r.endS - r.startS, r.alarmSecondsUnderTilt, r.reacquisitions, r.nonlinearFixes);
     o += buf;
   }
   o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "
-       "detection rate, alarm, mode, health codes 0 Ok / 1 Degraded / 2 Diverged, attack).\n";
+       "detection rate, alarm, mode, health codes 0 Ok / 1 Degraded / 2 Diverged, attack, wind, torque disturbance, "
+       "detecting).\n";
   return o;
 }
 

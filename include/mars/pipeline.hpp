@@ -50,6 +50,11 @@ template <typename Scalar, int N> struct MarsParams {
   InitSigmas<Scalar> handOver{};  ///< covariance when one estimator is re-initialised from the other
   Scalar armDelayS{Scalar(2.0)};  ///< detection starts this long after initialize(): the
                                   ///< resilient estimate must converge before it is trusted
+  /// Detection restarts this long after a re-acquisition of the resilient attitude (Reanchored) or
+  /// after a Diverged resilient estimate recovers. Shorter runs the detector longer on aggressive
+  /// flights but trusts an estimate still settling: on the shared okt25 flight (okt24's file) it
+  /// ran 2.4, 3.4 and 3.9 of 7.1 s at 2, 1 and 0.5 s, with 0, 1 and 2 alarms under 30 deg of tilt.
+  Scalar rearmDelayS{Scalar(2.0)};
   /// The residual needs an aided resilient estimate: with no fused position fix for longer than
   /// this (a GPS outage), residual detection pauses, and restarts armDelayS after fixes return;
   /// the alarm state is held meanwhile, and IMU silence still counts. Unaided, the rotor model
@@ -307,7 +312,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     return accepted(s) ? c : s;
   }
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
-  /// attitude (Reanchored), detection restarts armDelayS later, as after initialize(); so it does
+  /// attitude (Reanchored), detection restarts rearmDelayS later, as after initialize(); so it does
   /// after a control tick (step) that finds the resilient estimate Diverged.
   FusionStatus onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     FusionStatus s;
@@ -389,7 +394,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     // health: never hand over a diverged estimate without saying so
     out.health.resilient = rse_.health();
     // a Diverged resilient estimate says nothing about the IMU (measured on real 5-inch flights: the
-    // false alarms came with it): detection pauses and restarts armDelayS after it recovers
+    // false alarms came with it): detection pauses and restarts rearmDelayS after it recovers
     if (out.health.resilient == Health::Diverged) rearm(tUs);
     // unaided (a GPS outage): the residual pauses until armDelayS after the fixes return
     if (unaided(tUs) && tUs <= kMaxTimeUs - durationUs(p_.armDelayS))
@@ -436,10 +441,10 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     else
       return Point{};
   }
-  /// Detection (re)starts no earlier than armDelayS after tUs.
+  /// Detection restarts no earlier than rearmDelayS after tUs.
   void rearm(std::int64_t tUs) {
-    if (!validTimeUs(tUs) || tUs > kMaxTimeUs - durationUs(p_.armDelayS)) return;
-    const std::int64_t at = tUs + durationUs(p_.armDelayS);
+    if (!validTimeUs(tUs) || tUs > kMaxTimeUs - durationUs(p_.rearmDelayS)) return;
+    const std::int64_t at = tUs + durationUs(p_.rearmDelayS);
     armAtUs_ = at > armAtUs_ ? at : armAtUs_;
   }
   /// Point anomalies for IMU silence (see MarsParams::imuPeriodS), counted once per period: it

@@ -548,6 +548,8 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
     EXPECT_EQ(r.divergenceMissed, 0) << names[1 - dir];
     EXPECT_GT(r.touchdownS, r.startS) << names[1 - dir];  // both flights start on the ground and land
     EXPECT_EQ(r.alarmsUnderTilt, 0) << names[1 - dir];    // issue 20: none while the tilt is under 30 deg
+    // but okt25's, raised at 55 deg, stays up while the detector pauses (1.9 s under 30 deg)
+    EXPECT_LT(r.alarmSecondsUnderTilt, dir ? 0.5 : 3.0) << names[1 - dir];
     // the library's simulator-grade process noise on the same flight: what the model error buys
     ReplayOptions defaults;
     defaults.modelError = false;
