@@ -290,6 +290,29 @@ TYPED_TEST(Faults, FixesRejectedForTheirVelocityReacquireTheAttitudeInsteadOfAHu
   EXPECT_LT(g.tiltError(), 3.0 * kPi / 180);
 }
 
+// In hover a tilt error and a wind are one null space: a confident attitude 0.6 rad off (1 rad)
+// was held 10 s later with 24 m/s (32 m/s) of estimated wind, health Ok. A wind beyond
+// maxWindSpeed (15 m/s) is a lost attitude: re-acquired with the disturbances reset. A smaller
+// error stays where the wind bound cannot see it (0.3 rad: 0.26 rad and 13 m/s after 10 s).
+TYPED_TEST(Faults, AWindBeyondTheBoundIsALostAttitudeNotAnExplanation) {
+  using S = TypeParam;
+  for (const double err : {0.6, 1.0}) {
+    Flight<S> f;
+    f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    auto x = f.rse.state();
+    x.q = (x.q * Quaternion<S>(Eigen::AngleAxis<S>(S(err), Vector3<S>::UnitX()))).normalized();
+    InitSigmas<S> tight{};
+    tight.attitude = S(0.005);
+    tight.rate = S(0.005);
+    ASSERT_EQ(f.rse.initialize(f.sim.timeUs(), x, f.rse.covarianceFrom(tight)), Status::Ok);
+    const auto r = flyFixes(f, 10.0, Vector3<S>(Vector3<S>::Zero()));
+    EXPECT_GT(r.second, 0.0) << "error " << err << " rad: never re-acquired";
+    EXPECT_LT(f.tiltError(), 3.0 * kPi / 180) << "error " << err << " rad";
+    EXPECT_LT(f.rse.wind().norm(), S(3)) << "error " << err << " rad";
+    EXPECT_EQ(f.rse.health(), Health::Ok) << "error " << err << " rad";
+  }
+}
+
 // 4e36add: a fix stamped 10 s ahead was accepted and the next 100 good fixes were OutOfOrder;
 // INT64_MAX locked a sensor out for good; extreme stamps overflowed (UBSan).
 TYPED_TEST(Faults, FutureAndExtremeTimeStampsAreRefusedOnceAndLeaveNoTrace) {

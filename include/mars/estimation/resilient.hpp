@@ -64,6 +64,11 @@ template <typename Scalar, int N> struct RseParams {
   Scalar plausibleSpeedFactor{Scalar(1.5)};
   int maxSubstitutions{25};
   Scalar maxBodyRate{Scalar(35)};  ///< rad/s: a faster body-rate estimate is Diverged
+  /// m/s: a horizontal wind estimate beyond this is a lost attitude (disturbance-aware model; 0:
+  /// no bound). In hover a tilt error and a wind are one null space: a simulated x500 hover
+  /// started 0.6 rad off with a confident attitude held it 10 s later with 24 m/s of wind (1 rad:
+  /// 32 m/s), health Ok. Beyond the bound the attitude is re-acquired with the disturbances reset.
+  Scalar maxWindSpeed{Scalar(15)};
   /// Over a gap in the tachometer stream the wrench is unknown: the bridge's sub-steps use the
   /// held wrench with these standard deviations added (force N, per axis; torque N m, per axis).
   /// 0: from the airframe, a quarter of its weight and a tenth of that times its arm length.
@@ -310,7 +315,7 @@ class ResilientEstimator {
     const Covariance P0 = filter_.covariance();
     // a spin is a divergence, and the disturbances fed it (measured on a real flight: 5 m/s of
     // wind indoors, a torque disturbance of 17 rad/s^2 that spun the restarted filter again)
-    const bool spun = !(before.Omega.norm() <= params_.maxBodyRate);
+    const bool spun = !(before.Omega.norm() <= params_.maxBodyRate) || implausibleWind(before);
     // after an outage the disturbances were dead-reckoned with the rest: they restart too
     const bool outage = outageEnded(tUs);
     // The update only books the fix: the restart below replaces its state and covariance. It may
@@ -328,6 +333,17 @@ class ResilientEstimator {
     if (!accepted(s) && s != Status::Rejected && s != Status::Nonlinear && s != Status::Singular) return s;
     ++revision_;
     return reacquire(before, P0, !spun && !outage, attitudeKept, p, v);
+  }
+
+  /// The wind estimate is beyond RseParams::maxWindSpeed (disturbance-aware model).
+  bool implausibleWind(const State& x) const {
+    if constexpr (kDisturbance) {
+      const Scalar w = params_.maxWindSpeed;
+      return w > Scalar(0) && !(x.wind.template head<2>().squaredNorm() <= w * w);
+    } else {
+      (void)x;
+      return false;
+    }
   }
 
   /// The velocity part of a position/velocity innovation, nu_v^T S_vv^-1 nu_v (0 if S_vv is not
@@ -353,10 +369,11 @@ class ResilientEstimator {
   /// The attitude counts as lost: the tilt's standard deviation beyond
   /// RseParams::reacquireTiltSigma, or the body-rate estimate beyond maxBodyRate (a torque-model
   /// error integrated into a spin that no fix pulls back: measured on real 5-inch flights,
-  /// 60-150 rad/s for seconds). The next confirmed fix re-acquires it; 0 reacquireTiltSigma: never.
+  /// 60-150 rad/s for seconds), or the wind estimate beyond maxWindSpeed. The next confirmed fix
+  /// re-acquires it; 0 reacquireTiltSigma: never.
   bool attitudeLost() const {
     if (!filter_.initialized() || !(params_.reacquireTiltSigma > Scalar(0))) return false;
-    if (!(filter_.state().Omega.norm() <= params_.maxBodyRate)) return true;
+    if (!(filter_.state().Omega.norm() <= params_.maxBodyRate) || implausibleWind(filter_.state())) return true;
     const Covariance& P = filter_.covariance();
     constexpr int a = State::kAtt;
     const Scalar tilt = P(a, a) + P(a + 1, a + 1);
