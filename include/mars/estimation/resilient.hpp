@@ -111,11 +111,11 @@ template <typename Scalar, int N> struct RseParams {
   Scalar reacquireAfterS{Scalar(1.0)};
   /// The same when the fixes kept arriving but the gate rejected every one since the last fused
   /// fix, the last for its velocity (its velocity part alone beyond half the gate) or as
-  /// Nonlinear (AidingParams::maxAttitudeStep): after this
-  /// long (s) the dead-reckoned motion disagrees with every fix, and the next two consistent ones
-  /// re-acquire it. A position jump with a consistent velocity is left to the gate's timeout. Measured on a real 5-inch flight: 0.42 s of rejected fixes,
-  /// then one accepted that turned the attitude by 2.65 rad (152 deg) in a linearised update, and
-  /// the estimate stayed 50-90 deg off for 2.5 s. 0: as reacquireAfterS.
+  /// Nonlinear (AidingParams::maxAttitudeStep): after this long (s) the dead-reckoned motion
+  /// disagrees with every fix, and the next two consistent ones re-acquire it. A position jump
+  /// with a consistent velocity waits for reacquireAfterS. Measured on a real 5-inch flight:
+  /// 0.42 s of rejected fixes, then one accepted that turned the attitude by 2.65 rad (152 deg)
+  /// in a linearised update, and the estimate stayed 50-90 deg off for 2.5 s. 0: as reacquireAfterS.
   Scalar reacquireAfterRejectedS{Scalar(0.3)};
   InitSigmas<Scalar> reacquire{Scalar(0.5), Scalar(0.5), Scalar(0.3), Scalar(0.5)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
@@ -292,7 +292,7 @@ class ResilientEstimator {
       if (accepted(s)) ++revision_;
       // a rejected fix whose velocity alone is beyond half the gate, or one the update could only
       // fuse by a step beyond its linearisation: the dead-reckoned motion is off (a position jump
-      // with a consistent velocity is the fix's fault: the gate's timeout)
+      // with a consistent velocity is the fix's fault: it waits for reacquireAfterS)
       if ((s == Status::Rejected && velocityNis(inn) > Scalar(0.5) * params_.aiding.positionVelocityGate) ||
           s == Status::Nonlinear)
         rejectedFixUs_ = tUs;
