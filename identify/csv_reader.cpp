@@ -200,6 +200,10 @@ Error parseMapping(std::string_view json, CsvMapping& out) {
     if (!isString(b, "NED", "ENU")) return {"mapping: earth_frame must be NED or ENU"};
     m.earthEnu = *b == "ENU";
   }
+  if (const io::Json* a = member(root, "air")) {
+    if (!isString(a, "still", "moving")) return {"mapping: air must be \"still\" (indoors) or \"moving\""};
+    m.air = *a == "still" ? CsvMapping::Air::Still : CsvMapping::Air::Moving;
+  }
   if (const io::Json* v = member(root, "vehicle")) {
     if ((e = parseVehicle(*v, m.vehicle))) return e;
     if (m.vehicle.rotors.size() != m.rotorSpeed.columns.size())

@@ -13,6 +13,7 @@
 ///     "position":    { "columns": [...], "unit": "m" },          // optional (mars-replay)
 ///     "attitude":    { "columns": [w, x, y, z] },               // or "order": "xyzw"
 ///     "body_frame": "FRD" | "FLU", "earth_frame": "NED" | "ENU",
+///     "air": "still" | "moving",                                   // optional (mars-replay --air auto)
 ///     "vehicle": { see parseVehicle() } }                     // optional
 /// Units: "scale" (a number multiplying the column) or "unit", one of s, ms, us, rad/s, rpm, deg/s,
 /// m/s^2, g, m/s, cm/s, mm/s, m, cm, mm.
@@ -38,6 +39,8 @@ struct CsvMapping {
   bool earthEnu{false};  ///< earth axes east-north-up instead of NED
   bool hasVehicle{false};
   VehicleModel vehicle;
+  /// "air": "still" (indoors, e.g. under motion capture) or "moving"; absent: not declared
+  enum class Air { Unspecified, Still, Moving } air{Air::Unspecified};
 };
 
 struct ReadOptions {

@@ -65,6 +65,12 @@ int main(int argc, char** argv) {
                  "height, m (0: to the last in-air sample)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  std::string air = "auto";
+  app.add_option("--air", air,
+                 "still (indoors: the resilient estimator's wind is pinned at zero), moving, or auto: what the "
+                 "mapping's \"air\" declares, else moving")
+      ->check(CLI::IsMember({"auto", "still", "moving"}))
+      ->capture_default_str();
   bool libraryNoise = false;
   app.add_flag(
       "--no-model-error", libraryNoise,
@@ -83,6 +89,7 @@ int main(int argc, char** argv) {
   VehicleModel vehicle;
   CsvMapping map;
   if (Error e = loadVehicleAndMapping(vehicleArg, mappingPath, vehicle, map)) return fail(e.message);
+  opt.stillAir = air == "still" || (air == "auto" && !mappingPath.empty() && map.air == CsvMapping::Air::Still);
   io::CoefficientSet coefficients;
   std::string err;
   if (!io::readCoefficientFile(coefficientPath.c_str(), coefficients, &err)) return fail(coefficientPath + ": " + err);

@@ -38,6 +38,8 @@ struct ReplayOptions {
   /// (io::applyResidualFloor) to the model error the coefficient file records; false: the
   /// library defaults.
   bool modelError{true};
+  /// Still air (indoor flight): the RSE's wind is pinned at zero (RseDisturbanceNoise::stillAir).
+  bool stillAir{false};
 };
 
 /// What one replay measured (angles in degrees, times in seconds from the replay's start).

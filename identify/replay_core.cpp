@@ -63,6 +63,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   out.modelError = opt.modelError && io::applyModelError(c, p.resilient.processNoise);
   // ... and the IMU residual's floors to the vehicle's IMU noise and force-model error (io::applyResidualFloor)
   out.residualFloor = opt.modelError && io::applyResidualFloor(c, p.residualScale);
+  p.resilient.disturbance.stillAir = opt.stillAir;
 
   // the first in-air segment
   const Stream& W = log.rotorSpeed;
@@ -150,7 +151,7 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   std::string& csv = out.csv;
   csv =
       "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
-      "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z,detecting\n";
+      "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z,detecting,dforce_x,dforce_y,dforce_z\n";
   std::vector<double> errAll, errHover;
   double rateSq = 0;
   bool prevAlarm = false, above30 = false, wasAttacked = false;
@@ -237,12 +238,14 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     out.detectingS += o.health.detecting ? t - prevT : 0.0;
     if (o.alarm && refTilt < opt.alarmTiltDeg) out.alarmSecondsUnderTilt += t - prevT;
     prevT = t;
-    const Vector3<double> wind = mars.resilient().wind(), dtau = mars.resilient().torqueDisturbance();
+    const Vector3<double> wind = mars.resilient().wind(), dtau = mars.resilient().torqueDisturbance(),
+                          dforce = mars.resilient().forceDisturbance();
     char buf[400];
-    std::snprintf(buf, sizeof buf, "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g,%d\n",
+    std::snprintf(buf, sizeof buf,
+                  "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g,%d,%.4g,%.4g,%.4g\n",
                   t, refTilt, err, errStd, rateErr, o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm),
                   int(o.policy.mode), int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(),
-                  wind.y(), dtau.x(), dtau.y(), dtau.z(), int(o.health.detecting));
+                  wind.y(), dtau.x(), dtau.y(), dtau.z(), int(o.health.detecting), dforce.x(), dforce.y(), dforce.z());
     csv += buf;
   }
   out.ticks = errAll.size();
@@ -294,8 +297,9 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
       buf, sizeof buf,
       "Coefficients: `%s`. Aiding (position, velocity, heading) at %.0f Hz; attack: %s. Tilt error: the angle "
       "between the resilient estimate's body z axis and the log's attitude; near hover: reference tilt under "
-      "%.0f deg. Process noise: %s. IMU residual floors: %s.\n\n",
+      "%.0f deg. Air: %s. Process noise: %s. IMU residual floors: %s.\n\n",
       coefficientFile.c_str(), opt.aidingHz, opt.attack.c_str(), opt.nearHoverTiltDeg,
+      opt.stillAir ? "still (the wind is pinned at zero)" : "moving (the wind is estimated)",
       !opt.modelError ? "the library defaults (--no-model-error)"
       : std::all_of(rs.begin(), rs.end(), [](const ReplayResult& r) { return r.modelError; })
           ? "raised to the file's model error"
@@ -350,7 +354,7 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
   }
   o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "
        "detection rate, alarm, mode, health codes 0 Ok / 1 Degraded / 2 Diverged, attack, wind, torque disturbance, "
-       "detecting).\n";
+       "detecting, force disturbance).\n";
   return o;
 }
 

@@ -313,6 +313,41 @@ TYPED_TEST(Faults, AWindBeyondTheBoundIsALostAttitudeNotAnExplanation) {
   }
 }
 
+// The same null space in calm air, below the wind bound: a confident attitude 0.3 rad off was
+// held with 0.26 rad of error, 13 m/s of wind and 0.11 W of body force 10 s later. Where the air
+// is known to be still (indoors: RseDisturbanceNoise::stillAir) the wind is pinned at zero; the
+// error then moved into the body force (0.24 W after 2 s, health Ok), which is beyond
+// RseParams::maxForceDisturbance (0.15 W): a lost attitude, re-acquired. On two real indoor
+// 5-inch flights the pin took the near-hover tilt error from 7.9 to 6.3 deg and from 2.6 to
+// 2.2 deg (mars-replay --air still).
+TYPED_TEST(Faults, InStillAirATiltErrorCannotHideInTheWind) {
+  using S = TypeParam;
+  for (const bool still : {false, true}) {
+    Flight<S> f;
+    auto p = x500Rse<S>();
+    p.disturbance.stillAir = still;
+    f.rse.setParams(p);
+    f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    auto x = f.rse.state();
+    x.q = (x.q * Quaternion<S>(Eigen::AngleAxis<S>(S(0.3), Vector3<S>::UnitX()))).normalized();
+    InitSigmas<S> tight{};
+    tight.attitude = S(0.005);
+    tight.rate = S(0.005);
+    ASSERT_EQ(f.rse.initialize(f.sim.timeUs(), x, f.rse.covarianceFrom(tight)), Status::Ok);
+    const auto r = flyFixes(f, 10.0, Vector3<S>(Vector3<S>::Zero()));
+    if (still) {
+      EXPECT_GT(r.second, 0.0) << "never re-acquired";
+      EXPECT_LT(f.tiltError(), 3.0 * kPi / 180);
+      EXPECT_LT(f.rse.wind().norm(), S(0.05));
+      EXPECT_EQ(f.rse.health(), Health::Ok);
+    } else {  // the scenario is the null space: moving air keeps most of the error, within both bounds
+      EXPECT_LT(r.second, 0.0);
+      EXPECT_GT(f.tiltError(), 0.15);
+      EXPECT_GT(f.rse.wind().norm(), S(5));
+    }
+  }
+}
+
 // 4e36add: a fix stamped 10 s ahead was accepted and the next 100 good fixes were OutOfOrder;
 // INT64_MAX locked a sensor out for good; extreme stamps overflowed (UBSan).
 TYPED_TEST(Faults, FutureAndExtremeTimeStampsAreRefusedOnceAndLeaveNoTrace) {

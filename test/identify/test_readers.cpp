@@ -554,6 +554,17 @@ TEST(Csv, MappingFilesAreValidated) {
   EXPECT_LT(m.vehicle.rotors[0].position.x(), 0);
   EXPECT_GT(m.vehicle.rotors[0].position.y(), 0);
   EXPECT_EQ(m.vehicle.rotors[1].epsilon, -1.0);
+  EXPECT_EQ(m.air, CsvMapping::Air::Still);  // indoors, under motion capture
+  // "air": still, moving, absent; anything else is refused with the choices
+  const std::string base = R"({"format":"mars-csv-mapping","time":{"column":"t"},"rotor_speed":{"columns":["a"]},)"
+                           R"("gyro":{"columns":["g","h","i"]},"velocity":{"columns":["u","v","w"]},)"
+                           R"("attitude":{"columns":["qw","qx","qy","qz"]})";
+  ASSERT_FALSE(parseMapping(base + "}", m));
+  EXPECT_EQ(m.air, CsvMapping::Air::Unspecified);
+  ASSERT_FALSE(parseMapping(base + R"(,"air":"moving"})", m));
+  EXPECT_EQ(m.air, CsvMapping::Air::Moving);
+  EXPECT_TRUE(contains(parseMapping(base + R"(,"air":"calm"})", m).message, "still"));
+  EXPECT_TRUE(contains(parseMapping(base + R"(,"air":1})", m).message, "moving"));
 }
 
 TEST(Csv, SimulationHeaderIsDetected) {

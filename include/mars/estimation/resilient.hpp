@@ -69,6 +69,11 @@ template <typename Scalar, int N> struct RseParams {
   /// started 0.6 rad off with a confident attitude held it 10 s later with 24 m/s of wind (1 rad:
   /// 32 m/s), health Ok. Beyond the bound the attitude is re-acquired with the disturbances reset.
   Scalar maxWindSpeed{Scalar(15)};
+  /// Fraction of the weight: a horizontal (body x, y) force disturbance beyond this is a lost
+  /// attitude too (0: no bound). A body force and a tilt are one null space of the fixes; where
+  /// the wind is pinned (still air) a confident 0.3 rad tilt error moved into 0.24 W of force.
+  /// 0.15 W is a thrust misalignment of 8.5 deg; two real 5-inch flights peaked at 0.046 W.
+  Scalar maxForceDisturbance{Scalar(0.15)};
   /// Over a gap in the tachometer stream the wrench is unknown: the bridge's sub-steps use the
   /// held wrench with these standard deviations added (force N, per axis; torque N m, per axis).
   /// 0: from the airframe, a quarter of its weight and a tenth of that times its arm length.
@@ -315,7 +320,7 @@ class ResilientEstimator {
     const Covariance P0 = filter_.covariance();
     // a spin is a divergence, and the disturbances fed it (measured on a real flight: 5 m/s of
     // wind indoors, a torque disturbance of 17 rad/s^2 that spun the restarted filter again)
-    const bool spun = !(before.Omega.norm() <= params_.maxBodyRate) || implausibleWind(before);
+    const bool spun = !(before.Omega.norm() <= params_.maxBodyRate) || implausibleDisturbance(before);
     // after an outage the disturbances were dead-reckoned with the rest: they restart too
     const bool outage = outageEnded(tUs);
     // The update only books the fix: the restart below replaces its state and covariance. It may
@@ -335,11 +340,14 @@ class ResilientEstimator {
     return reacquire(before, P0, !spun && !outage, attitudeKept, p, v);
   }
 
-  /// The wind estimate is beyond RseParams::maxWindSpeed (disturbance-aware model).
-  bool implausibleWind(const State& x) const {
+  /// The wind estimate beyond RseParams::maxWindSpeed, or the horizontal force disturbance
+  /// beyond maxForceDisturbance (disturbance-aware model).
+  bool implausibleDisturbance(const State& x) const {
     if constexpr (kDisturbance) {
       const Scalar w = params_.maxWindSpeed;
-      return w > Scalar(0) && !(x.wind.template head<2>().squaredNorm() <= w * w);
+      const Scalar f = params_.maxForceDisturbance * params_.airframe.mass * kGravity<Scalar>;
+      return (w > Scalar(0) && !(x.wind.template head<2>().squaredNorm() <= w * w)) ||
+             (f > Scalar(0) && !(x.force.template head<2>().squaredNorm() <= f * f));
     } else {
       (void)x;
       return false;
@@ -369,11 +377,11 @@ class ResilientEstimator {
   /// The attitude counts as lost: the tilt's standard deviation beyond
   /// RseParams::reacquireTiltSigma, or the body-rate estimate beyond maxBodyRate (a torque-model
   /// error integrated into a spin that no fix pulls back: measured on real 5-inch flights,
-  /// 60-150 rad/s for seconds), or the wind estimate beyond maxWindSpeed. The next confirmed fix
+  /// 60-150 rad/s for seconds), or a disturbance beyond maxWindSpeed or maxForceDisturbance. The next confirmed fix
   /// re-acquires it; 0 reacquireTiltSigma: never.
   bool attitudeLost() const {
     if (!filter_.initialized() || !(params_.reacquireTiltSigma > Scalar(0))) return false;
-    if (!(filter_.state().Omega.norm() <= params_.maxBodyRate) || implausibleWind(filter_.state())) return true;
+    if (!(filter_.state().Omega.norm() <= params_.maxBodyRate) || implausibleDisturbance(filter_.state())) return true;
     const Covariance& P = filter_.covariance();
     constexpr int a = State::kAtt;
     const Scalar tilt = P(a, a) + P(a + 1, a + 1);

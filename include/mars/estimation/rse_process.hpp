@@ -149,10 +149,13 @@ template <typename Scalar> struct RseProcessModel {
 ///   hover, sigma_u sqrt(2 W / L_u) ~ 0.045 W^1.5); 0.1 suits calm air (docs/disturbance.md);
 ///   force: initial 0.02 W horizontal and 0.05 W along the thrust axis, density 0.002 W/sqrt(s)
 ///   and 0.01 W/sqrt(s) (a horizontal body force looks like tilt to the fixes: kept tight);
-///   torque: initial 0.02 W l, density 0.0002 W l/sqrt(s) per axis (every bit of torque
+///   torque: initial 0.005 W l, density 0.0002 W l/sqrt(s) per axis (every bit of torque
 ///   uncertainty is body-rate uncertainty, and that bounds how small a gyro attack the residual
 ///   sees);
 ///   force and torque time constants 600 s.
+/// stillAir (indoor flight) pins the wind at zero: in hover a tilt error and a wind are one
+/// null space of the fixes (docs/disturbance.md), so where there is no wind the wind states may
+/// only hide a tilt error.
 template <typename Scalar> struct RseDisturbanceNoise {
   Vector3<Scalar> wind{Vector3<Scalar>::Zero()};        ///< m/s/sqrt(s), earth x, y, z
   Vector3<Scalar> force{Vector3<Scalar>::Zero()};       ///< N/sqrt(s), body x, y, z
@@ -161,6 +164,7 @@ template <typename Scalar> struct RseDisturbanceNoise {
   Vector3<Scalar> forceInit{Vector3<Scalar>::Zero()};   ///< N
   Vector3<Scalar> torqueInit{Vector3<Scalar>::Zero()};  ///< N m
   Scalar windTimeS{Scalar(600)}, forceTimeS{Scalar(600)}, torqueTimeS{Scalar(600)};
+  bool stillAir{false};  ///< no wind (indoors): wind density and initial sigma replaced by ~0
 
   /// Zero densities replaced by the airframe defaults above (mass m, largest arm l).
   RseDisturbanceNoise withDefaults(Scalar mass, Scalar arm) const {
@@ -175,6 +179,10 @@ template <typename Scalar> struct RseDisturbanceNoise {
       for (int i = 0; i < 3; ++i)
         if (!(v(i) > Scalar(0))) v(i) = d(i);
     };
+    if (stillAir) {  // 1 cm/s, not 0: the covariance stays well conditioned in float
+      n.wind = Vector3<Scalar>::Constant(Scalar(0.01));
+      n.windInit = Vector3<Scalar>::Constant(Scalar(0.01));
+    }
     fill(n.wind, w), fill(n.force, f), fill(n.torque, t);
     fill(n.windInit, w0), fill(n.forceInit, f0), fill(n.torqueInit, t0);
     return n;
