@@ -71,6 +71,7 @@ struct ReplayResult {
   double detectingS{0};               ///< time the residual detector ran (MarsHealth::detecting)
   int reacquisitions{0};              ///< fixes that re-acquired the resilient attitude (Reanchored)
   int nonlinearFixes{0};              ///< fixes refused as beyond the linearisation (Nonlinear)
+  int fixJumps{0};                    ///< jumps of the logged position the RSE re-anchored to (RseParams::fixJumpM)
   std::string csv;                    ///< per tick
 };
 

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 #include <mars/mars.hpp>
@@ -171,8 +172,11 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     Quaternion<double> qRef;
     stateAt(t, pos, vel, qRef);
     if (t >= lastFix + fixPeriod) {
+      const std::uint32_t jumps = mars.resilient().fixJumps();
       const Status fs = mars.onPositionVelocity(tu, pos, vel).resilient;
-      out.reacquisitions += fs == Status::Reanchored;
+      const bool jumped = mars.resilient().fixJumps() != jumps;
+      out.fixJumps += jumped;
+      out.reacquisitions += fs == Status::Reanchored && !jumped;
       out.nonlinearFixes += fs == Status::Nonlinear;
       (void)mars.onHeading(tu, yawOf(qRef));
       lastFix = t;
@@ -346,10 +350,11 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
   o += "\nDetection and the resilient estimator: seconds the residual detector ran (it pauses while the "
        "resilient attitude is lost or unaided, and for the re-arming delay after a re-acquisition; the alarm "
        "state is held meanwhile), seconds the alarm was raised while the tilt was under 30 deg, "
-       "re-acquisitions, fixes refused as beyond the linearisation (Nonlinear)\n\n";
+       "re-acquisitions, fixes refused as beyond the linearisation (Nonlinear), jumps of the logged position "
+       "(RseParams::fixJumpM: position and velocity restarted at the fixes, detection not paused)\n\n";
   for (const auto& r : rs) {
-    std::snprintf(buf, sizeof buf, "- `%s`: %.2f of %.2f s / %.2f s / %d / %d\n", r.log.c_str(), r.detectingS,
-                  r.endS - r.startS, r.alarmSecondsUnderTilt, r.reacquisitions, r.nonlinearFixes);
+    std::snprintf(buf, sizeof buf, "- `%s`: %.2f of %.2f s / %.2f s / %d / %d / %d\n", r.log.c_str(), r.detectingS,
+                  r.endS - r.startS, r.alarmSecondsUnderTilt, r.reacquisitions, r.nonlinearFixes, r.fixJumps);
     o += buf;
   }
   o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "

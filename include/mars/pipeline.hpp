@@ -313,12 +313,14 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   }
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
   /// attitude (Reanchored), detection restarts rearmDelayS later, as after initialize(); so it does
-  /// after a control tick (step) that finds the resilient estimate Diverged.
+  /// after a control tick (step) that finds the resilient estimate Diverged. A jump of the fixes
+  /// (RseParams::fixJumpM) restarts only position and velocity: detection goes on.
   FusionStatus onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     FusionStatus s;
     s.standard = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
+    const std::uint32_t jumps = rse_.fixJumps();
     s.resilient = rse_.updatePositionVelocity(tUs, p, v);
-    if (s.resilient == Status::Reanchored) rearm(tUs);
+    if (s.resilient == Status::Reanchored && rse_.fixJumps() == jumps) rearm(tUs);
     return s;
   }
   /// Compass heading: both estimators.

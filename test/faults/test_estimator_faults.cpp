@@ -282,11 +282,48 @@ TYPED_TEST(Faults, FixesRejectedForTheirVelocityReacquireTheAttitudeInsteadOfAHu
     EXPECT_LT(f.tiltError(), 3.0 * kPi / 180) << "pinned " << pinned;
     EXPECT_LT(f.rse.wind().norm(), S(2)) << "pinned " << pinned;
   }
-  // a GPS position jump of 30 m, velocity right: rejected, and re-acquired only after reacquireAfterS
+}
+
+// A jump of the fixes themselves (RseParams::fixJumpM). Measured on a real 5-inch flight (okt24):
+// the logged position stepped 1.0 m and the velocity 0.9 m/s in one sample (the on-board
+// estimator re-anchored to motion capture); the gated fixes drove the resilient estimate's NIS
+// average to 54, health Diverged with a 5 deg tilt error, and detection paused for 2.2 s. Before,
+// a 30 m GPS jump was re-acquired after reacquireAfterS (1 s) as a lost attitude would be.
+TYPED_TEST(Faults, AJumpOfTheFixesMovesPositionAndVelocityOnlyAndAnOutlierLeavesNoTrace) {
+  using S = TypeParam;
+  for (const Vector3<S>& jump : {Vector3<S>(S(30), S(0), S(0)), Vector3<S>(S(0.7), S(-0.3), S(0.7))}) {
+    Flight<S> f;
+    f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    const auto [step, reanchored] = flyFixes(f, 3.0, jump);
+    EXPECT_GT(reanchored, 0.0) << jump.transpose();
+    EXPECT_LT(reanchored, 0.25) << jump.transpose();  // the jumped fix held, the next one confirms it
+    EXPECT_LT(step, 0.05) << jump.transpose();        // no update turned the attitude
+    EXPECT_EQ(f.rse.fixJumps(), 1u) << jump.transpose();
+    EXPECT_LT(f.tiltError(), 3.0 * kPi / 180) << jump.transpose();
+    EXPECT_LT((f.rse.state().p.template cast<double>() - f.sim.truth().p - jump.template cast<double>()).norm(), 0.3);
+    EXPECT_EQ(f.rse.health(), Health::Ok) << jump.transpose();
+  }
+  // one fix 5 m off among good ones: Rejected, and neither the estimate nor its health notices
   Flight<S> g;
   g.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
-  const auto jump = flyFixes(g, 3.0, Vector3<S>(S(30), S(0), S(0)));
-  EXPECT_GT(jump.second, 1.0);
+  int fixes = 0, rejected = 0, notOk = 0;
+  for (const std::int64_t end = g.sim.timeUs() + 3000000; g.sim.timeUs() < end;) {
+    const bool gpsDue = g.sim.tick();
+    const std::int64_t t = g.sim.timeUs();
+    EXPECT_TRUE(accepted(g.rse.predict(t, g.sim.tachometers().template cast<S>())));
+    if (gpsDue) {
+      const Vector3<S> off = ++fixes == 5 ? Vector3<S>(S(5), S(0), S(0)) : Vector3<S>(Vector3<S>::Zero());
+      const Status s = g.rse.updatePositionVelocity(t, g.sim.gpsPosition().template cast<S>() + off,
+                                                    g.sim.gpsVelocity().template cast<S>());
+      rejected += s == Status::Rejected;
+      (void)g.rse.updateHeading(t, S(g.sim.compass()));
+    }
+    notOk += g.rse.health() != Health::Ok;
+  }
+  EXPECT_EQ(rejected, 1);
+  EXPECT_EQ(notOk, 0);
+  EXPECT_EQ(g.rse.fixJumps(), 0u);
+  EXPECT_LT(g.positionError(), 0.3);
   EXPECT_LT(g.tiltError(), 3.0 * kPi / 180);
 }
 

@@ -69,7 +69,9 @@ template <typename Scalar> struct AidingParams {
   std::int64_t maxMeasurementAgeUs{250000};   ///< older measurements are Stale
   std::int64_t maxMeasurementLeadUs{250000};  ///< measurements further ahead are BadTimestamp
   /// health: the position/velocity NIS per degree of freedom, averaged over fixes (weight
-  /// nisAverageWeight), above degradedNis is Degraded, above divergedNis Diverged
+  /// nisAverageWeight; each fix's capped at 2 divergedNis), above degradedNis is Degraded, above
+  /// divergedNis Diverged. Capped at 1e6 before, one gross fix kept the average above 25 for
+  /// 40 fixes (0.8 s at 50 Hz), and a Diverged resilient estimate pauses the detector.
   Scalar nisAverageWeight{Scalar(0.2)};
   Scalar degradedNis{Scalar(4)};
   Scalar divergedNis{Scalar(25)};
@@ -266,9 +268,10 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
              a.positionVelocityGate, tUs, clock_.fusedPosVelUs, a.gateTimeoutUs, posVelGateOpen_, a.maxAttitudeStep);
     if (s == Status::Rejected || s == Status::Nonlinear || s == Status::Ok || s == Status::Ungated) {
       clock_.lastPosVelUs = tUs;
-      // health evidence: the NIS per degree of freedom, gated fixes included
+      // health evidence: the NIS per degree of freedom, gated fixes included, each capped at
+      // twice divergedNis so that one gross outlier is not a divergence (four in a row are)
       using std::min;
-      const Scalar nis = min(inn->nis / Scalar(6), Scalar(1e6));
+      const Scalar nis = min(inn->nis / Scalar(6), Scalar(2) * a.divergedNis);
       nisAverage_ += a.nisAverageWeight * (nis - nisAverage_);
       rejectedInRow_ = s == Status::Rejected || s == Status::Nonlinear ? rejectedInRow_ + 1 : 0;
     }
