@@ -71,8 +71,9 @@ struct ReplayResult {
   double detectingS{0};               ///< time the residual detector ran (MarsHealth::detecting)
   int reacquisitions{0};              ///< fixes that re-acquired the resilient attitude (Reanchored)
   int nonlinearFixes{0};              ///< fixes refused as beyond the linearisation (Nonlinear)
-  int fixJumps{0};                    ///< jumps of the logged position the RSE re-anchored to (RseParams::fixJumpM)
-  std::string csv;                    ///< per tick
+  int fixJumps{
+      0};  ///< jumps of the logged position the RSE reset its position and velocity to (AidingParams::fixJumpM)
+  std::string csv;  ///< per tick
 };
 
 /// Runs MARS over the log's in-air part. Errors: no position stream, no flight, a

@@ -351,7 +351,7 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
        "resilient attitude is lost or unaided, and for the re-arming delay after a re-acquisition; the alarm "
        "state is held meanwhile), seconds the alarm was raised while the tilt was under 30 deg, "
        "re-acquisitions, fixes refused as beyond the linearisation (Nonlinear), jumps of the logged position "
-       "(RseParams::fixJumpM: position and velocity restarted at the fixes, detection not paused)\n\n";
+       "(AidingParams::fixJumpM: position and velocity reset to the fixes, detection not paused)\n\n";
   for (const auto& r : rs) {
     std::snprintf(buf, sizeof buf, "- `%s`: %.2f of %.2f s / %.2f s / %d / %d / %d\n", r.log.c_str(), r.detectingS,
                   r.endS - r.startS, r.alarmSecondsUnderTilt, r.reacquisitions, r.nonlinearFixes, r.fixJumps);

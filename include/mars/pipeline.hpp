@@ -314,7 +314,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
   /// attitude (Reanchored), detection restarts rearmDelayS later, as after initialize(); so it does
   /// after a control tick (step) that finds the resilient estimate Diverged. A jump of the fixes
-  /// (RseParams::fixJumpM) restarts only position and velocity: detection goes on.
+  /// (AidingParams::fixJumpM) resets only position and velocity: detection goes on.
   FusionStatus onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     FusionStatus s;
     s.standard = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);

@@ -284,7 +284,7 @@ TYPED_TEST(Faults, FixesRejectedForTheirVelocityReacquireTheAttitudeInsteadOfAHu
   }
 }
 
-// A jump of the fixes themselves (RseParams::fixJumpM). Measured on a real 5-inch flight (okt24):
+// A jump of the fixes themselves (AidingParams::fixJumpM). Measured on a real 5-inch flight (okt24):
 // the logged position stepped 1.0 m and the velocity 0.9 m/s in one sample (the on-board
 // estimator re-anchored to motion capture); the gated fixes drove the resilient estimate's NIS
 // average to 54, health Diverged with a 5 deg tilt error, and detection paused for 2.2 s. Before,
@@ -302,6 +302,19 @@ TYPED_TEST(Faults, AJumpOfTheFixesMovesPositionAndVelocityOnlyAndAnOutlierLeaves
     EXPECT_LT(f.tiltError(), 3.0 * kPi / 180) << jump.transpose();
     EXPECT_LT((f.rse.state().p.template cast<double>() - f.sim.truth().p - jump.template cast<double>()).norm(), 0.3);
     EXPECT_EQ(f.rse.health(), Health::Ok) << jump.transpose();
+  }
+  // the standard estimator takes the same jump as a reset of its position and velocity
+  for (const Vector3<S>& jump : {Vector3<S>(S(30), S(0), S(0)), Vector3<S>(S(0.7), S(-0.3), S(0.7))}) {
+    Flight<S> f;
+    f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    f.run(3.0, [&](std::int64_t, auto&, Vector3<S>& p, auto&, auto&) {
+      p += jump;
+      return kNone;
+    });
+    EXPECT_EQ(f.std.fixJumps(), 1u) << jump.transpose();
+    EXPECT_EQ(f.std.health(), Health::Ok) << jump.transpose();
+    EXPECT_LT((f.std.state().p.template cast<double>() - f.sim.truth().p - jump.template cast<double>()).norm(), 0.3);
+    EXPECT_EQ(f.refused, 0) << jump.transpose();
   }
   // one fix 5 m off among good ones: Rejected, and neither the estimate nor its health notices
   Flight<S> g;

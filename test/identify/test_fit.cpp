@@ -508,8 +508,8 @@ TEST(IdentifyRealFlight, TheCommandLineFitExplainsItsOwnTorquesAndTheOtherFlight
 // and 17.1; before the second, okt25 spun off at 8.75 s (52 deg). With updates beyond 0.5 rad of
 // attitude refused (Nonlinear) and the replay ending at touchdown: 5.5 and 2.8 deg, p95 16.2 and
 // 9.8, no alarm under 30 deg (both were the touchdown impact). In still air (the mapping's "air")
-// and with the jumps of the logged position re-anchored (RseParams::fixJumpM; 2026-12-22): 5.4
-// and 2.7 deg, p95 21.5 and 10.1. The detector, no longer paused by a Diverged estimate after
+// and with the jumps of the logged position reset (AidingParams::fixJumpM; 2026-12-22): 5.4
+// and 2.7 deg, p95 20.7 and 10.0. The detector, no longer paused by a Diverged estimate after
 // each jump, runs 5.1 of 7.1 s and 6.0 of 8.0 s (was 2.8 and 3.4) and raises one alarm under
 // 30 deg on okt25: at the onset of a manoeuvre (10.22 s, 6.9 deg of tilt) the yaw gyro residual
 // reaches 7 sigma in 20 ms while the rotor speeds, 15 ms late, have not moved yet. Issue 20 asks

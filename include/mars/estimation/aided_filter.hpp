@@ -6,9 +6,12 @@
 /// accepted() leaves state, covariance and clock as they were.
 
 #include <array>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <type_traits>
 
+#include "mars/core/cholesky.hpp"
 #include "mars/core/compiler.hpp"
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
@@ -76,6 +79,17 @@ template <typename Scalar> struct AidingParams {
   Scalar degradedNis{Scalar(4)};
   Scalar divergedNis{Scalar(25)};
   Scalar maxSpeed{Scalar(100)};  ///< m/s: a faster velocity estimate is Diverged
+  /// A fix whose position step from the previous fix departs from the two fixes' own
+  /// velocities, |p - p0 - (v + v0) dt / 2| > fixJumpM + 6 sqrt(2 positionSigma^2 +
+  /// (velocitySigma dt)^2 / 2) (m; fixes up to 1 s apart), is a jump of the aiding source (a
+  /// motion-capture or GPS re-anchoring, an upstream estimator's reset), not evidence against
+  /// the estimate: it is held and Rejected (its innovation reported, gated) with the filter and
+  /// its health untouched. If the next fix continues it, position and velocity are reset to that
+  /// fix with the rest kept (Reanchored, counted by fixJumps()); if the next continues the fixes
+  /// before it, the held one was an outlier. Measured on two real 5-inch flights: the logged
+  /// position stepped 1.0 and 2.1 m in one sample; the gated fixes drove the resilient
+  /// estimate's health to Diverged and the detector paused 2.2-2.7 s. 0: off.
+  Scalar fixJumpM{Scalar(0.3)};
 };
 
 /// Initial standard deviations for (re-)initialisation.
@@ -171,6 +185,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     nisAverage_ = Scalar(0);
     rejectedInRow_ = 0;
     posVelGateOpen_ = headingGateOpen_ = false;
+    trackUs_ = heldUs_ = -1;
     return Status::Ok;
   }
 
@@ -260,7 +275,27 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     z.template tail<3>() = v;
     sig.template head<3>().setConstant(a.positionSigma);
     sig.template tail<3>().setConstant(a.velocitySigma);
-    if (z.allFinite() && beyondUpdate(sig)) return resetPositionVelocity(tUs, z, sig);
+    if (!z.allFinite()) return Status::NonFinite;
+    if (a.fixJumpM > Scalar(0)) {
+      const FixVerdict j = judgeFix(tUs, p, v, a);
+      if (j == FixVerdict::Held) {
+        clock_.lastPosVelUs = tUs;
+        if (info) heldInnovation(z, sig, *info);
+        return Status::Rejected;
+      }
+      if (j == FixVerdict::Jumped) {
+        // a source that just re-anchored may still be settling (measured: the velocity stepped
+        // again one or two fixes later): half the jump bounds how far its new track is trusted
+        using std::max;
+        Eigen::Matrix<Scalar, 6, 1> sj;
+        sj.template head<3>().setConstant(max(a.positionSigma, Scalar(0.5) * jumpP_));
+        sj.template tail<3>().setConstant(max(a.velocitySigma, Scalar(0.5) * jumpV_));
+        const Status s = resetPositionVelocity(tUs, z, sj);
+        fixJumps_ += s == Status::Reanchored;
+        return s;
+      }
+    }
+    if (beyondUpdate(sig)) return resetPositionVelocity(tUs, z, sig);
     Innovation<Scalar, 6> local;
     Innovation<Scalar, 6>* inn = info ? info : &local;
     const Status s =
@@ -334,6 +369,8 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   }
   /// The position/velocity NIS per degree of freedom, averaged over fixes (about 1 when consistent).
   Scalar averageNis() const { return nisAverage_; }
+  /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
+  std::uint32_t fixJumps() const { return fixJumps_; }
 
   const State& state() const { return ekf_.state(); }
   /// As of the last covariance propagation (Ekf::setPropagationInterval).
@@ -356,6 +393,58 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   static constexpr double kResetVarianceRatio = 1e6;
   /// Tangent index of the i-th entry of a position/velocity fix [p; v].
   static constexpr int posVelIndex(int i) { return i < 3 ? State::kPos + i : State::kVel + i - 3; }
+  enum class FixVerdict { Continues, Held, Jumped };
+  /// Whether the fix (tUs, p, v) continues the fix (t0, p0, v0) (AidingParams::fixJumpM); any fix
+  /// does after none (t0 < 0) or more than 1 s later.
+  /// e, if given, receives the position inconsistency (m).
+  static bool continuesFix(std::int64_t t0, const Vector3<Scalar>& p0, const Vector3<Scalar>& v0, std::int64_t tUs,
+                           const Vector3<Scalar>& p, const Vector3<Scalar>& v, const AidingParams<Scalar>& a,
+                           Scalar* e = nullptr) {
+    if (t0 < 0 || tUs <= t0 || tUs - t0 > 1000000) return true;
+    using std::sqrt;
+    const Scalar dt = Scalar(tUs - t0) * Scalar(1e-6);
+    const Scalar sp = a.positionSigma, sv = a.velocitySigma * dt;
+    const Scalar bound = a.fixJumpM + Scalar(6) * sqrt(Scalar(2) * sp * sp + Scalar(0.5) * sv * sv);
+    const Scalar e2 = (p - p0 - Scalar(0.5) * (v + v0) * dt).squaredNorm();
+    if (e) *e = sqrt(e2);
+    return e2 <= bound * bound;
+  }
+  /// Classifies a finite, admitted fix against the track of fixes and updates the track: a
+  /// jump is held until the next fix confirms it (Jumped) or continues the old track instead.
+  FixVerdict judgeFix(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
+                      const AidingParams<Scalar>& a) {
+    FixVerdict verdict = FixVerdict::Continues;
+    Scalar e = Scalar(0);
+    if (!continuesFix(trackUs_, trackP_, trackV_, tUs, p, v, a, &e)) {
+      if (heldUs_ < 0 || !continuesFix(heldUs_, heldP_, heldV_, tUs, p, v, a)) {
+        heldUs_ = tUs;
+        heldP_ = p;
+        heldV_ = v;
+        jumpP_ = e;
+        jumpV_ = (v - trackV_).norm();
+        return FixVerdict::Held;
+      }
+      verdict = FixVerdict::Jumped;
+    }
+    heldUs_ = -1;  // confirmed, or an outlier the track went on past
+    trackUs_ = tUs;
+    trackP_ = p;
+    trackV_ = v;
+    return verdict;
+  }
+  /// The innovation of a held fix, reported gated (not fused).
+  void heldInnovation(const Eigen::Matrix<Scalar, 6, 1>& z, const Eigen::Matrix<Scalar, 6, 1>& sig,
+                      Innovation<Scalar, 6>& inn) const {
+    const State& x = ekf_.state();
+    const Covariance& P = ekf_.covariance();
+    inn.nu << z.template head<3>() - x.p, z.template tail<3>() - x.v;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j)
+        inn.S(i, j) = P(posVelIndex(i), posVelIndex(j)) + (i == j ? sig(i) * sig(i) : Scalar(0));
+    SmallCholesky<Scalar, 6> chol;
+    inn.nis = chol.compute(inn.S) ? chol.solveLower(inn.nu).squaredNorm() : std::numeric_limits<Scalar>::infinity();
+    inn.gated = true;
+  }
   bool beyondUpdate(const Eigen::Matrix<Scalar, 6, 1>& sig) const {
     const Covariance& P = ekf_.covariance();
     for (int i = 0; i < 6; ++i)
@@ -417,6 +506,12 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   Scalar nisAverage_{0};
   int rejectedInRow_{0};
   bool posVelGateOpen_{false}, headingGateOpen_{false};
+  std::int64_t trackUs_{-1};  ///< the last fix that continued the ones before it (-1: none)
+  std::int64_t heldUs_{-1};   ///< a fix that jumped from the track, awaiting the next (-1: none)
+  Vector3<Scalar> trackP_{Vector3<Scalar>::Zero()}, trackV_{Vector3<Scalar>::Zero()};
+  Vector3<Scalar> heldP_{Vector3<Scalar>::Zero()}, heldV_{Vector3<Scalar>::Zero()};
+  Scalar jumpP_{0}, jumpV_{0};  ///< the held fix's position inconsistency and velocity step
+  std::uint32_t fixJumps_{0};
   std::uint32_t epoch_{0};  ///< initialisations so far (MeasurementChannel::epoch)
 };
 

@@ -119,21 +119,10 @@ template <typename Scalar, int N> struct RseParams {
   /// fix, the last for its velocity (its velocity part alone beyond half the gate) or as
   /// Nonlinear (AidingParams::maxAttitudeStep): after this long (s) the dead-reckoned motion
   /// disagrees with every fix, and the next two consistent ones re-acquire it. A jump of the
-  /// fixes themselves is fixJumpM's. Measured on a real 5-inch flight:
+  /// fixes themselves is AidingParams::fixJumpM's. Measured on a real 5-inch flight:
   /// 0.42 s of rejected fixes, then one accepted that turned the attitude by 2.65 rad (152 deg)
   /// in a linearised update, and the estimate stayed 50-90 deg off for 2.5 s. 0: as reacquireAfterS.
   Scalar reacquireAfterRejectedS{Scalar(0.3)};
-  /// A fix whose position step from the previous fix departs from the fixes' own velocities,
-  /// |p - p0 - (v + v0) dt / 2| > fixJumpM + 6 sqrt(2 sigma_p^2 + (sigma_v dt)^2 / 2) (m; fixes
-  /// up to 1 s apart), is a jump of the aiding source (a motion-capture or GPS re-anchoring, an
-  /// upstream estimator's reset), not evidence against the estimate: it is held and Rejected
-  /// with the filter and its health untouched. If the next fix continues it, position and
-  /// velocity restart at that fix with the attitude, body rate and disturbances kept
-  /// (Reanchored, counted by fixJumps(); detection is not paused); if the next continues the
-  /// fixes before it, it was an outlier. Measured on a real 5-inch flight: the log's position
-  /// stepped 1.0 m in one sample, the gated fixes drove the health to Diverged, and the detector
-  /// paused for 2.2 s. 0: off.
-  Scalar fixJumpM{Scalar(0.3)};
   InitSigmas<Scalar> reacquire{Scalar(0.5), Scalar(0.5), Scalar(0.3), Scalar(0.5)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
 };
@@ -188,8 +177,6 @@ class ResilientEstimator {
       tiltAidedUs_ = -1;
       candidateUs_ = -1;
       rejectedFixUs_ = -1;
-      jumpHeld_ = false;
-      trackUs_ = -1;
       for (int& k : substitutions_) k = 0;
       ++revision_;
     }
@@ -304,34 +291,6 @@ class ResilientEstimator {
   /// (RseParams::reacquireTiltSigma) from an accepted fix, returning Reanchored.
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
-    // a fix the filter will judge for itself (finite, in time order) extends the fixes' track
-    const bool judged = filter_.initialized() && validTimeUs(tUs) && tUs > trackUs_ && p.allFinite() && v.allFinite();
-    if (judged && params_.fixJumpM > Scalar(0) && !attitudeLost() && !outageEnded(tUs)) {
-      if (!continuesFix(trackUs_, trackP_, trackV_, tUs, p, v)) {
-        if (jumpHeld_ && continuesFix(candidateUs_, candidateP_, candidateV_, tUs, p, v)) {
-          // the aiding source jumped and stays there: p and v restart at it, the rest kept
-          jumpHeld_ = false;
-          filter_.completePrediction();
-          const State before = filter_.state();
-          const Covariance P0 = filter_.covariance();
-          const Status s = reacquire(before, P0, true, true, p, v);
-          if (s == Status::Reanchored) {
-            ++fixJumps_;
-            setTrack(tUs, p, v);
-          }
-          return s;
-        }
-        jumpHeld_ = true;
-        candidateUs_ = tUs;
-        candidateP_ = p;
-        candidateV_ = v;
-        if (info) heldInnovation(p, v, *info);
-        return Status::Rejected;
-      }
-      if (jumpHeld_) candidateUs_ = -1;  // the held fix was an outlier
-      jumpHeld_ = false;
-    }
-    if (judged) setTrack(tUs, p, v);
     if (!attitudeLost() && !outageEnded(tUs)) {
       Innovation<Scalar, 6> local;
       Innovation<Scalar, 6>& inn = info ? *info : local;
@@ -382,8 +341,8 @@ class ResilientEstimator {
     return reacquire(before, P0, !spun && !outage, attitudeKept, p, v);
   }
 
-  /// Position re-anchorings at a jump of the fixes (RseParams::fixJumpM) since construction.
-  std::uint32_t fixJumps() const { return fixJumps_; }
+  /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
+  std::uint32_t fixJumps() const { return filter_.fixJumps(); }
 
   /// The wind estimate beyond RseParams::maxWindSpeed, or the horizontal force disturbance
   /// beyond maxForceDisturbance (disturbance-aware model).
@@ -617,34 +576,6 @@ class ResilientEstimator {
   }
 
  private:
-  /// The fix (tUs, p, v) continues the fix (t0, p0, v0) (RseParams::fixJumpM); any fix does
-  /// after none (t0 < 0) or more than 1 s later.
-  bool continuesFix(std::int64_t t0, const Vector3<Scalar>& p0, const Vector3<Scalar>& v0, std::int64_t tUs,
-                    const Vector3<Scalar>& p, const Vector3<Scalar>& v) const {
-    if (t0 < 0 || tUs <= t0 || tUs - t0 > 1000000) return true;
-    using std::sqrt;
-    const Scalar dt = Scalar(tUs - t0) * Scalar(1e-6);
-    const Scalar sp = params_.aiding.positionSigma, sv = params_.aiding.velocitySigma * dt;
-    const Scalar bound = params_.fixJumpM + Scalar(6) * sqrt(Scalar(2) * sp * sp + Scalar(0.5) * sv * sv);
-    return (p - p0 - Scalar(0.5) * (v + v0) * dt).squaredNorm() <= bound * bound;
-  }
-  /// The innovation of a fix held as a jump, gated (not fused; the state is as of the last prediction).
-  void heldInnovation(const Vector3<Scalar>& p, const Vector3<Scalar>& v, Innovation<Scalar, 6>& inn) const {
-    const State& x = filter_.state();
-    inn.nu << p - x.p, v - x.v;
-    inn.S = filter_.covariance().template block<6, 6>(State::kPos, State::kPos);
-    const Scalar sp = params_.aiding.positionSigma, sv = params_.aiding.velocitySigma;
-    for (int i = 0; i < 3; ++i) inn.S(i, i) += sp * sp, inn.S(i + 3, i + 3) += sv * sv;
-    SmallCholesky<Scalar, 6> chol;
-    inn.nis = chol.compute(inn.S) ? chol.solveLower(inn.nu).squaredNorm() : std::numeric_limits<Scalar>::infinity();
-    inn.gated = true;
-  }
-  void setTrack(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
-    trackUs_ = tUs;
-    trackP_ = p;
-    trackV_ = v;
-  }
-
   /// The fix (tUs, p, v) continues the held candidate: at most 1 s later, position within
   /// 1 m + 1 m/s * dt of the candidate's extrapolation, velocity within 1 m/s + 10 m/s^2 * dt.
   bool confirmsCandidate(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) const {
@@ -866,11 +797,6 @@ class ResilientEstimator {
   std::int64_t rejectedFixUs_{-1};  ///< last position/velocity fix the gate rejected (-1: none)
   Vector3<Scalar> candidateP_{Vector3<Scalar>::Zero()};
   Vector3<Scalar> candidateV_{Vector3<Scalar>::Zero()};
-  bool jumpHeld_{false};      ///< the candidate is a fix that jumped from the track (fixJumpM)
-  std::int64_t trackUs_{-1};  ///< the last fix that continued the ones before it (-1: none)
-  Vector3<Scalar> trackP_{Vector3<Scalar>::Zero()};
-  Vector3<Scalar> trackV_{Vector3<Scalar>::Zero()};
-  std::uint32_t fixJumps_{0};
   std::uint32_t revision_{0};
 };
 

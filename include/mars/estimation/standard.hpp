@@ -169,6 +169,8 @@ template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimat
                                 Innovation<Scalar, 6>* info = nullptr) {
     return filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
   }
+  /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
+  std::uint32_t fixJumps() const { return filter_.fixJumps(); }
 
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
     return filter_.updateHeading(tUs, psi, params_.aiding, info);
