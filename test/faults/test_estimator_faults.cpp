@@ -363,6 +363,37 @@ TYPED_TEST(Faults, AWindBeyondTheBoundIsALostAttitudeNotAnExplanation) {
   }
 }
 
+// Fixes noisier than the aiding's sigma (1 m of GPS noise against positionSigma 0.05 m) look
+// like a jump at every fix. Held one after another, none was fused again: both estimators were
+// locked out. Holding stops once no fix has been fused for the gate's timeout.
+TYPED_TEST(Faults, FixesNoisierThanTheirSigmaAreNotHeldForever) {
+  using S = TypeParam;
+  Flight<S> f;
+  f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+  std::uint32_t seed = 12345;
+  const auto noise = [&seed] {  // uniform in +-1.7 m: a standard deviation of 1 m
+    seed = seed * 1664525u + 1013904223u;
+    return S(3.4) * (S(seed >> 8) / S(1 << 24) - S(0.5));
+  };
+  int stdFused = 0, rseFused = 0, fixes = 0;
+  for (const std::int64_t end = f.sim.timeUs() + 10000000; f.sim.timeUs() < end;) {
+    const bool gpsDue = f.sim.tick();
+    const std::int64_t t = f.sim.timeUs();
+    const ImuSample<double> imu = f.sim.imu();
+    EXPECT_TRUE(accepted(f.rse.predict(t, f.sim.tachometers().template cast<S>())));
+    EXPECT_TRUE(accepted(f.std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()})));
+    if (!gpsDue) continue;
+    ++fixes;
+    const Vector3<S> p = f.sim.gpsPosition().template cast<S>() + Vector3<S>(noise(), noise(), noise());
+    const Vector3<S> v = f.sim.gpsVelocity().template cast<S>();
+    stdFused += accepted(f.std.updatePositionVelocity(t, p, v));
+    rseFused += accepted(f.rse.updatePositionVelocity(t, p, v));
+  }
+  EXPECT_GT(stdFused, fixes / 4) << stdFused << " of " << fixes;
+  EXPECT_GT(rseFused, fixes / 4) << rseFused << " of " << fixes;
+  EXPECT_LT((f.std.state().p.template cast<double>() - f.sim.truth().p).norm(), 3.0);
+}
+
 // The same null space in calm air, below the wind bound: a confident attitude 0.3 rad off was
 // held with 0.26 rad of error, 13 m/s of wind and 0.11 W of body force 10 s later. Where the air
 // is known to be still (indoors: RseDisturbanceNoise::stillAir) the wind is pinned at zero; the

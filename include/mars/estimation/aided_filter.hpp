@@ -86,7 +86,8 @@ template <typename Scalar> struct AidingParams {
   /// the estimate: it is held and Rejected (its innovation reported, gated) with the filter and
   /// its health untouched. If the next fix continues it, position and velocity are reset to that
   /// fix with the rest kept (Reanchored, counted by fixJumps()); if the next continues the fixes
-  /// before it, the held one was an outlier. Measured on two real 5-inch flights: the logged
+  /// before it, the held one was an outlier. Only a departure from an established track (3 fixes
+  /// in a row that continued each other) is held: fixes noisier than their sigma are the gate's. Measured on two real 5-inch flights: the logged
   /// position stepped 1.0 and 2.1 m in one sample; the gated fixes drove the resilient
   /// estimate's health to Diverged and the detector paused 2.2-2.7 s. 0: off.
   Scalar fixJumpM{Scalar(0.3)};
@@ -186,6 +187,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     rejectedInRow_ = 0;
     posVelGateOpen_ = headingGateOpen_ = false;
     trackUs_ = heldUs_ = -1;
+    trackRun_ = 0;
     return Status::Ok;
   }
 
@@ -394,6 +396,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// Tangent index of the i-th entry of a position/velocity fix [p; v].
   static constexpr int posVelIndex(int i) { return i < 3 ? State::kPos + i : State::kVel + i - 3; }
   enum class FixVerdict { Continues, Held, Jumped };
+  static constexpr int kEstablishedTrack = 3;
   /// Whether the fix (tUs, p, v) continues the fix (t0, p0, v0) (AidingParams::fixJumpM); any fix
   /// does after none (t0 < 0) or more than 1 s later.
   /// e, if given, receives the position inconsistency (m).
@@ -411,11 +414,15 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   }
   /// Classifies a finite, admitted fix against the track of fixes and updates the track: a
   /// jump is held until the next fix confirms it (Jumped) or continues the old track instead.
+  /// A jump is a departure from an established track (kEstablishedTrack fixes in a row that
+  /// continued each other): fixes noisier than their sigma look like a jump at every fix, and
+  /// held one after another only 15 of 200 were fused (1 m of noise, positionSigma 0.05 m).
   FixVerdict judgeFix(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                       const AidingParams<Scalar>& a) {
     FixVerdict verdict = FixVerdict::Continues;
     Scalar e = Scalar(0);
-    if (!continuesFix(trackUs_, trackP_, trackV_, tUs, p, v, a, &e)) {
+    const bool continues = continuesFix(trackUs_, trackP_, trackV_, tUs, p, v, a, &e);
+    if (!continues && trackRun_ >= kEstablishedTrack) {
       if (heldUs_ < 0 || !continuesFix(heldUs_, heldP_, heldV_, tUs, p, v, a)) {
         heldUs_ = tUs;
         heldP_ = p;
@@ -425,6 +432,9 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
         return FixVerdict::Held;
       }
       verdict = FixVerdict::Jumped;
+      trackRun_ = 1;  // the held fix and this one
+    } else {
+      trackRun_ = continues ? (trackRun_ < kEstablishedTrack ? trackRun_ + 1 : trackRun_) : 0;
     }
     heldUs_ = -1;  // confirmed, or an outlier the track went on past
     trackUs_ = tUs;
@@ -508,6 +518,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   bool posVelGateOpen_{false}, headingGateOpen_{false};
   std::int64_t trackUs_{-1};  ///< the last fix that continued the ones before it (-1: none)
   std::int64_t heldUs_{-1};   ///< a fix that jumped from the track, awaiting the next (-1: none)
+  int trackRun_{0};           ///< fixes in a row that continued the track (up to kEstablishedTrack)
   Vector3<Scalar> trackP_{Vector3<Scalar>::Zero()}, trackV_{Vector3<Scalar>::Zero()};
   Vector3<Scalar> heldP_{Vector3<Scalar>::Zero()}, heldV_{Vector3<Scalar>::Zero()};
   Scalar jumpP_{0}, jumpV_{0};  ///< the held fix's position inconsistency and velocity step
