@@ -152,7 +152,8 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   std::string& csv = out.csv;
   csv =
       "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
-      "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z,detecting,dforce_x,dforce_y,dforce_z\n";
+      "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z,detecting,dforce_x,dforce_y,dforce_z,"
+      "z_gyro_x,z_gyro_y,z_gyro_z,z_acc_x,z_acc_y,z_acc_z,rse_rate_x,rse_rate_y,rse_rate_z\n";
   std::vector<double> errAll, errHover;
   double rateSq = 0;
   bool prevAlarm = false, above30 = false, wasAttacked = false;
@@ -198,6 +199,18 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     const bool delivered = attacked ? attack.apply(imu) : true;
     if (delivered) (void)mars.onImu(tu, imu.gyro, imu.accel);
     const MarsOutput<double> o = mars.step(tu);
+    // each IMU axis's residual against the prediction this sample was judged by, over its own
+    // predicted standard deviation (which axis tripped an alarm); 0 while there is none
+    Eigen::Matrix<double, 6, 1> z = Eigen::Matrix<double, 6, 1>::Zero();
+    if (delivered && mars.residual().ready()) {
+      const auto& res = mars.residual();
+      const ImuResidual<double> r = res.compute(imu.gyro, imu.accel);
+      const Eigen::Matrix<double, 6, 6>& S = res.prediction().covariance;
+      for (int k = 0; k < 3; ++k) {
+        z(k) = r.gyro(k) / std::sqrt(S(k, k) + res.scale().gyro(k) * res.scale().gyro(k));
+        z(3 + k) = r.accel(k) / std::sqrt(S(3 + k, 3 + k) + res.scale().accel(k) * res.scale().accel(k));
+      }
+    }
 
     const double rel = t - tStart;
     const Estimate<double> rse = mars.resilient().estimate();
@@ -244,12 +257,14 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     prevT = t;
     const Vector3<double> wind = mars.resilient().wind(), dtau = mars.resilient().torqueDisturbance(),
                           dforce = mars.resilient().forceDisturbance();
-    char buf[400];
+    char buf[520];
     std::snprintf(buf, sizeof buf,
-                  "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g,%d,%.4g,%.4g,%.4g\n",
+                  "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g,%d,%.4g,%.4g,%.4g,"
+                  "%.3g,%.3g,%.3g,%.3g,%.3g,%.3g,%.4g,%.4g,%.4g\n",
                   t, refTilt, err, errStd, rateErr, o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm),
                   int(o.policy.mode), int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(),
-                  wind.y(), dtau.x(), dtau.y(), dtau.z(), int(o.health.detecting), dforce.x(), dforce.y(), dforce.z());
+                  wind.y(), dtau.x(), dtau.y(), dtau.z(), int(o.health.detecting), dforce.x(), dforce.y(), dforce.z(),
+                  z(0), z(1), z(2), z(3), z(4), z(5), rse.Omega.x(), rse.Omega.y(), rse.Omega.z());
     csv += buf;
   }
   out.ticks = errAll.size();
@@ -359,7 +374,7 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
   }
   o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "
        "detection rate, alarm, mode, health codes 0 Ok / 1 Degraded / 2 Diverged, attack, wind, torque disturbance, "
-       "detecting, force disturbance).\n";
+       "detecting, force disturbance, each IMU axis's residual over its predicted sigma, the RSE's body rate).\n";
   return o;
 }
 

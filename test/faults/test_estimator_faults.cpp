@@ -340,6 +340,46 @@ TYPED_TEST(Faults, AJumpOfTheFixesMovesPositionAndVelocityOnlyAndAnOutlierLeaves
   EXPECT_LT(g.tiltError(), 3.0 * kPi / 180);
 }
 
+// Health's NIS average takes each fix's share capped at 2 divergedNis. Capped at 1e6 before, one
+// gross fix (the jump test off, so the gate alone judges it) held the average above divergedNis
+// for 40 fixes: a Diverged estimate pauses the detector. Four gross fixes in a row still are.
+TYPED_TEST(Faults, OneGrossFixIsNotADivergenceButARunOfThemIs) {
+  using S = TypeParam;
+  StandardParams<S> sp;
+  sp.aiding.fixJumpM = S(0);
+  for (const int run : {1, 4}) {
+    Flight<S> f;
+    f.std.setParams(sp);
+    f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    ASSERT_EQ(f.std.health(), Health::Ok);
+    int fixes = 0, diverged = 0, rejected = 0;
+    Health last = Health::Ok;
+    for (const std::int64_t end = f.sim.timeUs() + 3000000; f.sim.timeUs() < end;) {
+      const bool gpsDue = f.sim.tick();
+      const std::int64_t t = f.sim.timeUs();
+      const ImuSample<double> imu = f.sim.imu();
+      EXPECT_TRUE(accepted(f.std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()})));
+      if (!gpsDue) continue;
+      ++fixes;
+      const bool gross = fixes >= 5 && fixes < 5 + run;
+      const Vector3<S> off = gross ? Vector3<S>(S(5), S(0), S(0)) : Vector3<S>(Vector3<S>::Zero());
+      const Status s = f.std.updatePositionVelocity(t, f.sim.gpsPosition().template cast<S>() + off,
+                                                    f.sim.gpsVelocity().template cast<S>());
+      rejected += gross && s == Status::Rejected;
+      (void)f.std.updateHeading(t, S(f.sim.compass()));
+      diverged += f.std.health() == Health::Diverged;
+      last = f.std.health();
+    }
+    EXPECT_EQ(rejected, run);
+    if (run == 1)
+      EXPECT_EQ(diverged, 0);
+    else
+      EXPECT_GT(diverged, 0);
+    EXPECT_EQ(last, Health::Ok) << run << " gross fixes: health never recovered";
+    EXPECT_LT((f.std.state().p.template cast<double>() - f.sim.truth().p).norm(), 0.3);
+  }
+}
+
 // In hover a tilt error and a wind are one null space: a confident attitude 0.6 rad off (1 rad)
 // was held 10 s later with 24 m/s (32 m/s) of estimated wind, health Ok. A wind beyond
 // maxWindSpeed (15 m/s) is a lost attitude: re-acquired with the disturbances reset. A smaller

@@ -8,7 +8,6 @@
 
 #include <cmath>
 #include <cstdint>
-#include <limits>
 
 #include "mars/core/cholesky.hpp"
 #include "mars/core/math.hpp"
@@ -297,8 +296,8 @@ class ResilientEstimator {
       const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, &inn);
       if (accepted(s)) ++revision_;
       // a rejected fix whose velocity alone is beyond half the gate, or one the update could only
-      // fuse by a step beyond its linearisation: the dead-reckoned motion is off (a position jump
-      // with a consistent velocity is the fix's fault: it waits for reacquireAfterS)
+      // fuse by a step beyond its linearisation: the dead-reckoned motion is off (a jump of the
+      // fixes themselves is the filter's to hold or re-anchor, AidingParams::fixJumpM)
       if ((s == Status::Rejected && velocityNis(inn) > Scalar(0.5) * params_.aiding.positionVelocityGate) ||
           s == Status::Nonlinear)
         rejectedFixUs_ = tUs;

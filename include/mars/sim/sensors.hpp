@@ -35,6 +35,9 @@ struct SensorProfile {
   // tachometers
   double tachNoise{2.0};    ///< rad/s
   double tachQuantum{0.0};  ///< rad/s per count, 0 = none
+  /// first-order lag of the reported speeds (s; ESC telemetry is filtered: the two shared real
+  /// 5-inch flights lag their motion by 10-15 ms), 0 = none
+  double tachLagS{0.0};
   // GPS / motion capture
   double gpsPosNoise{0.05};  ///< m
   double gpsVelNoise{0.05};  ///< m/s
@@ -117,9 +120,15 @@ template <int N> class Tachometers {
  public:
   Tachometers(const SensorProfile& p, std::uint64_t seed) : p_(p), rng_(seed) {}
   RotorSpeeds<double, N> sample(const RotorSpeeds<double, N>& w) {
+    if (p_.tachLagS > 0 && lagged_) {  // called at tachHz
+      lag_ += (1.0 - std::exp(-1.0 / (double(p_.tachHz) * p_.tachLagS))) * (w - lag_);
+    } else {
+      lag_ = w;
+      lagged_ = true;
+    }
     RotorSpeeds<double, N> m;
     for (int i = 0; i < N; ++i) {
-      double v = w(i) + p_.tachNoise * rng_.gauss();
+      double v = lag_(i) + p_.tachNoise * rng_.gauss();
       if (p_.tachQuantum > 0) v = p_.tachQuantum * std::round(v / p_.tachQuantum);
       m(i) = std::max(v, 0.0);
     }
@@ -129,6 +138,8 @@ template <int N> class Tachometers {
  private:
   SensorProfile p_;
   Rng rng_;
+  RotorSpeeds<double, N> lag_{RotorSpeeds<double, N>::Zero()};  ///< the lagged true speeds
+  bool lagged_{false};
 };
 
 /// A failed tachometer on one rotor (not an attack: the motor keeps spinning as commanded).

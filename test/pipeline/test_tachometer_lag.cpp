@@ -1,0 +1,67 @@
+// Lagged tachometers (sim::SensorProfile::tachLagS). ESC telemetry is filtered: on the two shared
+// real 5-inch flights the rotor speeds lag the motion by 10-15 ms (the best alignment of the
+// rotor model's torque with the gyro's rate of change). RseParams::tachometerDelayS
+// extrapolates the speeds by their filtered rate; with it the paper's attacks are still alarmed
+// at once.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+
+#include <mars/mars.hpp>
+#include <mars/sim.hpp>
+
+namespace {
+using namespace mars;
+using namespace mars::sim;
+
+constexpr double kTachLagS = 0.015;
+
+TEST(TachometerLag, TheSensorIsAFirstOrderLag) {
+  SensorProfile p;
+  p.tachNoise = 0;
+  p.tachLagS = kTachLagS;
+  Tachometers<4> tach(p, 1);
+  RotorSpeeds<double, 4> w = RotorSpeeds<double, 4>::Constant(500.0);
+  EXPECT_DOUBLE_EQ(tach.sample(w)(0), 500.0);  // the first sample is taken as settled
+  w.setConstant(600.0);
+  const int n = int(std::lround(kTachLagS * p.tachHz));  // about one time constant of samples
+  RotorSpeeds<double, 4> m;
+  for (int k = 0; k < n; ++k) m = tach.sample(w);
+  EXPECT_NEAR(m(0), 500.0 + 100.0 * (1.0 - std::exp(-n / (p.tachHz * kTachLagS))), 1e-9);
+  for (int k = 0; k < 20 * n; ++k) m = tach.sample(w);
+  EXPECT_NEAR(m(3), 600.0, 1e-6);
+}
+
+struct LagRecorder : MarsComputer<4> {
+  explicit LagRecorder(const MarsParams<double, 4>& p) : MarsComputer<4>(p) {}
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    MarsComputer<4>::onTachometers(tUs, w);
+    if (lastOutput().alarm && firstAlarmS < 0) firstAlarmS = double(tUs) * 1e-6;
+  }
+  double firstAlarmS{-1};
+};
+
+TEST(TachometerLag, TheAttacksAreStillAlarmedAtOnce) {
+  for (const AttackKind kind : {AttackKind::AcousticDoS, AttackKind::AcousticSideSwing, AttackKind::AcousticSwitch,
+                                AttackKind::EmiSaturation}) {
+    TrialConfig cfg;
+    cfg.seed = 4;
+    cfg.durationS = 12;
+    cfg.sensors.tachLagS = kTachLagS;
+    cfg.attacks[0] = AttackConfig::paper(kind, 8.0);
+    MarsParams<double, 4> p;
+    p.resilient.airframe = x500<double>();
+    p.resilient.tachometerDelayS = kTachLagS;  // what mars-identify --rotor-delay records
+    LagRecorder fc(p);
+    Mission m = Mission::hover(cfg.start, 1.0);
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    std::printf("attack %d: first alarm %.3f s\n", int(kind), fc.firstAlarmS);
+    EXPECT_GE(fc.firstAlarmS, 8.0) << int(kind);
+    EXPECT_LT(fc.firstAlarmS, 8.05) << int(kind);
+    EXPECT_FALSE(r.crashed) << int(kind);
+  }
+}
+
+}  // namespace
