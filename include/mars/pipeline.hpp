@@ -198,6 +198,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
         policy_(p.policy) {
     TachometerMonitorParams<Scalar> tp = p.tachometers;
     tp.tachometerSigma = p.resilient.tachometerSigma;
+    if (!(tp.readingLagS > Scalar(0))) tp.readingLagS = p.resilient.tachometerDelayS;
     tach_.configure(p.resilient.airframe.motor, tp);
   }
 
@@ -308,7 +309,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     if (c != Status::Ok || !tachometersSilent(tUs)) return c;
     RotorSpeeds<Scalar, N> w, sigma;
     if (!tach_.predict(tUs, w, sigma)) return c;
-    const Status s = rse_.predict(tUs, w, sigma);
+    const Status s = rse_.predictCurrent(tUs, w, sigma);  // the model's speeds are the rotors' now
     return accepted(s) ? c : s;
   }
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost

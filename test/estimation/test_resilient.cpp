@@ -249,4 +249,32 @@ TYPED_TEST(Rse, TachometerDelayExtrapolatesTheRotorSpeeds) {
   // without a delay nothing is extrapolated (and, without a rotor inertia, nothing differentiated)
   EXPECT_EQ(undelayed.rotorAccelerations(), (RotorSpeeds<S, 4>::Zero()));
 }
+
+// Speeds that are the rotors' now (the motor model's while the tachometers are silent) are not
+// extrapolated again: predictCurrent with the delay forms the wrench predict forms without it.
+TYPED_TEST(Rse, PredictCurrentDoesNotExtrapolateOverTheDelay) {
+  using S = TypeParam;
+  auto p = mars::test::x500RseParams<S>();
+  p.tachometerDelayS = S(0.02);
+  auto q = p;
+  q.tachometerDelayS = S(0);
+  ResilientEstimator<S, 4> rse(p), undelayed(q);
+  ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  ASSERT_EQ(undelayed.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+  const RotorSpeeds<S, 4> sigma = RotorSpeeds<S, 4>::Constant(S(2));
+  std::int64_t t = 1000000;
+  for (int k = 0; k < 50; ++k) {
+    t += 4000;
+    w(0) += S(2);
+    w(2) += S(2);
+    ASSERT_TRUE(accepted(rse.predictCurrent(t, w, sigma)));
+    ASSERT_TRUE(accepted(undelayed.predict(t, w, sigma)));
+  }
+  const S tol = mars::test::tol<S>(1e-9, 1e-4);
+  EXPECT_LT((rse.currentInput().u.force - undelayed.currentInput().u.force).norm(),
+            tol * undelayed.currentInput().u.force.norm());
+  EXPECT_LT((rse.state().Omega - undelayed.state().Omega).norm(), tol);
+  EXPECT_EQ(rse.predictCurrent(t + 4000, w, RotorSpeeds<S, 4>::Constant(S(-1))), Status::InvalidArgument);
+}
 }  // namespace

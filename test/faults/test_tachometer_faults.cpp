@@ -80,6 +80,44 @@ TYPED_TEST(TachometerMonitorTest, HealthyTachometersOnAnImperfectMotorAreNeverFl
   EXPECT_EQ(m.health(), Health::Ok);
 }
 
+// ESC telemetry lags the rotors (10-15 ms on the shared real flights). Compared with the model
+// itself, lagged readings left the gate at each step of the commands and were substituted;
+// compared with the model through the same lag (readingLagS) they are used as read.
+TYPED_TEST(TachometerMonitorTest, LaggedReadingsAreCheckedAgainstTheModelThroughTheSameLag) {
+  using S = TypeParam;
+  constexpr double kLag = 0.015;
+  for (const bool modelled : {false, true}) {
+    TachometerMonitorParams<S> p;
+    if (modelled) p.readingLagS = S(kLag);
+    const MotorLimits<S> motor = x500<S>().motor;
+    TachometerMonitor<S, 4> m(motor, p);
+    Rng rng{3};
+    RotorSpeeds<S, 4> omega = RotorSpeeds<S, 4>::Constant(S(750)), lagged = omega;
+    int substituted = 0;
+    for (int k = 0; k < 2500; ++k) {  // 10 s at 250 Hz, a step of +-200 rad/s every 0.5 s
+      const std::int64_t tUs = std::int64_t(k) * 4000;
+      RotorSpeeds<S, 4> c;
+      for (int i = 0; i < 4; ++i) c(i) = S(750 + ((k / 125) % 2 ? 200 : -200) * (i % 2 ? 1 : -1));
+      ASSERT_EQ(m.command(tUs, c), Status::Ok);
+      RotorSpeeds<S, 4> w, sigma;
+      for (int i = 0; i < 4; ++i) {
+        omega(i) = motor.step(omega(i), c(i), S(0.004));
+        lagged(i) += S(1 - std::exp(-0.004 / kLag)) * (omega(i) - lagged(i));
+        w(i) = lagged(i) + S(2 * rng.gauss());
+      }
+      TachometerVerdict v;
+      ASSERT_EQ(m.check(tUs + 4000, w, sigma, &v), Status::Ok);
+      substituted += v == TachometerVerdict::Substituted;
+    }
+    if (modelled) {
+      EXPECT_EQ(substituted, 0);
+      EXPECT_EQ(m.faultMask(), 0u);
+    } else {
+      EXPECT_GT(substituted, 0);  // the failure the lag model removes
+    }
+  }
+}
+
 TYPED_TEST(TachometerMonitorTest, EachFaultKindIsFlaggedAndTheRotorTakesTheModelSpeed) {
   using S = TypeParam;
   constexpr S nan = std::numeric_limits<S>::quiet_NaN();

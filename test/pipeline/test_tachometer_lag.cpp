@@ -1,8 +1,12 @@
 // Lagged tachometers (sim::SensorProfile::tachLagS). ESC telemetry is filtered: on the two shared
 // real 5-inch flights the rotor speeds lag the motion by 10-15 ms (the best alignment of the
 // rotor model's torque with the gyro's rate of change). RseParams::tachometerDelayS
-// extrapolates the speeds by their filtered rate; with it the paper's attacks are still alarmed
-// at once.
+// extrapolates the readings by their filtered rate. Measured on the simulated x500 (random
+// waypoints, yaw steps, 60 s): with motor commands the tachometer monitor compared the lagged
+// readings with its motor model itself; in manoeuvres they fell outside its gate, the model
+// speeds were substituted and extrapolated once more, and the residual tripped: 1-3 false
+// alarms a minute at a 15 ms lag (0-1 at 8 ms, 3 at 30 ms). The monitor now compares them with
+// its model through the same lag (TachometerMonitorParams::readingLagS).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -39,9 +43,36 @@ struct LagRecorder : MarsComputer<4> {
   void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
     MarsComputer<4>::onTachometers(tUs, w);
     if (lastOutput().alarm && firstAlarmS < 0) firstAlarmS = double(tUs) * 1e-6;
+    alarms += lastOutput().alarm && !wasAlarm;
+    wasAlarm = lastOutput().alarm;
   }
   double firstAlarmS{-1};
+  int alarms{0};
+  bool wasAlarm{false};
 };
+
+MarsParams<double, 4> lagParams(double lagS) {
+  MarsParams<double, 4> p;
+  p.resilient.airframe = x500<double>();
+  p.resilient.tachometerDelayS = lagS;  // what mars-identify --rotor-delay records
+  return p;
+}
+
+TEST(TachometerLag, DynamicFlightWithLaggedTachometersAndCommandsRaisesNoAlarm) {
+  for (const double lag : {0.008, 0.015, 0.03})
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      TrialConfig cfg;
+      cfg.seed = seed;
+      cfg.durationS = 60;
+      cfg.sensors.tachLagS = lag;
+      LagRecorder fc(lagParams(lag));
+      Mission m = Mission::randomWaypoints(cfg.start, 200 + seed, 12, 10.0, 4.0, true);
+      const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+      std::printf("lag %.3f s, seed %d: %d alarms, first %.3f s\n", lag, int(seed), fc.alarms, fc.firstAlarmS);
+      EXPECT_EQ(fc.alarms, 0) << "lag " << lag << " s, seed " << seed << ": first at " << fc.firstAlarmS << " s";
+      EXPECT_FALSE(r.crashed) << "lag " << lag << " s, seed " << seed;
+    }
+}
 
 TEST(TachometerLag, TheAttacksAreStillAlarmedAtOnce) {
   for (const AttackKind kind : {AttackKind::AcousticDoS, AttackKind::AcousticSideSwing, AttackKind::AcousticSwitch,
@@ -51,10 +82,7 @@ TEST(TachometerLag, TheAttacksAreStillAlarmedAtOnce) {
     cfg.durationS = 12;
     cfg.sensors.tachLagS = kTachLagS;
     cfg.attacks[0] = AttackConfig::paper(kind, 8.0);
-    MarsParams<double, 4> p;
-    p.resilient.airframe = x500<double>();
-    p.resilient.tachometerDelayS = kTachLagS;  // what mars-identify --rotor-delay records
-    LagRecorder fc(p);
+    LagRecorder fc(lagParams(kTachLagS));
     Mission m = Mission::hover(cfg.start, 1.0);
     const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
     std::printf("attack %d: first alarm %.3f s\n", int(kind), fc.firstAlarmS);

@@ -216,6 +216,12 @@ class ResilientEstimator {
     if (!(sigma.allFinite() && sigma.minCoeff() >= Scalar(0))) return Status::InvalidArgument;
     return predictFrom(tUs, omega, &sigma);
   }
+  /// The same with speeds that are the rotors' now, their lag already made up (the motor model's,
+  /// or readings plus TachometerMonitor::lead()): no tachometerDelayS extrapolation.
+  Status predictCurrent(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>& sigma) {
+    if (!(sigma.allFinite() && sigma.minCoeff() >= Scalar(0))) return Status::InvalidArgument;
+    return predictFrom(tUs, omega, &sigma, true);
+  }
   /// The name before API v1 (predict is the estimators' time update; propagate is the process model's).
   [[deprecated("use predict(tUs, omega)")]] Status propagate(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega) {
     return predict(tUs, omega);
@@ -227,7 +233,8 @@ class ResilientEstimator {
   }
 
  private:
-  Status predictFrom(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma) {
+  Status predictFrom(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma,
+                     bool current = false) {
     if (!filter_.initialized()) return Status::NotInitialized;
     if (!omega.allFinite()) return Status::NonFinite;
     RotorSpeeds<Scalar, N> w = omega;
@@ -241,7 +248,7 @@ class ResilientEstimator {
     ++revision_;
     last_ = held_;  // the slots swap roles: no copy of the inputs
     held_ ^= 1;
-    const Scalar d = params_.tachometerDelayS;
+    const Scalar d = current ? Scalar(0) : params_.tachometerDelayS;
     if (params_.airframe.rotor.rotorInertia > Scalar(0) || d > Scalar(0)) rotorAcceleration(tUs, w, sigma);
     if (d > Scalar(0)) {  // the speeds now: the delayed reading extrapolated by its filtered rate
       RotorSpeeds<Scalar, N> now, sigmaNow;

@@ -62,6 +62,13 @@ template <typename Scalar> struct TachometerMonitorParams {
   /// shared 5-inch flights 16 ms: with it, readings beyond 5 sigma of the model fell from 0.7%
   /// to 0.2-0.3% of the airborne samples. Up to kQueue commands are held meanwhile.
   Scalar commandDelayS{Scalar(0)};
+  /// The readings lag the rotors by a first-order lag of this (s; ESC telemetry is filtered):
+  /// each is checked against the model through that lag. Mars sets it to
+  /// RseParams::tachometerDelayS. Measured on the simulated x500 with 15 ms lagged tachometers,
+  /// compared with the model itself: in manoeuvres the readings fell outside the gate, the model
+  /// speeds were substituted (and then extrapolated again by the estimator), and dynamic flight
+  /// raised 1-3 false alarms a minute. 0: the readings are the rotors' now.
+  Scalar readingLagS{Scalar(0)};
   Scalar commandTimeoutS{Scalar(0.1)};  ///< a command older than this: the model is stale, no checks
   Scalar maxStepS{Scalar(0.5)};         ///< a longer step of the model restarts it from the command
 };
@@ -116,7 +123,7 @@ template <typename Scalar, int N> class TachometerMonitor {
     next.tUs = tUs;
     for (int i = 0; i < N; ++i) next.cmd(i) = motor_.clamp(cmd(i));
     if (modelUs_ < 0) {  // first command: the model starts there, in steady state
-      model_ = cmd_ = next.cmd;
+      model_ = lagged_ = cmd_ = next.cmd;
       modelUs_ = tUs;
     } else {
       if (count_ == kQueue) {  // commands faster than the delay can hold: the oldest acts now
@@ -148,7 +155,8 @@ template <typename Scalar, int N> class TachometerMonitor {
     advance(tUs);
     if (lastCheckUs_ < 0)  // the first reading starts the model (the rotor may not be where the command is)
       for (int i = 0; i < N; ++i)
-        if (std::isfinite(double(omega(i)))) model_(i) = omega(i);
+        if (std::isfinite(double(omega(i)))) model_(i) = lagged_(i) = omega(i);
+    const bool lag = p_.readingLagS > Scalar(0);
     v = TachometerVerdict::Consistent;
     using std::abs;
     const Scalar a = alpha(tUs, p_.noiseTauS);
@@ -156,7 +164,7 @@ template <typename Scalar, int N> class TachometerMonitor {
     const Scalar up = lastCheckUs_ < 0 ? Scalar(0) : alpha(tUs, p_.noiseLearnUpTauS);
     for (int i = 0; i < N; ++i) {
       Rotor& r = rotor_[i];
-      const Scalar m = model_(i);
+      const Scalar m = lag ? lagged_(i) : model_(i);  // what the reading should show
       const Scalar d = omega(i) - m;
       const bool finite = std::isfinite(double(omega(i)));
       const Scalar g2 = p_.gate * p_.gate * r.var;
@@ -198,7 +206,8 @@ template <typename Scalar, int N> class TachometerMonitor {
         v = TachometerVerdict::Substituted;
       } else {
         sigma(i) = p_.tachometerSigma;
-        model_(i) = m + p_.correction * d;
+        model_(i) += p_.correction * d;
+        lagged_(i) += p_.correction * d;
         if (!bad) {  // learn the model's accuracy from consistent samples, within its bounds
           r.var += learn * (d2 - r.var);
           r.var = r.var < minVar_ ? minVar_ : r.var > maxVar_ ? maxVar_ : r.var;
@@ -281,10 +290,13 @@ template <typename Scalar, int N> class TachometerMonitor {
   void stepTo(std::int64_t tUs) {
     if (tUs <= modelUs_) return;
     const Scalar dt = Scalar(double(tUs - modelUs_) * 1e-6);
-    if (!(dt <= p_.maxStepS))
-      model_ = cmd_;
-    else
+    if (!(dt <= p_.maxStepS)) {
+      model_ = lagged_ = cmd_;
+    } else {
       for (int i = 0; i < N; ++i) model_(i) = motor_.step(model_(i), cmd_(i), dt);
+      using std::exp;
+      if (p_.readingLagS > Scalar(0)) lagged_ += (Scalar(1) - exp(-dt / p_.readingLagS)) * (model_ - lagged_);
+    }
     modelUs_ = tUs;
   }
   void pop() {
@@ -307,6 +319,7 @@ template <typename Scalar, int N> class TachometerMonitor {
   Pending queue_[kQueue]{};                                     ///< sent, not yet acting (commandDelayS)
   int head_{0}, count_{0};
   RotorSpeeds<Scalar, N> model_{RotorSpeeds<Scalar, N>::Zero()};
+  RotorSpeeds<Scalar, N> lagged_{RotorSpeeds<Scalar, N>::Zero()};  ///< the model through the readings' lag
   std::int64_t cmdUs_{-1}, modelUs_{-1}, lastCheckUs_{-1};
   Rotor rotor_[N]{};
   std::uint32_t modelMask_{0};
