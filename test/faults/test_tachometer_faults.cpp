@@ -414,7 +414,10 @@ TEST(TachometerFaultsClosedLoop, OneFailedTachometerWithAHealthyImuRaisesNoAlarm
       if (k.kind != TachometerFaultKind::Stuck) {  // stuck in hover may stay harmless
         EXPECT_EQ(flagged, 10) << k.name;
       }
-      EXPECT_LT(excess, 3.0 * kPi / 180) << k.name;  // the model speed's wider sigma costs ~2 deg
+      // the model speed's wider sigma costs 2-3 deg: 3.16 deg at most (noisy, tracking) since the
+      // body-z force density was lowered to 0.001 W/sqrt(s) (2.76 deg with 0.01), which took the
+      // resilient tilt error in 6 m/s of turbulent wind from 3.8 to 3.0 deg RMS
+      EXPECT_LT(excess, 3.5 * kPi / 180) << k.name;
     }
   }
 }
