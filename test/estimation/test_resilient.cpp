@@ -213,19 +213,28 @@ TYPED_TEST(Rse, RotorAccelerationsFromTachometers) {
   EXPECT_LT(rse.rotorAccelerations()(0), S(100 / 0.204) * S(0.5));
 }
 
+/// Two estimators from hover at the same state, one with a 20 ms tachometer delay.
+template <typename S> struct DelayedAndNot {
+  static RseParams<S, 4> withDelay(S d) {
+    auto p = mars::test::x500RseParams<S>();
+    p.tachometerDelayS = d;
+    return p;
+  }
+  ResilientEstimator<S, 4> rse{withDelay(S(0.02))}, undelayed{withDelay(S(0))};
+  DelayedAndNot() {
+    EXPECT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+    EXPECT_EQ(undelayed.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  }
+};
+
 // A tachometer delay (RseParams::tachometerDelayS): the wrench comes from the speeds extrapolated
 // to now, omega + delay * domega/dt, with the same rotor model as for the speeds themselves; the
 // extrapolation's noise widens the wrench covariance; no delay, no extrapolation.
 TYPED_TEST(Rse, TachometerDelayExtrapolatesTheRotorSpeeds) {
   using S = TypeParam;
-  auto p = mars::test::x500RseParams<S>();
-  p.tachometerDelayS = S(0.02);
-  auto q = p;
-  q.tachometerDelayS = S(0);
-  ResilientEstimator<S, 4> rse(p), undelayed(q);
-  ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
-  ASSERT_EQ(undelayed.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
-  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+  DelayedAndNot<S> e;
+  auto& [rse, undelayed] = e;
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(rse.params().airframe.hoverSpeed());
   std::int64_t t = 1000000;
   for (int k = 0; k < 50; ++k) {  // rotors 1 and 3 speed up at 500 rad/s^2
     t += 4000;
@@ -237,7 +246,7 @@ TYPED_TEST(Rse, TachometerDelayExtrapolatesTheRotorSpeeds) {
   EXPECT_NEAR(rse.rotorAccelerations()(0), S(500), S(1));
   // the same sequence without the delay: the same hold and model-error terms, no extrapolation noise
   EXPECT_GT(rse.currentInput().covariance(2, 2), S(1.01) * undelayed.currentInput().covariance(2, 2));
-  ResilientEstimator<S, 4> plain(q);
+  ResilientEstimator<S, 4> plain(undelayed.params());
   ASSERT_EQ(plain.initialize(t, rse.state(), rse.covariance()), Status::Ok);
   RotorSpeeds<S, 4> ahead = w;
   ahead(0) += S(0.02 * 500);
@@ -254,14 +263,9 @@ TYPED_TEST(Rse, TachometerDelayExtrapolatesTheRotorSpeeds) {
 // extrapolated again: predictCurrent with the delay forms the wrench predict forms without it.
 TYPED_TEST(Rse, PredictCurrentDoesNotExtrapolateOverTheDelay) {
   using S = TypeParam;
-  auto p = mars::test::x500RseParams<S>();
-  p.tachometerDelayS = S(0.02);
-  auto q = p;
-  q.tachometerDelayS = S(0);
-  ResilientEstimator<S, 4> rse(p), undelayed(q);
-  ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
-  ASSERT_EQ(undelayed.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
-  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+  DelayedAndNot<S> e;
+  auto& [rse, undelayed] = e;
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(rse.params().airframe.hoverSpeed());
   const RotorSpeeds<S, 4> sigma = RotorSpeeds<S, 4>::Constant(S(2));
   std::int64_t t = 1000000;
   for (int k = 0; k < 50; ++k) {

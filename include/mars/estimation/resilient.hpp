@@ -216,8 +216,8 @@ class ResilientEstimator {
     if (!(sigma.allFinite() && sigma.minCoeff() >= Scalar(0))) return Status::InvalidArgument;
     return predictFrom(tUs, omega, &sigma);
   }
-  /// The same with speeds that are the rotors' now, their lag already made up (the motor model's,
-  /// or readings plus TachometerMonitor::lead()): no tachometerDelayS extrapolation.
+  /// The same with speeds that are the rotors' now, not lagged readings (e.g. the motor model's
+  /// while the tachometers are silent): no tachometerDelayS extrapolation.
   Status predictCurrent(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>& sigma) {
     if (!(sigma.allFinite() && sigma.minCoeff() >= Scalar(0))) return Status::InvalidArgument;
     return predictFrom(tUs, omega, &sigma, true);
