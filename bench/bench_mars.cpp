@@ -283,6 +283,76 @@ void BM_ReferenceDynamicRseGpsUpdate(benchmark::State& st) {
   rate(st);
 }
 
+/// The default 21-state filter against its dynamic-size reference (bench::ReferenceDisturbedRse):
+/// both predict with the same given wrench input (formed once at hover), the covariance on every
+/// prediction; both fuse a fix every kTicksPerFix predictions between the timed calls.
+void BM_RseInputPredictEveryStep(benchmark::State& st) {
+  auto r = rse<double, ResilientEstimator<double, 4>, 1>();
+  const RseInput<double> in = r.inputFrom(hoverW<double>());
+  std::int64_t t = 0;
+  int tick = 0;
+  for (auto _ : st) {
+    if (!aidedTick<double>(st, r, t, tick)) break;
+    Status s;
+    st.SetIterationTime(timed([&] { return r.predict(t, in); }, s));
+    if (!accepted(s)) {
+      st.SkipWithError("a prediction was refused");
+      break;
+    }
+  }
+  rate(st);
+}
+/// The reference, from the same initial state and covariance as BM_RseInputPredictEveryStep.
+bench::ReferenceDisturbedRse disturbedReference(RseInput<double>& in) {
+  const auto r = rse<double, ResilientEstimator<double, 4>, 1>();
+  RseParams<double, 4> p = r.params();
+  in = r.inputFrom(hoverW<double>());
+  bench::ReferenceDisturbedRse ref(p);
+  const DisturbedNavState<double>& x = r.state();
+  Eigen::VectorXd x0(22);
+  x0 << x.p, x.v, x.q.w(), x.q.x(), x.q.y(), x.q.z(), x.Omega, x.wind, x.force, x.torque;
+  ref.reset(x0, r.covariance());
+  return ref;
+}
+void BM_ReferenceDynamicDisturbedRsePredict(benchmark::State& st) {
+  RseInput<double> in;
+  bench::ReferenceDisturbedRse r = disturbedReference(in);
+  const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
+  int tick = 0;
+  for (auto _ : st) {
+    if (++tick == kTicksPerFix) {
+      tick = 0;
+      r.updateGps(p, v);
+    }
+    Status s;
+    st.SetIterationTime(timed(
+        [&] {
+          r.predict(in, 0.004);
+          return Status::Ok;
+        },
+        s));
+    benchmark::DoNotOptimize(r.state().data());
+  }
+  rate(st);
+}
+void BM_ReferenceDynamicDisturbedRseGpsUpdate(benchmark::State& st) {
+  RseInput<double> in;
+  bench::ReferenceDisturbedRse r = disturbedReference(in);
+  const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
+  for (auto _ : st) {
+    for (int k = 0; k < kTicksPerFix; ++k) r.predict(in, 0.004);
+    Status s;
+    st.SetIterationTime(timed(
+        [&] {
+          r.updateGps(p, v);
+          return Status::Ok;
+        },
+        s));
+    benchmark::DoNotOptimize(r.state().data());
+  }
+  rate(st);
+}
+
 BENCHMARK_TEMPLATE(BM_RotorWrenchNearHover, float);
 BENCHMARK_TEMPLATE(BM_RotorWrenchNearHover, double);
 BENCHMARK_TEMPLATE(BM_RotorWrenchJacobianDirect, float);
@@ -304,12 +374,15 @@ BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>, 1)
     ->Name("BM_PaperRsePredictEveryStep<double>")
     ->UseManualTime();
 BENCHMARK(BM_ReferenceDynamicRsePredict)->UseManualTime();
+BENCHMARK(BM_RseInputPredictEveryStep)->Name("BM_RseInputPredictEveryStep<double>")->UseManualTime();
+BENCHMARK(BM_ReferenceDynamicDisturbedRsePredict)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, float)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double, PaperResilientEstimator<double, 4>)
     ->Name("BM_PaperRseGpsUpdate<double>")
     ->UseManualTime();
 BENCHMARK(BM_ReferenceDynamicRseGpsUpdate)->UseManualTime();
+BENCHMARK(BM_ReferenceDynamicDisturbedRseGpsUpdate)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseCompassUpdate, float)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseCompassUpdate, double)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, float);
