@@ -363,8 +363,9 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
     o += buf;
   }
   o += "\nDetection and the resilient estimator: seconds the residual detector ran (it pauses while the "
-       "resilient attitude is lost or unaided, and for the re-arming delay after a re-acquisition; the alarm "
-       "state is held meanwhile), seconds the alarm was raised while the tilt was under 30 deg, "
+       "resilient attitude is lost, and for the re-arming delay after a re-acquisition, the alarm state held "
+       "meanwhile; unaided, a gap in the logged fixes, it runs with a widened band), seconds the alarm was raised "
+       "while the tilt was under 30 deg, "
        "re-acquisitions, fixes refused as beyond the linearisation (Nonlinear), jumps of the logged position "
        "(AidingParams::fixJumpM: position and velocity reset to the fixes, detection not paused)\n\n";
   for (const auto& r : rs) {

@@ -137,9 +137,29 @@ inline Row outageJob(double outageS, OutageKind kind, std::uint64_t seed) {
   return faultRow(std::string(what) + " out " + sig(outageS) + " s", r, fc, 12.0);
 }
 
+/// The GPS jammed first (the heading kept), AR-DoS 0.5 s later for 20 s (from 10 s in hover, 6 s
+/// in the tracking mission), the fixes back outageS after the jamming began: the residual runs
+/// unaided with its band widened (MarsParams::maxUnaidedS), so the attack must still be alarmed
+/// at once and the vehicle fly on the unaided resilient estimate until the fixes return.
+inline Row jammedJob(const std::string& mission, double outageS, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  const double attackS = mission == "hover" ? 10.0 : 6.0;
+  cfg.durationS = 45;
+  cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, attackS, 20.0);
+  cfg.outage.startS = attackS - 0.5;
+  cfg.outage.durationS = outageS;
+  cfg.outage.compass = false;
+  Mission m = missionOf(mission, cfg.start, seed);
+  FaultWatch<4> fc(marsParams(), attackS, attackS - 0.5);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  return faultRow("jammed " + mission + "/gps out " + sig(outageS) + " s (AR-DoS 0.5 s in)", r, fc, attackS);
+}
+
 /// Normal flight (healthy IMU) without aiding: GPS (and the compass, or not) lost for outageS
 /// from 12 s in hover, 6 s in the tracking mission; what counts is that nothing alarms and the
-/// vehicle flies on (the resilient estimate is unaided: detection pauses, MarsParams::maxUnaidedS).
+/// vehicle flies on (the resilient estimate is unaided: the residual's band widens,
+/// MarsParams::maxUnaidedS).
 inline Row cleanOutageJob(const std::string& mission, double outageS, bool compassToo, std::uint64_t seed) {
   TrialConfig cfg;
   cfg.seed = seed;
@@ -203,6 +223,14 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
         jobs.push_back({"faults", "outage", [d, k, i] { return outageJob(d, k, std::uint64_t(990 + i)); }});
     }
   }
+  for (const char* mission : {"hover", "tracking"})
+    for (double d : {1.0, 2.0, 3.0, 5.0}) {
+      if (s.quick && d != 2) continue;
+      for (int i = 1; i <= (s.quick ? 1 : 5); ++i) {
+        const std::string ms = mission;
+        jobs.push_back({"faults", "jammed", [ms, d, i] { return jammedJob(ms, d, std::uint64_t(2990 + i)); }});
+      }
+    }
   for (const char* mission : {"hover", "tracking"})
     for (double d : kOutages) {
       if (s.quick && d != 5 && d != 20) continue;

@@ -28,7 +28,8 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "place of the compass) lost from 12 s, hover on the resilient estimate; \"normal\": the same outages (GPS "
         "alone, or GPS and compass) with a healthy "
         "IMU, "
-        "hover or tracking. Alarm delay from the fault's start; RSE tilt error against the truth; \"held\": "
+        "hover or tracking; \"jammed\": GPS lost 0.5 s before an AR-DoS (the heading kept), back after the time "
+        "given. Alarm delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
         "it "
         "never did).\n\n"
@@ -38,6 +39,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   double imuMinSurvived = 1, imuWorstDelay = 0, tachMinSurvived = 1, tachAlarms = 0, tachUnflagged = 0,
          outageMinHeld = 1e9, headingMinHeld = 1e9, magMinHeld = 1e9;
   double hexaMinSurvived = 1, imuMissed = 0, cleanOutageAlarms = 0, cleanOutageMinSurvived = 1;
+  double jammedWorstDelay = -1, jammedMissed = 0, jammedMinSurvived = 1;
   for (const std::string& l : labels) {
     int n = 0;
     const double surv = meanOf(rows, "faults", l, "survived", &n);
@@ -76,6 +78,11 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         tachMinSurvived = std::min(tachMinSurvived, surv);
       if (l.find("AR-DoS") == std::string::npos) tachAlarms += alarm * n;
       tachUnflagged += (1.0 - flagged) * n;
+    }
+    if (l.rfind("jammed ", 0) == 0) {
+      jammedWorstDelay = std::max(jammedWorstDelay, delayMax);
+      jammedMissed += (1.0 - alarm) * n;
+      jammedMinSurvived = std::min(jammedMinSurvived, surv);
     }
     if (isOutage && l.rfind("normal ", 0) == 0) {
       cleanOutageAlarms += alarm * n;
@@ -122,6 +129,10 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   num("faults_outage_magnetometer_survived", magAll > 0 ? magSurvived / magAll : -1);
   // GPS (with or without the compass) lost in normal flight: alarms raised, and survival
   num("faults_clean_outage_alarms", cleanOutageAlarms);
+  // the GPS jammed 0.5 s before an AR-DoS: the unaided residual must still alarm at once
+  num("faults_jammed_worst_alarm_delay_s", jammedWorstDelay);
+  num("faults_jammed_missed_alarms", jammedMissed);
+  num("faults_jammed_min_survived", jammedMinSurvived);
   num("faults_clean_outage_min_survived", cleanOutageMinSurvived);
 }
 

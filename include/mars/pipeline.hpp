@@ -55,12 +55,25 @@ template <typename Scalar, int N> struct MarsParams {
   /// flights but trusts an estimate still settling: on the shared okt25 flight (okt24's file) it
   /// ran 2.4, 3.4 and 3.9 of 7.1 s at 2, 1 and 0.5 s, with 0, 1 and 2 alarms under 30 deg of tilt.
   Scalar rearmDelayS{Scalar(2.0)};
-  /// The residual needs an aided resilient estimate: with no fused position fix for longer than
-  /// this (a GPS outage), residual detection pauses, and restarts armDelayS after fixes return;
-  /// the alarm state is held meanwhile, and IMU silence still counts. Unaided, the rotor model
-  /// alone drifts: measured in a clean x500 hover, 0.6 rad of RSE tilt 3.7 s into a GPS outage,
-  /// a false alarm, and the crash 4.3 s later on the drifting estimate. 0: never pause.
+  /// With no fused position fix for longer than this (a GPS outage) the resilient estimate is
+  /// unaided: the rotor model alone drifts (measured in a clean x500 hover, 0.6 rad of RSE tilt
+  /// 3.7 s into an outage), faster than its covariance says: the body-rate error it had when
+  /// the fixes stopped integrates into tilt, and the tilt into velocity and drag. The residual
+  /// then drops its tilt channel and widens its gyro and accelerometer floors by
+  /// unaidedGyroGrowth u^2 and unaidedAccelGrowth u^2, u the unaided time beyond maxUnaidedS
+  /// (held until armDelayS after the fixes return), so the drift raises no alarm while a gross
+  /// attack (AR-DoS, saturation) still does: an attacker who jams the GPS first is not handed
+  /// the IMU. With both growths 0, detection pauses instead and restarts armDelayS after the
+  /// fixes return. A widened band may raise the alarm but never clears it; the alarm state is
+  /// held while paused, and IMU silence still counts either way.
+  /// 0: never unaided.
   Scalar maxUnaidedS{Scalar(0.5)};
+  /// rad/s per s^2 unaided: the gyro floor's growth (at 1, 3, 10 s: 0.1, 0.9, 10 rad/s; the
+  /// RSE's rate error reached 0.3 rad/s 5 s into an outage of a 3 m/s-wind x500 hover)
+  Scalar unaidedGyroGrowth{Scalar(0.1)};
+  /// m/s^2 per s^2 unaided: the accelerometer floor's growth (the drag of the drifting velocity:
+  /// 1.5 m/s^2 5 s into the same outage)
+  Scalar unaidedAccelGrowth{Scalar(0.5)};
   /// IMU silence is evidence: once armed, every expected IMU period (imuPeriodS) without a
   /// delivered sample beyond the first imuSilencePeriods counts as a point anomaly, so a
   /// dropout raises the alarm. Set imuPeriodS to the IMU's real period (or longer).
@@ -77,8 +90,9 @@ template <typename Scalar, int N> struct MarsParams {
 
 /// Both estimators' health after a control tick, and what the pipeline did about it.
 struct MarsHealth {
-  /// The residual detector ran this tick (armed, the resilient attitude not lost, the resilient
-  /// estimate aided: MarsParams::maxUnaidedS); while false the alarm state is held as it was.
+  /// The residual detector ran this tick (armed, the resilient attitude not lost, and aided or
+  /// with its band widened for the unaided time: MarsParams::maxUnaidedS); while false the alarm
+  /// state is held as it was.
   bool detecting{false};
   Health resilient{Health::Ok};
   Health standard{Health::Ok};
@@ -222,6 +236,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     silenceCounted_ = 0;
     lastTachUs_ = -1;
     residualResumeUs_ = 0;
+    widenS_ = preparedWidenS_ = Scalar(0);
+    widenUntilUs_ = 0;
     wasDetecting_ = false;
     initUs_ = e.timeUs;
     armAtUs_ = e.timeUs + durationUs(p_.armDelayS);
@@ -231,16 +247,21 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   /// Whether the detector is running (initialize() plus armDelayS).
   bool armed(std::int64_t tUs) const { return rse_.initialized() && tUs >= armAtUs_; }
   /// Armed, the resilient attitude not lost (ResilientEstimator::attitudeLost(): without fixes
-  /// its tilt is unknown, and a residual against it says nothing about the IMU), and the
-  /// resilient estimate aided now and for armDelayS (MarsParams::maxUnaidedS).
+  /// its tilt is unknown, and a residual against it says nothing about the IMU), and, unless the
+  /// unaided band widens (MarsParams::maxUnaidedS), the resilient estimate aided now and for
+  /// armDelayS.
   bool detecting(std::int64_t tUs) const {
-    return armed(tUs) && !rse_.attitudeLost() && !unaided(tUs) && tUs >= residualResumeUs_;
+    return armed(tUs) && !rse_.attitudeLost() && (widens() || !unaided(tUs)) && tUs >= residualResumeUs_;
   }
+  /// Seconds of unaided flight the residual's band is widened for now (0: aided and settled).
+  Scalar unaidedWidening() const { return widenS_; }
   /// No fused position fix in the resilient estimator for longer than MarsParams::maxUnaidedS.
   bool unaided(std::int64_t tUs) const {
     if (!rse_.initialized() || !(p_.maxUnaidedS > Scalar(0)) || !validTimeUs(tUs)) return false;
     return tUs > rse_.lastFixUs() && tUs - rse_.lastFixUs() > durationUs(p_.maxUnaidedS);
   }
+  /// Whether an unaided residual widens its band (else it pauses).
+  bool widens() const { return p_.unaidedGyroGrowth > Scalar(0) || p_.unaidedAccelGrowth > Scalar(0); }
 
   /// IMU sample: standard-estimator prediction, then residual and detection (Alg. 1).
   Status onImu(std::int64_t tUs, const Vector3<Scalar>& gyro, const Vector3<Scalar>& accel) {
@@ -249,13 +270,24 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     if (rse_.revision() != preparedRevision_) {  // h_r and its normaliser follow the estimate
       // the normaliser is formed again when the RSE covariance changed (every propagation
       // interval and at each fix), the means on every change of the estimate
-      const bool covariance = !residual_.ready() || rse_.covarianceRevision() != preparedCovarianceRevision_;
-      const bool ok =
-          covariance ? residual_.prepare(rse_.imuPrediction()) : residual_.prepareMean(rse_.imuPrediction(false));
-      if (!ok)
+      const bool covariance =
+          !residual_.ready() || rse_.covarianceRevision() != preparedCovarianceRevision_ || widenS_ != preparedWidenS_;
+      bool ok;
+      if (covariance) {
+        Eigen::Matrix<Scalar, 6, 1> widen;  // the unaided floors (MarsParams::maxUnaidedS)
+        const Scalar u2 = widenS_ * widenS_;
+        widen << Vector3<Scalar>::Constant(p_.unaidedGyroGrowth * u2),
+            Vector3<Scalar>::Constant(p_.unaidedAccelGrowth * u2);
+        ok = residual_.prepare(rse_.imuPrediction(), widenS_ > Scalar(0) ? &widen : nullptr);
+      } else {
+        ok = residual_.prepareMean(rse_.imuPrediction(false));
+      }
+      if (!ok) {
         residual_.prepare(ImuPrediction<Scalar>{});  // invalid: no residual until a valid one
-      else if (covariance)
+      } else if (covariance) {
         preparedCovarianceRevision_ = rse_.covarianceRevision();
+        preparedWidenS_ = widenS_;
+      }
       preparedRevision_ = rse_.revision();
     }
     if (residual_.ready()) {  // h_r needs the wrench acting now
@@ -264,7 +296,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
       // recovery it is known to be corrupt until the hand-back re-initialises it, and only the
       // IMU's own residual can tell when the attack has stopped.
       const Quaternion<Scalar> qs = std_.estimate().q;
-      const bool attitude = std_.initialized() && policy_.mode() == RecoveryMode::Nominal;
+      // Unaided (and until the widening ends) the resilient tilt drifts: no attitude channel.
+      const bool attitude = std_.initialized() && policy_.mode() == RecoveryMode::Nominal && !(widenS_ > Scalar(0));
       const ImuResidual<Scalar> r = residual_.compute(gyro, accel, attitude ? &qs : nullptr);
       lastScore_ = r.score;
       // A NaN/Inf sample is itself evidence of corruption: the detector sees an anomaly.
@@ -274,7 +307,10 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
       // was going unaided or astray (an alarm raised is held, and is cleared only by evidence)
       if (on && !wasDetecting_ && !detector_.alarm()) detector_.reset();
       wasDetecting_ = on;
-      if (on) feed(gyro.allFinite() && accel.allFinite() ? &r : nullptr);
+      // a widened band can raise the alarm but not clear it: a band wide enough to pass the
+      // drift passes a weakened attack too, and is no evidence that the IMU is clean
+      const bool hold = widenS_ > Scalar(0) && detector_.alarm();
+      if (on && !hold) feed(gyro.allFinite() && accel.allFinite() ? &r : nullptr);
     }
     if (tUs > lastImuUs_) {
       lastImuUs_ = tUs;
@@ -399,9 +435,23 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     // a Diverged resilient estimate says nothing about the IMU (measured on real 5-inch flights: the
     // false alarms came with it): detection pauses and restarts rearmDelayS after it recovers
     if (out.health.resilient == Health::Diverged) rearm(tUs);
-    // unaided (a GPS outage): the residual pauses until armDelayS after the fixes return
-    if (unaided(tUs) && tUs <= kMaxTimeUs - durationUs(p_.armDelayS))
-      residualResumeUs_ = tUs + durationUs(p_.armDelayS);
+    // unaided (a GPS outage): the residual's band widens with the unaided time, held until
+    // armDelayS after the fixes return; or (no growth set) the residual pauses as long
+    if (unaided(tUs) && tUs <= kMaxTimeUs - durationUs(p_.armDelayS)) {
+      if (widens()) {
+        // in steps of 1/16 s: the normaliser is formed again at each step, not at every tick
+        const Scalar u = Scalar(double(tUs - rse_.lastFixUs()) * 1e-6) - p_.maxUnaidedS;
+        using std::ceil;
+        const Scalar q = ceil(u * Scalar(16)) / Scalar(16);
+        // capped at 100 s (a band of 1000 rad/s): beyond it nothing is learned, and it stays finite
+        if (q > widenS_) widenS_ = q < Scalar(100) ? q : Scalar(100);
+        widenUntilUs_ = tUs + durationUs(p_.armDelayS);
+      } else {
+        residualResumeUs_ = tUs + durationUs(p_.armDelayS);
+      }
+    } else if (widenS_ > Scalar(0) && tUs >= widenUntilUs_) {
+      widenS_ = Scalar(0);
+    }
     out.health.detecting = detecting(tUs);
     out.health.standard = std_.health();
     const bool onResilient = po.source == EstimateSource::Resilient;
@@ -494,6 +544,9 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   std::int64_t lastTachUs_{-1};     ///< last accepted tachometer sample (-1: none since initialize)
   std::int64_t initUs_{0};
   std::int64_t residualResumeUs_{0};  ///< unaided: the residual detector resumes no earlier
+  Scalar widenS_{0};                  ///< unaided seconds the residual's floors are widened for
+  Scalar preparedWidenS_{0};          ///< widenS_ of the prepared normaliser
+  std::int64_t widenUntilUs_{0};      ///< the widening is held until then
   bool wasDetecting_{false};          ///< detecting() at the last IMU sample
 };
 

@@ -37,4 +37,6 @@ expect(faults_hexa_tach_min_survived GE 1)
 expect(faults_tach_alarms_healthy_imu LE 0)      # and no hand-over to a wrong estimate
 expect(faults_clean_outage_alarms LE 0)          # GPS lost in normal flight: no alarm
 expect(faults_clean_outage_min_survived GE 1)
+expect(faults_jammed_missed_alarms LE 0)          # GPS jammed 0.5 s before an AR-DoS: still alarmed
+expect(faults_jammed_worst_alarm_delay_s LE 0.05)
 expect(faults_outage_magnetometer_held_5s GE 1)  # GPS out under attack, magnetometer kept: tilt within 5 deg for 5 s

@@ -1,6 +1,8 @@
 // Fault tolerance of the composed pipeline (issue 19): IMU silence is evidence (the alarm rises
 // within 0.05 s of a dropout and the vehicle flies on the resilient estimate), every stream
 // resumes after a gap, and the output says when an estimate cannot be trusted.
+#include <cstdio>
+
 #include <gtest/gtest.h>
 
 #include <mars/sim.hpp>
@@ -25,7 +27,8 @@ struct LossRun {
 
 class Recording : public MarsComputer<4> {
  public:
-  Recording(LossRun* out, double attackS) : MarsComputer<4>(x500Mars()), out_(out), attackS_(attackS) {}
+  Recording(LossRun* out, double attackS, const MarsParams<double, 4>& p = x500Mars())
+      : MarsComputer<4>(p), out_(out), attackS_(attackS) {}
   void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
     MarsComputer<4>::onTachometers(tUs, w);
     const MarsOutput<double>& o = lastOutput();
@@ -39,9 +42,9 @@ class Recording : public MarsComputer<4> {
   double attackS_;
 };
 
-LossRun fly(TrialConfig cfg, Mission m, double attackS) {
+LossRun fly(TrialConfig cfg, Mission m, double attackS, const MarsParams<double, 4>& p = x500Mars()) {
   LossRun run;
-  Recording fc(&run, attackS);
+  Recording fc(&run, attackS, p);
   run.result = runTrial(x500<double>(), cfg, m, fc);
   return run;
 }
@@ -194,34 +197,111 @@ TEST(PipelineFaults, DetectionResumesAfterAGpsOutage) {
   }
 }
 
-/// While unaided the output says so (health.detecting false), and the IMU's silence still
-/// raises the alarm: it needs no residual.
-TEST(PipelineFaults, AnUnaidedPipelineReportsThePauseAndStillSeesASilentImu) {
-  test::SimFlight sim(5);
-  Mars<double, 4> mars(x500Mars());
-  ASSERT_EQ(mars.initialize(estimateOf(sim.timeUs(), sim.truth())), Status::Ok);
-  bool pausedInOutage = true, detectingBefore = false, alarmed = false;
-  while (sim.timeUs() < 9000000) {
-    const bool gps = sim.tick();
-    const std::int64_t t = sim.timeUs();
-    const bool outage = t >= 5000000;
-    const bool imuSilent = t >= 7000000;
-    if (!imuSilent) {
-      const ImuSample<double> imu = sim.imu();
-      mars.onImu(t, imu.gyro, imu.accel);
+// The GPS jammed first and the IMU attacked 0.5 s later, 3 s before the fixes return. While
+// detection paused in every outage (the growths 0 below, the default until this test), the
+// attack was alarmed 2.5 s late or not at all, and in a simulated campaign 6 of 6 hovers and
+// 5 of 6 random way-point flights crashed. Unaided the residual now runs with its band widened
+// (MarsParams::maxUnaidedS): the attack is alarmed at once and the vehicle flies on the
+// resilient estimate until the fixes return.
+TEST(PipelineFaults, AnAttackWhileTheGpsIsJammedIsStillAlarmed) {
+  int survivedAll = 0, flights = 0;
+  for (const AttackKind kind : {AttackKind::AcousticDoS, AttackKind::EmiSaturation})
+    for (int mission = 0; mission < 2; ++mission) {
+      int survived = 0, inTime = 0, pausedInTime = 0, n = 0;
+      for (int seed = 1; seed <= 4; ++seed, ++n) {
+        TrialConfig cfg;
+        cfg.seed = std::uint64_t(940 + seed);
+        cfg.durationS = 45;
+        const double attackS = mission == 0 ? 10.0 : 6.0;
+        cfg.outage.startS = attackS - 0.5;
+        cfg.outage.durationS = 3.0;
+        cfg.outage.compass = false;
+        cfg.attacks[0] = AttackConfig::paper(kind, attackS, 15.0);
+        const Mission m = mission == 0 ? Mission::hover(cfg.start, 1.0) : Mission::trackingX(cfg.start);
+        const LossRun r = fly(cfg, m, attackS);
+        survived += !r.result.crashed;
+        inTime += r.firstAlarmS >= attackS && r.firstAlarmS <= attackS + 0.05;
+        MarsParams<double, 4> paused = x500Mars();
+        paused.unaidedGyroGrowth = paused.unaidedAccelGrowth = 0;
+        const LossRun q = fly(cfg, m, attackS, paused);
+        pausedInTime += q.firstAlarmS >= attackS && q.firstAlarmS <= attackS + 0.05;
+      }
+      const char* name = mission == 0 ? "hover" : "tracking";
+      EXPECT_EQ(inTime, n) << toString(kind) << ", " << name;
+      EXPECT_EQ(pausedInTime, 0) << toString(kind) << ", " << name << ": the paused detector is the failure reproduced";
+      survivedAll += survived;
+      flights += n;
+      std::printf("%s, %s: alarmed in time %d of %d (paused: %d), survived %d\n", toString(kind), name, inTime, n,
+                  pausedInTime, survived);
     }
-    mars.onTachometers(t, sim.tachometers());
-    if (gps && !outage) mars.onPositionVelocity(t, sim.gpsPosition(), sim.gpsVelocity());
-    if (gps) mars.onHeading(t, sim.compass());
-    const MarsOutput<double> o = mars.step(t);
-    if (t > 4000000 && t < 5000000) detectingBefore = detectingBefore || o.health.detecting;
-    if (t > 5600000 && t < 7000000) {
-      pausedInOutage = pausedInOutage && !o.health.detecting;
-      EXPECT_FALSE(o.alarm) << t * 1e-6 << " s, detection rate " << o.detectionRate;
-    }
-    if (t >= 7000000 && t <= 7050000) alarmed = alarmed || o.alarm;
+  // 2.5 s on the unaided resilient estimate (its tilt drifts about 10 deg/s) is survived by most
+  // flights, not all: measured 15 of 16
+  EXPECT_GE(survivedAll, flights - 2);
+}
+
+// First version of the widening: under an AR-DoS that outlasts a 20 s GPS outage (hover on the
+// resilient estimate, a 3-axis magnetometer keeping its tilt), the widened band passed the
+// attack after about 10 s, the alarm cleared, the policy handed the controller back to the
+// attacked IMU and 5 of 5 crashed (0 of 5 before the widening). A widened band may raise the
+// alarm but never clears it.
+TEST(PipelineFaults, AWidenedBandNeverClearsTheAlarm) {
+  for (int seed = 1; seed <= 3; ++seed) {
+    TrialConfig cfg;
+    cfg.seed = std::uint64_t(990 + seed);
+    cfg.durationS = 36;
+    cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, 10.0, 40.0);
+    cfg.outage.startS = 12.0;
+    cfg.outage.durationS = 20.0;
+    cfg.outage.compass = false;
+    cfg.sensors.magnetometer = true;
+    cfg.sensors.magInclinationDeg = 66.9;
+    cfg.sensors.magDeclinationDeg = 2.4;
+    MarsParams<double, 4> p = x500Mars();
+    p.magnetometer.earthField = earthMagneticField(66.9 * kPi / 180.0, 2.4 * kPi / 180.0);
+    const LossRun r = fly(cfg, Mission::hover(cfg.start, 1.0), 10.0, p);
+    EXPECT_GE(r.firstAlarmS, 10.0) << "seed " << seed;
+    EXPECT_LE(r.firstAlarmS, 10.05) << "seed " << seed;
+    EXPECT_FALSE(r.backToNominal) << "seed " << seed << ": the alarm cleared under the attack";
+    EXPECT_FALSE(r.result.crashed) << "seed " << seed;
   }
-  EXPECT_TRUE(detectingBefore);
-  EXPECT_TRUE(pausedInOutage);
-  EXPECT_TRUE(alarmed) << "a silent IMU must raise the alarm within 0.05 s, aided or not";
+}
+
+/// While unaided the residual runs with its band widened (health.detecting stays true, the
+/// widening grows) and raises no alarm on a healthy IMU; with both growths 0 it pauses instead
+/// (health.detecting false). Either way the IMU's silence still raises the alarm: it needs no
+/// residual.
+TEST(PipelineFaults, AnUnaidedPipelineReportsThePauseAndStillSeesASilentImu) {
+  for (const bool widen : {true, false}) {
+    test::SimFlight sim(5);
+    MarsParams<double, 4> p = x500Mars();
+    if (!widen) p.unaidedGyroGrowth = p.unaidedAccelGrowth = 0;
+    Mars<double, 4> mars(p);
+    ASSERT_EQ(mars.initialize(estimateOf(sim.timeUs(), sim.truth())), Status::Ok);
+    bool pausedInOutage = true, detectingBefore = false, alarmed = false, widened = true;
+    while (sim.timeUs() < 9000000) {
+      const bool gps = sim.tick();
+      const std::int64_t t = sim.timeUs();
+      const bool outage = t >= 5000000;
+      const bool imuSilent = t >= 7000000;
+      if (!imuSilent) {
+        const ImuSample<double> imu = sim.imu();
+        mars.onImu(t, imu.gyro, imu.accel);
+      }
+      mars.onTachometers(t, sim.tachometers());
+      if (gps && !outage) mars.onPositionVelocity(t, sim.gpsPosition(), sim.gpsVelocity());
+      if (gps) mars.onHeading(t, sim.compass());
+      const MarsOutput<double> o = mars.step(t);
+      if (t > 4000000 && t < 5000000) detectingBefore = detectingBefore || o.health.detecting;
+      if (t > 5600000 && t < 7000000) {
+        pausedInOutage = pausedInOutage && !o.health.detecting;
+        widened = widened && (mars.unaidedWidening() > 0) == widen;
+        EXPECT_FALSE(o.alarm) << t * 1e-6 << " s, detection rate " << o.detectionRate;
+      }
+      if (t >= 7000000 && t <= 7050000) alarmed = alarmed || o.alarm;
+    }
+    EXPECT_TRUE(detectingBefore);
+    EXPECT_EQ(pausedInOutage, !widen);
+    EXPECT_TRUE(widened);
+    EXPECT_TRUE(alarmed) << "a silent IMU must raise the alarm within 0.05 s, aided or not";
+  }
 }

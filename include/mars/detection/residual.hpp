@@ -48,9 +48,11 @@ template <typename Scalar> class ResidualGenerator {
   explicit ResidualGenerator(const ResidualScale<Scalar>& scale) : scale_(scale) {}
 
   /// Takes a new prediction: S = its covariance + diag(floor^2), factorised once (the estimate
-  /// changes at the tachometer and fix rates; IMU samples between reuse it). Returns false, and
-  /// keeps no prediction, if it is invalid or S is not positive definite.
-  bool prepare(const ImuPrediction<Scalar>& p) {
+  /// changes at the tachometer and fix rates; IMU samples between reuse it). extraSigma, if
+  /// given, adds its squares to the six floors (gyro x, y, z, accelerometer x, y, z; the
+  /// pipeline's unaided widening). Returns false, and keeps no prediction, if it is invalid or
+  /// S is not positive definite.
+  bool prepare(const ImuPrediction<Scalar>& p, const Eigen::Matrix<Scalar, 6, 1>* extraSigma = nullptr) {
     ready_ = false;
     if (!p.valid) return false;
     Eigen::Matrix<Scalar, 6, 6> S = p.covariance;
@@ -58,6 +60,7 @@ template <typename Scalar> class ResidualGenerator {
       S(i, i) += scale_.gyro(i) * scale_.gyro(i);
       S(i + 3, i + 3) += scale_.accel(i) * scale_.accel(i);
     }
+    if (extraSigma) S.diagonal() += extraSigma->cwiseAbs2();
     S = (Scalar(0.5) * (S + S.transpose())).eval();
     if (!chol_.compute(S)) return false;
     if (scale_.attitude > Scalar(0)) {
