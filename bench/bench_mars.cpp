@@ -243,46 +243,6 @@ template <typename S> void BM_MarsControlStepExternalEkf(benchmark::State& st) {
   marsControlStep<S, ExternalEstimator<S>>(st);
 }
 
-/// The dynamic-size reference in the same aided hover (a fix every kTicksPerFix predictions).
-void BM_ReferenceDynamicRsePredict(benchmark::State& st) {
-  bench::ReferenceRse r(x500<double>());
-  const RotorSpeeds<double, 4> w = hoverW<double>();
-  const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
-  int tick = 0;
-  for (auto _ : st) {
-    if (++tick == kTicksPerFix) {
-      tick = 0;
-      r.updateGps(p, v);
-    }
-    Status s;
-    st.SetIterationTime(timed(
-        [&] {
-          r.predict(w, 0.004);
-          return Status::Ok;
-        },
-        s));
-    benchmark::DoNotOptimize(r.state().data());
-  }
-  rate(st);
-}
-void BM_ReferenceDynamicRseGpsUpdate(benchmark::State& st) {
-  bench::ReferenceRse r(x500<double>());
-  const RotorSpeeds<double, 4> w = hoverW<double>();
-  const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
-  for (auto _ : st) {
-    for (int k = 0; k < kTicksPerFix; ++k) r.predict(w, 0.004);
-    Status s;
-    st.SetIterationTime(timed(
-        [&] {
-          r.updateGps(p, v);
-          return Status::Ok;
-        },
-        s));
-    benchmark::DoNotOptimize(r.state().data());
-  }
-  rate(st);
-}
-
 /// The default 21-state filter against its dynamic-size reference (bench::ReferenceDisturbedRse):
 /// both predict with the same given wrench input (formed once at hover), the covariance on every
 /// prediction; both fuse a fix every kTicksPerFix predictions between the timed calls.
@@ -314,41 +274,52 @@ bench::ReferenceDisturbedRse disturbedReference(RseInput<double>& in) {
   ref.reset(x0, r.covariance());
   return ref;
 }
-void BM_ReferenceDynamicDisturbedRsePredict(benchmark::State& st) {
+/// The dynamic-size references in the same aided hover (a fix every kTicksPerFix predictions):
+/// the 12-state one with its own near-hover input (rotor speeds), the 21-state one with the given
+/// wrench input of BM_RseInputPredictEveryStep.
+struct PaperReference {
+  bench::ReferenceRse r{x500<double>()};
+  RotorSpeeds<double, 4> w = hoverW<double>();
+  void predict() { r.predict(w, 0.004); }
+};
+struct DisturbedReference {
   RseInput<double> in;
   bench::ReferenceDisturbedRse r = disturbedReference(in);
+  void predict() { r.predict(in, 0.004); }
+};
+template <typename Ref> void BM_ReferencePredict(benchmark::State& st) {
+  Ref ref;
   const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
   int tick = 0;
   for (auto _ : st) {
     if (++tick == kTicksPerFix) {
       tick = 0;
-      r.updateGps(p, v);
+      ref.r.updateGps(p, v);
     }
     Status s;
     st.SetIterationTime(timed(
         [&] {
-          r.predict(in, 0.004);
+          ref.predict();
           return Status::Ok;
         },
         s));
-    benchmark::DoNotOptimize(r.state().data());
+    benchmark::DoNotOptimize(ref.r.state().data());
   }
   rate(st);
 }
-void BM_ReferenceDynamicDisturbedRseGpsUpdate(benchmark::State& st) {
-  RseInput<double> in;
-  bench::ReferenceDisturbedRse r = disturbedReference(in);
+template <typename Ref> void BM_ReferenceGpsUpdate(benchmark::State& st) {
+  Ref ref;
   const Eigen::Vector3d p(0, 0, -5), v(0, 0, 0);
   for (auto _ : st) {
-    for (int k = 0; k < kTicksPerFix; ++k) r.predict(in, 0.004);
+    for (int k = 0; k < kTicksPerFix; ++k) ref.predict();
     Status s;
     st.SetIterationTime(timed(
         [&] {
-          r.updateGps(p, v);
+          ref.r.updateGps(p, v);
           return Status::Ok;
         },
         s));
-    benchmark::DoNotOptimize(r.state().data());
+    benchmark::DoNotOptimize(ref.r.state().data());
   }
   rate(st);
 }
@@ -373,16 +344,20 @@ BENCHMARK_TEMPLATE(BM_RsePredict, double, ResilientEstimator<double, 4>, 1)
 BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>, 1)
     ->Name("BM_PaperRsePredictEveryStep<double>")
     ->UseManualTime();
-BENCHMARK(BM_ReferenceDynamicRsePredict)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_ReferencePredict, PaperReference)->Name("BM_ReferenceDynamicRsePredict")->UseManualTime();
 BENCHMARK(BM_RseInputPredictEveryStep)->Name("BM_RseInputPredictEveryStep<double>")->UseManualTime();
-BENCHMARK(BM_ReferenceDynamicDisturbedRsePredict)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_ReferencePredict, DisturbedReference)
+    ->Name("BM_ReferenceDynamicDisturbedRsePredict")
+    ->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, float)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseGpsUpdate, double, PaperResilientEstimator<double, 4>)
     ->Name("BM_PaperRseGpsUpdate<double>")
     ->UseManualTime();
-BENCHMARK(BM_ReferenceDynamicRseGpsUpdate)->UseManualTime();
-BENCHMARK(BM_ReferenceDynamicDisturbedRseGpsUpdate)->UseManualTime();
+BENCHMARK_TEMPLATE(BM_ReferenceGpsUpdate, PaperReference)->Name("BM_ReferenceDynamicRseGpsUpdate")->UseManualTime();
+BENCHMARK_TEMPLATE(BM_ReferenceGpsUpdate, DisturbedReference)
+    ->Name("BM_ReferenceDynamicDisturbedRseGpsUpdate")
+    ->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseCompassUpdate, float)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RseCompassUpdate, double)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_ResidualDetectorWindow, float);

@@ -15,6 +15,32 @@
 
 namespace mars::bench {
 
+/// The prototype's GPS update of either reference: H selects p and v (the first six tangent
+/// entries), K = P H^T S^-1 by LLT, Joseph covariance; the state x is (p, v, q (w, x, y, z),
+/// then the vector states), corrected on the manifold.
+inline void josephGpsUpdate(const AidingParams<double>& a, const Eigen::Vector3d& p, const Eigen::Vector3d& v,
+                            Eigen::VectorXd& x, Eigen::MatrixXd& P) {
+  const Eigen::Index n = P.rows();
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(6, n);
+  H.block(0, 0, 6, 6).setIdentity();
+  Eigen::VectorXd z(6);
+  z << p, v;
+  Eigen::VectorXd sig(6);
+  sig << Eigen::Vector3d::Constant(a.positionSigma), Eigen::Vector3d::Constant(a.velocitySigma);
+  const Eigen::MatrixXd R = sig.cwiseAbs2().asDiagonal();
+  const Eigen::MatrixXd S = H * P * H.transpose() + R;
+  const Eigen::MatrixXd K = P * H.transpose() * S.llt().solve(Eigen::MatrixXd::Identity(6, 6));
+  const Eigen::VectorXd dx = K * (z - x.segment(0, 6));
+  const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(n, n) - K * H;
+  P = IKH * P * IKH.transpose() + K * R * K.transpose();
+  P = 0.5 * (P + P.transpose()).eval();
+  x.segment(0, 6) += dx.segment(0, 6);
+  Eigen::Quaterniond q(x(6), x(7), x(8), x(9));
+  q = (q * quatExp(Eigen::Vector3d(dx.segment<3>(6)))).normalized();
+  x.segment<4>(6) << q.w(), q.x(), q.y(), q.z();
+  x.segment(10, n - 9) += dx.segment(9, n - 9);
+}
+
 class ReferenceRse {
  public:
   explicit ReferenceRse(const RseParams<double, 4>& params)
@@ -68,27 +94,7 @@ class ReferenceRse {
     formInput(w);
   }
 
-  void updateGps(const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(6, 12);
-    H.block(0, 0, 6, 6).setIdentity();
-    Eigen::VectorXd z(6), zh(6);
-    z << p, v;
-    zh = x_.segment(0, 6);
-    Eigen::VectorXd sig(6);
-    sig << Eigen::Vector3d::Constant(prm_.aiding.positionSigma), Eigen::Vector3d::Constant(prm_.aiding.velocitySigma);
-    const Eigen::MatrixXd R = sig.cwiseAbs2().asDiagonal();
-    const Eigen::MatrixXd S = H * P_ * H.transpose() + R;
-    const Eigen::MatrixXd K = P_ * H.transpose() * S.llt().solve(Eigen::MatrixXd::Identity(6, 6));
-    const Eigen::VectorXd dx = K * (z - zh);
-    const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(12, 12) - K * H;
-    P_ = IKH * P_ * IKH.transpose() + K * R * K.transpose();
-    P_ = 0.5 * (P_ + P_.transpose()).eval();
-    x_.segment(0, 6) += dx.segment(0, 6);
-    Eigen::Quaterniond q(x_(6), x_(7), x_(8), x_(9));
-    q = (q * quatExp(Eigen::Vector3d(dx.segment<3>(6)))).normalized();
-    x_.segment<4>(6) << q.w(), q.x(), q.y(), q.z();
-    x_.segment<3>(10) += dx.segment<3>(9);
-  }
+  void updateGps(const Eigen::Vector3d& p, const Eigen::Vector3d& v) { josephGpsUpdate(prm_.aiding, p, v, x_, P_); }
 
   const Eigen::VectorXd& state() const { return x_; }
   const Eigen::MatrixXd& covariance() const { return P_; }
@@ -198,26 +204,7 @@ class ReferenceDisturbedRse {
   }
 
   /// Joseph-form position/velocity update (no gate, no fix-jump handling).
-  void updateGps(const Eigen::Vector3d& p, const Eigen::Vector3d& v) {
-    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(6, 21);
-    H.block(0, 0, 6, 6).setIdentity();
-    Eigen::VectorXd z(6);
-    z << p, v;
-    Eigen::VectorXd sig(6);
-    sig << Eigen::Vector3d::Constant(prm_.aiding.positionSigma), Eigen::Vector3d::Constant(prm_.aiding.velocitySigma);
-    const Eigen::MatrixXd R = sig.cwiseAbs2().asDiagonal();
-    const Eigen::MatrixXd S = H * P_ * H.transpose() + R;
-    const Eigen::MatrixXd K = P_ * H.transpose() * S.llt().solve(Eigen::MatrixXd::Identity(6, 6));
-    const Eigen::VectorXd dx = K * (z - x_.segment(0, 6));
-    const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(21, 21) - K * H;
-    P_ = IKH * P_ * IKH.transpose() + K * R * K.transpose();
-    P_ = 0.5 * (P_ + P_.transpose()).eval();
-    x_.segment(0, 6) += dx.segment(0, 6);
-    Eigen::Quaterniond q(x_(6), x_(7), x_(8), x_(9));
-    q = (q * quatExp(Eigen::Vector3d(dx.segment<3>(6)))).normalized();
-    x_.segment<4>(6) << q.w(), q.x(), q.y(), q.z();
-    x_.segment(10, 12) += dx.segment(9, 12);
-  }
+  void updateGps(const Eigen::Vector3d& p, const Eigen::Vector3d& v) { josephGpsUpdate(prm_.aiding, p, v, x_, P_); }
 
   const Eigen::VectorXd& state() const { return x_; }
   const Eigen::MatrixXd& covariance() const { return P_; }
