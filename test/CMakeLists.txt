@@ -38,7 +38,7 @@ if(MARS_TEST_NO_MALLOC)
   mars_add_gtest(test_no_malloc test_no_malloc.cpp)
 endif()
 # Fault tolerance (issue 19): gaps, time stamps, outliers, IMU silence, health, failed tachometers.
-mars_add_gtest(test_faults faults/test_estimator_faults.cpp faults/test_pipeline_faults.cpp
+mars_add_gtest(test_faults faults/test_estimator_faults.cpp faults/test_pipeline_faults.cpp faults/test_late_fixes.cpp
                faults/test_tachometer_faults.cpp)
 target_link_libraries(test_faults PRIVATE mars::sim)
 get_filename_component(_mars_shared ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
@@ -93,7 +93,8 @@ endif()
 mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_consistency.cpp
                estimation/test_jacobians.cpp estimation/test_ekf.cpp estimation/test_robustness.cpp
                estimation/test_standard.cpp estimation/test_block_structure.cpp
-               estimation/test_reference_rse.cpp estimation/test_kernel_choice.cpp)
+               estimation/test_reference_rse.cpp estimation/test_kernel_choice.cpp
+               estimation/test_delayed_horizon.cpp)
 target_link_libraries(test_estimation PRIVATE mars::sim)
 # GCC 12 false positive inside Eigen's AutoDiffScalar destructor (dynamic derivative vectors)
 set_source_files_properties(estimation/test_jacobians.cpp PROPERTIES

@@ -61,11 +61,14 @@ template <typename S> void exerciseEstimators() {
   EXPECT_TRUE(e.valid);
 }
 
-template <typename S, typename Standard = StandardEstimator<S>> void exercisePipeline() {
+/// Delay > 0: the resilient estimator's delayed horizon (fixes stamped 30 ms before they arrive).
+template <typename S, typename Standard = StandardEstimator<S>, int Delay = 0> void exercisePipeline() {
   MarsParams<S, 4> p;
   p.resilient.airframe = x500<S>();
   p.armDelayS = S(0);
-  Mars<S, 4, Cusum<S>, 250, Standard> mars(p);
+  p.resilient.fixDelayS = S(Delay > 0 ? 0.05 : 0);
+  MarsPipeline<S, 4, MarsConfig<S, 4, Cusum<S>, 250, Standard, kCompactDefault, Delay>> mars(p);
+  const std::int64_t lateUs = Delay > 0 ? 30000 : 0;
   Estimate<S> e;
   e.p = Vector3<S>(0, 0, -5);
   ASSERT_EQ(mars.initialize(e), Status::Ok);
@@ -79,7 +82,7 @@ template <typename S, typename Standard = StandardEstimator<S>> void exercisePip
     mars.onImu(t, gyro, Vector3<S>(0, 0, -kGravity<S>));
     mars.onTachometers(t, w);
     if (k % 12 == 0) {
-      mars.onPositionVelocity(t, Vector3<S>(0, 0, -5), Vector3<S>::Zero());
+      mars.onPositionVelocity(t - lateUs, Vector3<S>(0, 0, -5), Vector3<S>::Zero());
       mars.onHeading(t, S(0));
       mars.onMagneticField(t + 1, Vector3<S>(S(0.45), S(0), S(0.89)));
     }
@@ -95,6 +98,8 @@ template <typename S, typename Standard = StandardEstimator<S>> void exercisePip
 
 TEST(NoMalloc, PipelineFloat) { exercisePipeline<float>(); }
 TEST(NoMalloc, PipelineDouble) { exercisePipeline<double>(); }
+TEST(NoMalloc, PipelineWithDelayedHorizonFloat) { exercisePipeline<float, StandardEstimator<float>, 16>(); }
+TEST(NoMalloc, PipelineWithDelayedHorizonDouble) { exercisePipeline<double, StandardEstimator<double>, 16>(); }
 TEST(NoMalloc, PipelineWithExternalEkfFloat) { exercisePipeline<float, ExternalEstimator<float>>(); }
 TEST(NoMalloc, ModelFloat) { exerciseModel<float>(); }
 TEST(NoMalloc, ModelDouble) { exerciseModel<double>(); }

@@ -13,17 +13,21 @@ namespace campaign {
 
 /// MARS with the truth beside it for the fault trials: first alarm after fromS, whether a
 /// tachometer was flagged, and the resilient estimator's tilt error (max after fromS, and the
-/// first time after `errorFromS` it exceeds 5 deg).
-template <int N> class FaultWatch : public MarsComputer<N> {
+/// first time after `errorFromS` it exceeds 5 deg). Config: the pipeline's parts.
+template <int N, typename Config = MarsConfig<double, N>>
+class FaultWatch : public MarsComputer<N, Cusum<double>, 250, Config> {
+  using Base = MarsComputer<N, Cusum<double>, 250, Config>;
+
  public:
   FaultWatch(const MarsParams<double, N>& p, double fromS, double errorFromS)
-      : MarsComputer<N>(p), fromS_(fromS), errorFromS_(errorFromS) {}
+      : Base(p), fromS_(fromS), errorFromS_(errorFromS) {}
   void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, N>&) override { x_ = x; }
   void onTachometers(std::int64_t t, const RotorSpeeds<double, N>& w) override {
-    MarsComputer<N>::onTachometers(t, w);
+    Base::onTachometers(t, w);
     const MarsOutput<double>& out = this->lastOutput();
     const double ts = double(t) * 1e-6;
     nominal += out.policy.events.has(RecoveryEvent::BackToNominal) && ts > fromS_;
+    alarms += out.policy.events.has(RecoveryEvent::AlarmRaised) && ts >= fromS_;
     if (ts < fromS_) return;
     if (out.alarm && firstAlarmS < 0) firstAlarmS = ts;
     if (out.health.tachometerFaults && flaggedS < 0) flaggedS = ts;
@@ -34,7 +38,7 @@ template <int N> class FaultWatch : public MarsComputer<N> {
     maxTiltErrDeg = std::max(maxTiltErrDeg, err);
     if (ts >= errorFromS_ && err > 5.0 && tiltErrAbove5S < 0) tiltErrAbove5S = ts - errorFromS_;
   }
-  int nominal{0};
+  int nominal{0}, alarms{0};
   bool failsafe{false};
   double firstAlarmS{-1}, flaggedS{-1}, maxTiltErrDeg{0}, tiltErrAbove5S{-1};
 
@@ -49,7 +53,8 @@ template <int N> MarsParams<double, N> marsParamsFor(const Airframe<double, N>& 
   return p;
 }
 
-template <int N> Row faultRow(const std::string& label, const TrialResult& r, const FaultWatch<N>& fc, double faultS) {
+template <int N, typename Config>
+Row faultRow(const std::string& label, const TrialResult& r, const FaultWatch<N, Config>& fc, double faultS) {
   Row row;
   row.experiment = "faults";
   row.label = label;
@@ -63,6 +68,7 @@ template <int N> Row faultRow(const std::string& label, const TrialResult& r, co
   row.v["failsafe"] = fc.failsafe;
   row.v["max_rse_tilt_err_deg"] = fc.maxTiltErrDeg;
   row.v["rse_tilt_ok_s"] = fc.tiltErrAbove5S;  // -1: never above 5 deg
+  row.v["alarms"] = fc.alarms;
   return row;
 }
 
@@ -175,6 +181,42 @@ inline Row cleanOutageJob(const std::string& mission, double outageS, bool compa
                   fc, startS);
 }
 
+/// MARS whose resilient estimator fuses late fixes at a delayed horizon (a delay line of 64
+/// tachometer samples: 256 ms at 250 Hz).
+using DelayedMars = MarsConfig<double, 4, Cusum<double>, 250, StandardEstimator<double>, kCompactDefault, 64>;
+
+/// A position source latencyMs late (the fixes stamped when measured): fused on arrival as if
+/// current, or at the resilient estimator's delayed horizon (RseParams::fixDelayS = the latency).
+/// "random": clean random way-points with yaw steps, 90 s in 3 m/s of wind (alarms are false);
+/// hover and tracking: AR-DoS from 10 s (6 s in the tracking mission) for 15 s.
+inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  cfg.sensors.gpsLatencyUs = latencyMs * 1000;
+  const bool clean = mission == "random";
+  const double attackS = clean ? 3.0 : mission == "hover" ? 10.0 : 6.0;
+  cfg.durationS = clean ? 90 : 40;
+  if (clean) {
+    cfg.wind = windOf(3.0, seed);
+  } else {
+    cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, attackS, 15.0);
+  }
+  Mission m =
+      clean ? Mission::randomWaypoints(cfg.start, seed, 12, 10.0, 3.0, true) : missionOf(mission, cfg.start, seed);
+  MarsParams<double, 4> p = marsParams();
+  const std::string label = "late fixes " + mission + "/" + std::to_string(latencyMs) + " ms " +
+                            (horizon ? "(delayed horizon)" : "(on arrival)");
+  if (horizon) {
+    p.resilient.fixDelayS = latencyMs * 1e-3;
+    FaultWatch<4, DelayedMars> fc(p, attackS, attackS);
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    return faultRow(label, r, fc, attackS);
+  }
+  FaultWatch<4> fc(p, attackS, attackS);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  return faultRow(label, r, fc, attackS);
+}
+
 inline const double kImuGaps[] = {0.05, 0.1, 0.3, 1.0, 5.0};
 inline const double kImuDuty[] = {0.1, 0.3, 0.5};
 inline const TachometerFaultKind kTachFaults[] = {TachometerFaultKind::Zero, TachometerFaultKind::Stuck,
@@ -231,6 +273,16 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
         jobs.push_back({"faults", "jammed", [ms, d, i] { return jammedJob(ms, d, std::uint64_t(2990 + i)); }});
       }
     }
+  for (const char* mission : {"random", "hover", "tracking"})
+    for (const int ms : {20, 50, 100, 200})
+      for (const bool horizon : {false, true}) {
+        if (s.quick && ms != 100) continue;
+        for (int i = 1; i <= (s.quick ? 1 : 6); ++i) {
+          const std::string mi = mission;
+          jobs.push_back({"faults", "late-fixes",
+                          [mi, ms, horizon, i] { return lateFixJob(mi, ms, horizon, std::uint64_t(3990 + i)); }});
+        }
+      }
   for (const char* mission : {"hover", "tracking"})
     for (double d : kOutages) {
       if (s.quick && d != 5 && d != 20) continue;

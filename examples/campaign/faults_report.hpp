@@ -29,7 +29,10 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "alone, or GPS and compass) with a healthy "
         "IMU, "
         "hover or tracking; \"jammed\": GPS lost 0.5 s before an AR-DoS (the heading kept), back after the time "
-        "given. Alarm delay from the fault's start; RSE tilt error against the truth; \"held\": "
+        "given; \"late fixes\": the GPS that many ms late (stamped when measured), fused on arrival or at the "
+        "resilient estimator's delayed horizon (RseParams::fixDelayS), clean random way-points at 3 m/s with yaw "
+        "steps for 90 s in 3 m/s of wind (alarms are false) or AR-DoS from 10 s (tracking: 6 s) for 15 s. Alarm "
+        "delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
         "it "
         "never did).\n\n"
@@ -40,6 +43,9 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
          outageMinHeld = 1e9, headingMinHeld = 1e9, magMinHeld = 1e9;
   double hexaMinSurvived = 1, imuMissed = 0, cleanOutageAlarms = 0, cleanOutageMinSurvived = 1;
   double jammedWorstDelay = -1, jammedMissed = 0, jammedMinSurvived = 1;
+  // late fixes: per latency, at the delayed horizon and on arrival
+  double lateAlarms = 0, lateMinSurvived = 1, lateWorstDelay = -1, lateMissed = 0, arrivalAlarms = 0,
+         arrivalMinSurvived = 1;
   for (const std::string& l : labels) {
     int n = 0;
     const double surv = meanOf(rows, "faults", l, "survived", &n);
@@ -78,6 +84,21 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         tachMinSurvived = std::min(tachMinSurvived, surv);
       if (l.find("AR-DoS") == std::string::npos) tachAlarms += alarm * n;
       tachUnflagged += (1.0 - flagged) * n;
+    }
+    if (l.rfind("late fixes ", 0) == 0) {
+      const bool horizon = l.find("delayed horizon") != std::string::npos;
+      const bool clean = l.find(" random/") != std::string::npos;
+      double alarms = 0;
+      for (const Row& r : rows)
+        if (r.experiment == "faults" && r.label == l) alarms += std::max(r.v.at("alarms"), r.v.at("alarm"));
+      if (horizon && clean) lateAlarms += alarms;
+      if (!horizon && clean) arrivalAlarms += alarms;
+      if (horizon && !clean) {
+        lateMinSurvived = std::min(lateMinSurvived, surv);
+        lateWorstDelay = std::max(lateWorstDelay, delayMax);
+        lateMissed += (1.0 - alarm) * n;
+      }
+      if (!horizon && !clean) arrivalMinSurvived = std::min(arrivalMinSurvived, surv);
     }
     if (l.rfind("jammed ", 0) == 0) {
       jammedWorstDelay = std::max(jammedWorstDelay, delayMax);
@@ -134,6 +155,14 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   num("faults_jammed_missed_alarms", jammedMissed);
   num("faults_jammed_min_survived", jammedMinSurvived);
   num("faults_clean_outage_min_survived", cleanOutageMinSurvived);
+  // fixes 20-200 ms late: false alarms in clean dynamic flight and survival of an AR-DoS, fused at
+  // the delayed horizon (RseParams::fixDelayS) and, for reference, on arrival
+  num("faults_late_fixes_false_alarms", lateAlarms);
+  num("faults_late_fixes_min_survived", lateMinSurvived);
+  num("faults_late_fixes_worst_alarm_delay_s", lateWorstDelay);
+  num("faults_late_fixes_missed_alarms", lateMissed);
+  num("faults_late_fixes_on_arrival_false_alarms", arrivalAlarms);
+  num("faults_late_fixes_on_arrival_min_survived", arrivalMinSurvived);
 }
 
 }  // namespace campaign

@@ -134,12 +134,12 @@ template <typename Scalar> struct MarsOutput {
 ///   };
 ///   MarsPipeline<double, 4, PaperRse> mars;
 template <typename Scalar, int N, typename PointT = Cusum<Scalar>, int L = 250,
-          typename StandardT = StandardEstimator<Scalar>, bool Compact = kCompactDefault>
+          typename StandardT = StandardEstimator<Scalar>, bool Compact = kCompactDefault, int Delay = 0>
 struct MarsConfig {
   using Point = PointT;
   static constexpr int kWindow = L;
   using Standard = StandardT;
-  using Resilient = ResilientEstimator<Scalar, N, RseDisturbanceModel<Scalar>, Compact>;
+  using Resilient = ResilientEstimator<Scalar, N, RseDisturbanceModel<Scalar>, Compact, Delay>;
   using Residual = ResidualGenerator<Scalar>;
   using Policy = RecoveryPolicy<Scalar>;
 };
@@ -172,7 +172,7 @@ struct HasClearResetRequest<E, std::void_t<decltype(std::declval<E&>().clearRese
 template <typename R, typename Scalar, int N, typename = void> struct IsResilientEstimator : std::false_type {};
 template <typename R, typename Scalar, int N>
 struct IsResilientEstimator<R, Scalar, N, std::void_t<typename R::ProcessModel>>
-    : std::is_same<R, ResilientEstimator<Scalar, N, typename R::ProcessModel, R::kCompact>> {};
+    : std::is_same<R, ResilientEstimator<Scalar, N, typename R::ProcessModel, R::kCompact, R::kDelay>> {};
 }  // namespace detail
 
 /// MARS for an N-rotor vehicle composed of the parts Config names (MarsConfig). Mars<Scalar, N,
@@ -239,6 +239,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     widenS_ = preparedWidenS_ = Scalar(0);
     widenUntilUs_ = 0;
     wasDetecting_ = false;
+    seenReacquisitions_ = rse_.reacquisitions();
     initUs_ = e.timeUs;
     armAtUs_ = e.timeUs + durationUs(p_.armDelayS);
     return Status::Ok;
@@ -258,7 +259,9 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   /// No fused position fix in the resilient estimator for longer than MarsParams::maxUnaidedS.
   bool unaided(std::int64_t tUs) const {
     if (!rse_.initialized() || !(p_.maxUnaidedS > Scalar(0)) || !validTimeUs(tUs)) return false;
-    return tUs > rse_.lastFixUs() && tUs - rse_.lastFixUs() > durationUs(p_.maxUnaidedS);
+    // a delayed horizon's fixes are as old as its lag
+    const std::int64_t last = rse_.lastFixUs() + rse_.horizonLagUs();
+    return tUs > last && tUs - last > durationUs(p_.maxUnaidedS);
   }
   /// Whether an unaided residual widens its band (else it pauses).
   bool widens() const { return p_.unaidedGyroGrowth > Scalar(0) || p_.unaidedAccelGrowth > Scalar(0); }
@@ -334,6 +337,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     const bool model = verdict == TachometerVerdict::Substituted;
     const Status s = model ? rse_.predict(tUs, w, sigma) : rse_.predict(tUs, w);
     if (accepted(s)) lastTachUs_ = tUs;
+    noteReacquisition(tUs);  // a delayed horizon fuses held fixes here
     return s == Status::Ok && model ? Status::Substituted : s;
   }
   /// Rotor-speed commands (rad/s, what the mixer sent the ESCs): the motor model behind the
@@ -346,6 +350,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     RotorSpeeds<Scalar, N> w, sigma;
     if (!tach_.predict(tUs, w, sigma)) return c;
     const Status s = rse_.predictCurrent(tUs, w, sigma);  // the model's speeds are the rotors' now
+    noteReacquisition(tUs);
     return accepted(s) ? c : s;
   }
   /// Position/velocity fix: both estimators. When it re-acquires the resilient estimator's lost
@@ -355,15 +360,15 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   FusionStatus onPositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v) {
     FusionStatus s;
     s.standard = std_.updatePositionVelocity(tUs, p, v, &stdInnovation_);
-    const std::uint32_t jumps = rse_.fixJumps();
     s.resilient = rse_.updatePositionVelocity(tUs, p, v);
-    if (s.resilient == Status::Reanchored && rse_.fixJumps() == jumps) rearm(tUs);
+    noteReacquisition(tUs);
     return s;
   }
   /// Compass heading: both estimators.
   FusionStatus onHeading(std::int64_t tUs, Scalar psi) {
     FusionStatus s;
     s.resilient = rse_.updateHeading(tUs, psi);
+    noteReacquisition(tUs);
     s.standard = std_.updateHeading(tUs, psi);
     return s;
   }
@@ -440,7 +445,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     if (unaided(tUs) && tUs <= kMaxTimeUs - durationUs(p_.armDelayS)) {
       if (widens()) {
         // in steps of 1/16 s: the normaliser is formed again at each step, not at every tick
-        const Scalar u = Scalar(double(tUs - rse_.lastFixUs()) * 1e-6) - p_.maxUnaidedS;
+        const Scalar u = Scalar(double(tUs - rse_.lastFixUs() - rse_.horizonLagUs()) * 1e-6) - p_.maxUnaidedS;
         using std::ceil;
         const Scalar q = ceil(u * Scalar(16)) / Scalar(16);
         // capped at 100 s (a band of 1000 rad/s): beyond it nothing is learned, and it stays finite
@@ -495,6 +500,13 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
       return Point{};
   }
   /// Detection restarts no earlier than rearmDelayS after tUs.
+  /// A re-acquisition of the resilient attitude (now, or by a fix the delayed horizon reached)
+  /// restarts detection rearmDelayS later, as initialize() does.
+  void noteReacquisition(std::int64_t tUs) {
+    if (rse_.reacquisitions() == seenReacquisitions_) return;
+    seenReacquisitions_ = rse_.reacquisitions();
+    rearm(tUs);
+  }
   void rearm(std::int64_t tUs) {
     if (!validTimeUs(tUs) || tUs > kMaxTimeUs - durationUs(p_.rearmDelayS)) return;
     const std::int64_t at = tUs + durationUs(p_.rearmDelayS);
@@ -543,11 +555,12 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   std::int64_t silenceCounted_{0};  ///< silent IMU periods already fed to the detector
   std::int64_t lastTachUs_{-1};     ///< last accepted tachometer sample (-1: none since initialize)
   std::int64_t initUs_{0};
-  std::int64_t residualResumeUs_{0};  ///< unaided: the residual detector resumes no earlier
-  Scalar widenS_{0};                  ///< unaided seconds the residual's floors are widened for
-  Scalar preparedWidenS_{0};          ///< widenS_ of the prepared normaliser
-  std::int64_t widenUntilUs_{0};      ///< the widening is held until then
-  bool wasDetecting_{false};          ///< detecting() at the last IMU sample
+  std::int64_t residualResumeUs_{0};     ///< unaided: the residual detector resumes no earlier
+  Scalar widenS_{0};                     ///< unaided seconds the residual's floors are widened for
+  Scalar preparedWidenS_{0};             ///< widenS_ of the prepared normaliser
+  std::int64_t widenUntilUs_{0};         ///< the widening is held until then
+  bool wasDetecting_{false};             ///< detecting() at the last IMU sample
+  std::uint32_t seenReacquisitions_{0};  ///< rse_.reacquisitions() when last seen
 };
 
 /// MARS with the usual parts (MarsConfig): Point detector, window length L, Standard estimator.

@@ -39,4 +39,8 @@ expect(faults_clean_outage_alarms LE 0)          # GPS lost in normal flight: no
 expect(faults_clean_outage_min_survived GE 1)
 expect(faults_jammed_missed_alarms LE 0)          # GPS jammed 0.5 s before an AR-DoS: still alarmed
 expect(faults_jammed_worst_alarm_delay_s LE 0.05)
+expect(faults_late_fixes_min_survived GE 1)      # fixes 100 ms late at the delayed horizon: AR-DoS survived
+expect(faults_late_fixes_missed_alarms LE 0)
+expect(faults_late_fixes_worst_alarm_delay_s LE 0.05)
+expect(faults_late_fixes_false_alarms LE 0)      # and clean random way-points raise no alarm
 expect(faults_outage_magnetometer_held_5s GE 1)  # GPS out under attack, magnetometer kept: tilt within 5 deg for 5 s

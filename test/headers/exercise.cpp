@@ -39,6 +39,14 @@ template <typename S> S exerciseEstimation() {
   acc += S(int(rse.updateHeading(100000, S(0))));
   acc += S(int(std_.updatePositionVelocity(100000, Vector3<S>::Zero(), Vector3<S>::Zero())));
   acc += S(int(std_.updateHeading(100000, S(0))));
+  // the delayed horizon (a delay line of 8 samples): a fix stamped after the horizon is held
+  p.fixDelayS = S(0.02);
+  ResilientEstimator<S, 4, RseDisturbanceModel<S>, kCompactDefault, 8> late(p);
+  acc += S(int(late.initializeStationary(0, Vector3<S>::Zero(), S(0))));
+  for (int k = 1; k <= 25; ++k) acc += S(int(late.predict(k * 4000, w)));
+  acc += late.updatePositionVelocity(95000, Vector3<S>::Zero(), Vector3<S>::Zero()) == Status::Deferred ? S(0) : S(1);
+  for (int k = 26; k <= 30; ++k) acc += S(int(late.predict(k * 4000, w)));
+  acc += S(int(late.deferredStatus())) + late.estimate().p.norm();
   return acc + rse.estimate().p.norm() + std_.estimate().p.norm();  // 0 when every call returned Ok
 }
 template <typename S> int exercisePipeline() {

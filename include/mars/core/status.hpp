@@ -4,7 +4,7 @@
 
 namespace mars {
 
-/// Outcome of a per-step call. `Ok` and the four "accepted" codes below (see accepted()) mean the
+/// Outcome of a per-step call. `Ok` and the five "accepted" codes below (see accepted()) mean the
 /// call took effect, each saying once what it had to do; every other code leaves the callee's
 /// state untouched.
 enum class Status : unsigned char {
@@ -23,13 +23,14 @@ enum class Status : unsigned char {
   Bridged,      ///< a gap in the stream was bridged by bounded sub-steps with the held input
   Reanchored,   ///< gap too long to bridge (clock re-anchored), or a fix that reset p and v to it
   Substituted,  ///< an implausible input value was replaced by its prediction
-  Ungated       ///< fused past the gate after the gate's timeout of continuous rejections
+  Ungated,      ///< fused past the gate after the gate's timeout of continuous rejections
+  Deferred      ///< held until the estimator's delayed horizon reaches its stamp (RseParams::fixDelayS)
 };
 
 /// Whether a call with this outcome took effect (Ok, or Ok with a note).
 constexpr bool accepted(Status s) {
   return s == Status::Ok || s == Status::Bridged || s == Status::Reanchored || s == Status::Substituted ||
-         s == Status::Ungated;
+         s == Status::Ungated || s == Status::Deferred;
 }
 
 /// Short, static, human-readable name of a status (for logs; no allocation).
@@ -65,6 +66,8 @@ constexpr const char* toString(Status s) {
       return "ok: implausible input replaced";
     case Status::Ungated:
       return "ok: fused past the gate after its timeout";
+    case Status::Deferred:
+      return "ok: held for the delayed horizon";
   }
   return "unknown";
 }

@@ -4,15 +4,18 @@
 /// u = [f^B, tau^B] instead of the IMU (paper Sec. III-A, appendix eqs. 8-13), fusing
 /// position/velocity (GPS or motion capture) and compass heading. By default over
 /// [p, v, q, Omega, wind, d_f, d_tau] (RseDisturbanceModel); the paper's [p, v, q, Omega] with
-/// RseProcessModel as the third template argument.
+/// RseProcessModel as the third template argument. With a delay line (the Delay template
+/// argument) fixes that arrive late are fused at a delayed horizon (RseParams::fixDelayS).
 
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 #include "mars/core/cholesky.hpp"
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
 #include "mars/estimation/aided_filter.hpp"
+#include "mars/estimation/detail/delay_line.hpp"
 #include "mars/estimation/rse_process.hpp"
 #include "mars/estimation/state.hpp"
 #include "mars/model/airframe.hpp"
@@ -124,19 +127,36 @@ template <typename Scalar, int N> struct RseParams {
   Scalar reacquireAfterRejectedS{Scalar(0.3)};
   InitSigmas<Scalar> reacquire{Scalar(0.5), Scalar(0.5), Scalar(0.3), Scalar(0.5)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
+  /// The position source's latency (s): its fixes are stamped when measured and arrive this much
+  /// later (PX4's EKF2_GPS_DELAY, 110 ms by default; motion capture 5-20 ms). With a delay line
+  /// (ResilientEstimator's Delay capacity > 0) the filter runs at a horizon this far behind the
+  /// newest tachometer sample and fuses fixes and headings when the horizon reaches their stamps;
+  /// an output predictor carries the estimate from the horizon to now (the rotor model alone,
+  /// corrected at each step by what the horizon learned, as PX4's EKF2 does with the IMU). Other
+  /// measurements (update()) are fused at the horizon when they arrive. The horizon lags at most
+  /// Delay tachometer samples. 0, or no delay line: fixes are fused when they arrive, as if of
+  /// the state's time (measured, x500: over 20 ms late false-alarms in dynamic flight; 100 ms
+  /// late crashes the recovery after an alarm).
+  Scalar fixDelayS{Scalar(0)};
 };
 
 /// The MARS resilient state estimator for an N-rotor airframe; Model is RseDisturbanceModel
 /// (default) or the paper's RseProcessModel. All calls return a Status; anything but Ok leaves
 /// state, covariance and clock untouched. Time stamps in microseconds.
-/// Compact: the Ekf's size-optimised kernels (see Ekf).
-template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>, bool Compact = kCompactDefault>
+/// Compact: the Ekf's size-optimised kernels (see Ekf). Delay: capacity of the delay line in
+/// tachometer samples (RseParams::fixDelayS; 0: none, no memory spent): at least the position
+/// source's latency over the tachometer period (32 at 250 Hz hold 128 ms).
+template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>, bool Compact = kCompactDefault,
+          int Delay = 0>
 class ResilientEstimator {
+  static_assert(Delay >= 0, "the delay line's capacity is a number of samples");
+
  public:
   using ProcessModel = Model;
   using State = typename Model::State;
   using Covariance = typename AidedFilter<State, Compact>::Covariance;
   static constexpr bool kCompact = Compact;
+  static constexpr int kDelay = Delay;
   using Params = RseParams<Scalar, N>;
   static constexpr bool kDisturbance = Model::kDisturbance;
 
@@ -161,24 +181,21 @@ class ResilientEstimator {
     const Scalar sf = params.gapForceSigma > Scalar(0) ? params.gapForceSigma : Scalar(0.25) * weight;
     const Scalar st = params.gapTorqueSigma > Scalar(0) ? params.gapTorqueSigma : Scalar(0.0025) * weight * arm;
     gapWrenchVariance_ << Vector3<Scalar>::Constant(sf * sf), Vector3<Scalar>::Constant(st * st);
+    if constexpr (kDelay > 0) {
+      const bool on = params.fixDelayS > Scalar(0);
+      if (out_.active && !on) flushHorizon();  // the horizon catches up with what is held
+      if (!out_.active && on && filter_.initialized()) syncOutput();
+      out_.active = on;
+    }
   }
   const Params& params() const { return params_; }
 
   /// Starts the filter at time tUs from a state and covariance.
   /// Rejects a time stamp out of range and a quaternion whose norm is not 1.
   Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) {
-    const Status s = filter_.initialize(tUs, x0, P0);
-    if (s == Status::Ok) {
-      hasHeld_ = false;
-      lastOmegaUs_ = -1;
-      omegaDot_.setZero();
-      omegaDotVar_.setZero();
-      tiltAidedUs_ = -1;
-      candidateUs_ = -1;
-      rejectedFixUs_ = -1;
-      for (int& k : substitutions_) k = 0;
-      ++revision_;
-    }
+    const Status s = restart(tUs, x0, P0, true);
+    if constexpr (kDelay > 0)
+      if (s == Status::Ok && out_.active) syncOutput();
     return s;
   }
 
@@ -233,6 +250,40 @@ class ResilientEstimator {
   }
 
  private:
+  /// A tachometer sample as the wrench is formed from it: the plausible speeds of the rotors at
+  /// tUs (the reading extrapolated by tachometerDelayS), their sigmas (hasSigma; else
+  /// RseParams::tachometerSigma) and the filtered rotor accelerations with their variances.
+  struct RotorSample {
+    std::int64_t tUs{0};
+    RotorSpeeds<Scalar, N> w{RotorSpeeds<Scalar, N>::Zero()}, sigma{RotorSpeeds<Scalar, N>::Zero()};
+    RotorSpeeds<Scalar, N> omegaDot{RotorSpeeds<Scalar, N>::Zero()}, omegaDotVar{RotorSpeeds<Scalar, N>::Zero()};
+    bool hasSigma{false};
+  };
+  struct QueuedAiding {  ///< a fix (p, v) or a heading (psi) waiting for the horizon
+    std::int64_t tUs{0};
+    Vector3<Scalar> p{Vector3<Scalar>::Zero()}, v{Vector3<Scalar>::Zero()};
+    Scalar psi{0};
+    bool heading{false};
+  };
+  struct LineEntry {  ///< a sample waiting for the horizon, the output's state after it and C then
+    RotorSample sample{};
+    State x{};
+    typename State::Tangent c{State::Tangent::Zero()};
+  };
+  struct OutputPredictor {
+    State x{};  ///< the estimate at tUs
+    std::int64_t tUs{0};
+    std::int64_t pendingUs{-1};                     ///< a jump beyond maxDt waiting for confirmation
+    std::int64_t lastFixUs{-1}, lastHeadingUs{-1};  ///< last held stamps (later ones must be newer)
+    RseInput<Scalar> in[2]{};                       ///< held and last wrench of the output, as inputs_ of the filter
+    int held{0}, last{1};
+    bool hasHeld{false};
+    bool active{false};                                 ///< the horizon is delayed (RseParams::fixDelayS > 0)
+    typename State::Tangent C{State::Tangent::Zero()};  ///< sum of the corrections so far
+    detail::DelayLine<LineEntry, QueuedAiding, (Delay > 0 ? Delay : 1)> line{};
+    Status lastDeferred{Status::Ok};
+  };
+
   Status predictFrom(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma,
                      bool current = false) {
     if (!filter_.initialized()) return Status::NotInitialized;
@@ -240,34 +291,62 @@ class ResilientEstimator {
     RotorSpeeds<Scalar, N> w = omega;
     int substitutions[N];
     const bool replaced = plausible(tUs, w, substitutions);
-    if (!hasHeld_) formInput(w, inputs_[held_], sigma);
-    RseInput<Scalar> gap = inputs_[held_];  // used only if a gap is bridged
-    gap.covariance.diagonal() += gapWrenchVariance_;
-    const Status s = filter_.predict(model_, inputs_[held_], tUs, params_.aiding, &gap);
+    const RotorSample smp = sampleFrom(tUs, w, sigma, current);
+    Status s;
+    if constexpr (kDelay > 0)
+      s = out_.active ? outputStep(smp) : filterStep(smp);
+    else
+      s = filterStep(smp);
     if (!accepted(s)) return s;
-    ++revision_;
-    last_ = held_;  // the slots swap roles: no copy of the inputs
-    held_ ^= 1;
-    const Scalar d = current ? Scalar(0) : params_.tachometerDelayS;
-    if (params_.airframe.rotor.rotorInertia > Scalar(0) || d > Scalar(0)) rotorAcceleration(tUs, w, sigma);
-    if (d > Scalar(0)) {  // the speeds now: the delayed reading extrapolated by its filtered rate
-      RotorSpeeds<Scalar, N> now, sigmaNow;
-      for (int i = 0; i < N; ++i) {
-        const Scalar e = w(i) + d * omegaDot_(i);
-        now(i) = e > Scalar(0) ? e : Scalar(0);
-        const Scalar si = sigma ? (*sigma)(i) : params_.tachometerSigma;
-        sigmaNow(i) = std::sqrt(si * si + d * d * omegaDotVar_(i));
-      }
-      formInput(now, inputs_[held_], &sigmaNow);
-    } else {
-      formInput(w, inputs_[held_], sigma);
-    }
-    if constexpr (kDisturbance) holdUncertainty(inputs_[last_], inputs_[held_]);
-    hasHeld_ = true;
+    omegaDot_ = smp.omegaDot;
+    omegaDotVar_ = smp.omegaDotVar;
     lastOmega_ = w;
     lastOmegaUs_ = tUs;
     for (int i = 0; i < N; ++i) substitutions_[i] = substitutions[i];
     return replaced && s == Status::Ok ? Status::Substituted : s;
+  }
+
+  /// The sample the plausible speeds w read at tUs give (current: they are the rotors' now).
+  RotorSample sampleFrom(std::int64_t tUs, const RotorSpeeds<Scalar, N>& w, const RotorSpeeds<Scalar, N>* sigma,
+                         bool current) const {
+    RotorSample smp;
+    smp.tUs = tUs;
+    smp.omegaDot = omegaDot_;
+    smp.omegaDotVar = omegaDotVar_;
+    const Scalar d = current ? Scalar(0) : params_.tachometerDelayS;
+    if (params_.airframe.rotor.rotorInertia > Scalar(0) || d > Scalar(0))
+      rotorAcceleration(tUs, w, sigma, smp.omegaDot, smp.omegaDotVar);
+    if (d > Scalar(0)) {  // the speeds now: the delayed reading extrapolated by its filtered rate
+      for (int i = 0; i < N; ++i) {
+        const Scalar e = w(i) + d * smp.omegaDot(i);
+        smp.w(i) = e > Scalar(0) ? e : Scalar(0);
+        const Scalar si = sigma ? (*sigma)(i) : params_.tachometerSigma;
+        smp.sigma(i) = std::sqrt(si * si + d * d * smp.omegaDotVar(i));
+      }
+      smp.hasSigma = true;
+    } else {
+      smp.w = w;
+      if (sigma) smp.sigma = *sigma;
+      smp.hasSigma = sigma != nullptr;
+    }
+    return smp;
+  }
+
+  /// Zero-order hold, as the rotors really are driven: predicts the filter to the sample's time
+  /// with the wrench of the previous sample, then forms the wrench of the next interval from it.
+  Status filterStep(const RotorSample& smp) {
+    if (!hasHeld_) formInput(filter_.state(), smp, inputs_[held_]);
+    RseInput<Scalar> gap = inputs_[held_];  // used only if a gap is bridged
+    gap.covariance.diagonal() += gapWrenchVariance_;
+    const Status s = filter_.predict(model_, inputs_[held_], smp.tUs, params_.aiding, &gap);
+    if (!accepted(s)) return s;
+    ++revision_;
+    last_ = held_;  // the slots swap roles: no copy of the inputs
+    held_ ^= 1;
+    formInput(filter_.state(), smp, inputs_[held_]);
+    if constexpr (kDisturbance) holdUncertainty(inputs_[last_], inputs_[held_]);
+    hasHeld_ = true;
+    return s;
   }
 
  public:
@@ -277,13 +356,19 @@ class ResilientEstimator {
 
   /// The wrench input the rotor speeds omega give at the current estimate.
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
+    RotorSample smp;
+    smp.w = omega;
+    smp.omegaDot = omegaDot_;
+    smp.omegaDotVar = omegaDotVar_;
     RseInput<Scalar> in;
-    formInput(omega, in);
+    formInput(state(), smp, in);
     return in;
   }
 
-  /// Predicts to tUs with a wrench the caller computed (and its covariance).
+  /// Predicts to tUs with a wrench the caller computed (and its covariance). Not with a delayed
+  /// horizon (InvalidArgument): the delay line holds rotor speeds.
   Status predict(std::int64_t tUs, const RseInput<Scalar>& in) {
+    if (lined()) return Status::InvalidArgument;
     const Status s = filter_.predict(model_, in, tUs, params_.aiding);
     if (accepted(s)) {
       ++revision_;
@@ -293,15 +378,52 @@ class ResilientEstimator {
     return s;
   }
 
-  /// Fuses one position + velocity fix (earth frame) stamped tUs; re-acquires a lost attitude
-  /// (RseParams::reacquireTiltSigma) from an accepted fix, returning Reanchored.
+  /// Fuses one position + velocity fix (earth frame) stamped tUs (when it was measured); re-acquires
+  /// a lost attitude (RseParams::reacquireTiltSigma) from an accepted fix, returning Reanchored.
+  /// With a delayed horizon (RseParams::fixDelayS) a fix stamped after the horizon is held until
+  /// the horizon reaches it (Deferred; info is not written, the outcome is deferredStatus()).
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
+    if constexpr (kDelay > 0) {
+      if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
+        if (!(p.allFinite() && v.allFinite())) return Status::NonFinite;
+        return defer(tUs, &p, &v, Scalar(0));
+      }
+    }
+    return fusePositionVelocity(tUs, p, v, info);
+  }
+
+  /// The outcome of the last held fix or heading the horizon fused (Ok before any).
+  Status deferredStatus() const {
+    if constexpr (kDelay > 0)
+      return out_.lastDeferred;
+    else
+      return Status::Ok;
+  }
+  /// How far the filter's horizon is behind the estimate (us; 0 without a delayed horizon).
+  std::int64_t horizonLagUs() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.tUs - filter_.timeUs();
+    return 0;
+  }
+  /// The filter's own state, at its horizon (state() without a delayed horizon).
+  const State& horizonState() const { return filter_.state(); }
+  /// Re-acquisitions of a lost attitude (Reanchored by a fix, now or when the horizon reached
+  /// it) since construction.
+  std::uint32_t reacquisitions() const { return reacquisitions_; }
+
+ private:
+  Status fusePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
+                              Innovation<Scalar, 6>* info) {
     if (!attitudeLost() && !outageEnded(tUs)) {
       Innovation<Scalar, 6> local;
       Innovation<Scalar, 6>& inn = info ? *info : local;
+      const std::uint32_t jumps = filter_.fixJumps();
       const Status s = filter_.updatePositionVelocity(tUs, p, v, params_.aiding, &inn);
       if (accepted(s)) ++revision_;
+      // a reset to the fix that is not a jump of the fixes (a covariance grown beyond the
+      // update's reach) restarts the estimate as a re-acquisition does
+      if (s == Status::Reanchored && filter_.fixJumps() == jumps) ++reacquisitions_;
       // a rejected fix whose velocity alone is beyond half the gate, or one the update could only
       // fuse by a step beyond its linearisation: the dead-reckoned motion is off (a jump of the
       // fixes themselves is the filter's to hold or re-anchor, AidingParams::fixJumpM)
@@ -347,6 +469,7 @@ class ResilientEstimator {
     return reacquire(before, P0, !spun && !outage, attitudeKept, p, v);
   }
 
+ public:
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
   std::uint32_t fixJumps() const { return filter_.fixJumps(); }
 
@@ -398,13 +521,25 @@ class ResilientEstimator {
     return !(tilt <= params_.reacquireTiltSigma * params_.reacquireTiltSigma);
   }
 
-  /// Fuses one compass heading (rad) stamped tUs.
+  /// Fuses one compass heading (rad) stamped tUs; held for a delayed horizon as a fix is.
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
+    if constexpr (kDelay > 0) {
+      if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
+        if (!std::isfinite(psi)) return Status::NonFinite;
+        return defer(tUs, nullptr, nullptr, psi);
+      }
+    }
+    return fuseHeading(tUs, psi, info);
+  }
+
+ private:
+  Status fuseHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info) {
     const Status s = filter_.updateHeading(tUs, psi, params_.aiding, info);
     if (accepted(s)) ++revision_;
     return s;
   }
 
+ public:
   /// Fuses one measurement of any model (a barometer, a range finder, ...; mars/concepts.hpp) on
   /// the caller's channel: see AidedFilter::update.
   /// A measurement that observes the tilt (a 3-axis magnetometer; see observesTilt) keeps the
@@ -444,8 +579,8 @@ class ResilientEstimator {
   /// The current estimate (q, Omega, p, v) at the state time.
   Estimate<Scalar> estimate() const {
     Estimate<Scalar> e;
-    const State& x = filter_.state();
-    e.timeUs = filter_.timeUs();
+    const State& x = state();
+    e.timeUs = timeUs();
     e.p = x.p;
     e.v = x.v;
     e.q = x.q;
@@ -454,15 +589,39 @@ class ResilientEstimator {
     return e;
   }
 
-  const State& state() const { return filter_.state(); }
+  /// The estimate at timeUs(): with a delayed horizon the output predictor's (horizonState() is
+  /// the filter's).
+  const State& state() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.x;
+    return filter_.state();
+  }
+  /// The filter's covariance (with a delayed horizon, as of the horizon).
   const Covariance& covariance() const { return filter_.covariance(); }
-  /// The wrench (and covariance) used by the last accepted prediction.
-  const RseInput<Scalar>& lastInput() const { return inputs_[last_]; }
+  /// The wrench (and covariance) used by the last accepted prediction (of the estimate).
+  const RseInput<Scalar>& lastInput() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.in[out_.last];
+    return inputs_[last_];
+  }
   /// The wrench acting now: formed from the latest tachometer sample, held until the next.
-  const RseInput<Scalar>& currentInput() const { return inputs_[held_]; }
+  const RseInput<Scalar>& currentInput() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.in[out_.held];
+    return inputs_[held_];
+  }
   /// Whether a tachometer sample has arrived since initialisation (currentInput() is valid).
-  bool hasInput() const { return hasHeld_; }
-  std::int64_t timeUs() const { return filter_.timeUs(); }
+  bool hasInput() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.hasHeld;
+    return hasHeld_;
+  }
+  /// Time of the estimate (of the newest tachometer sample with a delayed horizon).
+  std::int64_t timeUs() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.tUs;
+    return filter_.timeUs();
+  }
   /// Stamp of the last fused position/velocity fix (initialisation and re-acquisition count).
   std::int64_t lastFixUs() const { return filter_.lastFixUs(); }
   bool initialized() const { return filter_.initialized(); }
@@ -499,19 +658,19 @@ class ResilientEstimator {
   /// zero for the paper's model.
   Vector3<Scalar> wind() const {
     if constexpr (kDisturbance)
-      return filter_.state().wind;
+      return state().wind;
     else
       return Vector3<Scalar>::Zero();
   }
   Vector3<Scalar> forceDisturbance() const {
     if constexpr (kDisturbance)
-      return filter_.state().force;
+      return state().force;
     else
       return Vector3<Scalar>::Zero();
   }
   Vector3<Scalar> torqueDisturbance() const {
     if constexpr (kDisturbance)
-      return filter_.state().torque;
+      return state().torque;
     else
       return Vector3<Scalar>::Zero();
   }
@@ -523,9 +682,9 @@ class ResilientEstimator {
   /// withCovariance only the means (gyro, accel, q) are formed, the covariances left zero.
   ImuPrediction<Scalar> imuPrediction(bool withCovariance = true) const {
     ImuPrediction<Scalar> out;
-    if (!filter_.initialized() || !hasHeld_) return out;
-    const State& x = filter_.state();
-    const RseInput<Scalar>& in = inputs_[held_];
+    if (!filter_.initialized() || !hasInput()) return out;
+    const State& x = state();
+    const RseInput<Scalar>& in = currentInput();
     const Scalar m = params_.airframe.mass;
     const Matrix3<Scalar> Rt = x.q.toRotationMatrix().transpose();
     Vector3<Scalar> a = x.v, f = in.u.force;
@@ -576,6 +735,19 @@ class ResilientEstimator {
     out.covariance.template block<3, 3>(3, 0) = Sga.transpose();
     out.covariance.template block<3, 3>(3, 3) = Saa + in.covariance.template block<3, 3>(0, 0) / (m * m);
     out.attitudeCovariance = P.template block<3, 3>(State::kAtt, State::kAtt);
+    if (lined()) {
+      // a delayed horizon's covariance is as of the horizon: over the lag L the output predictor
+      // integrates the torque's uncertainty (the wrench's, and the torque disturbance's) into the
+      // rate, held constant over it (a model error is, over tenths of a second), and the rate's
+      // into the attitude
+      const Scalar lag = Scalar(double(horizonLagUs()) * 1e-6);
+      Matrix3<Scalar> St = in.covariance.template block<3, 3>(3, 3);
+      if constexpr (kDisturbance) St += P.template block<3, 3>(State::kTorque, State::kTorque);
+      const Matrix3<Scalar>& Ji = model_.body.inertiaInv;
+      const Matrix3<Scalar> Srate = (lag * lag) * (Ji * St * Ji.transpose());
+      out.covariance.template block<3, 3>(0, 0) += Srate;
+      out.attitudeCovariance += (lag * lag) * (P.template block<3, 3>(r, r) + Scalar(0.25) * Srate);
+    }
     out.valid = out.gyro.allFinite() && out.accel.allFinite() && out.covariance.allFinite() &&
                 out.attitudeCovariance.allFinite();
     return out;
@@ -628,15 +800,173 @@ class ResilientEstimator {
         }
       }
     }
-    const Status s = initialize(filter_.timeUs(), x, P);
-    return s == Status::Ok ? Status::Reanchored : s;
+    // a delayed horizon restarts the filter alone: the tachometer stream and the line go on
+    const Status s = restart(filter_.timeUs(), x, P, !lined());
+    if (s != Status::Ok) return s;
+    ++reacquisitions_;
+    return Status::Reanchored;
   }
 
-  /// Writes inputFrom(omega) into in (formed in place: no copy of the 6x6 covariance); sigma:
-  /// per-rotor standard deviations (nullptr: RseParams::tachometerSigma for all).
-  void formInput(const RotorSpeeds<Scalar, N>& omega, RseInput<Scalar>& in,
-                 const RotorSpeeds<Scalar, N>* sigma = nullptr) const {
-    const State& x = filter_.state();
+  /// (Re-)starts the filter; frontEnd: the tachometer stream's state too (rotor accelerations,
+  /// plausibility).
+  Status restart(std::int64_t tUs, const State& x0, const Covariance& P0, bool frontEnd) {
+    const Status s = filter_.initialize(tUs, x0, P0);
+    if (s == Status::Ok) {
+      hasHeld_ = false;
+      if (frontEnd) {
+        lastOmegaUs_ = -1;
+        omegaDot_.setZero();
+        omegaDotVar_.setZero();
+        for (int& k : substitutions_) k = 0;
+      }
+      tiltAidedUs_ = -1;
+      candidateUs_ = -1;
+      rejectedFixUs_ = -1;
+      ++revision_;
+    }
+    return s;
+  }
+
+  bool lined() const {
+    if constexpr (kDelay > 0)
+      return out_.active;
+    else
+      return false;
+  }
+
+  // ---- the delayed horizon (Delay > 0 and RseParams::fixDelayS > 0)
+  // The filter (state, covariance, health) runs at the horizon, fixDelayS behind the newest
+  // tachometer sample; each sample waits in the line until the horizon reaches it. The output
+  // predictor carries the estimate to now with the rotor model alone (state only, no
+  // covariance), and after each horizon step takes the difference between the filter and what
+  // it predicted for that time, dx = x_h [-] (x_i [+] (C - c_i)), C the sum of the corrections
+  // so far and c_i its value when sample i was pushed: the correction the fixes made at the
+  // horizon reaches the estimate one sample later, and what it implies further (a velocity
+  // correction's position) over the next fixDelayS. One state prediction and one [-]/[+] per
+  // step, whatever the line's length.
+
+  void syncOutput() {
+    out_.x = filter_.state();
+    out_.tUs = filter_.timeUs();
+    out_.pendingUs = out_.lastFixUs = out_.lastHeadingUs = -1;
+    out_.in[0] = inputs_[0];
+    out_.in[1] = inputs_[1];
+    out_.held = held_;
+    out_.last = last_;
+    out_.hasHeld = hasHeld_;
+    out_.C.setZero();
+    out_.line.clear();
+    out_.lastDeferred = Status::Ok;
+  }
+
+  /// The output predictor's step to the sample's time, with the clock rules of AidedFilter::predict
+  /// (a jump beyond maxDt waits for the next sample to confirm it; bridged up to maxBridgeS,
+  /// beyond held); then the line takes the sample and the horizon follows.
+  Status outputStep(const RotorSample& smp) {
+    const AidingParams<Scalar>& a = params_.aiding;
+    if (smp.tUs < out_.tUs) return Status::OutOfOrder;
+    if (smp.tUs == out_.tUs) return Status::BadTimeStep;
+    const Scalar dt = Scalar(double(smp.tUs - out_.tUs) * 1e-6);
+    int steps = 1;
+    if (dt > a.maxDt) {
+      const bool confirmed =
+          out_.pendingUs >= 0 && smp.tUs > out_.pendingUs && Scalar(double(smp.tUs - out_.pendingUs) * 1e-6) <= a.maxDt;
+      if (!confirmed) {
+        out_.pendingUs = smp.tUs;
+        return Status::BadTimeStep;
+      }
+      steps = dt <= a.maxBridgeS ? int(dt / a.maxDt) + 1 : 0;
+    }
+    if (out_.line.full()) {  // the horizon takes the oldest sample first: it lags fewer samples
+      horizonStep(out_.line.front());
+      out_.line.pop();
+    }
+    if (!out_.hasHeld) formInput(out_.x, smp, out_.in[out_.held]);
+    State x = out_.x;
+    for (int k = 0; k < steps; ++k) x = model_.propagate(x, out_.in[out_.held], dt / Scalar(steps), nullptr, nullptr);
+    if (!x.allFinite()) return Status::NonFinite;
+    out_.pendingUs = -1;
+    out_.x = x;
+    out_.tUs = smp.tUs;
+    ++revision_;
+    out_.last = out_.held;
+    out_.held ^= 1;
+    formInput(out_.x, smp, out_.in[out_.held]);
+    if constexpr (kDisturbance) holdUncertainty(out_.in[out_.last], out_.in[out_.held]);
+    out_.hasHeld = true;
+    LineEntry& e = out_.line.push();
+    e.sample = smp;
+    e.x = out_.x;
+    e.c = out_.C;
+    const std::int64_t horizon = out_.tUs - durationUs(params_.fixDelayS);
+    while (!out_.line.empty() && out_.line.front().sample.tUs <= horizon) {
+      horizonStep(out_.line.front());
+      out_.line.pop();
+    }
+    return steps > 1 ? Status::Bridged : steps == 0 ? Status::Reanchored : Status::Ok;
+  }
+
+  /// The horizon to sample e: the measurements due before it, the filter's prediction, the
+  /// output's correction.
+  void horizonStep(const LineEntry& e) {
+    fuseDue(e.sample.tUs - 1);
+    const Status s = filterStep(e.sample);
+    if (!accepted(s) || filter_.timeUs() != e.sample.tUs) return;
+    using Tangent = typename State::Tangent;
+    const Tangent dx = filter_.state().minus(e.x.plus(Tangent(out_.C - e.c)));
+    const State x = out_.x.plus(dx);
+    if (!dx.allFinite() || !x.allFinite()) return;
+    out_.C += dx;
+    out_.x = x;
+    ++revision_;
+    using std::abs;
+    if (out_.C.cwiseAbs().maxCoeff() > Scalar(1)) {  // keep the sums small (float)
+      for (int i = 0; i < out_.line.size(); ++i) out_.line.at(i).c -= out_.C;
+      out_.C.setZero();
+    }
+  }
+
+  /// Fuses the held measurements stamped at or before tUs, earliest first.
+  void fuseDue(std::int64_t tUs) {
+    for (int i = out_.line.dueBy(tUs); i >= 0; i = out_.line.dueBy(tUs)) fuseQueued(i);
+  }
+  void fuseQueued(int i) {
+    const QueuedAiding m = out_.line.queuedAt(i);
+    out_.line.dequeue(i);
+    out_.lastDeferred = m.heading ? fuseHeading(m.tUs, m.psi, nullptr) : fusePositionVelocity(m.tUs, m.p, m.v, nullptr);
+  }
+
+  /// Holds a fix (p, v) or a heading (p null) stamped after the horizon until it reaches it.
+  Status defer(std::int64_t tUs, const Vector3<Scalar>* p, const Vector3<Scalar>* v, Scalar psi) {
+    const bool heading = p == nullptr;
+    if (tUs - out_.tUs > params_.aiding.maxMeasurementLeadUs) return Status::BadTimestamp;
+    std::int64_t& last = heading ? out_.lastHeadingUs : out_.lastFixUs;
+    if (tUs <= last) return Status::OutOfOrder;
+    if (out_.line.queueFull()) fuseQueued(out_.line.earliest());  // the oldest waits no longer
+    QueuedAiding& m = out_.line.enqueue();
+    m.tUs = tUs;
+    m.heading = heading;
+    if (p) m.p = *p;
+    if (v) m.v = *v;
+    m.psi = psi;
+    last = tUs;
+    return Status::Deferred;
+  }
+
+  /// The horizon catches up with everything held (the delay switched off).
+  void flushHorizon() {
+    while (!out_.line.empty()) {
+      horizonStep(out_.line.front());
+      out_.line.pop();
+    }
+    for (int i = out_.line.earliest(); i >= 0; i = out_.line.earliest()) fuseQueued(i);
+  }
+
+  /// Writes the wrench of the sample smp at the estimate x into in (formed in place: no copy of
+  /// the 6x6 covariance).
+  void formInput(const State& x, const RotorSample& smp, RseInput<Scalar>& in) const {
+    const RotorSpeeds<Scalar, N>& omega = smp.w;
+    const RotorSpeeds<Scalar, N>* sigma = smp.hasSigma ? &smp.sigma : nullptr;
     Scalar c, s;
     headingCosSin(x.q, c, s);
     Vector3<Scalar> air = x.v;
@@ -676,7 +1006,7 @@ class ResilientEstimator {
       // (J_r [h]x) and to each rotor speed (-J_r Omega x n_i); the filtered acceleration's noise
       // is added below
       const auto& rotors = params_.airframe.rotors;
-      in.u.torque += rotorMomentTorque(params_.airframe.rotor, rotors, omega, omegaDot_, x.Omega);
+      in.u.torque += rotorMomentTorque(params_.airframe.rotor, rotors, omega, smp.omegaDot, x.Omega);
       Vector3<Scalar> h = Vector3<Scalar>::Zero();
       for (int i = 0; i < N; ++i) {
         const Vector3<Scalar> n = rotors[std::size_t(i)].epsilon * rotors[std::size_t(i)].normal;
@@ -707,19 +1037,20 @@ class ResilientEstimator {
       for (int i = 0; i < N; ++i) {
         const auto& g = params_.airframe.rotors[std::size_t(i)];
         const Vector3<Scalar> n = (Jr * g.epsilon) * g.normal;
-        in.covariance.template bottomRightCorner<3, 3>() += omegaDotVar_(i) * n * n.transpose();
+        in.covariance.template bottomRightCorner<3, 3>() += smp.omegaDotVar(i) * n * n.transpose();
       }
   }
 
   /// The filtered rotor accelerations for the sample w at tUs (RseParams::rotorAccelerationCutoffHz)
   /// and their variances: a first-order low-pass y += alpha (dw/dt - y) of white speed noise sigma
   /// has the variance 2 alpha^2 sigma^2 / ((2 - alpha) dt^2).
-  void rotorAcceleration(std::int64_t tUs, const RotorSpeeds<Scalar, N>& w, const RotorSpeeds<Scalar, N>* sigma) {
+  void rotorAcceleration(std::int64_t tUs, const RotorSpeeds<Scalar, N>& w, const RotorSpeeds<Scalar, N>* sigma,
+                         RotorSpeeds<Scalar, N>& omegaDot, RotorSpeeds<Scalar, N>& omegaDotVar) const {
     using std::exp;
     const Scalar dt = lastOmegaUs_ >= 0 && tUs > lastOmegaUs_ ? Scalar(double(tUs - lastOmegaUs_) * 1e-6) : Scalar(0);
     if (!(dt > Scalar(0))) {  // the first sample: nothing to differentiate
-      omegaDot_.setZero();
-      omegaDotVar_.setZero();
+      omegaDot.setZero();
+      omegaDotVar.setZero();
       return;
     }
     const Scalar fc = params_.rotorAccelerationCutoffHz;
@@ -728,9 +1059,9 @@ class ResilientEstimator {
     const Scalar k = Scalar(2) * alpha * alpha / ((Scalar(2) - alpha) * dt * dt);
     for (int i = 0; i < N; ++i) {
       const Scalar raw = (w(i) - lastOmega_(i)) / dt;
-      omegaDot_(i) = restart ? raw : omegaDot_(i) + alpha * (raw - omegaDot_(i));
+      omegaDot(i) = restart ? raw : omegaDot(i) + alpha * (raw - omegaDot(i));
       const Scalar s = sigma ? (*sigma)(i) : params_.tachometerSigma;
-      omegaDotVar_(i) = k * s * s;
+      omegaDotVar(i) = k * s * s;
     }
   }
 
@@ -804,11 +1135,20 @@ class ResilientEstimator {
   Vector3<Scalar> candidateP_{Vector3<Scalar>::Zero()};
   Vector3<Scalar> candidateV_{Vector3<Scalar>::Zero()};
   std::uint32_t revision_{0};
+  std::uint32_t reacquisitions_{0};
+
+  struct NoOutputPredictor {};
+  std::conditional_t<(Delay > 0), OutputPredictor, NoOutputPredictor> out_{};
 };
 
 /// The paper's 12-state RSE ([p, v, q, Omega]: no wind or disturbance states).
 template <typename Scalar, int N>
 using PaperResilientEstimator = ResilientEstimator<Scalar, N, RseProcessModel<Scalar>>;
+
+/// The default RSE with a delay line of Delay tachometer samples, for a position source whose
+/// fixes arrive late (set RseParams::fixDelayS to its latency).
+template <typename Scalar, int N, int Delay = 32>
+using DelayedResilientEstimator = ResilientEstimator<Scalar, N, RseDisturbanceModel<Scalar>, kCompactDefault, Delay>;
 
 template <int N = 4> using ResilientEstimatord = ResilientEstimator<double, N>;
 template <int N = 4> using ResilientEstimatorf = ResilientEstimator<float, N>;

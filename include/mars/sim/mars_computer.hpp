@@ -7,9 +7,11 @@
 
 namespace mars::sim {
 
-template <int N, typename Point = Cusum<double>, int L = 250> class MarsComputer : public FlightComputer<N> {
+/// Config: the pipeline's parts (MarsConfig), e.g. a resilient estimator with a delay line.
+template <int N, typename Point = Cusum<double>, int L = 250, typename Config = MarsConfig<double, N, Point, L>>
+class MarsComputer : public FlightComputer<N> {
  public:
-  using Pipeline = Mars<double, N, Point, L>;
+  using Pipeline = MarsPipeline<double, N, Config>;
   explicit MarsComputer(const typename Pipeline::Params& p) : mars_(p) {}
   MarsComputer(const typename Pipeline::Params& p, const Point& point) : mars_(p, point) {}
 

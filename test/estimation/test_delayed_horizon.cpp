@@ -1,0 +1,275 @@
+// The resilient estimator's delayed horizon (RseParams::fixDelayS with a delay line): late fixes
+// are fused at their own time, the estimate is carried to now, and every refused call leaves it
+// as it was.
+#include <gtest/gtest.h>
+
+#include <deque>
+#include <limits>
+
+#include "../scalar_types.hpp"
+#include "rse_harness.hpp"
+
+namespace {
+using namespace mars;
+using mars::test::SimFlight;
+
+template <typename S> using Delayed = ResilientEstimator<S, 4, RseDisturbanceModel<S>, kCompactDefault, 32>;
+
+template <typename S> RseParams<S, 4> delayedParams(double delayS) {
+  RseParams<S, 4> p = mars::test::x500RseParams<S>();
+  p.fixDelayS = S(delayS);
+  return p;
+}
+
+template <typename R> Status startAtTruth(R& rse, const SimFlight& flight) {
+  typename R::State x;
+  const auto& t = flight.truth();
+  using S = typename R::State::Scalar;
+  x.p = t.p.cast<S>();
+  x.v = t.v.cast<S>();
+  x.q = t.q.template cast<S>();
+  x.Omega = t.Omega.cast<S>();
+  InitSigmas<S> sig;
+  sig.attitude = S(0.05);
+  return rse.initialize(flight.timeUs(), x, rse.covarianceFrom(sig));
+}
+
+struct Fix {
+  std::int64_t tUs;
+  Vector3<double> p, v;
+  double psi;
+};
+
+// The horizon is the undelayed filter fed the same samples late: one run fuses each fix and
+// heading on time, the other gets them 60 ms late (stamped when measured) with a horizon 100 ms
+// behind; at every step the delayed filter's own state and covariance equal the first's at the
+// horizon's time.
+TEST(DelayedHorizon, TheHorizonIsTheUndelayedFilterFedOnTime) {
+  SimFlight flight(31, x500<double>(), 2.0);
+  ResilientEstimator<double, 4> onTime(mars::test::x500RseParams<double>());
+  Delayed<double> late(delayedParams<double>(0.1));
+  ASSERT_EQ(startAtTruth(onTime, flight), Status::Ok);
+  ASSERT_EQ(startAtTruth(late, flight), Status::Ok);
+  std::deque<Fix> inFlight;
+  std::deque<std::pair<std::int64_t, ResilientEstimator<double, 4>::State>> history;
+  std::deque<std::pair<std::int64_t, Eigen::Matrix<double, 21, 21>>> covariances;
+  int compared = 0, deferred = 0;
+  double worst = 0, worstP = 0;
+  for (int k = 0; k < 2500; ++k) {
+    const bool gps = flight.tick();
+    const std::int64_t t = flight.timeUs();
+    const RotorSpeeds<double, 4> w = flight.tachometers();
+    ASSERT_EQ(onTime.predict(t, w), Status::Ok);
+    ASSERT_EQ(late.predict(t, w), Status::Ok);
+    // the horizon fuses a fix stamped at a sample's time before its next prediction: compared
+    // before the fixes of the same time
+    history.emplace_back(t, onTime.state());
+    covariances.emplace_back(t, onTime.covariance());
+    if (gps) {
+      const Fix f{t, flight.gpsPosition(), flight.gpsVelocity(), flight.compass()};
+      ASSERT_TRUE(accepted(onTime.updatePositionVelocity(t, f.p, f.v)));
+      ASSERT_TRUE(accepted(onTime.updateHeading(t, f.psi)));
+      inFlight.push_back(f);
+    }
+    while (!inFlight.empty() && inFlight.front().tUs + 60000 <= t) {  // arrives before the horizon reaches it
+      const Fix& f = inFlight.front();
+      const Status a = late.updatePositionVelocity(f.tUs, f.p, f.v);
+      const Status b = late.updateHeading(f.tUs, f.psi);
+      deferred += a == Status::Deferred;
+      ASSERT_TRUE(accepted(a)) << toString(a);
+      ASSERT_TRUE(accepted(b)) << toString(b);
+      inFlight.pop_front();
+    }
+    EXPECT_EQ(late.timeUs(), t);
+    const std::int64_t h = late.timeUs() - late.horizonLagUs();
+    while (!history.empty() && history.front().first < h) {
+      history.pop_front();
+      covariances.pop_front();
+    }
+    if (k > 50) {
+      ASSERT_FALSE(history.empty());
+      ASSERT_EQ(history.front().first, h);
+      EXPECT_EQ(late.horizonLagUs(), 100000);
+      worst = std::max(worst, late.horizonState().minus(history.front().second).cwiseAbs().maxCoeff());
+      worstP = std::max(worstP, (late.covariance() - covariances.front().second).cwiseAbs().maxCoeff());
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 2000);
+  EXPECT_GT(deferred, 190);  // a fix 60 ms late arrives before the horizon reaches it
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_LT(worstP, 1e-9);
+  EXPECT_EQ(late.deferredStatus(), Status::Ok);
+}
+
+// The estimate now: fixes 100 ms late fused at the horizon and carried forward, against the
+// same fixes on time and fused on arrival as if current (the undelayed filter), in hover with
+// yaw steps. Carried 100 ms on the rotor model alone, the estimate stays close to the one that
+// had every fix on time (measured: tilt 0.95 against 0.80 deg RMS, rate 0.033 against 0.030
+// rad/s). In this gentle flight fusing on arrival costs little (0.81 deg); in dynamic flight it
+// false-alarms and crashes the recovery (test_faults: LateFixes).
+template <typename S> class DelayedHorizonT : public ::testing::Test {};
+TYPED_TEST_SUITE(DelayedHorizonT, mars::test::Scalars);
+
+TYPED_TEST(DelayedHorizonT, LateFixesCarriedToNowStayCloseToFixesOnTime) {
+  using S = TypeParam;
+  SimFlight flight(32, x500<double>(), 1.5);
+  ResilientEstimator<S, 4> ideal(mars::test::x500RseParams<S>()), onArrival(mars::test::x500RseParams<S>());
+  Delayed<S> late(delayedParams<S>(0.1));
+  ASSERT_EQ(startAtTruth(ideal, flight), Status::Ok);
+  ASSERT_EQ(startAtTruth(onArrival, flight), Status::Ok);
+  ASSERT_EQ(startAtTruth(late, flight), Status::Ok);
+  std::deque<Fix> inFlight;
+  double sq[3][2] = {{0, 0}, {0, 0}, {0, 0}};
+  long n = 0;
+  for (int k = 0; k < 5000; ++k) {
+    const bool gps = flight.tick();
+    const std::int64_t t = flight.timeUs();
+    const RotorSpeeds<S, 4> w = flight.tachometers().cast<S>();
+    ASSERT_TRUE(accepted(ideal.predict(t, w)));
+    ASSERT_TRUE(accepted(onArrival.predict(t, w)));
+    ASSERT_TRUE(accepted(late.predict(t, w)));
+    if (gps) {
+      const Fix f{t, flight.gpsPosition(), flight.gpsVelocity(), flight.compass()};
+      ideal.updatePositionVelocity(t, f.p.cast<S>(), f.v.cast<S>());
+      ideal.updateHeading(t, S(f.psi));
+      inFlight.push_back(f);
+      late.updateHeading(t, S(f.psi));  // the compass is on time
+      onArrival.updateHeading(t, S(f.psi));
+    }
+    while (!inFlight.empty() && inFlight.front().tUs + 100000 <= t) {
+      const Fix& f = inFlight.front();
+      EXPECT_TRUE(accepted(late.updatePositionVelocity(f.tUs, f.p.cast<S>(), f.v.cast<S>())));
+      onArrival.updatePositionVelocity(f.tUs, f.p.cast<S>(), f.v.cast<S>());
+      inFlight.pop_front();
+    }
+    if (k < 500) continue;
+    const auto& x = flight.truth();
+    auto acc = [&](int i, const auto& rse) {
+      const Quaternion<double> q = rse.state().q.template cast<double>();
+      const Vector3<double> a = quatLog(Quaternion<double>(q.conjugate() * x.q));
+      sq[i][0] += a.template head<2>().squaredNorm();
+      sq[i][1] += (x.Omega - rse.state().Omega.template cast<double>()).squaredNorm();
+    };
+    acc(0, ideal);
+    acc(1, onArrival);
+    acc(2, late);
+    ++n;
+  }
+  double tilt[3], rate[3];
+  for (int i = 0; i < 3; ++i) {
+    tilt[i] = std::sqrt(sq[i][0] / (2.0 * n)) * 180.0 / kPi;
+    rate[i] = std::sqrt(sq[i][1] / (3.0 * n));
+  }
+  std::printf("tilt RMS deg: on time %.2f, on arrival %.2f, delayed horizon %.2f; rate RMS rad/s: %.3f %.3f %.3f\n",
+              tilt[0], tilt[1], tilt[2], rate[0], rate[1], rate[2]);
+  EXPECT_LT(tilt[2], 1.3 * tilt[0]);
+  EXPECT_LT(rate[2], 1.2 * rate[0]);
+  EXPECT_EQ(late.health(), Health::Ok);
+}
+
+// Every refused call leaves the estimate, the horizon and what is held as they were.
+TYPED_TEST(DelayedHorizonT, BadInputIsRefusedAndChangesNothing) {
+  using S = TypeParam;
+  Delayed<S> rse(delayedParams<S>(0.1));
+  ASSERT_EQ(rse.initializeStationary(1000000, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  const RotorSpeeds<S, 4> hover = RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed());
+  std::int64_t t = 1000000;
+  for (int k = 0; k < 100; ++k) ASSERT_EQ(rse.predict(t += 4000, hover), Status::Ok);
+  ASSERT_EQ(rse.horizonLagUs(), 100000);
+  const Vector3<S> p(0, 0, -5), v = Vector3<S>::Zero();
+  ASSERT_EQ(rse.updatePositionVelocity(t - 50000, p, v), Status::Deferred);
+  const auto x0 = rse.state();
+  const auto h0 = rse.horizonState();
+  const std::uint32_t r0 = rse.revision();
+  auto unchanged = [&](const char* what) {
+    EXPECT_EQ(rse.revision(), r0) << what;
+    EXPECT_EQ(rse.state().minus(x0).cwiseAbs().maxCoeff(), S(0)) << what;
+    EXPECT_EQ(rse.horizonState().minus(h0).cwiseAbs().maxCoeff(), S(0)) << what;
+    EXPECT_EQ(rse.timeUs(), t) << what;
+  };
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(rse.updatePositionVelocity(t - 40000, Vector3<S>(nan, 0, 0), v), Status::NonFinite);
+  EXPECT_EQ(rse.updateHeading(t - 40000, nan), Status::NonFinite);
+  EXPECT_EQ(rse.updatePositionVelocity(t - 60000, p, v), Status::OutOfOrder);  // older than the one held
+  EXPECT_EQ(rse.updatePositionVelocity(t + 300000, p, v), Status::BadTimestamp);
+  EXPECT_EQ(rse.updatePositionVelocity(-5, p, v), Status::BadTimestamp);
+  EXPECT_EQ(rse.predict(t, hover), Status::BadTimeStep);
+  EXPECT_EQ(rse.predict(t - 4000, hover), Status::OutOfOrder);
+  RotorSpeeds<S, 4> bad = hover;
+  bad(2) = nan;
+  EXPECT_EQ(rse.predict(t + 4000, bad), Status::NonFinite);
+  EXPECT_EQ(rse.predict(t + 4000, rse.inputFrom(hover)), Status::InvalidArgument);  // no wrench path
+  unchanged("refused");
+  // a jump waits for the next sample to confirm it, and is then bridged; the horizon follows
+  EXPECT_EQ(rse.predict(t + 500000, hover), Status::BadTimeStep);
+  unchanged("jump");
+  EXPECT_EQ(rse.predict(t + 504000, hover), Status::Bridged);
+  t += 504000;
+  for (int k = 0; k < 40; ++k) ASSERT_EQ(rse.predict(t += 4000, hover), Status::Ok);
+  EXPECT_EQ(rse.horizonLagUs(), 100000);
+  EXPECT_LT(rse.state().v.norm(), S(0.5));
+}
+
+// The queue holds 16 measurements: the 17th makes the oldest be fused at once; none is lost
+// without a status, and the filter goes on.
+TYPED_TEST(DelayedHorizonT, AFullQueueFusesItsOldestAndNothingLocksUp) {
+  using S = TypeParam;
+  Delayed<S> rse(delayedParams<S>(0.12));
+  ASSERT_EQ(rse.initializeStationary(0, Vector3<S>(0, 0, -5), S(0)), Status::Ok);
+  const RotorSpeeds<S, 4> hover = RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed());
+  std::int64_t t = 0;
+  for (int k = 0; k < 30; ++k) ASSERT_EQ(rse.predict(t += 4000, hover), Status::Ok);
+  // 30 headings stamped after the horizon (lag 120 ms): 16 held, the rest push the oldest in
+  for (int k = 0; k < 30; ++k) EXPECT_EQ(rse.updateHeading(t - 100000 + 3000 * k, S(0)), Status::Deferred);
+  EXPECT_TRUE(accepted(rse.deferredStatus()));
+  for (int k = 0; k < 100; ++k) {
+    ASSERT_EQ(rse.predict(t += 4000, hover), Status::Ok);
+    if (k % 5 == 0) {
+      EXPECT_TRUE(accepted(rse.updatePositionVelocity(t - 110000, Vector3<S>(0, 0, -5), Vector3<S>::Zero())));
+    }
+  }
+  EXPECT_TRUE(accepted(rse.deferredStatus())) << toString(rse.deferredStatus());
+  EXPECT_EQ(rse.health(), Health::Ok);
+}
+
+// Switching the delay off makes the horizon catch up with what it held; a GPS outage longer
+// than the line does not lock the filter out.
+TYPED_TEST(DelayedHorizonT, SwitchingOffAndOutagesLeaveAWorkingFilter) {
+  using S = TypeParam;
+  SimFlight flight(33);
+  Delayed<S> rse(delayedParams<S>(0.08));
+  ASSERT_EQ(startAtTruth(rse, flight), Status::Ok);
+  std::deque<Fix> inFlight;
+  int candidates = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const bool gps = flight.tick();
+    const std::int64_t t = flight.timeUs();
+    ASSERT_TRUE(accepted(rse.predict(t, flight.tachometers().cast<S>())));
+    const bool outage = k > 1000 && k < 1500;  // 2 s without fixes
+    if (gps) {
+      EXPECT_TRUE(accepted(rse.updateHeading(t, S(flight.compass()))));  // on time
+    }
+    if (gps && !outage) inFlight.push_back(Fix{t, flight.gpsPosition(), flight.gpsVelocity(), 0.0});
+    while (!inFlight.empty() && inFlight.front().tUs + 80000 <= t) {
+      const Status f =
+          rse.updatePositionVelocity(inFlight.front().tUs, inFlight.front().p.cast<S>(), inFlight.front().v.cast<S>());
+      // after the outage the first fix is held as the re-acquisition's candidate (Rejected)
+      EXPECT_TRUE(accepted(f) || (f == Status::Rejected && ++candidates == 1)) << toString(f) << " at " << k;
+      inFlight.pop_front();
+    }
+    if (k == 2000) {
+      RseParams<S, 4> off = rse.params();
+      off.fixDelayS = S(0);
+      rse.setParams(off);
+      EXPECT_EQ(rse.horizonLagUs(), 0);
+      EXPECT_EQ(rse.state().minus(rse.horizonState()).cwiseAbs().maxCoeff(), S(0));
+    }
+  }
+  EXPECT_EQ(rse.health(), Health::Ok);
+  const Quaternion<double> q = rse.state().q.template cast<double>();
+  EXPECT_LT(quatLog(Quaternion<double>(q.conjugate() * flight.truth().q)).template head<2>().norm(), 0.05);
+  EXPECT_LT((rse.state().p.template cast<double>() - flight.truth().p).norm(), 0.2);
+}
+
+}  // namespace

@@ -1,0 +1,111 @@
+// A position source whose fixes arrive late (a GPS: 100-200 ms): the resilient estimator's
+// delayed horizon (RseParams::fixDelayS with a delay line) against fixes fused on arrival as if
+// current, in closed loop.
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include <mars/sim.hpp>
+
+namespace {
+using namespace mars;
+using namespace mars::sim;
+
+using Undelayed = MarsConfig<double, 4>;
+using Delayed = MarsConfig<double, 4, Cusum<double>, 250, StandardEstimator<double>, kCompactDefault, 32>;
+
+struct LateRun {
+  TrialResult result;
+  double firstAlarmS{-1};
+  int alarms{0};
+  bool backToNominal{false};
+};
+
+template <typename Config> class Counting : public MarsComputer<4, Cusum<double>, 250, Config> {
+  using Base = MarsComputer<4, Cusum<double>, 250, Config>;
+
+ public:
+  Counting(LateRun* out, double attackS, const MarsParams<double, 4>& p) : Base(p), out_(out), attackS_(attackS) {}
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    Base::onTachometers(tUs, w);
+    const MarsOutput<double>& o = this->lastOutput();
+    out_->alarms += o.policy.events.has(RecoveryEvent::AlarmRaised);
+    if (o.alarm && out_->firstAlarmS < 0) out_->firstAlarmS = double(tUs) * 1e-6;
+    if (out_->firstAlarmS > 0 && double(tUs) * 1e-6 > attackS_ && o.policy.mode == RecoveryMode::Nominal)
+      out_->backToNominal = true;
+  }
+
+ private:
+  LateRun* out_;
+  double attackS_;
+};
+
+template <typename Config> LateRun fly(const TrialConfig& cfg, Mission m, double attackS, double delayS) {
+  MarsParams<double, 4> p;
+  p.resilient.airframe = x500<double>();
+  p.resilient.fixDelayS = delayS;
+  LateRun run;
+  Counting<Config> fc(&run, attackS, p);
+  run.result = runTrial(x500<double>(), cfg, m, fc);
+  return run;
+}
+
+// Measured before the delayed horizon (fixes fused on arrival): random way-points at 3 m/s with
+// yaw steps, 18 flights of 90 s, 25 false alarms with fixes 50 ms late, 18 alarms and 18 crashes
+// at 100 ms.
+TEST(LateFixes, FixesFiftyMsLateRaiseNoAlarmInDynamicFlight) {
+  int undelayedAlarms = 0, delayedAlarms = 0, crashes = 0;
+  for (int seed = 1; seed <= 4; ++seed) {
+    TrialConfig cfg;
+    cfg.seed = std::uint64_t(1200 + seed);
+    cfg.durationS = 90;
+    const double a = 0.7 * seed;
+    cfg.wind.mean = Vector3<double>(3.0 * std::cos(a), 3.0 * std::sin(a), 0.0);
+    cfg.wind.windAt6m = 3.0;
+    cfg.sensors.gpsLatencyUs = 50000;
+    const Mission m = Mission::randomWaypoints(cfg.start, std::uint64_t(7 + seed), 12, 10.0, 3.0, true);
+    const LateRun before = fly<Undelayed>(cfg, m, 1e9, 0.0);
+    const LateRun now = fly<Delayed>(cfg, m, 1e9, 0.05);
+    undelayedAlarms += before.alarms;
+    delayedAlarms += now.alarms;
+    crashes += now.result.crashed + !now.result.missionComplete;
+    std::printf("seed %d: alarms on arrival %d, at the horizon %d\n", seed, before.alarms, now.alarms);
+  }
+  EXPECT_GT(undelayedAlarms, 0) << "fixes fused on arrival: the failure reproduced";
+  EXPECT_EQ(delayedAlarms, 0);
+  EXPECT_EQ(crashes, 0);
+}
+
+// Measured before: every hover and tracking flight under an AR-DoS with fixes 100 ms late
+// crashed on the resilient estimate after the alarm.
+TEST(LateFixes, TheRecoveryFliesOnFixes100MsLate) {
+  int undelayedSurvived = 0, survived = 0, inTime = 0, nominal = 0, hovers = 0, n = 0;
+  for (int mission = 0; mission < 2; ++mission)
+    for (int seed = 1; seed <= 3; ++seed, ++n) {
+      TrialConfig cfg;
+      cfg.seed = std::uint64_t(1300 + seed);
+      cfg.durationS = mission == 0 ? 40 : 45;
+      const double attackS = mission == 0 ? 10.0 : 6.0;
+      cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, attackS, 15.0);
+      cfg.sensors.gpsLatencyUs = 100000;
+      const Mission m = mission == 0 ? Mission::hover(cfg.start, 1.0) : Mission::trackingX(cfg.start);
+      const LateRun before = fly<Undelayed>(cfg, m, attackS, 0.0);
+      const LateRun now = fly<Delayed>(cfg, m, attackS, 0.1);
+      undelayedSurvived += !before.result.crashed;
+      survived += !now.result.crashed;
+      inTime += now.firstAlarmS >= attackS && now.firstAlarmS <= attackS + 0.05;
+      if (mission == 0) {
+        ++hovers;
+        nominal += now.backToNominal;
+      }
+      std::printf("%s seed %d: on arrival %s, at the horizon %s (alarm %.3f s after the onset)\n",
+                  mission ? "tracking" : "hover", seed, before.result.crashed ? "crashed" : "survived",
+                  now.result.crashed ? "crashed" : "survived", now.firstAlarmS - attackS);
+    }
+  EXPECT_LE(undelayedSurvived, 1) << "fixes fused on arrival: the failure reproduced";
+  EXPECT_EQ(survived, n);
+  EXPECT_EQ(inTime, n);
+  EXPECT_EQ(nominal, hovers);  // back on the IMU once the attack ends
+}
+
+}  // namespace
