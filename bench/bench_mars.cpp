@@ -69,6 +69,7 @@ template <typename S, typename Rse = ResilientEstimator<S, 4>, int Interval = 0>
   RseParams<S, 4> p;
   p.airframe = af<S>();
   if (Interval > 0) p.propagationInterval = Interval;
+  if (Rse::kDelay > 0) p.aiding.fixDelayS = S(0.1);  // a delay line: the horizon 100 ms behind
   Rse r(p);
   r.initializeStationary(0, Vector3<S>(0, 0, -5), S(0.1));
   return r;
@@ -90,7 +91,9 @@ template <typename S, typename Rse> bool aidedTick(benchmark::State& st, Rse& r,
   t += 4000;
   if (++tick == kTicksPerFix) {
     tick = 0;
-    if (!accepted(r.updatePositionVelocity(t - 4000, Vector3<S>(0, 0, -5), Vector3<S>::Zero()))) {
+    // with a delayed horizon the fix is as late as the horizon (a GPS 100 ms late)
+    const std::int64_t late = Rse::kDelay > 0 ? 100000 : 4000;
+    if (t > late && !accepted(r.updatePositionVelocity(t - late, Vector3<S>(0, 0, -5), Vector3<S>::Zero()))) {
       st.SkipWithError("a fix was refused");
       return false;
     }
@@ -336,6 +339,14 @@ BENCHMARK_TEMPLATE(BM_RsePredict, float)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RsePredict, double)->UseManualTime();
 BENCHMARK_TEMPLATE(BM_RsePredict, double, PaperResilientEstimator<double, 4>)
     ->Name("BM_PaperRsePredict<double>")
+    ->UseManualTime();
+// the delayed horizon (AidingParams::fixDelayS 0.1 s, a line of 32 samples): output predictor and
+// horizon step per tachometer sample
+BENCHMARK_TEMPLATE(BM_RsePredict, float, DelayedResilientEstimator<float, 4>)
+    ->Name("BM_DelayedRsePredict<float>")
+    ->UseManualTime();
+BENCHMARK_TEMPLATE(BM_RsePredict, double, DelayedResilientEstimator<double, 4>)
+    ->Name("BM_DelayedRsePredict<double>")
     ->UseManualTime();
 // the covariance propagated on every prediction, as the dynamic-size reference does
 BENCHMARK_TEMPLATE(BM_RsePredict, double, ResilientEstimator<double, 4>, 1)

@@ -66,7 +66,7 @@ template <typename S, typename Standard = StandardEstimator<S>, int Delay = 0> v
   MarsParams<S, 4> p;
   p.resilient.airframe = x500<S>();
   p.armDelayS = S(0);
-  p.resilient.fixDelayS = S(Delay > 0 ? 0.05 : 0);
+  p.resilient.aiding.fixDelayS = p.standard.aiding.fixDelayS = S(Delay > 0 ? 0.05 : 0);
   MarsPipeline<S, 4, MarsConfig<S, 4, Cusum<S>, 250, Standard, kCompactDefault, Delay>> mars(p);
   const std::int64_t lateUs = Delay > 0 ? 30000 : 0;
   Estimate<S> e;
@@ -98,8 +98,12 @@ template <typename S, typename Standard = StandardEstimator<S>, int Delay = 0> v
 
 TEST(NoMalloc, PipelineFloat) { exercisePipeline<float>(); }
 TEST(NoMalloc, PipelineDouble) { exercisePipeline<double>(); }
-TEST(NoMalloc, PipelineWithDelayedHorizonFloat) { exercisePipeline<float, StandardEstimator<float>, 16>(); }
-TEST(NoMalloc, PipelineWithDelayedHorizonDouble) { exercisePipeline<double, StandardEstimator<double>, 16>(); }
+TEST(NoMalloc, PipelineWithDelayedHorizonFloat) {
+  exercisePipeline<float, StandardEstimator<float, kCompactDefault, 16>, 16>();
+}
+TEST(NoMalloc, PipelineWithDelayedHorizonDouble) {
+  exercisePipeline<double, StandardEstimator<double, kCompactDefault, 16>, 16>();
+}
 TEST(NoMalloc, PipelineWithExternalEkfFloat) { exercisePipeline<float, ExternalEstimator<float>>(); }
 TEST(NoMalloc, ModelFloat) { exerciseModel<float>(); }
 TEST(NoMalloc, ModelDouble) { exerciseModel<double>(); }

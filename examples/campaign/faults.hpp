@@ -183,10 +183,10 @@ inline Row cleanOutageJob(const std::string& mission, double outageS, bool compa
 
 /// MARS whose resilient estimator fuses late fixes at a delayed horizon (a delay line of 64
 /// tachometer samples: 256 ms at 250 Hz).
-using DelayedMars = MarsConfig<double, 4, Cusum<double>, 250, StandardEstimator<double>, kCompactDefault, 64>;
+using DelayedMars = DelayedMarsConfig<double, 4>;
 
 /// A position source latencyMs late (the fixes stamped when measured): fused on arrival as if
-/// current, or at the resilient estimator's delayed horizon (RseParams::fixDelayS = the latency).
+/// current, or at the resilient estimator's delayed horizon (AidingParams::fixDelayS = the latency).
 /// "random": clean random way-points with yaw steps, 90 s in 3 m/s of wind (alarms are false);
 /// hover and tracking: AR-DoS from 10 s (6 s in the tracking mission) for 15 s.
 inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, std::uint64_t seed) {
@@ -207,7 +207,7 @@ inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, s
   const std::string label = "late fixes " + mission + "/" + std::to_string(latencyMs) + " ms " +
                             (horizon ? "(delayed horizon)" : "(on arrival)");
   if (horizon) {
-    p.resilient.fixDelayS = latencyMs * 1e-3;
+    p.resilient.aiding.fixDelayS = p.standard.aiding.fixDelayS = latencyMs * 1e-3;
     FaultWatch<4, DelayedMars> fc(p, attackS, attackS);
     const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
     return faultRow(label, r, fc, attackS);

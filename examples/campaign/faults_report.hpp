@@ -30,7 +30,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "IMU, "
         "hover or tracking; \"jammed\": GPS lost 0.5 s before an AR-DoS (the heading kept), back after the time "
         "given; \"late fixes\": the GPS that many ms late (stamped when measured), fused on arrival or at the "
-        "resilient estimator's delayed horizon (RseParams::fixDelayS), clean random way-points at 3 m/s with yaw "
+        "resilient estimator's delayed horizon (AidingParams::fixDelayS), clean random way-points at 3 m/s with yaw "
         "steps for 90 s in 3 m/s of wind (alarms are false) or AR-DoS from 10 s (tracking: 6 s) for 15 s. Alarm "
         "delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
@@ -156,7 +156,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   num("faults_jammed_min_survived", jammedMinSurvived);
   num("faults_clean_outage_min_survived", cleanOutageMinSurvived);
   // fixes 20-200 ms late: false alarms in clean dynamic flight and survival of an AR-DoS, fused at
-  // the delayed horizon (RseParams::fixDelayS) and, for reference, on arrival
+  // the delayed horizon (AidingParams::fixDelayS) and, for reference, on arrival
   num("faults_late_fixes_false_alarms", lateAlarms);
   num("faults_late_fixes_min_survived", lateMinSurvived);
   num("faults_late_fixes_worst_alarm_delay_s", lateWorstDelay);

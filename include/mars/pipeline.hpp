@@ -144,6 +144,14 @@ struct MarsConfig {
   using Policy = RecoveryPolicy<Scalar>;
 };
 
+/// MARS for a position source whose fixes arrive late: both estimators with a delay line (RSE:
+/// RseDelay tachometer samples; standard: StdDelay IMU samples; 64 hold 256 ms at 250 Hz). Set
+/// AidingParams::fixDelayS to the latency in both estimators' aiding (MarsParams::resilient and
+/// MarsParams::standard).
+template <typename Scalar, int N, int RseDelay = 64, int StdDelay = 64>
+using DelayedMarsConfig = MarsConfig<Scalar, N, Cusum<Scalar>, 250,
+                                     StandardEstimator<Scalar, kCompactDefault, StdDelay>, kCompactDefault, RseDelay>;
+
 /// Both estimators' statuses of one fusion call (a fix, a heading, a generic measurement).
 /// Converts to the combined Status: the resilient estimator's unless it is Ok, else the
 /// standard one's.

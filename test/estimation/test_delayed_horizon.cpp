@@ -1,4 +1,4 @@
-// The resilient estimator's delayed horizon (RseParams::fixDelayS with a delay line): late fixes
+// The resilient estimator's delayed horizon (AidingParams::fixDelayS with a delay line): late fixes
 // are fused at their own time, the estimate is carried to now, and every refused call leaves it
 // as it was.
 #include <gtest/gtest.h>
@@ -17,7 +17,7 @@ template <typename S> using Delayed = ResilientEstimator<S, 4, RseDisturbanceMod
 
 template <typename S> RseParams<S, 4> delayedParams(double delayS) {
   RseParams<S, 4> p = mars::test::x500RseParams<S>();
-  p.fixDelayS = S(delayS);
+  p.aiding.fixDelayS = S(delayS);
   return p;
 }
 
@@ -100,6 +100,83 @@ TEST(DelayedHorizon, TheHorizonIsTheUndelayedFilterFedOnTime) {
   EXPECT_LT(worst, 1e-9);
   EXPECT_LT(worstP, 1e-9);
   EXPECT_EQ(late.deferredStatus(), Status::Ok);
+  EXPECT_EQ(late.horizonShortfalls(), 0u);
+}
+
+// The same for the standard (IMU-driven) estimator: its horizon is the undelayed filter with
+// every fix on time, and its estimate now stays close to that filter's.
+TEST(DelayedHorizon, TheStandardEstimatorsHorizonIsItsUndelayedFilter) {
+  SimFlight flight(34, x500<double>(), 2.0);
+  StandardParams<double> sp;
+  StandardEstimator<double> onTime(sp);
+  sp.aiding.fixDelayS = 0.1;
+  StandardEstimator<double, kCompactDefault, 32> late(sp);
+  ImuNavState<double> x0;
+  x0.p = flight.truth().p;
+  x0.v = flight.truth().v;
+  x0.q = flight.truth().q;
+  ASSERT_EQ(onTime.initialize(flight.timeUs(), x0, onTime.covarianceFrom(InitSigmas<double>{})), Status::Ok);
+  ASSERT_EQ(late.initialize(flight.timeUs(), x0, late.covarianceFrom(InitSigmas<double>{})), Status::Ok);
+  std::deque<Fix> inFlight;
+  std::deque<std::pair<std::int64_t, ImuNavState<double>>> history;
+  int compared = 0, deferred = 0;
+  double worst = 0, tiltSq[2] = {0, 0};
+  for (int k = 0; k < 2500; ++k) {
+    const bool gps = flight.tick();
+    const std::int64_t t = flight.timeUs();
+    const ImuSample<double> imu = flight.imu();
+    ASSERT_EQ(onTime.predict(t, imu), Status::Ok);
+    ASSERT_EQ(late.predict(t, imu), Status::Ok);
+    history.emplace_back(t, onTime.state());
+    if (gps) {
+      const Fix f{t, flight.gpsPosition(), flight.gpsVelocity(), flight.compass()};
+      ASSERT_TRUE(accepted(onTime.updatePositionVelocity(t, f.p, f.v)));
+      ASSERT_TRUE(accepted(onTime.updateHeading(t, f.psi)));
+      inFlight.push_back(f);
+    }
+    while (!inFlight.empty() && inFlight.front().tUs + 60000 <= t) {
+      const Fix& f = inFlight.front();
+      const Status a = late.updatePositionVelocity(f.tUs, f.p, f.v);
+      deferred += a == Status::Deferred;
+      ASSERT_TRUE(accepted(a)) << toString(a);
+      ASSERT_TRUE(accepted(late.updateHeading(f.tUs, f.psi)));
+      inFlight.pop_front();
+    }
+    const std::int64_t h = late.timeUs() - late.horizonLagUs();
+    while (!history.empty() && history.front().first < h) history.pop_front();
+    if (k > 50) {
+      ASSERT_EQ(history.front().first, h);
+      worst = std::max(worst, late.horizonState().minus(history.front().second).cwiseAbs().maxCoeff());
+      ++compared;
+    }
+    if (k > 500) {
+      for (int i = 0; i < 2; ++i) {
+        const auto& e = i == 0 ? onTime.state() : late.state();
+        tiltSq[i] += quatLog(Quaternion<double>(e.q.conjugate() * flight.truth().q)).head<2>().squaredNorm();
+      }
+    }
+  }
+  EXPECT_GT(compared, 2000);
+  EXPECT_GT(deferred, 190);
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_EQ(late.deferredStatus(), Status::Ok);
+  // carried 100 ms on the IMU alone, the attitude is as good as with every fix on time
+  EXPECT_LT(std::sqrt(tiltSq[1]), 1.2 * std::sqrt(tiltSq[0]));
+  EXPECT_EQ(late.health(), Health::Ok);
+  // refused input leaves it as it was
+  const auto before = late.state();
+  const std::int64_t t = late.timeUs();
+  EXPECT_EQ(late.updatePositionVelocity(t - 1000, Vector3<double>(NAN, 0, 0), Vector3<double>::Zero()),
+            Status::NonFinite);
+  EXPECT_EQ(late.updatePositionVelocity(t + 400000, Vector3<double>::Zero(), Vector3<double>::Zero()),
+            Status::BadTimestamp);
+  EXPECT_EQ(late.predict(t, ImuSample<double>{}), Status::BadTimeStep);
+  EXPECT_EQ(late.predict(t - 4000, ImuSample<double>{}), Status::OutOfOrder);
+  ImuSample<double> bad;
+  bad.gyro.x() = NAN;
+  EXPECT_EQ(late.predict(t + 4000, bad), Status::NonFinite);
+  EXPECT_EQ(late.state().minus(before).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(late.timeUs(), t);
 }
 
 // The estimate now: fixes 100 ms late fused at the horizon and carried forward, against the
@@ -220,6 +297,7 @@ TYPED_TEST(DelayedHorizonT, AFullQueueFusesItsOldestAndNothingLocksUp) {
   const RotorSpeeds<S, 4> hover = RotorSpeeds<S, 4>::Constant(x500<S>().hoverSpeed());
   std::int64_t t = 0;
   for (int k = 0; k < 30; ++k) ASSERT_EQ(rse.predict(t += 4000, hover), Status::Ok);
+  EXPECT_EQ(rse.horizonShortfalls(), 0u);
   // 30 headings stamped after the horizon (lag 120 ms): 16 held, the rest push the oldest in
   for (int k = 0; k < 30; ++k) EXPECT_EQ(rse.updateHeading(t - 100000 + 3000 * k, S(0)), Status::Deferred);
   EXPECT_TRUE(accepted(rse.deferredStatus()));
@@ -231,6 +309,13 @@ TYPED_TEST(DelayedHorizonT, AFullQueueFusesItsOldestAndNothingLocksUp) {
   }
   EXPECT_TRUE(accepted(rse.deferredStatus())) << toString(rse.deferredStatus());
   EXPECT_EQ(rse.health(), Health::Ok);
+  // a line too short for the delay says so: 32 samples of 4 ms hold 128 ms, not 200
+  RseParams<S, 4> longer = rse.params();
+  longer.aiding.fixDelayS = S(0.2);
+  rse.setParams(longer);
+  for (int k = 0; k < 60; ++k) ASSERT_EQ(rse.predict(t += 4000, hover), Status::Ok);
+  EXPECT_GT(rse.horizonShortfalls(), 0u);
+  EXPECT_EQ(rse.horizonLagUs(), 128000);
 }
 
 // Switching the delay off makes the horizon catch up with what it held; a GPS outage longer
@@ -260,7 +345,7 @@ TYPED_TEST(DelayedHorizonT, SwitchingOffAndOutagesLeaveAWorkingFilter) {
     }
     if (k == 2000) {
       RseParams<S, 4> off = rse.params();
-      off.fixDelayS = S(0);
+      off.aiding.fixDelayS = S(0);
       rse.setParams(off);
       EXPECT_EQ(rse.horizonLagUs(), 0);
       EXPECT_EQ(rse.state().minus(rse.horizonState()).cwiseAbs().maxCoeff(), S(0));

@@ -1,5 +1,5 @@
 // A position source whose fixes arrive late (a GPS: 100-200 ms): the resilient estimator's
-// delayed horizon (RseParams::fixDelayS with a delay line) against fixes fused on arrival as if
+// delayed horizon (AidingParams::fixDelayS with a delay line) against fixes fused on arrival as if
 // current, in closed loop.
 #include <cstdio>
 
@@ -12,7 +12,7 @@ using namespace mars;
 using namespace mars::sim;
 
 using Undelayed = MarsConfig<double, 4>;
-using Delayed = MarsConfig<double, 4, Cusum<double>, 250, StandardEstimator<double>, kCompactDefault, 32>;
+using Delayed = DelayedMarsConfig<double, 4, 64, 64>;  // 256 ms at 250 Hz
 
 struct LateRun {
   TrialResult result;
@@ -41,9 +41,9 @@ template <typename Config> class Counting : public MarsComputer<4, Cusum<double>
 };
 
 template <typename Config> LateRun fly(const TrialConfig& cfg, Mission m, double attackS, double delayS) {
-  MarsParams<double, 4> p;
+  MarsParams<double, 4> p;  // the same latency on both estimators' horizons
   p.resilient.airframe = x500<double>();
-  p.resilient.fixDelayS = delayS;
+  p.resilient.aiding.fixDelayS = p.standard.aiding.fixDelayS = delayS;
   LateRun run;
   Counting<Config> fc(&run, attackS, p);
   run.result = runTrial(x500<double>(), cfg, m, fc);
@@ -53,27 +53,32 @@ template <typename Config> LateRun fly(const TrialConfig& cfg, Mission m, double
 // Measured before the delayed horizon (fixes fused on arrival): random way-points at 3 m/s with
 // yaw steps, 18 flights of 90 s, 25 false alarms with fixes 50 ms late, 18 alarms and 18 crashes
 // at 100 ms.
-TEST(LateFixes, FixesFiftyMsLateRaiseNoAlarmInDynamicFlight) {
-  int undelayedAlarms = 0, delayedAlarms = 0, crashes = 0;
-  for (int seed = 1; seed <= 4; ++seed) {
-    TrialConfig cfg;
-    cfg.seed = std::uint64_t(1200 + seed);
-    cfg.durationS = 90;
-    const double a = 0.7 * seed;
-    cfg.wind.mean = Vector3<double>(3.0 * std::cos(a), 3.0 * std::sin(a), 0.0);
-    cfg.wind.windAt6m = 3.0;
-    cfg.sensors.gpsLatencyUs = 50000;
-    const Mission m = Mission::randomWaypoints(cfg.start, std::uint64_t(7 + seed), 12, 10.0, 3.0, true);
-    const LateRun before = fly<Undelayed>(cfg, m, 1e9, 0.0);
-    const LateRun now = fly<Delayed>(cfg, m, 1e9, 0.05);
-    undelayedAlarms += before.alarms;
-    delayedAlarms += now.alarms;
-    crashes += now.result.crashed + !now.result.missionComplete;
-    std::printf("seed %d: alarms on arrival %d, at the horizon %d\n", seed, before.alarms, now.alarms);
+// With the resilient estimator's horizon alone delayed, 200 ms late still false-alarmed (5 of 6
+// flights): the tilt channel against the standard estimator that fused them on arrival.
+TEST(LateFixes, LateFixesRaiseNoAlarmInDynamicFlight) {
+  for (const int latencyMs : {50, 200}) {
+    int undelayedAlarms = 0, delayedAlarms = 0, crashes = 0;
+    for (int seed = 1; seed <= 4; ++seed) {
+      TrialConfig cfg;
+      cfg.seed = std::uint64_t(1200 + seed);
+      cfg.durationS = 90;
+      const double a = 0.7 * seed;
+      cfg.wind.mean = Vector3<double>(3.0 * std::cos(a), 3.0 * std::sin(a), 0.0);
+      cfg.wind.windAt6m = 3.0;
+      cfg.sensors.gpsLatencyUs = latencyMs * 1000;
+      const Mission m = Mission::randomWaypoints(cfg.start, std::uint64_t(7 + seed), 12, 10.0, 3.0, true);
+      const LateRun before = fly<Undelayed>(cfg, m, 1e9, 0.0);
+      const LateRun now = fly<Delayed>(cfg, m, 1e9, latencyMs * 1e-3);
+      undelayedAlarms += before.alarms;
+      delayedAlarms += now.alarms;
+      crashes += now.result.crashed + !now.result.missionComplete;
+      std::printf("%d ms, seed %d: alarms on arrival %d, at the horizon %d\n", latencyMs, seed, before.alarms,
+                  now.alarms);
+    }
+    EXPECT_GT(undelayedAlarms, 0) << latencyMs << " ms, fused on arrival: the failure reproduced";
+    EXPECT_EQ(delayedAlarms, 0) << latencyMs << " ms";
+    EXPECT_EQ(crashes, 0) << latencyMs << " ms";
   }
-  EXPECT_GT(undelayedAlarms, 0) << "fixes fused on arrival: the failure reproduced";
-  EXPECT_EQ(delayedAlarms, 0);
-  EXPECT_EQ(crashes, 0);
 }
 
 // Measured before: every hover and tracking flight under an AR-DoS with fixes 100 ms late

@@ -40,7 +40,7 @@ template <typename S> S exerciseEstimation() {
   acc += S(int(std_.updatePositionVelocity(100000, Vector3<S>::Zero(), Vector3<S>::Zero())));
   acc += S(int(std_.updateHeading(100000, S(0))));
   // the delayed horizon (a delay line of 8 samples): a fix stamped after the horizon is held
-  p.fixDelayS = S(0.02);
+  p.aiding.fixDelayS = S(0.02);
   ResilientEstimator<S, 4, RseDisturbanceModel<S>, kCompactDefault, 8> late(p);
   acc += S(int(late.initializeStationary(0, Vector3<S>::Zero(), S(0))));
   for (int k = 1; k <= 25; ++k) acc += S(int(late.predict(k * 4000, w)));

@@ -24,7 +24,7 @@ enum class Status : unsigned char {
   Reanchored,   ///< gap too long to bridge (clock re-anchored), or a fix that reset p and v to it
   Substituted,  ///< an implausible input value was replaced by its prediction
   Ungated,      ///< fused past the gate after the gate's timeout of continuous rejections
-  Deferred      ///< held until the estimator's delayed horizon reaches its stamp (RseParams::fixDelayS)
+  Deferred      ///< held until the estimator's delayed horizon reaches its stamp (AidingParams::fixDelayS)
 };
 
 /// Whether a call with this outcome took effect (Ok, or Ok with a note).

@@ -91,6 +91,18 @@ template <typename Scalar> struct AidingParams {
   /// position stepped 1.0 and 2.1 m in one sample; the gated fixes drove the resilient
   /// estimate's health to Diverged and the detector paused 2.2-2.7 s. 0: off.
   Scalar fixJumpM{Scalar(0.3)};
+  /// The position source's latency (s): its fixes are stamped when measured and arrive this much
+  /// later (PX4's EKF2_GPS_DELAY, 110 ms by default; motion capture 5-20 ms). An estimator with a
+  /// delay line (the Delay template argument) runs its filter at a horizon this far behind the
+  /// newest input sample and fuses fixes and headings when the horizon reaches their stamps
+  /// (Status::Deferred until then); an output predictor carries the estimate from the horizon to
+  /// now (the inputs alone, corrected at each step by what the horizon learned, as PX4's EKF2
+  /// does). Other measurements (update()) are fused at the horizon when they arrive. The horizon
+  /// lags at most Delay input samples. 0, or no delay line: fixes are fused when they arrive, as
+  /// if of the state's time (measured, x500: over 20 ms late false-alarms in dynamic flight, 100
+  /// ms late crashes the recovery after an alarm). Set it in both estimators' aiding
+  /// (MarsParams::resilient and MarsParams::standard).
+  Scalar fixDelayS{Scalar(0)};
 };
 
 /// Initial standard deviations for (re-)initialisation.

@@ -5,7 +5,7 @@
 /// position/velocity (GPS or motion capture) and compass heading. By default over
 /// [p, v, q, Omega, wind, d_f, d_tau] (RseDisturbanceModel); the paper's [p, v, q, Omega] with
 /// RseProcessModel as the third template argument. With a delay line (the Delay template
-/// argument) fixes that arrive late are fused at a delayed horizon (RseParams::fixDelayS).
+/// argument) fixes that arrive late are fused at a delayed horizon (AidingParams::fixDelayS).
 
 #include <cmath>
 #include <cstdint>
@@ -127,24 +127,13 @@ template <typename Scalar, int N> struct RseParams {
   Scalar reacquireAfterRejectedS{Scalar(0.3)};
   InitSigmas<Scalar> reacquire{Scalar(0.5), Scalar(0.5), Scalar(0.3), Scalar(0.5)};
   AidingParams<Scalar> aiding{rseAiding<Scalar>()};
-  /// The position source's latency (s): its fixes are stamped when measured and arrive this much
-  /// later (PX4's EKF2_GPS_DELAY, 110 ms by default; motion capture 5-20 ms). With a delay line
-  /// (ResilientEstimator's Delay capacity > 0) the filter runs at a horizon this far behind the
-  /// newest tachometer sample and fuses fixes and headings when the horizon reaches their stamps;
-  /// an output predictor carries the estimate from the horizon to now (the rotor model alone,
-  /// corrected at each step by what the horizon learned, as PX4's EKF2 does with the IMU). Other
-  /// measurements (update()) are fused at the horizon when they arrive. The horizon lags at most
-  /// Delay tachometer samples. 0, or no delay line: fixes are fused when they arrive, as if of
-  /// the state's time (measured, x500: over 20 ms late false-alarms in dynamic flight; 100 ms
-  /// late crashes the recovery after an alarm).
-  Scalar fixDelayS{Scalar(0)};
 };
 
 /// The MARS resilient state estimator for an N-rotor airframe; Model is RseDisturbanceModel
 /// (default) or the paper's RseProcessModel. All calls return a Status; anything but Ok leaves
 /// state, covariance and clock untouched. Time stamps in microseconds.
 /// Compact: the Ekf's size-optimised kernels (see Ekf). Delay: capacity of the delay line in
-/// tachometer samples (RseParams::fixDelayS; 0: none, no memory spent): at least the position
+/// tachometer samples (AidingParams::fixDelayS; 0: none, no memory spent): at least the position
 /// source's latency over the tachometer period (32 at 250 Hz hold 128 ms).
 template <typename Scalar, int N, typename Model = RseDisturbanceModel<Scalar>, bool Compact = kCompactDefault,
           int Delay = 0>
@@ -182,7 +171,7 @@ class ResilientEstimator {
     const Scalar st = params.gapTorqueSigma > Scalar(0) ? params.gapTorqueSigma : Scalar(0.0025) * weight * arm;
     gapWrenchVariance_ << Vector3<Scalar>::Constant(sf * sf), Vector3<Scalar>::Constant(st * st);
     if constexpr (kDelay > 0) {
-      const bool on = params.fixDelayS > Scalar(0);
+      const bool on = params.aiding.fixDelayS > Scalar(0);
       if (out_.active && !on) flushHorizon();  // the horizon catches up with what is held
       if (!out_.active && on && filter_.initialized()) syncOutput();
       out_.active = on;
@@ -258,30 +247,6 @@ class ResilientEstimator {
     RotorSpeeds<Scalar, N> w{RotorSpeeds<Scalar, N>::Zero()}, sigma{RotorSpeeds<Scalar, N>::Zero()};
     RotorSpeeds<Scalar, N> omegaDot{RotorSpeeds<Scalar, N>::Zero()}, omegaDotVar{RotorSpeeds<Scalar, N>::Zero()};
     bool hasSigma{false};
-  };
-  struct QueuedAiding {  ///< a fix (p, v) or a heading (psi) waiting for the horizon
-    std::int64_t tUs{0};
-    Vector3<Scalar> p{Vector3<Scalar>::Zero()}, v{Vector3<Scalar>::Zero()};
-    Scalar psi{0};
-    bool heading{false};
-  };
-  struct LineEntry {  ///< a sample waiting for the horizon, the output's state after it and C then
-    RotorSample sample{};
-    State x{};
-    typename State::Tangent c{State::Tangent::Zero()};
-  };
-  struct OutputPredictor {
-    State x{};  ///< the estimate at tUs
-    std::int64_t tUs{0};
-    std::int64_t pendingUs{-1};                     ///< a jump beyond maxDt waiting for confirmation
-    std::int64_t lastFixUs{-1}, lastHeadingUs{-1};  ///< last held stamps (later ones must be newer)
-    RseInput<Scalar> in[2]{};                       ///< held and last wrench of the output, as inputs_ of the filter
-    int held{0}, last{1};
-    bool hasHeld{false};
-    bool active{false};                                 ///< the horizon is delayed (RseParams::fixDelayS > 0)
-    typename State::Tangent C{State::Tangent::Zero()};  ///< sum of the corrections so far
-    detail::DelayLine<LineEntry, QueuedAiding, (Delay > 0 ? Delay : 1)> line{};
-    Status lastDeferred{Status::Ok};
   };
 
   Status predictFrom(std::int64_t tUs, const RotorSpeeds<Scalar, N>& omega, const RotorSpeeds<Scalar, N>* sigma,
@@ -380,7 +345,7 @@ class ResilientEstimator {
 
   /// Fuses one position + velocity fix (earth frame) stamped tUs (when it was measured); re-acquires
   /// a lost attitude (RseParams::reacquireTiltSigma) from an accepted fix, returning Reanchored.
-  /// With a delayed horizon (RseParams::fixDelayS) a fix stamped after the horizon is held until
+  /// With a delayed horizon (AidingParams::fixDelayS) a fix stamped after the horizon is held until
   /// the horizon reaches it (Deferred; info is not written, the outcome is deferredStatus()).
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
@@ -399,6 +364,15 @@ class ResilientEstimator {
       return out_.lastDeferred;
     else
       return Status::Ok;
+  }
+  /// Samples the delayed horizon had to take early because its line was full (the Delay
+  /// capacity holds less than fixDelayS of samples): late fixes were then fused stale. 0 when
+  /// the line is long enough.
+  std::uint32_t horizonShortfalls() const {
+    if constexpr (kDelay > 0)
+      return out_.shortfalls;
+    else
+      return 0;
   }
   /// How far the filter's horizon is behind the estimate (us; 0 without a delayed horizon).
   std::int64_t horizonLagUs() const {
@@ -601,19 +575,19 @@ class ResilientEstimator {
   /// The wrench (and covariance) used by the last accepted prediction (of the estimate).
   const RseInput<Scalar>& lastInput() const {
     if constexpr (kDelay > 0)
-      if (out_.active) return out_.in[out_.last];
+      if (out_.active) return outIn_.in[outIn_.last];
     return inputs_[last_];
   }
   /// The wrench acting now: formed from the latest tachometer sample, held until the next.
   const RseInput<Scalar>& currentInput() const {
     if constexpr (kDelay > 0)
-      if (out_.active) return out_.in[out_.held];
+      if (out_.active) return outIn_.in[outIn_.held];
     return inputs_[held_];
   }
   /// Whether a tachometer sample has arrived since initialisation (currentInput() is valid).
   bool hasInput() const {
     if constexpr (kDelay > 0)
-      if (out_.active) return out_.hasHeld;
+      if (out_.active) return outIn_.hasHeld;
     return hasHeld_;
   }
   /// Time of the estimate (of the newest tachometer sample with a delayed horizon).
@@ -834,132 +808,87 @@ class ResilientEstimator {
       return false;
   }
 
-  // ---- the delayed horizon (Delay > 0 and RseParams::fixDelayS > 0)
-  // The filter (state, covariance, health) runs at the horizon, fixDelayS behind the newest
-  // tachometer sample; each sample waits in the line until the horizon reaches it. The output
-  // predictor carries the estimate to now with the rotor model alone (state only, no
-  // covariance), and after each horizon step takes the difference between the filter and what
-  // it predicted for that time, dx = x_h [-] (x_i [+] (C - c_i)), C the sum of the corrections
-  // so far and c_i its value when sample i was pushed: the correction the fixes made at the
-  // horizon reaches the estimate one sample later, and what it implies further (a velocity
-  // correction's position) over the next fixDelayS. One state prediction and one [-]/[+] per
-  // step, whatever the line's length.
+  // ---- the delayed horizon (Delay > 0 and AidingParams::fixDelayS > 0)
+  // The filter (state, covariance, health) runs fixDelayS behind the newest tachometer sample;
+  // each sample waits in the line until the horizon reaches it. The output predictor carries
+  // the estimate to now with the rotor model alone (state only) and is corrected after each
+  // horizon step (detail::DelayedHorizon).
 
-  void syncOutput() {
-    out_.x = filter_.state();
-    out_.tUs = filter_.timeUs();
-    out_.pendingUs = out_.lastFixUs = out_.lastHeadingUs = -1;
-    out_.in[0] = inputs_[0];
-    out_.in[1] = inputs_[1];
-    out_.held = held_;
-    out_.last = last_;
-    out_.hasHeld = hasHeld_;
-    out_.C.setZero();
-    out_.line.clear();
-    out_.lastDeferred = Status::Ok;
+  // a member template: an explicit instantiation of the class without a line leaves it out
+  template <int D = Delay> void syncOutput() {
+    out_.reset(filter_.state(), filter_.timeUs());
+    outIn_.in[0] = inputs_[0];
+    outIn_.in[1] = inputs_[1];
+    outIn_.held = held_;
+    outIn_.last = last_;
+    outIn_.hasHeld = hasHeld_;
   }
 
-  /// The output predictor's step to the sample's time, with the clock rules of AidedFilter::predict
-  /// (a jump beyond maxDt waits for the next sample to confirm it; bridged up to maxBridgeS,
-  /// beyond held); then the line takes the sample and the horizon follows.
-  Status outputStep(const RotorSample& smp) {
+  /// The output predictor's step to the sample's time (the clock rules of AidedFilter::predict),
+  /// then the line takes the sample and the horizon follows.
+  template <int D = Delay> Status outputStep(const RotorSample& smp) {
     const AidingParams<Scalar>& a = params_.aiding;
-    if (smp.tUs < out_.tUs) return Status::OutOfOrder;
-    if (smp.tUs == out_.tUs) return Status::BadTimeStep;
-    const Scalar dt = Scalar(double(smp.tUs - out_.tUs) * 1e-6);
     int steps = 1;
-    if (dt > a.maxDt) {
-      const bool confirmed =
-          out_.pendingUs >= 0 && smp.tUs > out_.pendingUs && Scalar(double(smp.tUs - out_.pendingUs) * 1e-6) <= a.maxDt;
-      if (!confirmed) {
-        out_.pendingUs = smp.tUs;
-        return Status::BadTimeStep;
-      }
-      steps = dt <= a.maxBridgeS ? int(dt / a.maxDt) + 1 : 0;
+    const Status c = out_.admit(smp.tUs, a.maxDt, a.maxBridgeS, steps);
+    if (c != Status::Ok) return c;
+    if (out_.full()) {
+      ++out_.shortfalls;  // the horizon takes the oldest sample first: it lags fewer samples
+      horizonStep(out_.front());
+      out_.pop();
     }
-    if (out_.line.full()) {  // the horizon takes the oldest sample first: it lags fewer samples
-      horizonStep(out_.line.front());
-      out_.line.pop();
-    }
-    if (!out_.hasHeld) formInput(out_.x, smp, out_.in[out_.held]);
+    OutputInputs& o = outIn_;
+    if (!o.hasHeld) formInput(out_.x, smp, o.in[o.held]);
+    const Scalar dt = Scalar(double(smp.tUs - out_.tUs) * 1e-6) / Scalar(steps > 0 ? steps : 1);
     State x = out_.x;
-    for (int k = 0; k < steps; ++k) x = model_.propagate(x, out_.in[out_.held], dt / Scalar(steps), nullptr, nullptr);
+    for (int k = 0; k < steps; ++k) x = model_.propagate(x, o.in[o.held], dt, nullptr, nullptr);
     if (!x.allFinite()) return Status::NonFinite;
-    out_.pendingUs = -1;
-    out_.x = x;
-    out_.tUs = smp.tUs;
+    out_.push(x, smp.tUs, smp);
     ++revision_;
-    out_.last = out_.held;
-    out_.held ^= 1;
-    formInput(out_.x, smp, out_.in[out_.held]);
-    if constexpr (kDisturbance) holdUncertainty(out_.in[out_.last], out_.in[out_.held]);
-    out_.hasHeld = true;
-    LineEntry& e = out_.line.push();
-    e.sample = smp;
-    e.x = out_.x;
-    e.c = out_.C;
-    const std::int64_t horizon = out_.tUs - durationUs(params_.fixDelayS);
-    while (!out_.line.empty() && out_.line.front().sample.tUs <= horizon) {
-      horizonStep(out_.line.front());
-      out_.line.pop();
+    o.last = o.held;
+    o.held ^= 1;
+    formInput(out_.x, smp, o.in[o.held]);
+    if constexpr (kDisturbance) holdUncertainty(o.in[o.last], o.in[o.held]);
+    o.hasHeld = true;
+    while (out_.due(durationUs(a.fixDelayS))) {
+      horizonStep(out_.front());
+      out_.pop();
     }
     return steps > 1 ? Status::Bridged : steps == 0 ? Status::Reanchored : Status::Ok;
   }
 
-  /// The horizon to sample e: the measurements due before it, the filter's prediction, the
+  /// The horizon to sample e: the held measurements due before it, the filter's prediction, the
   /// output's correction.
-  void horizonStep(const LineEntry& e) {
-    fuseDue(e.sample.tUs - 1);
+  template <typename Entry> void horizonStep(const Entry& e) {
+    fuseDue(e.tUs - 1);
     const Status s = filterStep(e.sample);
-    if (!accepted(s) || filter_.timeUs() != e.sample.tUs) return;
-    using Tangent = typename State::Tangent;
-    const Tangent dx = filter_.state().minus(e.x.plus(Tangent(out_.C - e.c)));
-    const State x = out_.x.plus(dx);
-    if (!dx.allFinite() || !x.allFinite()) return;
-    out_.C += dx;
-    out_.x = x;
-    ++revision_;
-    using std::abs;
-    if (out_.C.cwiseAbs().maxCoeff() > Scalar(1)) {  // keep the sums small (float)
-      for (int i = 0; i < out_.line.size(); ++i) out_.line.at(i).c -= out_.C;
-      out_.C.setZero();
-    }
+    if (accepted(s) && filter_.timeUs() == e.tUs && out_.correct(filter_.state(), e)) ++revision_;
   }
 
   /// Fuses the held measurements stamped at or before tUs, earliest first.
-  void fuseDue(std::int64_t tUs) {
-    for (int i = out_.line.dueBy(tUs); i >= 0; i = out_.line.dueBy(tUs)) fuseQueued(i);
+  template <int D = Delay> void fuseDue(std::int64_t tUs) {
+    for (int i = out_.dueBy(tUs); i >= 0; i = out_.dueBy(tUs)) fuseHeld(out_.take(i));
   }
-  void fuseQueued(int i) {
-    const QueuedAiding m = out_.line.queuedAt(i);
-    out_.line.dequeue(i);
+  template <int D = Delay> void fuseHeld(const detail::HeldAiding<Scalar>& m) {
     out_.lastDeferred = m.heading ? fuseHeading(m.tUs, m.psi, nullptr) : fusePositionVelocity(m.tUs, m.p, m.v, nullptr);
   }
 
-  /// Holds a fix (p, v) or a heading (p null) stamped after the horizon until it reaches it.
+  /// Holds a fix (p, v) or a heading (p null) stamped after the horizon until it reaches it; a
+  /// full queue fuses its earliest first.
+  template <int D = Delay>
   Status defer(std::int64_t tUs, const Vector3<Scalar>* p, const Vector3<Scalar>* v, Scalar psi) {
-    const bool heading = p == nullptr;
-    if (tUs - out_.tUs > params_.aiding.maxMeasurementLeadUs) return Status::BadTimestamp;
-    std::int64_t& last = heading ? out_.lastHeadingUs : out_.lastFixUs;
-    if (tUs <= last) return Status::OutOfOrder;
-    if (out_.line.queueFull()) fuseQueued(out_.line.earliest());  // the oldest waits no longer
-    QueuedAiding& m = out_.line.enqueue();
-    m.tUs = tUs;
-    m.heading = heading;
-    if (p) m.p = *p;
-    if (v) m.v = *v;
-    m.psi = psi;
-    last = tUs;
-    return Status::Deferred;
+    const Status a = out_.admitHold(tUs, p == nullptr, params_.aiding.maxMeasurementLeadUs);
+    if (a != Status::Ok) return a;
+    if (out_.queueFull()) fuseHeld(out_.take(out_.earliest()));
+    return out_.hold(tUs, p, v, psi);
   }
 
   /// The horizon catches up with everything held (the delay switched off).
-  void flushHorizon() {
-    while (!out_.line.empty()) {
-      horizonStep(out_.line.front());
-      out_.line.pop();
+  template <int D = Delay> void flushHorizon() {
+    while (!out_.empty()) {
+      horizonStep(out_.front());
+      out_.pop();
     }
-    for (int i = out_.line.earliest(); i >= 0; i = out_.line.earliest()) fuseQueued(i);
+    for (int i = out_.earliest(); i >= 0; i = out_.earliest()) fuseHeld(out_.take(i));
   }
 
   /// Writes the wrench of the sample smp at the estimate x into in (formed in place: no copy of
@@ -1137,8 +1066,15 @@ class ResilientEstimator {
   std::uint32_t revision_{0};
   std::uint32_t reacquisitions_{0};
 
-  struct NoOutputPredictor {};
-  std::conditional_t<(Delay > 0), OutputPredictor, NoOutputPredictor> out_{};
+  /// The output predictor's wrench, as inputs_ is the filter's: held and last, by index.
+  struct OutputInputs {
+    RseInput<Scalar> in[2]{};
+    int held{0}, last{1};
+    bool hasHeld{false};
+  };
+  struct NoOutputInputs {};
+  detail::DelayedHorizonOf<State, RotorSample, Delay> out_{};  ///< the delayed horizon (nothing without a line)
+  std::conditional_t<(Delay > 0), OutputInputs, NoOutputInputs> outIn_{};
 };
 
 /// The paper's 12-state RSE ([p, v, q, Omega]: no wind or disturbance states).
@@ -1146,7 +1082,7 @@ template <typename Scalar, int N>
 using PaperResilientEstimator = ResilientEstimator<Scalar, N, RseProcessModel<Scalar>>;
 
 /// The default RSE with a delay line of Delay tachometer samples, for a position source whose
-/// fixes arrive late (set RseParams::fixDelayS to its latency).
+/// fixes arrive late (set AidingParams::fixDelayS to its latency).
 template <typename Scalar, int N, int Delay = 32>
 using DelayedResilientEstimator = ResilientEstimator<Scalar, N, RseDisturbanceModel<Scalar>, kCompactDefault, Delay>;
 

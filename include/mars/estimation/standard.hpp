@@ -9,6 +9,7 @@
 #include "mars/core/math.hpp"
 #include "mars/core/status.hpp"
 #include "mars/estimation/aided_filter.hpp"
+#include "mars/estimation/detail/delay_line.hpp"
 #include "mars/estimation/state.hpp"
 
 namespace mars {
@@ -126,12 +127,16 @@ template <typename Scalar> class StationaryInitializer {
 };
 
 /// The IMU-driven standard estimator. Same status rules and time stamps as ResilientEstimator.
-/// Compact: the Ekf's size-optimised kernels (see Ekf).
-template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimator {
+/// Compact: the Ekf's size-optimised kernels (see Ekf). Delay: capacity of the delay line in IMU
+/// samples for late fixes (AidingParams::fixDelayS; 0: none, no memory spent).
+template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class StandardEstimator {
+  static_assert(Delay >= 0, "the delay line's capacity is a number of samples");
+
  public:
   using State = ImuNavState<Scalar>;
   using Covariance = typename AidedFilter<State, Compact>::Covariance;
   using Params = StandardParams<Scalar>;
+  static constexpr int kDelay = Delay;
 
   explicit StandardEstimator(const Params& params = Params{}) { setParams(params); }
   void setParams(const Params& params) {
@@ -142,10 +147,21 @@ template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimat
     filter_.setPropagationInterval(k < 1                                 ? 1
                                    : k > Filter::kMaxPropagationInterval ? Filter::kMaxPropagationInterval
                                                                          : k);
+    if constexpr (kDelay > 0) {
+      const bool on = params.aiding.fixDelayS > Scalar(0);
+      if (out_.active && !on) flushHorizon();  // the horizon catches up with what is held
+      if (!out_.active && on && filter_.initialized()) out_.reset(filter_.state(), filter_.timeUs());
+      out_.active = on;
+    }
   }
   const Params& params() const { return params_; }
 
-  Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) { return filter_.initialize(tUs, x0, P0); }
+  Status initialize(std::int64_t tUs, const State& x0, const Covariance& P0) {
+    const Status s = filter_.initialize(tUs, x0, P0);
+    if constexpr (kDelay > 0)
+      if (s == Status::Ok) out_.reset(filter_.state(), filter_.timeUs());
+    return s;
+  }
 
   /// Stationary initialisation: attitude and gyro bias from an averaged IMU period.
   Status initializeStationary(std::int64_t tUs, const StationaryInitializer<Scalar>& init, const Vector3<Scalar>& p,
@@ -158,21 +174,65 @@ template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimat
     return initialize(tUs, x, covarianceFrom(s));
   }
 
-  /// Predicts to tUs with one IMU sample.
+  /// Predicts to tUs with one IMU sample (with a delayed horizon: the output predictor, and the
+  /// filter with the samples the horizon reached).
   Status predict(std::int64_t tUs, const ImuSample<Scalar>& imu) {
-    const Status s = filter_.predict(model_, imu, tUs, params_.aiding);
+    Status s;
+    if constexpr (kDelay > 0)
+      s = out_.active ? outputStep(tUs, imu) : filter_.predict(model_, imu, tUs, params_.aiding);
+    else
+      s = filter_.predict(model_, imu, tUs, params_.aiding);
     if (accepted(s)) lastImu_ = imu;
     return s;
   }
 
+  /// Fuses a position/velocity fix stamped tUs (when measured); with a delayed horizon one
+  /// stamped after the horizon is held until it reaches it (Deferred; info not written).
   Status updatePositionVelocity(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
                                 Innovation<Scalar, 6>* info = nullptr) {
+    if constexpr (kDelay > 0) {
+      if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
+        if (!(p.allFinite() && v.allFinite())) return Status::NonFinite;
+        return defer(tUs, &p, &v, Scalar(0));
+      }
+    }
     return filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
   }
+  /// The outcome of the last held fix or heading the horizon fused (Ok before any).
+  Status deferredStatus() const {
+    if constexpr (kDelay > 0)
+      return out_.lastDeferred;
+    else
+      return Status::Ok;
+  }
+  /// Samples the delayed horizon had to take early because its line was full (the Delay
+  /// capacity holds less than fixDelayS of samples): late fixes were then fused stale. 0 when
+  /// the line is long enough.
+  std::uint32_t horizonShortfalls() const {
+    if constexpr (kDelay > 0)
+      return out_.shortfalls;
+    else
+      return 0;
+  }
+  /// How far the filter's horizon is behind the estimate (us; 0 without a delayed horizon).
+  std::int64_t horizonLagUs() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.tUs - filter_.timeUs();
+    return 0;
+  }
+  /// The filter's own state, at its horizon.
+  const State& horizonState() const { return filter_.state(); }
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
   std::uint32_t fixJumps() const { return filter_.fixJumps(); }
 
+  /// Fuses a compass heading stamped tUs; held for a delayed horizon as a fix is.
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
+    if constexpr (kDelay > 0) {
+      if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
+        if (!std::isfinite(psi)) return Status::NonFinite;
+        return defer(tUs, nullptr, nullptr, psi);
+      }
+    }
     return filter_.updateHeading(tUs, psi, params_.aiding, info);
   }
 
@@ -188,8 +248,8 @@ template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimat
   /// Current estimate; Omega is the last gyro sample minus the estimated bias.
   Estimate<Scalar> estimate() const {
     Estimate<Scalar> e;
-    const State& x = filter_.state();
-    e.timeUs = filter_.timeUs();
+    const State& x = state();
+    e.timeUs = timeUs();
     e.p = x.p;
     e.v = x.v;
     e.q = x.q;
@@ -198,9 +258,19 @@ template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimat
     return e;
   }
 
-  const State& state() const { return filter_.state(); }
+  /// The estimate at timeUs(): with a delayed horizon the output predictor's.
+  const State& state() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.x;
+    return filter_.state();
+  }
+  /// The filter's covariance (with a delayed horizon, as of the horizon).
   const Covariance& covariance() const { return filter_.covariance(); }
-  std::int64_t timeUs() const { return filter_.timeUs(); }
+  std::int64_t timeUs() const {
+    if constexpr (kDelay > 0)
+      if (out_.active) return out_.tUs;
+    return filter_.timeUs();
+  }
   bool initialized() const { return filter_.initialized(); }
   /// Health from the filter's own evidence (AidedFilter::health).
   Health health() const { return filter_.health(params_.aiding); }
@@ -214,10 +284,64 @@ template <typename Scalar, bool Compact = kCompactDefault> class StandardEstimat
   }
 
  private:
+  // ---- the delayed horizon (as ResilientEstimator's; member templates, so that an explicit
+  // instantiation without a line leaves them out)
+  template <int D = Delay> Status outputStep(std::int64_t tUs, const ImuSample<Scalar>& imu) {
+    if (!filter_.initialized()) return Status::NotInitialized;
+    if (!validTimeUs(tUs)) return Status::BadTimestamp;
+    if (!model_.inputFinite(imu)) return Status::NonFinite;
+    const AidingParams<Scalar>& a = params_.aiding;
+    int steps = 1;
+    const Status c = out_.admit(tUs, a.maxDt, a.maxBridgeS, steps);
+    if (c != Status::Ok) return c;
+    if (out_.full()) {
+      ++out_.shortfalls;
+      horizonStep(out_.front());
+      out_.pop();
+    }
+    const Scalar dt = Scalar(double(tUs - out_.tUs) * 1e-6) / Scalar(steps > 0 ? steps : 1);
+    State x = out_.x;
+    for (int k = 0; k < steps; ++k) x = model_.propagate(x, imu, dt, nullptr, nullptr);
+    if (!x.allFinite()) return Status::NonFinite;
+    out_.push(x, tUs, imu);
+    while (out_.due(durationUs(a.fixDelayS))) {
+      horizonStep(out_.front());
+      out_.pop();
+    }
+    return steps > 1 ? Status::Bridged : steps == 0 ? Status::Reanchored : Status::Ok;
+  }
+  template <typename Entry> void horizonStep(const Entry& e) {
+    fuseDue(e.tUs - 1);
+    const Status s = filter_.predict(model_, e.sample, e.tUs, params_.aiding);
+    if (accepted(s) && filter_.timeUs() == e.tUs) out_.correct(filter_.state(), e);
+  }
+  template <int D = Delay> void fuseDue(std::int64_t tUs) {
+    for (int i = out_.dueBy(tUs); i >= 0; i = out_.dueBy(tUs)) fuseHeld(out_.take(i));
+  }
+  template <int D = Delay> void fuseHeld(const detail::HeldAiding<Scalar>& m) {
+    out_.lastDeferred = m.heading ? filter_.updateHeading(m.tUs, m.psi, params_.aiding, nullptr)
+                                  : filter_.updatePositionVelocity(m.tUs, m.p, m.v, params_.aiding, nullptr);
+  }
+  template <int D = Delay>
+  Status defer(std::int64_t tUs, const Vector3<Scalar>* p, const Vector3<Scalar>* v, Scalar psi) {
+    const Status a = out_.admitHold(tUs, p == nullptr, params_.aiding.maxMeasurementLeadUs);
+    if (a != Status::Ok) return a;
+    if (out_.queueFull()) fuseHeld(out_.take(out_.earliest()));
+    return out_.hold(tUs, p, v, psi);
+  }
+  template <int D = Delay> void flushHorizon() {
+    while (!out_.empty()) {
+      horizonStep(out_.front());
+      out_.pop();
+    }
+    for (int i = out_.earliest(); i >= 0; i = out_.earliest()) fuseHeld(out_.take(i));
+  }
+
   Params params_{};
   ImuProcessModel<Scalar> model_{};
   AidedFilter<State, Compact> filter_{};
   ImuSample<Scalar> lastImu_{};
+  detail::DelayedHorizonOf<State, ImuSample<Scalar>, Delay> out_{};  ///< the delayed horizon (nothing without a line)
 };
 
 using StandardEstimatord = StandardEstimator<double>;

@@ -1,67 +1,172 @@
 #pragma once
 /// @file
-/// Storage of a delayed fusion horizon (ResilientEstimator with a Delay capacity): a ring of K
-/// input samples, oldest first, and a queue of Q stamped aiding measurements waiting for the
-/// horizon. Fixed capacity, no heap; an empty specialisation for K = 0.
+/// The bookkeeping of a delayed fusion horizon (AidingParams::fixDelayS), shared by both
+/// estimators: the output predictor's state and clock, a ring of K input samples waiting for the
+/// horizon (each with the output's state after it), a queue of Q stamped fixes and headings, and
+/// the correction of the output by what the filter learned at the horizon. Fixed capacity, no
+/// heap. The estimator owns the filter and drives it.
+///
+/// The correction: after the filter predicted to sample i's time, dx = x_h [-] (x_i [+] (C -
+/// c_i)), with C the sum of the corrections so far and c_i its value when sample i was pushed;
+/// the estimate moves by dx and C grows by it. A fix fused at the horizon reaches the estimate
+/// one sample later; what it implies further (a velocity correction's position) over the next
+/// fixDelayS. One [-] and two [+] per step, whatever the line's length.
 
 #include <cstdint>
+#include <type_traits>
+
+#include "mars/core/math.hpp"
+#include "mars/core/status.hpp"
 
 namespace mars::detail {
 
-template <typename Entry, typename Aiding, int K, int Q = 16> class DelayLine {
+/// A fix (p, v) or a heading (psi) waiting for the horizon.
+template <typename Scalar> struct HeldAiding {
+  std::int64_t tUs{0};
+  Vector3<Scalar> p{Vector3<Scalar>::Zero()}, v{Vector3<Scalar>::Zero()};
+  Scalar psi{0};
+  bool heading{false};
+};
+
+template <typename State, typename Sample, int K, int Q = 16> class DelayedHorizon {
   static_assert(K > 0 && Q > 0, "a delay line holds at least one sample and one measurement");
 
  public:
-  static constexpr int kCapacity = K;
-  static constexpr int kQueueCapacity = Q;
+  using Scalar = typename State::Scalar;
+  using Tangent = typename State::Tangent;
+  using Aiding = HeldAiding<Scalar>;
+  struct Entry {
+    std::int64_t tUs{0};
+    Sample sample{};
+    State x{};  ///< the output's state after the sample
+    Tangent c{Tangent::Zero()};
+  };
 
-  int size() const { return count_; }
+  State x{};                        ///< the estimate at tUs
+  std::int64_t tUs{0};              ///< its time: the newest sample's
+  bool active{false};               ///< the horizon is delayed (fixDelayS > 0)
+  Status lastDeferred{Status::Ok};  ///< the outcome of the last held measurement the horizon fused
+  /// Samples the horizon took early because the line was full: it lagged less than fixDelayS
+  /// (the line is too short for the delay at this sample rate) and late fixes were fused stale.
+  std::uint32_t shortfalls{0};
+
+  /// Starts the output at the filter's state and time, nothing held.
+  void reset(const State& x0, std::int64_t t0) {
+    x = x0;
+    tUs = t0;
+    pendingUs_ = lastFixUs_ = lastHeadingUs_ = -1;
+    C_.setZero();
+    head_ = count_ = queued_ = 0;
+    lastDeferred = Status::Ok;
+  }
+
+  /// The output's clock, with the rules of AidedFilter::predict: a sample at or before tUs is
+  /// refused; a jump beyond maxDt waits for the next sample to confirm it (BadTimeStep); steps is
+  /// 1, the sub-steps of a bridge (up to maxBridgeS), or 0 beyond it (the state held).
+  Status admit(std::int64_t t, Scalar maxDt, Scalar maxBridgeS, int& steps) {
+    if (t < tUs) return Status::OutOfOrder;
+    if (t == tUs) return Status::BadTimeStep;
+    const Scalar dt = Scalar(double(t - tUs) * 1e-6);
+    steps = 1;
+    if (dt > maxDt) {
+      const bool confirmed = pendingUs_ >= 0 && t > pendingUs_ && Scalar(double(t - pendingUs_) * 1e-6) <= maxDt;
+      if (!confirmed) {
+        pendingUs_ = t;
+        return Status::BadTimeStep;
+      }
+      steps = dt <= maxBridgeS ? int(dt / maxDt) + 1 : 0;
+    }
+    return Status::Ok;
+  }
+  /// The output predicted to t (after admit()), and the sample appended; only while !full().
+  void push(const State& x1, std::int64_t t, const Sample& s) {
+    pendingUs_ = -1;
+    x = x1;
+    tUs = t;
+    Entry& e = ring_[(head_ + count_) % K];
+    ++count_;
+    e.tUs = t;
+    e.sample = s;
+    e.x = x;
+    e.c = C_;
+  }
   bool empty() const { return count_ == 0; }
   bool full() const { return count_ == K; }
-  /// The oldest sample; only while !empty().
   const Entry& front() const { return ring_[head_]; }
-  /// The i-th sample from the oldest, i < size().
-  Entry& at(int i) { return ring_[(head_ + i) % K]; }
   void pop() {
     head_ = (head_ + 1) % K;
     --count_;
   }
-  /// Appends a slot and returns it; only while !full().
-  Entry& push() {
-    Entry& e = ring_[(head_ + count_) % K];
-    ++count_;
-    return e;
+  /// The oldest sample is due for the horizon fixDelayS (delayUs) behind the estimate.
+  bool due(std::int64_t delayUs) const { return count_ > 0 && ring_[head_].tUs <= tUs - delayUs; }
+
+  /// After the filter predicted to e's time: moves the estimate by what the filter learned
+  /// (horizon: the filter's state). False (nothing changed) if the difference is not finite.
+  bool correct(const State& horizon, const Entry& e) {
+    const Tangent dx = horizon.minus(e.x.plus(Tangent(C_ - e.c)));
+    const State y = x.plus(dx);
+    if (!dx.allFinite() || !y.allFinite()) return false;
+    C_ += dx;
+    x = y;
+    using std::abs;
+    if (C_.cwiseAbs().maxCoeff() > Scalar(1)) {  // keep the sums small (float)
+      for (int i = 0; i < count_; ++i) ring_[(head_ + i) % K].c -= C_;
+      C_.setZero();
+    }
+    return true;
   }
 
-  int queued() const { return queued_; }
-  bool queueFull() const { return queued_ == Q; }
-  const Aiding& queuedAt(int i) const { return queue_[i]; }
-  /// Appends a measurement; only while !queueFull().
-  Aiding& enqueue() { return queue_[queued_++]; }
-  /// Removes the i-th queued measurement, keeping the others in arrival order.
-  void dequeue(int i) {
-    for (int j = i + 1; j < queued_; ++j) queue_[j - 1] = queue_[j];
-    --queued_;
+  /// Whether a fix or a heading stamped t may be held: BadTimestamp beyond maxLeadUs ahead of
+  /// the estimate, OutOfOrder at or before the last held one of its kind.
+  Status admitHold(std::int64_t t, bool heading, std::int64_t maxLeadUs) const {
+    if (t - tUs > maxLeadUs) return Status::BadTimestamp;
+    if (t <= (heading ? lastHeadingUs_ : lastFixUs_)) return Status::OutOfOrder;
+    return Status::Ok;
   }
-  /// Index of the earliest-stamped queued measurement stamped at or before tUs, -1 if none.
-  int dueBy(std::int64_t tUs) const {
+  /// Holds a fix (p, v) or a heading (p null) stamped t for the horizon (after admitHold(); only
+  /// while !queueFull()).
+  Status hold(std::int64_t t, const Vector3<Scalar>* p, const Vector3<Scalar>* v, Scalar psi) {
+    const bool heading = p == nullptr;
+    (heading ? lastHeadingUs_ : lastFixUs_) = t;
+    Aiding& m = queue_[queued_++];
+    m.tUs = t;
+    m.heading = heading;
+    if (p) m.p = *p;
+    if (v) m.v = *v;
+    m.psi = psi;
+    return Status::Deferred;
+  }
+  bool queueFull() const { return queued_ == Q; }
+  /// Index of the earliest-stamped held measurement stamped at or before t (-1: none); of two
+  /// with one stamp, the one held first.
+  int dueBy(std::int64_t t) const {
     int best = -1;
     for (int i = 0; i < queued_; ++i)
-      if (queue_[i].tUs <= tUs && (best < 0 || queue_[i].tUs < queue_[best].tUs)) best = i;
+      if (queue_[i].tUs <= t && (best < 0 || queue_[i].tUs < queue_[best].tUs)) best = i;
     return best;
   }
-  /// Index of the earliest-stamped queued measurement, -1 if none.
   int earliest() const { return dueBy(INT64_MAX); }
-
-  void clear() { head_ = count_ = queued_ = 0; }
+  /// Removes the i-th held measurement and returns it.
+  Aiding take(int i) {
+    const Aiding m = queue_[i];
+    for (int j = i + 1; j < queued_; ++j) queue_[j - 1] = queue_[j];
+    --queued_;
+    return m;
+  }
 
  private:
   Entry ring_[K]{};
   Aiding queue_[Q]{};
+  Tangent C_{Tangent::Zero()};
+  std::int64_t pendingUs_{-1}, lastFixUs_{-1}, lastHeadingUs_{-1};
   int head_{0}, count_{0}, queued_{0};
 };
 
-/// No delay line (K = 0): nothing stored.
-template <typename Entry, typename Aiding, int Q> class DelayLine<Entry, Aiding, 0, Q> {};
+/// No delay line.
+struct NoDelayedHorizon {};
+
+/// DelayedHorizon for K > 0, else nothing stored.
+template <typename State, typename Sample, int K>
+using DelayedHorizonOf = std::conditional_t<(K > 0), DelayedHorizon<State, Sample, (K > 0 ? K : 1)>, NoDelayedHorizon>;
 
 }  // namespace mars::detail
