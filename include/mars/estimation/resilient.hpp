@@ -352,34 +352,20 @@ class ResilientEstimator {
     if constexpr (kDelay > 0) {
       if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
         if (!(p.allFinite() && v.allFinite())) return Status::NonFinite;
-        return defer(tUs, &p, &v, Scalar(0));
+        return out_.defer(tUs, &p, &v, Scalar(0), params_.aiding.maxMeasurementLeadUs, fuseHeld());
       }
     }
     return fusePositionVelocity(tUs, p, v, info);
   }
 
   /// The outcome of the last held fix or heading the horizon fused (Ok before any).
-  Status deferredStatus() const {
-    if constexpr (kDelay > 0)
-      return out_.lastDeferred;
-    else
-      return Status::Ok;
-  }
+  Status deferredStatus() const { return out_.deferred(); }
   /// Samples the delayed horizon had to take early because its line was full (the Delay
   /// capacity holds less than fixDelayS of samples): late fixes were then fused stale. 0 when
   /// the line is long enough.
-  std::uint32_t horizonShortfalls() const {
-    if constexpr (kDelay > 0)
-      return out_.shortfalls;
-    else
-      return 0;
-  }
+  std::uint32_t horizonShortfalls() const { return out_.shortfallCount(); }
   /// How far the filter's horizon is behind the estimate (us; 0 without a delayed horizon).
-  std::int64_t horizonLagUs() const {
-    if constexpr (kDelay > 0)
-      if (out_.active) return out_.tUs - filter_.timeUs();
-    return 0;
-  }
+  std::int64_t horizonLagUs() const { return out_.lagUs(filter_.timeUs()); }
   /// The filter's own state, at its horizon (state() without a delayed horizon).
   const State& horizonState() const { return filter_.state(); }
   /// Re-acquisitions of a lost attitude (Reanchored by a fix, now or when the horizon reached
@@ -500,7 +486,7 @@ class ResilientEstimator {
     if constexpr (kDelay > 0) {
       if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
         if (!std::isfinite(psi)) return Status::NonFinite;
-        return defer(tUs, nullptr, nullptr, psi);
+        return out_.defer(tUs, nullptr, nullptr, psi, params_.aiding.maxMeasurementLeadUs, fuseHeld());
       }
     }
     return fuseHeading(tUs, psi, info);
@@ -831,11 +817,7 @@ class ResilientEstimator {
     int steps = 1;
     const Status c = out_.admit(smp.tUs, a.maxDt, a.maxBridgeS, steps);
     if (c != Status::Ok) return c;
-    if (out_.full()) {
-      ++out_.shortfalls;  // the horizon takes the oldest sample first: it lags fewer samples
-      horizonStep(out_.front());
-      out_.pop();
-    }
+    out_.makeRoom(horizon());  // a full line passes its oldest sample to the horizon early
     OutputInputs& o = outIn_;
     if (!o.hasHeld) formInput(out_.x, smp, o.in[o.held]);
     const Scalar dt = Scalar(double(smp.tUs - out_.tUs) * 1e-6) / Scalar(steps > 0 ? steps : 1);
@@ -849,47 +831,26 @@ class ResilientEstimator {
     formInput(out_.x, smp, o.in[o.held]);
     if constexpr (kDisturbance) holdUncertainty(o.in[o.last], o.in[o.held]);
     o.hasHeld = true;
-    while (out_.due(durationUs(a.fixDelayS))) {
-      horizonStep(out_.front());
-      out_.pop();
-    }
+    out_.advance(durationUs(a.fixDelayS), horizon());
     return steps > 1 ? Status::Bridged : steps == 0 ? Status::Reanchored : Status::Ok;
   }
 
-  /// The horizon to sample e: the held measurements due before it, the filter's prediction, the
-  /// output's correction.
-  template <typename Entry> void horizonStep(const Entry& e) {
-    fuseDue(e.tUs - 1);
-    const Status s = filterStep(e.sample);
-    if (accepted(s) && filter_.timeUs() == e.tUs && out_.correct(filter_.state(), e)) ++revision_;
+  /// The horizon's step to a line entry: the held measurements due before it, the filter's
+  /// prediction, the output's correction.
+  template <int D = Delay> auto horizon() {
+    return [this](const auto& e) {
+      out_.fuseDue(e.tUs - 1, fuseHeld());
+      const Status s = filterStep(e.sample);
+      if (accepted(s) && filter_.timeUs() == e.tUs && out_.correct(filter_.state(), e)) ++revision_;
+    };
   }
-
-  /// Fuses the held measurements stamped at or before tUs, earliest first.
-  template <int D = Delay> void fuseDue(std::int64_t tUs) {
-    for (int i = out_.dueBy(tUs); i >= 0; i = out_.dueBy(tUs)) fuseHeld(out_.take(i));
+  /// The horizon's fusion of a held fix or heading.
+  template <int D = Delay> auto fuseHeld() {
+    return [this](const detail::HeldAiding<Scalar>& m) {
+      return m.heading ? fuseHeading(m.tUs, m.psi, nullptr) : fusePositionVelocity(m.tUs, m.p, m.v, nullptr);
+    };
   }
-  template <int D = Delay> void fuseHeld(const detail::HeldAiding<Scalar>& m) {
-    out_.lastDeferred = m.heading ? fuseHeading(m.tUs, m.psi, nullptr) : fusePositionVelocity(m.tUs, m.p, m.v, nullptr);
-  }
-
-  /// Holds a fix (p, v) or a heading (p null) stamped after the horizon until it reaches it; a
-  /// full queue fuses its earliest first.
-  template <int D = Delay>
-  Status defer(std::int64_t tUs, const Vector3<Scalar>* p, const Vector3<Scalar>* v, Scalar psi) {
-    const Status a = out_.admitHold(tUs, p == nullptr, params_.aiding.maxMeasurementLeadUs);
-    if (a != Status::Ok) return a;
-    if (out_.queueFull()) fuseHeld(out_.take(out_.earliest()));
-    return out_.hold(tUs, p, v, psi);
-  }
-
-  /// The horizon catches up with everything held (the delay switched off).
-  template <int D = Delay> void flushHorizon() {
-    while (!out_.empty()) {
-      horizonStep(out_.front());
-      out_.pop();
-    }
-    for (int i = out_.earliest(); i >= 0; i = out_.earliest()) fuseHeld(out_.take(i));
-  }
+  template <int D = Delay> void flushHorizon() { out_.flush(horizon(), fuseHeld()); }
 
   /// Writes the wrench of the sample smp at the estimate x into in (formed in place: no copy of
   /// the 6x6 covariance).

@@ -193,33 +193,19 @@ template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class 
     if constexpr (kDelay > 0) {
       if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
         if (!(p.allFinite() && v.allFinite())) return Status::NonFinite;
-        return defer(tUs, &p, &v, Scalar(0));
+        return out_.defer(tUs, &p, &v, Scalar(0), params_.aiding.maxMeasurementLeadUs, fuseHeld());
       }
     }
     return filter_.updatePositionVelocity(tUs, p, v, params_.aiding, info);
   }
   /// The outcome of the last held fix or heading the horizon fused (Ok before any).
-  Status deferredStatus() const {
-    if constexpr (kDelay > 0)
-      return out_.lastDeferred;
-    else
-      return Status::Ok;
-  }
+  Status deferredStatus() const { return out_.deferred(); }
   /// Samples the delayed horizon had to take early because its line was full (the Delay
   /// capacity holds less than fixDelayS of samples): late fixes were then fused stale. 0 when
   /// the line is long enough.
-  std::uint32_t horizonShortfalls() const {
-    if constexpr (kDelay > 0)
-      return out_.shortfalls;
-    else
-      return 0;
-  }
+  std::uint32_t horizonShortfalls() const { return out_.shortfallCount(); }
   /// How far the filter's horizon is behind the estimate (us; 0 without a delayed horizon).
-  std::int64_t horizonLagUs() const {
-    if constexpr (kDelay > 0)
-      if (out_.active) return out_.tUs - filter_.timeUs();
-    return 0;
-  }
+  std::int64_t horizonLagUs() const { return out_.lagUs(filter_.timeUs()); }
   /// The filter's own state, at its horizon.
   const State& horizonState() const { return filter_.state(); }
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
@@ -230,7 +216,7 @@ template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class 
     if constexpr (kDelay > 0) {
       if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs()) {
         if (!std::isfinite(psi)) return Status::NonFinite;
-        return defer(tUs, nullptr, nullptr, psi);
+        return out_.defer(tUs, nullptr, nullptr, psi, params_.aiding.maxMeasurementLeadUs, fuseHeld());
       }
     }
     return filter_.updateHeading(tUs, psi, params_.aiding, info);
@@ -294,48 +280,29 @@ template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class 
     int steps = 1;
     const Status c = out_.admit(tUs, a.maxDt, a.maxBridgeS, steps);
     if (c != Status::Ok) return c;
-    if (out_.full()) {
-      ++out_.shortfalls;
-      horizonStep(out_.front());
-      out_.pop();
-    }
+    out_.makeRoom(horizon());
     const Scalar dt = Scalar(double(tUs - out_.tUs) * 1e-6) / Scalar(steps > 0 ? steps : 1);
     State x = out_.x;
     for (int k = 0; k < steps; ++k) x = model_.propagate(x, imu, dt, nullptr, nullptr);
     if (!x.allFinite()) return Status::NonFinite;
     out_.push(x, tUs, imu);
-    while (out_.due(durationUs(a.fixDelayS))) {
-      horizonStep(out_.front());
-      out_.pop();
-    }
+    out_.advance(durationUs(a.fixDelayS), horizon());
     return steps > 1 ? Status::Bridged : steps == 0 ? Status::Reanchored : Status::Ok;
   }
-  template <typename Entry> void horizonStep(const Entry& e) {
-    fuseDue(e.tUs - 1);
-    const Status s = filter_.predict(model_, e.sample, e.tUs, params_.aiding);
-    if (accepted(s) && filter_.timeUs() == e.tUs) out_.correct(filter_.state(), e);
+  template <int D = Delay> auto horizon() {
+    return [this](const auto& e) {
+      out_.fuseDue(e.tUs - 1, fuseHeld());
+      const Status s = filter_.predict(model_, e.sample, e.tUs, params_.aiding);
+      if (accepted(s) && filter_.timeUs() == e.tUs) out_.correct(filter_.state(), e);
+    };
   }
-  template <int D = Delay> void fuseDue(std::int64_t tUs) {
-    for (int i = out_.dueBy(tUs); i >= 0; i = out_.dueBy(tUs)) fuseHeld(out_.take(i));
+  template <int D = Delay> auto fuseHeld() {
+    return [this](const detail::HeldAiding<Scalar>& m) {
+      return m.heading ? filter_.updateHeading(m.tUs, m.psi, params_.aiding, nullptr)
+                       : filter_.updatePositionVelocity(m.tUs, m.p, m.v, params_.aiding, nullptr);
+    };
   }
-  template <int D = Delay> void fuseHeld(const detail::HeldAiding<Scalar>& m) {
-    out_.lastDeferred = m.heading ? filter_.updateHeading(m.tUs, m.psi, params_.aiding, nullptr)
-                                  : filter_.updatePositionVelocity(m.tUs, m.p, m.v, params_.aiding, nullptr);
-  }
-  template <int D = Delay>
-  Status defer(std::int64_t tUs, const Vector3<Scalar>* p, const Vector3<Scalar>* v, Scalar psi) {
-    const Status a = out_.admitHold(tUs, p == nullptr, params_.aiding.maxMeasurementLeadUs);
-    if (a != Status::Ok) return a;
-    if (out_.queueFull()) fuseHeld(out_.take(out_.earliest()));
-    return out_.hold(tUs, p, v, psi);
-  }
-  template <int D = Delay> void flushHorizon() {
-    while (!out_.empty()) {
-      horizonStep(out_.front());
-      out_.pop();
-    }
-    for (int i = out_.earliest(); i >= 0; i = out_.earliest()) fuseHeld(out_.take(i));
-  }
+  template <int D = Delay> void flushHorizon() { out_.flush(horizon(), fuseHeld()); }
 
   Params params_{};
   ImuProcessModel<Scalar> model_{};

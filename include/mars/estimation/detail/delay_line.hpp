@@ -154,6 +154,50 @@ template <typename State, typename Sample, int K, int Q = 16> class DelayedHoriz
     return m;
   }
 
+  // ---- driving the horizon: step(entry) is the estimator's filter step to an entry (with
+  // fuseDue before it), fuse(aiding) its fusion of one held measurement (returns its Status)
+
+  /// Fuses the held measurements stamped at or before t, earliest first.
+  template <typename Fuse> void fuseDue(std::int64_t t, Fuse&& fuse) {
+    for (int i = dueBy(t); i >= 0; i = dueBy(t)) lastDeferred = fuse(take(i));
+  }
+  /// Holds a fix (p, v) or a heading (p null) stamped t; a full queue fuses its earliest first.
+  template <typename Fuse>
+  Status defer(std::int64_t t, const Vector3<Scalar>* p, const Vector3<Scalar>* v, Scalar psi, std::int64_t maxLeadUs,
+               Fuse&& fuse) {
+    const Status a = admitHold(t, p == nullptr, maxLeadUs);
+    if (a != Status::Ok) return a;
+    if (queueFull()) lastDeferred = fuse(take(earliest()));
+    return hold(t, p, v, psi);
+  }
+  /// Makes room for a sample: a full line passes its oldest to the horizon early (counted).
+  template <typename Step> void makeRoom(Step&& step) {
+    if (!full()) return;
+    ++shortfalls;
+    step(front());
+    pop();
+  }
+  /// Passes the samples due (delayUs behind the estimate) to the horizon.
+  template <typename Step> void advance(std::int64_t delayUs, Step&& step) {
+    while (due(delayUs)) {
+      step(front());
+      pop();
+    }
+  }
+  /// The horizon catches up with everything held (the delay switched off).
+  template <typename Step, typename Fuse> void flush(Step&& step, Fuse&& fuse) {
+    while (!empty()) {
+      step(front());
+      pop();
+    }
+    fuseDue(INT64_MAX, fuse);
+  }
+
+  // ---- what the estimators report
+  Status deferred() const { return lastDeferred; }
+  std::uint32_t shortfallCount() const { return shortfalls; }
+  std::int64_t lagUs(std::int64_t filterUs) const { return active ? tUs - filterUs : 0; }
+
  private:
   Entry ring_[K]{};
   Aiding queue_[Q]{};
@@ -162,8 +206,12 @@ template <typename State, typename Sample, int K, int Q = 16> class DelayedHoriz
   int head_{0}, count_{0}, queued_{0};
 };
 
-/// No delay line.
-struct NoDelayedHorizon {};
+/// No delay line: nothing held, nothing to report.
+struct NoDelayedHorizon {
+  Status deferred() const { return Status::Ok; }
+  std::uint32_t shortfallCount() const { return 0; }
+  std::int64_t lagUs(std::int64_t) const { return 0; }
+};
 
 /// DelayedHorizon for K > 0, else nothing stored.
 template <typename State, typename Sample, int K>
