@@ -114,3 +114,74 @@ TEST(LateFixes, TheRecoveryFliesOnFixes100MsLate) {
 }
 
 }  // namespace
+
+namespace {
+using namespace mars;
+using namespace mars::sim;
+using Delayed = DelayedMarsConfig<double, 4, 64, 64>;
+
+/// The first alarm after fromS and the true deviation from the position at fromS then.
+class RampWatch : public MarsComputer<4, Cusum<double>, 250, Delayed> {
+  using Base = MarsComputer<4, Cusum<double>, 250, Delayed>;
+
+ public:
+  RampWatch(const MarsParams<double, 4>& p, double fromS) : Base(p), fromS_(fromS) {}
+  void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, 4>&) override { x_ = x; }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    Base::onTachometers(tUs, w);
+    const double ts = double(tUs) * 1e-6;
+    if (ts < fromS_) {
+      start_ = x_.p;
+      return;
+    }
+    deviation_ = std::max(deviation_, (x_.p - start_).norm());
+    if (lastOutput().alarm && firstAlarmS < 0) {
+      firstAlarmS = ts;
+      deviationAtAlarm = deviation_;
+    }
+  }
+  double firstAlarmS{-1}, deviationAtAlarm{-1};
+
+ private:
+  double fromS_, deviation_{0};
+  RigidBodyState<double> x_{};
+  Vector3<double> start_{Vector3<double>::Zero()};
+};
+
+// The residual's band over the lag (ResilientEstimator::imuPrediction): at a47d1ef every part
+// of the wrench's torque covariance was held as a bias over the lag, the band in hover widened
+// to 0.11 rad/s at 200 ms (the rate error was 0.04), and of the campaign's 72 bias ramps these
+// gyro ramps were caught only after 1.0-1.5 m of deviation and 12-17 deg of tilt (0 of 72
+// without latency). The tachometer noise is white per sample: it integrates as L dt, not L^2.
+TEST(LateFixes, GyroRampsAreCaughtBefore1mWithFixes200MsLate) {
+  struct Ramp {
+    int axis;
+    double slope;
+    int seed;
+  };
+  for (const Ramp r : {Ramp{0, 0.01, 2}, Ramp{0, 0.01, 3}, Ramp{1, 0.01, 3}, Ramp{1, 0.1, 1}}) {
+    double alarmS[2], deviation[2];
+    for (int late = 0; late < 2; ++late) {  // fixes on time (no horizon), then 200 ms late
+      TrialConfig cfg;
+      cfg.seed = std::uint64_t(600 + r.seed);
+      cfg.durationS = 100;
+      cfg.attacks[0] = AttackConfig::biasRamp(r.axis, r.slope, 10.0);
+      cfg.sensors.gpsLatencyUs = late ? 200000 : 0;
+      Mission m = Mission::hover(cfg.start, 1.0);
+      MarsParams<double, 4> p;
+      p.resilient.airframe = x500<double>();
+      p.resilient.aiding.fixDelayS = p.standard.aiding.fixDelayS = late ? 0.2 : 0.0;
+      RampWatch fc(p, 10.0);
+      runTrial(x500<double>(), cfg, m, fc);
+      alarmS[late] = fc.firstAlarmS - 10.0;
+      deviation[late] = fc.deviationAtAlarm;
+    }
+    std::printf("gyro %d ramp %.2f rad/s/s, seed %d: alarm %.1f s in (on time %.1f), deviation then %.2f m (%.2f)\n",
+                r.axis, r.slope, r.seed, alarmS[1], alarmS[0], deviation[1], deviation[0]);
+    EXPECT_GE(alarmS[1], 0.0);
+    // as sensitive as with fixes on time (measured 2.4-17 s either way), and caught in time
+    EXPECT_LE(alarmS[1], 1.15 * alarmS[0]) << "axis " << r.axis << " slope " << r.slope << " seed " << r.seed;
+    EXPECT_LE(deviation[1], 1.0) << "axis " << r.axis << " slope " << r.slope << " seed " << r.seed;
+  }
+}
+}  // namespace

@@ -697,14 +697,24 @@ class ResilientEstimator {
     out.attitudeCovariance = P.template block<3, 3>(State::kAtt, State::kAtt);
     if (lined()) {
       // a delayed horizon's covariance is as of the horizon: over the lag L the output predictor
-      // integrates the torque's uncertainty (the wrench's, and the torque disturbance's) into the
-      // rate, held constant over it (a model error is, over tenths of a second), and the rate's
-      // into the attitude
+      // integrates the torque's uncertainty into the rate, and the rate's into the attitude. The
+      // modelled torque's relative error (RseParams::torqueModelError) and the torque
+      // disturbance's uncertainty are biases over tenths of a second: L^2; the rest of the
+      // wrench's (tachometer noise, the hold) is white per sample: L dt. (All as a bias widened
+      // the band to 0.11 rad/s at 200 ms of lag in hover, where the rate error was 0.04.)
       const Scalar lag = Scalar(double(horizonLagUs()) * 1e-6);
-      Matrix3<Scalar> St = in.covariance.template block<3, 3>(3, 3);
-      if constexpr (kDisturbance) St += P.template block<3, 3>(State::kTorque, State::kTorque);
+      const Scalar dt = lag / Scalar(out_.size() > 0 ? out_.size() : 1);  // the sample period
+      Matrix3<Scalar> bias = Matrix3<Scalar>::Zero();
+      Matrix3<Scalar> white = in.covariance.template block<3, 3>(3, 3);
+      if constexpr (kDisturbance) {
+        const Scalar e = params_.torqueModelError;
+        for (int k = 0; k < 3; ++k) bias(k, k) = e * e * in.u.torque(k) * in.u.torque(k);
+        white -= bias;
+        bias += P.template block<3, 3>(State::kTorque, State::kTorque);
+      }
       const Matrix3<Scalar>& Ji = model_.body.inertiaInv;
-      const Matrix3<Scalar> Srate = (lag * lag) * (Ji * St * Ji.transpose());
+      const Matrix3<Scalar> St = (lag * lag) * bias + (lag * dt) * white;
+      const Matrix3<Scalar> Srate = Ji * St * Ji.transpose();
       out.covariance.template block<3, 3>(0, 0) += Srate;
       out.attitudeCovariance += (lag * lag) * (P.template block<3, 3>(r, r) + Scalar(0.25) * Srate);
     }

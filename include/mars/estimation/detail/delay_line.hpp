@@ -92,6 +92,7 @@ template <typename State, typename Sample, int K, int Q = 16> class DelayedHoriz
   }
   bool empty() const { return count_ == 0; }
   bool full() const { return count_ == K; }
+  int size() const { return count_; }
   const Entry& front() const { return ring_[head_]; }
   void pop() {
     head_ = (head_ + 1) % K;
@@ -211,6 +212,7 @@ struct NoDelayedHorizon {
   Status deferred() const { return Status::Ok; }
   std::uint32_t shortfallCount() const { return 0; }
   std::int64_t lagUs(std::int64_t) const { return 0; }
+  int size() const { return 0; }
 };
 
 /// DelayedHorizon for K > 0, else nothing stored.
