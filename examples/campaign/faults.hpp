@@ -188,12 +188,13 @@ using DelayedMars = DelayedMarsConfig<double, 4>;
 /// A position source latencyMs late (the fixes stamped when measured): fused on arrival as if
 /// current, or at the resilient estimator's delayed horizon (AidingParams::fixDelayS = the latency).
 /// "random": clean random way-points with yaw steps, 90 s in 3 m/s of wind (alarms are false);
-/// hover and tracking: AR-DoS from 10 s (6 s in the tracking mission) for 15 s.
+/// "random+magnetometer": the same with a 3-axis magnetometer (readings of now) in place of the
+/// compass; hover and tracking: AR-DoS from 10 s (6 s in the tracking mission) for 15 s.
 inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, std::uint64_t seed) {
   TrialConfig cfg;
   cfg.seed = seed;
   cfg.sensors.gpsLatencyUs = latencyMs * 1000;
-  const bool clean = mission == "random";
+  const bool clean = mission.rfind("random", 0) == 0;
   const double attackS = clean ? 3.0 : mission == "hover" ? 10.0 : 6.0;
   cfg.durationS = clean ? 90 : 40;
   if (clean) {
@@ -204,6 +205,7 @@ inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, s
   Mission m =
       clean ? Mission::randomWaypoints(cfg.start, seed, 12, 10.0, 3.0, true) : missionOf(mission, cfg.start, seed);
   MarsParams<double, 4> p = marsParams();
+  if (mission == "random+magnetometer") withMagnetometer(cfg, p);
   const std::string label = "late fixes " + mission + "/" + std::to_string(latencyMs) + " ms " +
                             (horizon ? "(delayed horizon)" : "(on arrival)");
   if (horizon) {
@@ -273,7 +275,7 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
         jobs.push_back({"faults", "jammed", [ms, d, i] { return jammedJob(ms, d, std::uint64_t(2990 + i)); }});
       }
     }
-  for (const char* mission : {"random", "hover", "tracking"})
+  for (const char* mission : {"random", "random+magnetometer", "hover", "tracking"})
     for (const int ms : {20, 50, 100, 200})
       for (const bool horizon : {false, true}) {
         if (s.quick && ms != 100) continue;

@@ -31,7 +31,8 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "hover or tracking; \"jammed\": GPS lost 0.5 s before an AR-DoS (the heading kept), back after the time "
         "given; \"late fixes\": the GPS that many ms late (stamped when measured), fused on arrival or at the "
         "resilient estimator's delayed horizon (AidingParams::fixDelayS), clean random way-points at 3 m/s with yaw "
-        "steps for 90 s in 3 m/s of wind (alarms are false) or AR-DoS from 10 s (tracking: 6 s) for 15 s. Alarm "
+        "steps for 90 s in 3 m/s of wind (alarms are false; \"+magnetometer\": a 3-axis magnetometer, its readings "
+        "of now, in place of the compass) or AR-DoS from 10 s (tracking: 6 s) for 15 s. Alarm "
         "delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
         "it "
@@ -44,7 +45,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   double hexaMinSurvived = 1, imuMissed = 0, cleanOutageAlarms = 0, cleanOutageMinSurvived = 1;
   double jammedWorstDelay = -1, jammedMissed = 0, jammedMinSurvived = 1;
   // late fixes: per latency, at the delayed horizon and on arrival
-  double lateAlarms = 0, lateMinSurvived = 1, lateWorstDelay = -1, lateMissed = 0, arrivalAlarms = 0,
+  double lateMagAlarms = 0, lateAlarms = 0, lateMinSurvived = 1, lateWorstDelay = -1, lateMissed = 0, arrivalAlarms = 0,
          arrivalMinSurvived = 1;
   for (const std::string& l : labels) {
     int n = 0;
@@ -87,11 +88,12 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
     }
     if (l.rfind("late fixes ", 0) == 0) {
       const bool horizon = l.find("delayed horizon") != std::string::npos;
-      const bool clean = l.find(" random/") != std::string::npos;
+      const bool clean = l.find(" random") != std::string::npos;
       double alarms = 0;
       for (const Row& r : rows)
         if (r.experiment == "faults" && r.label == l) alarms += std::max(r.v.at("alarms"), r.v.at("alarm"));
       if (horizon && clean) lateAlarms += alarms;
+      if (horizon && l.find("+magnetometer/") != std::string::npos) lateMagAlarms += alarms;
       if (!horizon && clean) arrivalAlarms += alarms;
       if (horizon && !clean) {
         lateMinSurvived = std::min(lateMinSurvived, surv);
@@ -158,6 +160,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   // fixes 20-200 ms late: false alarms in clean dynamic flight and survival of an AR-DoS, fused at
   // the delayed horizon (AidingParams::fixDelayS) and, for reference, on arrival
   num("faults_late_fixes_false_alarms", lateAlarms);
+  num("faults_late_fixes_magnetometer_false_alarms", lateMagAlarms);
   num("faults_late_fixes_min_survived", lateMinSurvived);
   num("faults_late_fixes_worst_alarm_delay_s", lateWorstDelay);
   num("faults_late_fixes_missed_alarms", lateMissed);

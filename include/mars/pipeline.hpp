@@ -105,6 +105,10 @@ struct MarsHealth {
   /// from the motor model (TachometerMonitor); bit i of tachometerFaults is rotor i.
   Health tachometers{Health::Ok};
   std::uint32_t tachometerFaults{0};
+  /// With delayed horizons (AidingParams::fixDelayS): samples either estimator's line took early
+  /// because it was too short for the delay (late fixes then fused stale), plus measurements too
+  /// large to hold that were fused on arrival; counts since construction, 0 when all is held.
+  std::uint32_t horizonShortfalls{0};
 };
 
 /// Everything the controller and the logs need after one control tick.
@@ -177,6 +181,15 @@ namespace detail {
 template <typename E, typename = void> struct HasClearResetRequest : std::false_type {};
 template <typename E>
 struct HasClearResetRequest<E, std::void_t<decltype(std::declval<E&>().clearResetRequest())>> : std::true_type {};
+/// What an estimator's delayed horizon missed (horizonShortfalls + unheldMeasurements; 0 without).
+template <typename E, typename = void> struct HorizonMisses {
+  static std::uint32_t of(const E&) { return 0; }
+};
+template <typename E>
+struct HorizonMisses<E, std::void_t<decltype(std::declval<const E&>().horizonShortfalls() +
+                                             std::declval<const E&>().unheldMeasurements())>> {
+  static std::uint32_t of(const E& e) { return e.horizonShortfalls() + e.unheldMeasurements(); }
+};
 template <typename R, typename Scalar, int N, typename = void> struct IsResilientEstimator : std::false_type {};
 template <typename R, typename Scalar, int N>
 struct IsResilientEstimator<R, Scalar, N, std::void_t<typename R::ProcessModel>>
@@ -385,7 +398,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   /// of onHeading from the same sensor, not with it. Unlike a heading it gives the resilient
   /// estimator tilt as well: through a GPS outage under attack it holds the attitude that the
   /// rotor model alone lets drift. A reading that is not finite is NonFinite, a zero one
-  /// InvalidArgument.
+  /// InvalidArgument. Delayed horizons hold it until they reach tUs (Deferred), as a fix.
   FusionStatus onMagneticField(std::int64_t tUs, const Vector3<Scalar>& field) {
     FusionStatus s;
     const Scalar n = field.norm();
@@ -410,7 +423,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   /// Any other sensor (a barometer, a range finder, optical flow, ...): one measurement z of
   /// model (mars/concepts.hpp; its predict a template over the state, so that it serves both
   /// estimators) with noise covariance R, stamped tUs, on the sensor's channels (gate, timing
-  /// limits and clock per estimator). examples/custom_measurement.cpp adds a barometer.
+  /// limits and clock per estimator). examples/custom_measurement.cpp adds a barometer. Delayed
+  /// horizons hold it until they reach tUs (Deferred): channels must outlive what is held.
   template <typename Meas, int M = Meas::Dim>
   FusionStatus onMeasurement(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
                              const Eigen::Matrix<Scalar, M, M>& R, SensorChannels<Scalar>& channels) {
@@ -477,6 +491,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     out.health.tachometerFaults = tach_.faultMask();
     if (tachometersSilent(tUs) && tach_.fresh(tUs)) out.health.tachometerFaults = ~std::uint32_t(0) >> (32 - N);
     out.health.tachometers = out.health.tachometerFaults ? Health::Degraded : Health::Ok;
+    out.health.horizonShortfalls =
+        detail::HorizonMisses<Resilient>::of(rse_) + detail::HorizonMisses<Standard>::of(std_);
     return out;
   }
 

@@ -43,4 +43,5 @@ expect(faults_late_fixes_min_survived GE 1)      # fixes 100 ms late at the dela
 expect(faults_late_fixes_missed_alarms LE 0)
 expect(faults_late_fixes_worst_alarm_delay_s LE 0.05)
 expect(faults_late_fixes_false_alarms LE 0)      # and clean random way-points raise no alarm
+expect(faults_late_fixes_magnetometer_false_alarms LE 0)  # nor with a magnetometer's readings of now held too
 expect(faults_outage_magnetometer_held_5s GE 1)  # GPS out under attack, magnetometer kept: tilt within 5 deg for 5 s

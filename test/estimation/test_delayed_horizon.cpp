@@ -179,6 +179,129 @@ TEST(DelayedHorizon, TheStandardEstimatorsHorizonIsItsUndelayedFilter) {
   EXPECT_EQ(late.timeUs(), t);
 }
 
+// A measurement of any model (here a 3-axis magnetometer, stamped when measured and delivered at
+// once) is held until the horizon reaches its stamp, as a fix is: the delayed filters equal the
+// undelayed ones fed everything on time. Fused on arrival, a reading of now entered the state of
+// 100 ms ago (measured before the hold: 19 false alarms in 6 random way-point flights with yaw
+// steps at 200 ms, RSE tilt error 6.0 against 2.0 deg RMS on time).
+TEST(DelayedHorizon, MeasurementsOfAnyModelAreHeldForTheHorizon) {
+  const Vector3<double> earth = earthMagneticField(66.9 * kPi / 180.0, 2.4 * kPi / 180.0);
+  const Matrix3<double> R = Matrix3<double>::Identity() * (0.02 * 0.02);
+  SimFlight flight(31, x500<double>(), 2.0);
+  ResilientEstimator<double, 4> onTime(mars::test::x500RseParams<double>());
+  Delayed<double> late(delayedParams<double>(0.1));
+  StandardParams<double> sp;
+  StandardEstimator<double> stdOnTime(sp);
+  sp.aiding.fixDelayS = 0.1;
+  StandardEstimator<double, kCompactDefault, 32> stdLate(sp);
+  ASSERT_EQ(startAtTruth(onTime, flight), Status::Ok);
+  ASSERT_EQ(startAtTruth(late, flight), Status::Ok);
+  ImuNavState<double> x0;
+  x0.p = flight.truth().p;
+  x0.v = flight.truth().v;
+  x0.q = flight.truth().q;
+  ASSERT_EQ(stdOnTime.initialize(flight.timeUs(), x0, stdOnTime.covarianceFrom(InitSigmas<double>{})), Status::Ok);
+  ASSERT_EQ(stdLate.initialize(flight.timeUs(), x0, stdLate.covarianceFrom(InitSigmas<double>{})), Status::Ok);
+  MeasurementChannel<double> ch[4];  // one per estimator
+  using RseMag = MagneticFieldMeasurement<ResilientEstimator<double, 4>::State>;
+  using StdMag = MagneticFieldMeasurement<ImuNavState<double>>;
+  std::deque<Fix> inFlight;
+  std::deque<std::pair<std::int64_t, ResilientEstimator<double, 4>::State>> history;
+  std::deque<std::pair<std::int64_t, ImuNavState<double>>> stdHistory;
+  int compared = 0, deferred = 0;
+  double worst = 0, worstStd = 0;
+  for (int k = 0; k < 2500; ++k) {
+    const bool gps = flight.tick();
+    const std::int64_t t = flight.timeUs();
+    const RotorSpeeds<double, 4> w = flight.tachometers();
+    const ImuSample<double> imu = flight.imu();
+    ASSERT_EQ(onTime.predict(t, w), Status::Ok);
+    ASSERT_EQ(late.predict(t, w), Status::Ok);
+    ASSERT_EQ(stdOnTime.predict(t, imu), Status::Ok);
+    ASSERT_EQ(stdLate.predict(t, imu), Status::Ok);
+    history.emplace_back(t, onTime.state());
+    stdHistory.emplace_back(t, stdOnTime.state());
+    if (k % 5 == 2) {  // 50 Hz, on time for everyone (before a fix of the same stamp: the
+                       // horizon fuses a tie in the order held)
+      const Vector3<double> z = flight.truth().q.conjugate() * earth;
+      ASSERT_TRUE(accepted(onTime.update(t, RseMag{earth}, z, R, ch[0])));
+      ASSERT_TRUE(accepted(stdOnTime.update(t, StdMag{earth}, z, R, ch[1])));
+      const Status a = late.update(t, RseMag{earth}, z, R, ch[2]);
+      const Status b = stdLate.update(t, StdMag{earth}, z, R, ch[3]);
+      ASSERT_EQ(a, Status::Deferred) << toString(a);
+      ASSERT_EQ(b, Status::Deferred) << toString(b);
+      ++deferred;
+    }
+    if (gps) {
+      const Fix f{t, flight.gpsPosition(), flight.gpsVelocity(), flight.compass()};
+      ASSERT_TRUE(accepted(onTime.updatePositionVelocity(t, f.p, f.v)));
+      ASSERT_TRUE(accepted(stdOnTime.updatePositionVelocity(t, f.p, f.v)));
+      inFlight.push_back(f);
+    }
+    while (!inFlight.empty() && inFlight.front().tUs + 60000 <= t) {
+      const Fix& f = inFlight.front();
+      ASSERT_TRUE(accepted(late.updatePositionVelocity(f.tUs, f.p, f.v)));
+      ASSERT_TRUE(accepted(stdLate.updatePositionVelocity(f.tUs, f.p, f.v)));
+      inFlight.pop_front();
+    }
+    const std::int64_t h = late.timeUs() - late.horizonLagUs();
+    while (!history.empty() && history.front().first < h) history.pop_front();
+    while (!stdHistory.empty() && stdHistory.front().first < h) stdHistory.pop_front();
+    if (k > 50) {
+      ASSERT_EQ(history.front().first, h);
+      ASSERT_EQ(stdLate.timeUs() - stdLate.horizonLagUs(), h);
+      worst = std::max(worst, late.horizonState().minus(history.front().second).cwiseAbs().maxCoeff());
+      worstStd = std::max(worstStd, stdLate.horizonState().minus(stdHistory.front().second).cwiseAbs().maxCoeff());
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 2000);
+  EXPECT_GT(deferred, 490);
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_LT(worstStd, 1e-9);
+  EXPECT_EQ(late.deferredStatus(), Status::Ok);
+  EXPECT_EQ(stdLate.deferredStatus(), Status::Ok);
+  EXPECT_EQ(late.unheldMeasurements(), 0u);
+  EXPECT_EQ(stdLate.unheldMeasurements(), 0u);
+  EXPECT_GT(ch[2].averageNis, 0.0);  // the held readings were fused, on the caller's channel
+  // refused readings change nothing and are not held
+  const auto before = late.state();
+  const std::int64_t t = late.timeUs();
+  EXPECT_EQ(late.update(t, RseMag{earth}, Vector3<double>(NAN, 0, 1), R, ch[2]), Status::NonFinite);
+  EXPECT_EQ(late.update(t - 20000, RseMag{earth}, Vector3<double>(0, 0, 1), R, ch[2]), Status::OutOfOrder);
+  EXPECT_EQ(late.update(t + 400000, RseMag{earth}, Vector3<double>(0, 0, 1), R, ch[2]), Status::BadTimestamp);
+  EXPECT_EQ(late.state().minus(before).cwiseAbs().maxCoeff(), 0.0);
+}
+
+// A measurement too large for the horizon's payload slots (6 rows: z and R alone are 42 scalars)
+// is fused on arrival, at the horizon's earlier time, and counted; a small one is held.
+TEST(DelayedHorizon, AMeasurementTooLargeToHoldIsFusedOnArrivalAndCounted) {
+  SimFlight flight(32, x500<double>(), 2.0);
+  Delayed<double> late(delayedParams<double>(0.1));
+  ASSERT_EQ(startAtTruth(late, flight), Status::Ok);
+  MeasurementChannel<double> big, small;
+  using Mag = MagneticFieldMeasurement<Delayed<double>::State>;
+  using Pair = PositionVelocityMeasurement<Delayed<double>::State>;
+  using Horizon = detail::DelayedHorizon<Delayed<double>::State, int, 1>;
+  static_assert(!Horizon::fits<detail::HeldMeasurement<MeasurementChannel<double>, Pair, 6>>());
+  static_assert(Horizon::fits<detail::HeldMeasurement<MeasurementChannel<double>, Mag, 3>>());
+  for (int k = 0; k < 100; ++k) {
+    flight.tick();
+    ASSERT_EQ(late.predict(flight.timeUs(), flight.tachometers()), Status::Ok);
+  }
+  const std::int64_t t = late.timeUs();
+  Eigen::Matrix<double, 6, 1> z;
+  z << late.state().p, late.state().v;
+  const Eigen::Matrix<double, 6, 6> R6 = Eigen::Matrix<double, 6, 6>::Identity();
+  const Status a = late.update(t, Pair{}, z, R6, big);
+  EXPECT_TRUE(accepted(a) && a != Status::Deferred) << toString(a);
+  EXPECT_EQ(late.unheldMeasurements(), 1u);
+  const Vector3<double> field = late.state().q.conjugate() * Mag{}.earthField;
+  const Matrix3<double> R3 = Matrix3<double>::Identity() * 0.01;
+  EXPECT_EQ(late.update(t, Mag{}, field, R3, small), Status::Deferred);
+  EXPECT_EQ(late.unheldMeasurements(), 1u);
+}
+
 // The estimate now: fixes 100 ms late fused at the horizon and carried forward, against the
 // same fixes on time and fused on arrival as if current (the undelayed filter), in hover with
 // yaw steps. Carried 100 ms on the rotor model alone, the estimate stays close to the one that

@@ -83,6 +83,85 @@ TEST(LateFixes, LateFixesRaiseNoAlarmInDynamicFlight) {
 
 // Measured before: every hover and tracking flight under an AR-DoS with fixes 100 ms late
 // crashed on the resilient estimate after the alarm.
+// A 3-axis magnetometer beside fixes 200 ms late: its readings are of now, so the horizon holds
+// them as it holds the fixes. Measured before, the readings fused on arrival into the state of
+// 200 ms ago, in these 3 flights: 7 false alarms, tilt error RMS 2.7-3.0 deg (resilient) and
+// 0.6-0.8 deg (standard). With the hold: 0 alarms, 1.6-1.8 and 0.2-0.3 deg.
+class MagWatch : public MarsComputer<4, Cusum<double>, 250, Delayed> {
+  using Base = MarsComputer<4, Cusum<double>, 250, Delayed>;
+
+ public:
+  explicit MagWatch(const MarsParams<double, 4>& p) : Base(p) {}
+  void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, 4>&) override { truth_ = x.q; }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    Base::onTachometers(tUs, w);
+    const MarsOutput<double>& o = lastOutput();
+    alarms += o.policy.events.has(RecoveryEvent::AlarmRaised);
+    shortfalls = o.health.horizonShortfalls;
+    if (tUs < 5000000) return;
+    for (int i = 0; i < 2; ++i) {
+      const Quaternion<double> q = i ? pipeline().standard().estimate().q : pipeline().resilient().estimate().q;
+      tiltSq[i] += quatLog(Quaternion<double>(q.conjugate() * truth_)).head<2>().squaredNorm();
+    }
+    ++n;
+  }
+  int alarms{0};
+  std::uint32_t shortfalls{0};
+  double tiltSq[2]{0, 0};
+  long n{0};
+
+ private:
+  Quaternion<double> truth_{Quaternion<double>::Identity()};
+};
+
+TEST(LateFixes, AMagnetometerBesideLateFixesIsHeldForTheHorizon) {
+  int alarms = 0;
+  double worstTilt[2] = {0, 0};
+  for (int seed = 1; seed <= 3; ++seed) {
+    TrialConfig cfg;
+    cfg.seed = std::uint64_t(3990 + seed);
+    cfg.durationS = 90;
+    const double a = 0.7 * seed;
+    cfg.wind.mean = Vector3<double>(3.0 * std::cos(a), 3.0 * std::sin(a), 0.0);
+    cfg.wind.windAt6m = 3.0;
+    cfg.sensors.gpsLatencyUs = 200000;
+    cfg.sensors.magnetometer = true;
+    MarsParams<double, 4> p;
+    p.resilient.airframe = x500<double>();
+    p.resilient.aiding.fixDelayS = p.standard.aiding.fixDelayS = 0.2;
+    p.magnetometer.earthField =
+        earthMagneticField(cfg.sensors.magInclinationDeg * kPi / 180.0, cfg.sensors.magDeclinationDeg * kPi / 180.0);
+    MagWatch fc(p);
+    Mission m = Mission::randomWaypoints(cfg.start, cfg.seed, 12, 10.0, 3.0, true);
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    EXPECT_FALSE(r.crashed) << seed;
+    EXPECT_EQ(fc.shortfalls, 0u) << seed;
+    alarms += fc.alarms;
+    for (int i = 0; i < 2; ++i)
+      worstTilt[i] = std::max(worstTilt[i], std::sqrt(fc.tiltSq[i] / double(fc.n)) * 180 / kPi);
+    std::printf("seed %d: alarms %d, tilt error RMS: resilient %.2f, standard %.2f deg\n", seed, fc.alarms,
+                std::sqrt(fc.tiltSq[0] / double(fc.n)) * 180 / kPi, std::sqrt(fc.tiltSq[1] / double(fc.n)) * 180 / kPi);
+  }
+  EXPECT_EQ(alarms, 0);
+  EXPECT_LT(worstTilt[0], 2.2);
+  EXPECT_LT(worstTilt[1], 0.5);
+}
+
+// The line is too short for the delay: Mars's health counts each sample the horizon took early.
+TEST(LateFixes, ALineTooShortForTheDelayIsReportedInMarsHealth) {
+  TrialConfig cfg;
+  cfg.seed = 3995;
+  cfg.durationS = 12;
+  cfg.sensors.gpsLatencyUs = 100000;
+  MarsParams<double, 4> p;
+  p.resilient.airframe = x500<double>();
+  p.resilient.aiding.fixDelayS = p.standard.aiding.fixDelayS = 0.4;  // 100 samples, the lines hold 64
+  MagWatch fc(p);
+  Mission m = Mission::hover(cfg.start, 1.0);
+  runTrial(x500<double>(), cfg, m, fc);
+  EXPECT_GT(fc.shortfalls, 1000u);
+}
+
 TEST(LateFixes, TheRecoveryFliesOnFixes100MsLate) {
   int undelayedSurvived = 0, survived = 0, inTime = 0, nominal = 0, hovers = 0, n = 0;
   for (int mission = 0; mission < 2; ++mission)

@@ -504,10 +504,30 @@ class ResilientEstimator {
   /// the caller's channel: see AidedFilter::update.
   /// A measurement that observes the tilt (a 3-axis magnetometer; see observesTilt) keeps the
   /// attitude through a GPS outage: the re-acquisition after it keeps the attitude and body rate.
+  /// With a delayed horizon one stamped after the horizon is held until the horizon reaches it
+  /// (Deferred; info not written; the channel must outlive it), as a fix is; one too large for
+  /// the horizon's payload slots is fused on arrival and counted (unheldMeasurements()).
   template <typename Meas, int M = Meas::Dim>
   Status update(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
                 const Eigen::Matrix<Scalar, M, M>& R, MeasurementChannel<Scalar>& channel,
                 Innovation<Scalar, M>* info = nullptr) {
+    if constexpr (kDelay > 0) {
+      Status s = Status::Ok;
+      if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs() &&
+          out_.holdMeasurement(tUs, model, z, R, channel, &fuseHeldMeasurement<Meas, M>, fuseHeld(), s))
+        return s;
+    }
+    return fuseMeasurement(tUs, model, z, R, channel, info);
+  }
+  /// Measurements of any model fused on arrival by a delayed horizon because they were too large
+  /// to hold (detail::DelayedHorizon::kPayloadBytes); 0 without a delayed horizon.
+  std::uint32_t unheldMeasurements() const { return out_.unheldCount(); }
+
+ private:
+  template <typename Meas, int M>
+  Status fuseMeasurement(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
+                         const Eigen::Matrix<Scalar, M, M>& R, MeasurementChannel<Scalar>& channel,
+                         Innovation<Scalar, M>* info) {
     const bool tilt = filter_.initialized() && observesTilt(model, R);
     const Status s = filter_.update(model, z, R, tUs, channel, info);
     if (accepted(s)) {
@@ -516,7 +536,14 @@ class ResilientEstimator {
     }
     return s;
   }
+  /// The horizon's fusion of a held measurement of any model (DelayedHorizon::deferMeasurement).
+  template <typename Meas, int M> static Status fuseHeldMeasurement(void* self, const void* payload) {
+    const auto& h = *static_cast<const detail::HeldMeasurement<MeasurementChannel<Scalar>, Meas, M>*>(payload);
+    return static_cast<ResilientEstimator*>(self)->fuseMeasurement(h.tUs, h.model, h.z, h.R, *h.channel,
+                                                                   static_cast<Innovation<Scalar, M>*>(nullptr));
+  }
 
+ public:
   /// Whether one sample of model with noise R pins the tilt at the current estimate tighter than
   /// the re-acquisition's attitude sigma: the information of its Jacobian's attitude columns
   /// about rotations normal to the vertical, trace(Ht^T R^-1 Ht) >= 1 / reacquire.attitude^2.
@@ -857,6 +884,7 @@ class ResilientEstimator {
   /// The horizon's fusion of a held fix or heading.
   template <int D = Delay> auto fuseHeld() {
     return [this](const detail::HeldAiding<Scalar>& m) {
+      if (m.fuse) return m.fuse(this, out_.payload(m.slot));
       return m.heading ? fuseHeading(m.tUs, m.psi, nullptr) : fusePositionVelocity(m.tUs, m.p, m.v, nullptr);
     };
   }

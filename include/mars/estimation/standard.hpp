@@ -223,13 +223,24 @@ template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class 
   }
 
   /// Fuses one measurement of any model (mars/concepts.hpp) on the caller's channel: see
-  /// AidedFilter::update.
+  /// AidedFilter::update. With a delayed horizon one stamped after the horizon is held until the
+  /// horizon reaches it (Deferred; info not written; the channel must outlive it); one too large
+  /// to hold is fused on arrival and counted (unheldMeasurements()).
   template <typename Meas, int M = Meas::Dim>
   Status update(std::int64_t tUs, const Meas& model, const typename Meas::Measurement& z,
                 const Eigen::Matrix<Scalar, M, M>& R, MeasurementChannel<Scalar>& channel,
                 Innovation<Scalar, M>* info = nullptr) {
+    if constexpr (kDelay > 0) {
+      Status s = Status::Ok;
+      if (out_.active && filter_.initialized() && validTimeUs(tUs) && tUs > filter_.timeUs() &&
+          out_.holdMeasurement(tUs, model, z, R, channel, &fuseHeldMeasurement<Meas, M>, fuseHeld(), s))
+        return s;
+    }
     return filter_.update(model, z, R, tUs, channel, info);
   }
+  /// Measurements of any model fused on arrival by a delayed horizon because they were too large
+  /// to hold (detail::DelayedHorizon::kPayloadBytes); 0 without a delayed horizon.
+  std::uint32_t unheldMeasurements() const { return out_.unheldCount(); }
 
   /// Current estimate; Omega is the last gyro sample minus the estimated bias.
   Estimate<Scalar> estimate() const {
@@ -296,8 +307,14 @@ template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class 
       if (accepted(s) && filter_.timeUs() == e.tUs) out_.correct(filter_.state(), e);
     };
   }
+  template <typename Meas, int M> static Status fuseHeldMeasurement(void* self, const void* payload) {
+    const auto& h = *static_cast<const detail::HeldMeasurement<MeasurementChannel<Scalar>, Meas, M>*>(payload);
+    return static_cast<StandardEstimator*>(self)->filter_.update(h.model, h.z, h.R, h.tUs, *h.channel,
+                                                                 static_cast<Innovation<Scalar, M>*>(nullptr));
+  }
   template <int D = Delay> auto fuseHeld() {
     return [this](const detail::HeldAiding<Scalar>& m) {
+      if (m.fuse) return m.fuse(this, out_.payload(m.slot));
       return m.heading ? filter_.updateHeading(m.tUs, m.psi, params_.aiding, nullptr)
                        : filter_.updatePositionVelocity(m.tUs, m.p, m.v, params_.aiding, nullptr);
     };
