@@ -177,6 +177,54 @@ TEST(PipelineFaults, AGpsOutageInNormalFlightRaisesNoAlarmAndTheVehicleFliesOn) 
       }
 }
 
+// A compass wrong for a while (magnetic interference): 30 deg off from 20 s to 30 s, hover in
+// 3 m/s of wind. Gated out for gateTimeoutUs, the heading is then fused past its gate. Before the
+// heading's error was decorrelated first, that update of 30 deg moved the resilient yaw rate by
+// 0.5 rad/s and the standard estimator's tilt by up to 20 deg: a false alarm in every flight
+// (12 of 12 in an exploratory run, 3 of 3 here).
+class OffCompass : public MarsComputer<4> {
+ public:
+  explicit OffCompass(const MarsParams<double, 4>& p) : MarsComputer<4>(p) {}
+  void onCompass(std::int64_t tUs, double psi) override {
+    const bool off = tUs >= 20000000 && tUs < 30000000;
+    MarsComputer<4>::onCompass(tUs, off ? wrapPi(psi + 30.0 * kPi / 180.0) : psi);
+  }
+  void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, 4>&) override { truth_ = x.q; }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    MarsComputer<4>::onTachometers(tUs, w);
+    alarms += lastOutput().policy.events.has(RecoveryEvent::AlarmRaised);
+    const Vector3<double> down = truth_ * Vector3<double>::UnitZ();
+    const Vector3<double> est = pipeline().standard().estimate().q * Vector3<double>::UnitZ();
+    worstTiltDeg = std::max(worstTiltDeg, std::acos(std::min(1.0, down.dot(est))) * 180.0 / kPi);
+    yawErrorDeg = wrapPi(yawOf(pipeline().standard().estimate().q) - yawOf(truth_)) * 180.0 / kPi;
+  }
+  int alarms{0};
+  double worstTiltDeg{0}, yawErrorDeg{0};
+
+ private:
+  Quaternion<double> truth_{Quaternion<double>::Identity()};
+};
+
+TEST(PipelineFaults, ACompassOff30DegRaisesNoAlarmAndLeavesTheTilt) {
+  for (int seed = 1; seed <= 3; ++seed) {
+    TrialConfig cfg;
+    cfg.seed = std::uint64_t(700 + seed);
+    cfg.durationS = 40;
+    const double a = 0.7 * seed;
+    cfg.wind.mean = Vector3<double>(3.0 * std::cos(a), 3.0 * std::sin(a), 0.0);
+    cfg.wind.windAt6m = 3.0;
+    OffCompass fc(x500Mars());
+    Mission m = Mission::hover(cfg.start, 1.0);
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    std::printf("seed %d: alarms %d, worst standard tilt error %.1f deg, yaw error at the end %.1f deg\n", seed,
+                fc.alarms, fc.worstTiltDeg, fc.yawErrorDeg);
+    EXPECT_FALSE(r.crashed) << seed;
+    EXPECT_EQ(fc.alarms, 0) << seed;
+    EXPECT_LT(fc.worstTiltDeg, 8.0) << seed;
+    EXPECT_LT(std::abs(fc.yawErrorDeg), 3.0) << seed;  // the compass right again, the heading back
+  }
+}
+
 /// Detection pauses in an outage and resumes after it: an AR-DoS armDelayS after the fixes
 /// return is alarmed as fast as in steady flight, and the vehicle survives it.
 TEST(PipelineFaults, DetectionResumesAfterAGpsOutage) {
