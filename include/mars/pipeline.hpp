@@ -38,6 +38,13 @@ template <typename Scalar> struct MagnetometerParams {
   /// for the whole outage with 0-1 deg, 0.12 the longest with 3 deg (7 s in the worst seed)
   Scalar sigma{Scalar(0.1)};
   Scalar gate{Scalar(30.66)};  ///< chi-square gate on the 3-dof NIS (false rejection 1e-6), 0 = off
+  /// A reading whose dip below the estimate's horizontal departs from earthField's by more than
+  /// this (rad) is magnetically disturbed (steel, currents) and not fused (Rejected): the dip is
+  /// independent of the heading, so the check needs the tilt only. Checked against an estimator's
+  /// own tilt while its standard deviation is under a third of this (the standard estimator's,
+  /// from gravity, in normal flight), not otherwise. Measured without it: a field turned 45 deg
+  /// about east for 10 s crashed 2 of 4 hovers with a healthy IMU. 0 = off.
+  Scalar maxDipError{Scalar(0.2)};
 };
 
 template <typename Scalar, int N> struct MarsParams {
@@ -181,6 +188,11 @@ namespace detail {
 template <typename E, typename = void> struct HasClearResetRequest : std::false_type {};
 template <typename E>
 struct HasClearResetRequest<E, std::void_t<decltype(std::declval<E&>().clearResetRequest())>> : std::true_type {};
+template <typename E, typename = void> struct HasCovariance : std::false_type {};
+template <typename E>
+struct HasCovariance<
+    E, std::void_t<decltype(std::declval<const E&>().covariance()(0, 0)), decltype(std::declval<const E&>().state().q)>>
+    : std::true_type {};
 /// What an estimator's delayed horizon missed (horizonShortfalls + unheldMeasurements; 0 without).
 template <typename E, typename = void> struct HorizonMisses {
   static std::uint32_t of(const E&) { return 0; }
@@ -414,11 +426,37 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     const MagnetometerParams<Scalar>& mp = p_.magnetometer;
     const Matrix3<Scalar> R = Matrix3<Scalar>::Identity() * (mp.sigma * mp.sigma);
     magChannels_.resilient.gate = magChannels_.standard.gate = mp.gate;
-    s.resilient = rse_.update(tUs, MagneticFieldMeasurement<typename Resilient::State>{mp.earthField}, z, R,
-                              magChannels_.resilient);
-    s.standard = std_.update(tUs, MagneticFieldMeasurement<typename Standard::State>{mp.earthField}, z, R,
-                             magChannels_.standard);
+    s.resilient = plausibleDip(z, rse_)
+                      ? rse_.update(tUs, MagneticFieldMeasurement<typename Resilient::State>{mp.earthField}, z, R,
+                                    magChannels_.resilient)
+                      : Status::Rejected;
+    s.standard = plausibleDip(z, std_)
+                     ? std_.update(tUs, MagneticFieldMeasurement<typename Standard::State>{mp.earthField}, z, R,
+                                   magChannels_.standard)
+                     : Status::Rejected;
     return s;
+  }
+  /// Whether the unit field reading z dips below the horizontal of attitude q as the earth field
+  /// does (MagnetometerParams::maxDipError), judged only when q's tilt is certain enough.
+  template <typename E> bool plausibleDip(const Vector3<Scalar>& z, const E& e) const {
+    if constexpr (detail::HasCovariance<E>::value)
+      return plausibleDip(z, e.state().q, e.covariance(), E::State::kAtt);
+    else
+      return true;  // an estimator of the autopilot's: it fuses nothing here
+  }
+  template <typename Covariance>
+  bool plausibleDip(const Vector3<Scalar>& z, const Quaternion<Scalar>& q, const Covariance& P, int att) const {
+    const Scalar gate = p_.magnetometer.maxDipError;
+    if (!(gate > Scalar(0)) || !q.coeffs().allFinite()) return true;
+    const Scalar tiltVar = P(att, att) + P(att + 1, att + 1);
+    if (!(tiltVar * Scalar(9) < gate * gate)) return true;  // the tilt too uncertain to judge by
+    using std::abs;
+    using std::asin;
+    using std::max;
+    using std::min;
+    auto dip = [](Scalar c) { return asin(max(Scalar(-1), min(Scalar(1), c))); };
+    const Vector3<Scalar> down = q.conjugate() * Vector3<Scalar>::UnitZ();
+    return abs(dip(z.dot(down)) - dip(p_.magnetometer.earthField.normalized().z())) <= gate;
   }
   /// Any other sensor (a barometer, a range finder, optical flow, ...): one measurement z of
   /// model (mars/concepts.hpp; its predict a template over the state, so that it serves both

@@ -177,42 +177,55 @@ TEST(PipelineFaults, AGpsOutageInNormalFlightRaisesNoAlarmAndTheVehicleFliesOn) 
       }
 }
 
-// A compass wrong for a while (magnetic interference): 30 deg off from 20 s to 30 s, hover in
-// 3 m/s of wind. Gated out for gateTimeoutUs, the heading is then fused past its gate. Before the
-// heading's error was decorrelated first, that update of 30 deg moved the resilient yaw rate by
-// 0.5 rad/s and the standard estimator's tilt by up to 20 deg: a false alarm in every flight
-// (12 of 12 in an exploratory run, 3 of 3 here).
-class OffCompass : public MarsComputer<4> {
+// MARS with the truth beside it, for a heading sensor that is wrong from 20 s to 30 s: alarms,
+// the standard estimator's worst tilt error and its heading error at the end.
+class WrongHeadingSensor : public MarsComputer<4> {
  public:
-  explicit OffCompass(const MarsParams<double, 4>& p) : MarsComputer<4>(p) {}
-  void onCompass(std::int64_t tUs, double psi) override {
-    const bool off = tUs >= 20000000 && tUs < 30000000;
-    MarsComputer<4>::onCompass(tUs, off ? wrapPi(psi + 30.0 * kPi / 180.0) : psi);
-  }
+  explicit WrongHeadingSensor(const MarsParams<double, 4>& p) : MarsComputer<4>(p) {}
+  static bool wrong(std::int64_t tUs) { return tUs >= 20000000 && tUs < 30000000; }
   void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, 4>&) override { truth_ = x.q; }
   void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
     MarsComputer<4>::onTachometers(tUs, w);
     alarms += lastOutput().policy.events.has(RecoveryEvent::AlarmRaised);
+    const Quaternion<double> q = pipeline().standard().estimate().q;
     const Vector3<double> down = truth_ * Vector3<double>::UnitZ();
-    const Vector3<double> est = pipeline().standard().estimate().q * Vector3<double>::UnitZ();
-    worstTiltDeg = std::max(worstTiltDeg, std::acos(std::min(1.0, down.dot(est))) * 180.0 / kPi);
-    yawErrorDeg = wrapPi(yawOf(pipeline().standard().estimate().q) - yawOf(truth_)) * 180.0 / kPi;
+    worstTiltDeg = std::max(worstTiltDeg, std::acos(std::min(1.0, down.dot(q * Vector3<double>::UnitZ()))) * 180 / kPi);
+    yawErrorDeg = wrapPi(yawOf(q) - yawOf(truth_)) * 180.0 / kPi;
   }
-  int alarms{0};
+  int alarms{0}, rejected{0};
   double worstTiltDeg{0}, yawErrorDeg{0};
 
- private:
+ protected:
   Quaternion<double> truth_{Quaternion<double>::Identity()};
+};
+
+/// Hover in 3 m/s of wind (seed 700 + i), 40 s.
+TrialConfig windyHover(int i) {
+  TrialConfig cfg;
+  cfg.seed = std::uint64_t(700 + i);
+  cfg.durationS = 40;
+  const double a = 0.7 * i;
+  cfg.wind.mean = Vector3<double>(3.0 * std::cos(a), 3.0 * std::sin(a), 0.0);
+  cfg.wind.windAt6m = 3.0;
+  return cfg;
+}
+
+// A compass wrong for a while (magnetic interference): 30 deg off from 20 s to 30 s. Gated out for
+// gateTimeoutUs, the heading is then fused past its gate. Before the heading's error was
+// decorrelated first, that update of 30 deg moved the resilient yaw rate by 0.5 rad/s and the
+// standard estimator's tilt by up to 20 deg: a false alarm in every flight (12 of 12 in an
+// exploratory run, 3 of 3 here).
+class OffCompass : public WrongHeadingSensor {
+ public:
+  using WrongHeadingSensor::WrongHeadingSensor;
+  void onCompass(std::int64_t tUs, double psi) override {
+    MarsComputer<4>::onCompass(tUs, wrong(tUs) ? wrapPi(psi + 30.0 * kPi / 180.0) : psi);
+  }
 };
 
 TEST(PipelineFaults, ACompassOff30DegRaisesNoAlarmAndLeavesTheTilt) {
   for (int seed = 1; seed <= 3; ++seed) {
-    TrialConfig cfg;
-    cfg.seed = std::uint64_t(700 + seed);
-    cfg.durationS = 40;
-    const double a = 0.7 * seed;
-    cfg.wind.mean = Vector3<double>(3.0 * std::cos(a), 3.0 * std::sin(a), 0.0);
-    cfg.wind.windAt6m = 3.0;
+    TrialConfig cfg = windyHover(seed);
     OffCompass fc(x500Mars());
     Mission m = Mission::hover(cfg.start, 1.0);
     const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
@@ -222,6 +235,42 @@ TEST(PipelineFaults, ACompassOff30DegRaisesNoAlarmAndLeavesTheTilt) {
     EXPECT_EQ(fc.alarms, 0) << seed;
     EXPECT_LT(fc.worstTiltDeg, 8.0) << seed;
     EXPECT_LT(std::abs(fc.yawErrorDeg), 3.0) << seed;  // the compass right again, the heading back
+  }
+}
+
+// A 3-axis magnetometer near steel: the field it reads turned 45 deg about east from 20 s to
+// 30 s, the IMU healthy. Measured before the dip check (exploratory, seeds 700-703): every hover
+// alarmed and 2 of 4 crashed, the disturbed field fused past its gate into the standard
+// estimator's tilt. The dip below the horizontal does not depend on the heading, so the
+// estimators' own tilt tells the disturbed readings (MagnetometerParams::maxDipError).
+class DisturbedField : public WrongHeadingSensor {
+ public:
+  using WrongHeadingSensor::WrongHeadingSensor;
+  void onMagnetometer(std::int64_t tUs, const Vector3<double>& b) override {
+    Vector3<double> z = b;
+    if (wrong(tUs))  // the local field turned about east, read in the body frame
+      z = truth_.conjugate() * (quatExp(Vector3<double>(0, 45.0 * kPi / 180.0, 0)) * (truth_ * b));
+    rejected += pipeline().onMagneticField(tUs, z).standard == Status::Rejected;
+  }
+};
+
+TEST(PipelineFaults, AMagneticallyDisturbedFieldIsToldByItsDipAndNotFused) {
+  for (int seed = 0; seed < 3; ++seed) {
+    TrialConfig cfg = windyHover(seed);
+    cfg.sensors.magnetometer = true;
+    MarsParams<double, 4> p = x500Mars();
+    p.magnetometer.earthField =
+        earthMagneticField(cfg.sensors.magInclinationDeg * kPi / 180.0, cfg.sensors.magDeclinationDeg * kPi / 180.0);
+    DisturbedField fc(p);
+    Mission m = Mission::hover(cfg.start, 1.0);
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    std::printf("seed %d: alarms %d, readings rejected %d, worst standard tilt error %.1f deg\n", seed, fc.alarms,
+                fc.rejected, fc.worstTiltDeg);
+    EXPECT_FALSE(r.crashed) << seed;
+    EXPECT_EQ(fc.alarms, 0) << seed;
+    EXPECT_LT(fc.worstTiltDeg, 5.0) << seed;
+    EXPECT_GT(fc.rejected, 150) << seed;  // 10 s at 20 Hz: the disturbed readings
+    EXPECT_LT(fc.rejected, 230) << seed;  // and not the good ones around them
   }
 }
 
