@@ -2,7 +2,7 @@
 // Campaign jobs of sensor faults (issue 19): IMU gaps and periodic losses, a failed tachometer
 // per rotor (quadrotor and hexarotor, healthy IMU and under attack), GPS/compass outages during
 // resilient flight (how long the resilient attitude holds, with a heading or a 3-axis
-// magnetometer), and compass loss.
+// magnetometer), compass loss, and a compass that jumps or drifts off.
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -219,6 +219,40 @@ inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, s
   return faultRow(label, r, fc, attackS);
 }
 
+/// A compass wrong from 20 s to 30 s: off by deg ("jump"), or by an error growing from 0 to deg
+/// over the 10 s ("drift"). Alarms are counted from 2 s (armed), the fault's delay from 20 s.
+class CompassFaultWatch : public FaultWatch<4> {
+ public:
+  CompassFaultWatch(const MarsParams<double, 4>& p, double fromS, double deg, bool drift)
+      : FaultWatch<4>(p, fromS, 1e9), offset_(deg * kPi / 180.0), drift_(drift) {}
+  void onCompass(std::int64_t t, double psi) override {
+    const double ts = double(t) * 1e-6;
+    const double e = ts >= 20.0 && ts < 30.0 ? (drift_ ? offset_ * (ts - 20.0) / 10.0 : offset_) : 0.0;
+    FaultWatch<4>::onCompass(t, wrapPi(psi + e));
+  }
+
+ private:
+  double offset_;
+  bool drift_;
+};
+
+/// A compass fault (CompassFaultWatch) in 3 m/s of wind: hover 45 s, or random way-points at
+/// 3 m/s with yaw steps for 60 s; "AR-DoS": the IMU attacked from 15 s to 35 s as well.
+inline Row compassFaultJob(const std::string& mission, double deg, bool drift, bool attack, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  cfg.durationS = mission == "hover" ? 45 : 60;
+  cfg.wind = windOf(3.0, seed);
+  if (attack) cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, 15.0, 20.0);
+  Mission m = mission == "hover" ? Mission::hover(cfg.start, 1.0)
+                                 : Mission::randomWaypoints(cfg.start, seed, 12, 10.0, 3.0, true);
+  CompassFaultWatch fc(marsParams(), attack ? 15.0 : 2.0, deg, drift);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  return faultRow(
+      "compass " + std::string(drift ? "drift " : "jump ") + sig(deg) + " deg/" + mission + (attack ? " AR-DoS" : ""),
+      r, fc, attack ? 15.0 : 20.0);
+}
+
 inline const double kImuGaps[] = {0.05, 0.1, 0.3, 1.0, 5.0};
 inline const double kImuDuty[] = {0.1, 0.3, 0.5};
 inline const TachometerFaultKind kTachFaults[] = {TachometerFaultKind::Zero, TachometerFaultKind::Stuck,
@@ -285,6 +319,18 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
                           [mi, ms, horizon, i] { return lateFixJob(mi, ms, horizon, std::uint64_t(3990 + i)); }});
         }
       }
+  for (const char* mission : {"hover", "random"})
+    for (const double deg : {30.0, 90.0, 180.0})
+      for (const bool drift : {false, true})
+        for (const bool attack : {false, true}) {
+          if ((drift && (attack || deg != 90.0)) || (s.quick && deg != 90.0)) continue;
+          for (int i = 1; i <= (s.quick ? 1 : 6); ++i) {
+            const std::string ms = mission;
+            jobs.push_back({"faults", "compass", [ms, deg, drift, attack, i] {
+                              return compassFaultJob(ms, deg, drift, attack, std::uint64_t(4990 + i));
+                            }});
+          }
+        }
   for (const char* mission : {"hover", "tracking"})
     for (double d : kOutages) {
       if (s.quick && d != 5 && d != 20) continue;

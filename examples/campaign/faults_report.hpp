@@ -32,7 +32,10 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "given; \"late fixes\": the GPS that many ms late (stamped when measured), fused on arrival or at the "
         "resilient estimator's delayed horizon (AidingParams::fixDelayS), clean random way-points at 3 m/s with yaw "
         "steps for 90 s in 3 m/s of wind (alarms are false; \"+magnetometer\": a 3-axis magnetometer, its readings "
-        "of now, in place of the compass) or AR-DoS from 10 s (tracking: 6 s) for 15 s. Alarm "
+        "of now, in place of the compass) or AR-DoS from 10 s (tracking: 6 s) for 15 s; \"compass\": the heading "
+        "wrong from 20 s to 30 s, off by the angle given (\"jump\") or by an error growing to it (\"drift\"), hover "
+        "45 s or random way-points at 3 m/s with yaw steps for 60 s in 3 m/s of wind, \"AR-DoS\" from 15 s for 20 s "
+        "(without it every alarm is false). Alarm "
         "delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
         "it "
@@ -45,6 +48,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   double hexaMinSurvived = 1, imuMissed = 0, cleanOutageAlarms = 0, cleanOutageMinSurvived = 1;
   double jammedWorstDelay = -1, jammedMissed = 0, jammedMinSurvived = 1;
   // late fixes: per latency, at the delayed horizon and on arrival
+  double compassJumpAlarms = 0, compassJumpMinSurvived = 1, compassDriftAlarms = 0, compassDriftMinSurvived = 1;
   double lateMagAlarms = 0, lateAlarms = 0, lateMinSurvived = 1, lateWorstDelay = -1, lateMissed = 0, arrivalAlarms = 0,
          arrivalMinSurvived = 1;
   for (const std::string& l : labels) {
@@ -102,6 +106,15 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
       }
       if (!horizon && !clean) arrivalMinSurvived = std::min(arrivalMinSurvived, surv);
     }
+    if (l.rfind("compass ", 0) == 0) {
+      const bool attacked = l.find("AR-DoS") != std::string::npos, drift = l.rfind("compass drift", 0) == 0;
+      double alarms = 0;
+      for (const Row& r : rows)
+        if (r.experiment == "faults" && r.label == l) alarms += r.v.at("alarms");
+      if (!attacked) (drift ? compassDriftAlarms : compassJumpAlarms) += alarms;
+      double& minSurvived = drift ? compassDriftMinSurvived : compassJumpMinSurvived;
+      minSurvived = std::min(minSurvived, surv);
+    }
     if (l.rfind("jammed ", 0) == 0) {
       jammedWorstDelay = std::max(jammedWorstDelay, delayMax);
       jammedMissed += (1.0 - alarm) * n;
@@ -157,6 +170,12 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   num("faults_jammed_missed_alarms", jammedMissed);
   num("faults_jammed_min_survived", jammedMinSurvived);
   num("faults_clean_outage_min_survived", cleanOutageMinSurvived);
+  // a compass 30-180 deg off for 10 s (a jump: AidingParams::headingJumpHoldUs), with a healthy
+  // IMU (alarms are false) and under AR-DoS; and one drifting off to 90 deg over 10 s
+  num("faults_compass_jump_false_alarms", compassJumpAlarms);
+  num("faults_compass_jump_min_survived", compassJumpMinSurvived);
+  num("faults_compass_drift_false_alarms", compassDriftAlarms);
+  num("faults_compass_drift_min_survived", compassDriftMinSurvived);
   // fixes 20-200 ms late: false alarms in clean dynamic flight and survival of an AR-DoS, fused at
   // the delayed horizon (AidingParams::fixDelayS) and, for reference, on arrival
   num("faults_late_fixes_false_alarms", lateAlarms);

@@ -116,6 +116,9 @@ struct MarsHealth {
   /// because it was too short for the delay (late fixes then fused stale), plus measurements too
   /// large to hold that were fused on arrival; counts since construction, 0 when all is held.
   std::uint32_t horizonShortfalls{0};
+  /// The compass jumped out of either estimator's gate (a magnetic disturbance) and is fused with
+  /// the jump taken off, or held out, until it fits as read again (AidingParams::headingJumpHoldUs).
+  bool compassDisturbed{false};
 };
 
 /// Everything the controller and the logs need after one control tick.
@@ -201,6 +204,13 @@ template <typename E>
 struct HorizonMisses<E, std::void_t<decltype(std::declval<const E&>().horizonShortfalls() +
                                              std::declval<const E&>().unheldMeasurements())>> {
   static std::uint32_t of(const E& e) { return e.horizonShortfalls() + e.unheldMeasurements(); }
+};
+/// Whether an estimator holds its compass as jumped (false for one that cannot tell).
+template <typename E, typename = void> struct HeadingHeld {
+  static bool of(const E&) { return false; }
+};
+template <typename E> struct HeadingHeld<E, std::void_t<decltype(std::declval<const E&>().headingHeld())>> {
+  static bool of(const E& e) { return e.headingHeld(); }
 };
 template <typename R, typename Scalar, int N, typename = void> struct IsResilientEstimator : std::false_type {};
 template <typename R, typename Scalar, int N>
@@ -531,6 +541,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     out.health.tachometers = out.health.tachometerFaults ? Health::Degraded : Health::Ok;
     out.health.horizonShortfalls =
         detail::HorizonMisses<Resilient>::of(rse_) + detail::HorizonMisses<Standard>::of(std_);
+    out.health.compassDisturbed = detail::HeadingHeld<Resilient>::of(rse_) || detail::HeadingHeld<Standard>::of(std_);
     return out;
   }
 

@@ -14,11 +14,28 @@ TYPED_TEST_SUITE(Standard, mars::test::Scalars);
 template <typename S> struct StandardRun {
   mars::test::SimFlight flight;
   StandardEstimator<S> est;
-  explicit StandardRun(unsigned seed) : flight(seed) {
+  /// headingOffset: the compass the estimator starts from reads this much (rad) off.
+  explicit StandardRun(unsigned seed, const StandardParams<S>& p = {}, double headingOffset = 0)
+      : flight(seed), est(p) {
     StationaryInitializer<S> init;
     for (int i = 0; i < 250; ++i) init.add(castImu(flight.imu()));  // hovering, nearly still
-    EXPECT_EQ(est.initializeStationary(flight.timeUs(), init, flight.truth().p.template cast<S>(), S(flight.compass())),
+    EXPECT_EQ(est.initializeStationary(flight.timeUs(), init, flight.truth().p.template cast<S>(),
+                                       S(wrapPi(flight.compass() + headingOffset))),
               Status::Ok);
+  }
+  /// One tick with the compass read off by offset (rad); the heading's status when one was due.
+  Status stepWithCompass(double offset) {
+    const ImuSample<double> imu = flight.imu();
+    const bool gps = flight.tick();
+    const std::int64_t t = flight.timeUs();
+    EXPECT_EQ(est.predict(t, castImu(imu)), Status::Ok);
+    if (!gps) return Status::NotInitialized;  // no heading this tick
+    EXPECT_TRUE(accepted(est.updatePositionVelocity(t, flight.gpsPosition().template cast<S>(),
+                                                    flight.gpsVelocity().template cast<S>())));
+    return est.updateHeading(t, S(wrapPi(flight.compass() + offset)));
+  }
+  double headingError() const {
+    return std::abs(wrapPi(yawOf(est.state().q.template cast<double>()) - yawOf(flight.truth().q)));
   }
   static ImuSample<S> castImu(const ImuSample<double>& s) {
     return {s.gyro.template cast<S>(), s.accel.template cast<S>()};
@@ -94,4 +111,83 @@ TYPED_TEST(Standard, HandOverInitialisesAConvergedRse) { handOverConverges<Resil
 TYPED_TEST(Standard, HandOverInitialisesAConvergedPaperRse) {
   handOverConverges<PaperResilientEstimator<TypeParam, 4>>(0.05);
 }
+
+// A compass that jumps (steel, a current near it): before, it was fused past the gate once the
+// gate's timeout ran out, and 90 deg for 10 s crashed every simulated flight (x500, 3 m/s of
+// wind, 12 seeds, hover and way-points). A jump out of the gate after a long calm run is the
+// compass's, not the estimate's: it is fused with the jump taken off.
+TYPED_TEST(Standard, ACompassThatJumpsIsFusedWithTheJumpTakenOffUntilItFitsAsReadAgain) {
+  using S = TypeParam;
+  for (const double jump : {0.5, 1.5, 3.0}) {
+    StandardRun<S> run(31);
+    for (int k = 0; k < 250 * 8; ++k) ASSERT_NE(run.stepWithCompass(0), Status::Rejected) << k;
+    EXPECT_FALSE(run.est.headingHeld());
+    int debiased = 0, headings = 0;
+    double worst = 0;
+    Status first = Status::NotInitialized;
+    for (int k = 0; k < 250 * 10; ++k) {  // 10 s off by jump
+      const Status s = run.stepWithCompass(jump);
+      if (s == Status::NotInitialized) continue;
+      if (first == Status::NotInitialized) first = s;
+      ++headings;
+      debiased += s == Status::Debiased;
+      EXPECT_TRUE(s == Status::Debiased || s == Status::Rejected) << toString(s) << " at " << k;
+      worst = std::max(worst, run.headingError());
+    }
+    EXPECT_EQ(first, Status::Rejected) << jump;  // the jump itself
+    EXPECT_EQ(run.est.headingJumps(), 1u) << jump;
+    EXPECT_TRUE(run.est.headingHeld()) << jump;
+    EXPECT_GT(debiased, headings * 9 / 10) << jump;
+    EXPECT_LT(worst, 0.05) << jump;
+    first = Status::NotInitialized;
+    for (int k = 0; k < 250 * 5; ++k) {  // the compass right again
+      const Status s = run.stepWithCompass(0);
+      if (s == Status::NotInitialized) continue;
+      if (first == Status::NotInitialized) first = s;
+      EXPECT_EQ(s, Status::Ok) << k;
+      EXPECT_LT(run.headingError(), 0.05) << k;
+    }
+    EXPECT_EQ(first, Status::Ok) << jump;
+    EXPECT_FALSE(run.est.headingHeld()) << jump;
+    std::printf("compass %.1f rad off for 10 s: %d of %d headings fused debiased, heading error at most %.3f rad\n",
+                jump, debiased, headings, worst);
+  }
+}
+
+// The other case the heading alone cannot tell from it: the estimate off and the compass right.
+// Never within the gate, the compass did not jump: the gate opens after its timeout, as before.
+TYPED_TEST(Standard, AnEstimateThatStartedOffIsPulledToTheCompassAfterTheGateTimeout) {
+  using S = TypeParam;
+  StandardRun<S> run(32, StandardParams<S>{}, 1.5);
+  int rejected = 0, ungated = 0;
+  for (int k = 0; k < 250 * 5; ++k) {
+    const Status s = run.stepWithCompass(0);
+    rejected += s == Status::Rejected;
+    ungated += s == Status::Ungated;
+    EXPECT_NE(s, Status::Debiased) << k;
+  }
+  EXPECT_EQ(run.est.headingJumps(), 0u);
+  EXPECT_GE(rejected, 18);  // 1 s at 20 Hz
+  EXPECT_LE(rejected, 22);
+  EXPECT_GE(ungated, 1);
+  EXPECT_LT(run.headingError(), 0.05);
+}
+
+// A compass that stays off past the hold is taken as read: the hold bounds how long a compass that
+// jumped is distrusted, so no estimate is held off a compass for good.
+TYPED_TEST(Standard, ACompassOffPastTheHoldIsFusedAsRead) {
+  using S = TypeParam;
+  StandardParams<S> p;
+  p.aiding.headingJumpHoldUs = 3000000;
+  StandardRun<S> run(33, p);
+  for (int k = 0; k < 250 * 8; ++k) run.stepWithCompass(0);
+  int ungated = 0;
+  for (int k = 0; k < 250 * 10; ++k) ungated += run.stepWithCompass(1.0) == Status::Ungated;
+  EXPECT_EQ(run.est.headingJumps(), 1u);
+  EXPECT_FALSE(run.est.headingHeld());
+  EXPECT_GE(ungated, 1);
+  EXPECT_LT(std::abs(wrapPi(yawOf(run.est.state().q.template cast<double>()) - yawOf(run.flight.truth().q) - 1.0)),
+            0.05);
+}
+
 }  // namespace

@@ -238,6 +238,55 @@ TEST(PipelineFaults, ACompassOff30DegRaisesNoAlarmAndLeavesTheTilt) {
   }
 }
 
+// A compass that jumps 90 or 180 deg for 10 s (interference), in hover and in random way-point
+// flight with yaw steps, the IMU healthy. Measured before a jump was told from a drifted estimate
+// (exploratory, seeds 700-711): every flight crashed, the compass fused past its gate after the
+// gate timeout (the position loop turned with it, and the fixes pulled the tilt); 30 deg alarmed
+// every way-point flight. Now the compass is fused with its jump taken off until it fits as read.
+class JumpingCompass : public WrongHeadingSensor {
+ public:
+  JumpingCompass(const MarsParams<double, 4>& p, double jumpRad) : WrongHeadingSensor(p), jump_(jumpRad) {}
+  void onCompass(std::int64_t tUs, double psi) override {
+    MarsComputer<4>::onCompass(tUs, wrong(tUs) ? wrapPi(psi + jump_) : psi);
+  }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    WrongHeadingSensor::onTachometers(tUs, w);
+    const auto yawError = [this](const Quaternion<double>& q) {
+      return std::abs(wrapPi(yawOf(q) - yawOf(truth_))) * 180.0 / kPi;
+    };
+    worstYawDeg = std::max(
+        {worstYawDeg, yawError(pipeline().standard().estimate().q), yawError(pipeline().resilient().estimate().q)});
+    disturbedTicks += lastOutput().health.compassDisturbed;
+  }
+  double worstYawDeg{0};
+  int disturbedTicks{0};
+
+ private:
+  double jump_;
+};
+
+TEST(PipelineFaults, ACompassThatJumpsIsFusedWithTheJumpTakenOffAndTheFlightGoesOn) {
+  for (const double jumpDeg : {90.0, 180.0})
+    for (int i = 0; i < 4; ++i) {
+      TrialConfig cfg = windyHover(i);
+      const bool waypoints = i >= 2;
+      if (waypoints) cfg.durationS = 60;
+      JumpingCompass fc(x500Mars(), jumpDeg * kPi / 180.0);
+      Mission m = waypoints ? Mission::randomWaypoints(cfg.start, cfg.seed, 12, 10.0, 3.0, true)
+                            : Mission::hover(cfg.start, 1.0);
+      const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+      std::printf("%.0f deg, %s %d: crashed %d, alarms %d, worst heading error %.1f deg, disturbed for %.1f s\n",
+                  jumpDeg, waypoints ? "way-points" : "hover", i, int(r.crashed), fc.alarms, fc.worstYawDeg,
+                  fc.disturbedTicks / 250.0);
+      EXPECT_FALSE(r.crashed) << jumpDeg << " " << i;
+      EXPECT_EQ(fc.alarms, 0) << jumpDeg << " " << i;
+      EXPECT_LT(fc.worstYawDeg, 8.0) << jumpDeg << " " << i;
+      EXPECT_LT(fc.worstTiltDeg, 10.0) << jumpDeg << " " << i;
+      EXPECT_GT(fc.disturbedTicks, 250 * 9) << jumpDeg << " " << i;   // the 10 s of the jump
+      EXPECT_LT(fc.disturbedTicks, 250 * 11) << jumpDeg << " " << i;  // and not after it
+    }
+}
+
 // A 3-axis magnetometer near steel: the field it reads turned 45 deg about east from 20 s to
 // 30 s, the IMU healthy. Measured before the dip check (exploratory, seeds 700-703): every hover
 // alarmed and 2 of 4 crashed, the disturbed field fused past its gate into the standard

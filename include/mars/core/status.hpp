@@ -24,13 +24,14 @@ enum class Status : unsigned char {
   Reanchored,   ///< gap too long to bridge (clock re-anchored), or a fix that reset p and v to it
   Substituted,  ///< an implausible input value was replaced by its prediction
   Ungated,      ///< fused past the gate after the gate's timeout of continuous rejections
-  Deferred      ///< held until the estimator's delayed horizon reaches its stamp (AidingParams::fixDelayS)
+  Deferred,     ///< held until the estimator's delayed horizon reaches its stamp (AidingParams::fixDelayS)
+  Debiased      ///< a compass that jumped, fused with the jump taken off (AidingParams::headingJumpHoldUs)
 };
 
 /// Whether a call with this outcome took effect (Ok, or Ok with a note).
 constexpr bool accepted(Status s) {
   return s == Status::Ok || s == Status::Bridged || s == Status::Reanchored || s == Status::Substituted ||
-         s == Status::Ungated || s == Status::Deferred;
+         s == Status::Ungated || s == Status::Deferred || s == Status::Debiased;
 }
 
 /// Short, static, human-readable name of a status (for logs; no allocation).
@@ -68,6 +69,8 @@ constexpr const char* toString(Status s) {
       return "ok: fused past the gate after its timeout";
     case Status::Deferred:
       return "ok: held for the delayed horizon";
+    case Status::Debiased:
+      return "ok: fused with the compass's jump taken off";
   }
   return "unknown";
 }

@@ -61,6 +61,20 @@ template <typename Scalar> struct AidingParams {
   /// (Status::Ungated) until one passes again; a filter that drifted away is pulled back,
   /// never locked out, and a single outlier is still rejected
   std::int64_t gateTimeoutUs{1000000};
+  /// A compass that jumps (steel, a current; Status::Debiased): the heading is rejected by its
+  /// gate right after one well inside it (NIS under a quarter of the gate, in a run within the
+  /// gate of at least 2 gateTimeoutUs), its innovation stepped by more than the gate's width,
+  /// and the estimate itself turned by less than half that step since. An estimate that
+  /// drifts or started off leaves (or never enters) the gate gradually, and one that turns fast
+  /// (a large fix update, a spinning unaided RSE) explains the step itself: those open the gate
+  /// after gateTimeoutUs as before (Ungated). For this long after a jump the compass is fused
+  /// with the jump taken off (Debiased, counted by headingJumps(), MarsHealth::compassDisturbed)
+  /// while that fits the estimate better than the heading as read, and Rejected when neither
+  /// fits; once the heading as read fits better the hold ends (Ok). After it the heading as read
+  /// is fused past the gate (Ungated): no estimate is held off its compass for good. Measured
+  /// without it (x500, 3 m/s of wind, 12 seeds): a compass 90 deg off for 10 s crashed every
+  /// flight in hover and in way-point flight. 0: off.
+  std::int64_t headingJumpHoldUs{30000000};
   Scalar maxDt{Scalar(0.1)};  ///< s, largest prediction step
   /// a confirmed gap up to this long is bridged by sub-steps of at most maxDt with the held input
   /// (Status::Bridged); a longer one re-anchors the clock with the state held and the position
@@ -169,6 +183,42 @@ struct EstimatorClock {
   }
 };
 
+/// The compass's jumps out of its gate (AidingParams::headingJumpHoldUs).
+template <typename Scalar> struct HeadingJump {
+  std::int64_t lastUs{-1};       ///< the previous heading (-1: none since initialisation)
+  std::int64_t runSinceUs{-1};   ///< first of the run of headings fused within the gate up to it (-1: none)
+  bool lastCalm{false};          ///< the previous heading was fused well inside the gate (NIS < gate / 4)
+  Scalar lastNu{0};              ///< and its innovation
+  std::int64_t holdUntilUs{-1};  ///< held as jumped until then (-1: no hold)
+  Scalar offset{0};              ///< what the compass jumped by
+  std::uint32_t jumps{0};
+  /// A heading at tUs with innovation nu, fused within the gate (inGate; calm: well inside it) or not.
+  void fused(std::int64_t tUs, bool inGate, bool calm, Scalar nu) {
+    if (!inGate) runSinceUs = -1;
+    if (inGate && runSinceUs < 0) runSinceUs = tUs;
+    lastUs = tUs;
+    lastCalm = inGate && calm;
+    lastNu = nu;
+  }
+  /// For a heading rejected by the gate at tUs with innovation nu: whether it is held out (a
+  /// jump now, or a hold still running). A jump: the heading before it (within timeoutUs) calm,
+  /// in a run within the gate of at least 2 timeoutUs, and the innovation stepped by more than
+  /// the gate's width (gateWidth = sqrt(gate S)) and by more than twice what the estimate turned
+  /// since that heading (turn): the compass moved, not the estimate.
+  bool holds(std::int64_t tUs, std::int64_t timeoutUs, std::int64_t holdUs, Scalar nu, Scalar gateWidth, Scalar turn) {
+    using std::abs;
+    const Scalar step = abs(wrapPi(Scalar(nu - lastNu)));
+    if (holdUntilUs < 0 && lastCalm && lastUs >= 0 && tUs - lastUs <= timeoutUs && runSinceUs >= 0 &&
+        lastUs - runSinceUs >= 2 * timeoutUs && step > gateWidth && step > Scalar(2) * turn) {
+      holdUntilUs = tUs + holdUs;
+      offset = nu;
+      ++jumps;
+    }
+    fused(tUs, false, false, nu);
+    return holdUntilUs >= 0 && tUs < holdUntilUs;
+  }
+};
+
 template <typename State, int N>
 Eigen::Matrix<typename State::Scalar, N, N> diagonalCovariance(const Eigen::Matrix<typename State::Scalar, N, 1>& sig) {
   return sig.cwiseProduct(sig).asDiagonal();
@@ -198,6 +248,10 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     nisAverage_ = Scalar(0);
     rejectedInRow_ = 0;
     posVelGateOpen_ = headingGateOpen_ = false;
+    const std::uint32_t jumps = headingJump_.jumps;
+    headingJump_ = detail::HeadingJump<Scalar>{};
+    headingJump_.jumps = jumps;
+    headingMark_ = yawOf(x.q);
     trackUs_ = heldUs_ = -1;
     trackRun_ = 0;
     return Status::Ok;
@@ -327,14 +381,35 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     return s;
   }
 
-  /// Fuses one compass heading (rad) stamped tUs.
+  /// Fuses one compass heading (rad) stamped tUs. A heading that jumps out of its gate
+  /// (AidingParams::headingJumpHoldUs) is from then on fused with the jump taken off (Debiased)
+  /// while that fits the estimate better than the heading as read, until the heading as read
+  /// fits better again (Ok: the disturbance is over) or the hold ends.
   Status updateHeading(std::int64_t tUs, Scalar psi, const AidingParams<Scalar>& a, Innovation<Scalar, 1>* info) {
     const Status adm = clock_.admit(tUs, clock_.lastHeadingUs, a);
     if (adm != Status::Ok) return adm;
-    const Eigen::Matrix<Scalar, 1, 1> z(psi);
+    Innovation<Scalar, 1> local;
+    Innovation<Scalar, 1>* inn = info ? info : &local;
     const Eigen::Matrix<Scalar, 1, 1> R(a.headingSigma * a.headingSigma);
-    const Status s = fuse(HeadingMeasurement<State>{}, z, R, info, a.headingGate, tUs, clock_.fusedHeadingUs,
-                          a.gateTimeoutUs, headingGateOpen_);
+    Eigen::Matrix<Scalar, 1, 1> z(psi);
+    const bool held = a.headingJumpHoldUs > 0 && headingJump_.holdUntilUs >= 0 && tUs < headingJump_.holdUntilUs;
+    if (held && a.headingGate > Scalar(0)) {
+      const Eigen::Matrix<Scalar, 1, 1> zd(wrapPi(Scalar(psi - headingJump_.offset)));
+      const Scalar nisRead = headingNis(z, R(0, 0)), nisDebiased = headingNis(zd, R(0, 0));
+      if (!(nisRead <= a.headingGate && nisRead <= nisDebiased)) {  // still disturbed
+        Status s = ekf_.update(HeadingMeasurement<State>{}, zd, R, inn, a.headingGate);
+        if (s == Status::Ok) s = Status::Debiased;
+        if (s == Status::Rejected || s == Status::Debiased) clock_.lastHeadingUs = tUs;
+        headingMark_ = yawOf(ekf_.state().q);
+        return s;
+      }
+      headingJump_.holdUntilUs = -1;  // the heading as read fits again
+    }
+    using std::abs;
+    const Scalar turn = abs(wrapPi(Scalar(yawOf(ekf_.state().q) - headingMark_)));  // since the last heading
+    const Status s = fuse(HeadingMeasurement<State>{}, z, R, inn, a.headingGate, tUs, clock_.fusedHeadingUs,
+                          a.gateTimeoutUs, headingGateOpen_, Scalar(0), &headingJump_, a.headingJumpHoldUs, turn);
+    headingMark_ = yawOf(ekf_.state().q);
     if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) clock_.lastHeadingUs = tUs;
     return s;
   }
@@ -385,6 +460,10 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   Scalar averageNis() const { return nisAverage_; }
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
   std::uint32_t fixJumps() const { return fixJumps_; }
+  /// Headings that jumped out of their gate (AidingParams::headingJumpHoldUs).
+  std::uint32_t headingJumps() const { return headingJump_.jumps; }
+  /// Whether the compass is held as jumped now (fused with the jump taken off, or rejected).
+  bool headingHeld() const { return headingJump_.holdUntilUs >= 0 && clock_.stateUs < headingJump_.holdUntilUs; }
 
   const State& state() const { return ekf_.state(); }
   /// As of the last covariance propagation (Ekf::setPropagationInterval).
@@ -502,18 +581,26 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// Gated update (and, with maxStep > 0, refused beyond that attitude step: Nonlinear). After
   /// timeoutUs without a fused fix the gate opens: fixes are fused past it and past the step
   /// limit (Ungated) until one falls within the gate again. One call site of the (inlined) update.
+  /// With jump (a heading, holdUs > 0) a rejected heading that jumped (HeadingJump::holds: the
+  /// estimate turned by estimateTurn since the previous one) keeps the gate shut for holdUs.
   template <typename Meas, int M>
   Status fuse(const Meas& m, const typename Meas::Measurement& z, const Eigen::Matrix<Scalar, M, M>& R,
               Innovation<Scalar, M>* info, Scalar gate, std::int64_t tUs, std::int64_t& fusedUs, std::int64_t timeoutUs,
-              bool& open, Scalar maxStep = Scalar(0)) {
+              bool& open, Scalar maxStep = Scalar(0), detail::HeadingJump<Scalar>* jump = nullptr,
+              std::int64_t holdUs = 0, Scalar estimateTurn = Scalar(0)) {
     Innovation<Scalar, M> local;
     Innovation<Scalar, M>* inn = info ? info : &local;
     bool ungated = open && (gate > Scalar(0) || maxStep > Scalar(0));
+    constexpr bool kHeading = std::is_same<Meas, HeadingMeasurement<State>>::value;
     Status s = Status::Ok;
     for (int pass = 0; pass < 2; ++pass) {  // a rejected fix after the timeout is tried again, ungated
-      if constexpr (std::is_same<Meas, HeadingMeasurement<State>>::value)
+      if constexpr (kHeading)
         if (ungated) decorrelateHeading();
       s = ekf_.update(m, z, R, inn, ungated ? Scalar(0) : gate, ungated ? Scalar(0) : maxStep);
+      using std::sqrt;
+      if (jump && holdUs > 0 && s == Status::Rejected &&
+          jump->holds(tUs, timeoutUs, holdUs, inn->nu(0), sqrt(gate * inn->S(0, 0)), estimateTurn))
+        break;
       if ((s != Status::Rejected && s != Status::Nonlinear) || tUs - fusedUs <= timeoutUs) break;
       ungated = open = true;
     }
@@ -521,8 +608,24 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
       open = gate > Scalar(0) && !(inn->nis <= gate);  // closes once a fix falls within the gate
       if (open) s = Status::Ungated;
     }
-    if (s == Status::Ok || s == Status::Ungated) fusedUs = tUs;
+    if (s == Status::Ok || s == Status::Ungated) {
+      fusedUs = tUs;
+      if (jump) {
+        if (!open) jump->holdUntilUs = -1;  // within the gate: the disturbance is over
+        jump->fused(tUs, s == Status::Ok, inn->nis < Scalar(0.25) * gate, inn->nu(0));
+      }
+    }
     return s;
+  }
+
+  /// The NIS of heading z against the estimate (variance R), without fusing it.
+  Scalar headingNis(const Eigen::Matrix<Scalar, 1, 1>& z, Scalar R) {
+    if (ekf_.completePrediction() != Status::Ok) return std::numeric_limits<Scalar>::infinity();
+    Eigen::Matrix<Scalar, 1, State::DoF> H;
+    const HeadingMeasurement<State> m;
+    const Scalar nu = m.residual(z, m.predict(ekf_.state(), &H))(0);
+    const Scalar S = (H * ekf_.covariance() * H.transpose())(0, 0) + R;
+    return S > Scalar(0) ? nu * nu / S : std::numeric_limits<Scalar>::infinity();
   }
 
   /// Before a heading is fused past its gate: the heading's error (the attitude error about the
@@ -548,6 +651,8 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   Scalar nisAverage_{0};
   int rejectedInRow_{0};
   bool posVelGateOpen_{false}, headingGateOpen_{false};
+  detail::HeadingJump<Scalar> headingJump_{};
+  Scalar headingMark_{0};     ///< the estimate's heading after the last compass heading
   std::int64_t trackUs_{-1};  ///< the last fix that continued the ones before it (-1: none)
   std::int64_t heldUs_{-1};   ///< a fix that jumped from the track, awaiting the next (-1: none)
   int trackRun_{0};           ///< fixes in a row that continued the track (up to kEstablishedTrack)

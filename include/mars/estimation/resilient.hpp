@@ -432,6 +432,10 @@ class ResilientEstimator {
  public:
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
   std::uint32_t fixJumps() const { return filter_.fixJumps(); }
+  /// Compass headings that jumped out of their gate (AidingParams::headingJumpHoldUs) since construction.
+  std::uint32_t headingJumps() const { return filter_.headingJumps(); }
+  /// Whether the compass is held as jumped now (Debiased or rejected; AidingParams::headingJumpHoldUs).
+  bool headingHeld() const { return filter_.headingHeld(); }
 
   /// The wind estimate beyond RseParams::maxWindSpeed, or the horizontal force disturbance
   /// beyond maxForceDisturbance (disturbance-aware model).

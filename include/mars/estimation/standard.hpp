@@ -210,6 +210,10 @@ template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class 
   const State& horizonState() const { return filter_.state(); }
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
   std::uint32_t fixJumps() const { return filter_.fixJumps(); }
+  /// Compass headings that jumped out of their gate (AidingParams::headingJumpHoldUs) since construction.
+  std::uint32_t headingJumps() const { return filter_.headingJumps(); }
+  /// Whether the compass is held as jumped now (Debiased or rejected; AidingParams::headingJumpHoldUs).
+  bool headingHeld() const { return filter_.headingHeld(); }
 
   /// Fuses a compass heading stamped tUs; held for a delayed horizon as a fix is.
   Status updateHeading(std::int64_t tUs, Scalar psi, Innovation<Scalar, 1>* info = nullptr) {
