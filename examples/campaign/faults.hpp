@@ -236,21 +236,68 @@ class CompassFaultWatch : public FaultWatch<4> {
   bool drift_;
 };
 
-/// A compass fault (CompassFaultWatch) in 3 m/s of wind: hover 45 s, or random way-points at
-/// 3 m/s with yaw steps for 60 s; "AR-DoS": the IMU attacked from 15 s to 35 s as well.
-inline Row compassFaultJob(const std::string& mission, double deg, bool drift, bool attack, std::uint64_t seed) {
+/// The flights of the heading-sensor faults, in 3 m/s of wind: hover 45 s, or random way-points
+/// at 3 m/s with yaw steps for 60 s; "AR-DoS": the IMU attacked from 15 s to 35 s as well.
+inline TrialConfig headingFaultTrial(const std::string& mission, bool attack, std::uint64_t seed) {
   TrialConfig cfg;
   cfg.seed = seed;
   cfg.durationS = mission == "hover" ? 45 : 60;
   cfg.wind = windOf(3.0, seed);
   if (attack) cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, 15.0, 20.0);
-  Mission m = mission == "hover" ? Mission::hover(cfg.start, 1.0)
-                                 : Mission::randomWaypoints(cfg.start, seed, 12, 10.0, 3.0, true);
+  return cfg;
+}
+inline Mission headingFaultMission(const std::string& mission, const TrialConfig& cfg) {
+  return mission == "hover" ? Mission::hover(cfg.start, 1.0)
+                            : Mission::randomWaypoints(cfg.start, cfg.seed, 12, 10.0, 3.0, true);
+}
+
+/// A compass fault (CompassFaultWatch) on headingFaultTrial's flights.
+inline Row compassFaultJob(const std::string& mission, double deg, bool drift, bool attack, std::uint64_t seed) {
+  const TrialConfig cfg = headingFaultTrial(mission, attack, seed);
+  Mission m = headingFaultMission(mission, cfg);
   CompassFaultWatch fc(marsParams(), attack ? 15.0 : 2.0, deg, drift);
   const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
   return faultRow(
       "compass " + std::string(drift ? "drift " : "jump ") + sig(deg) + " deg/" + mission + (attack ? " AR-DoS" : ""),
       r, fc, attack ? 15.0 : 20.0);
+}
+
+/// A 3-axis magnetometer's field disturbed from 20 s to 30 s: turned by deg about the vertical
+/// ("turned"), or a horizontal field of deg / 90 times the earth's added ("added").
+class FieldFaultWatch : public FaultWatch<4> {
+ public:
+  FieldFaultWatch(const MarsParams<double, 4>& p, double fromS, double deg, bool added)
+      : FaultWatch<4>(p, fromS, 1e9), deg_(deg), added_(added) {}
+  void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, 4>& w) override {
+    FaultWatch<4>::onTruth(x, w);
+    q_ = x.q;
+  }
+  void onMagnetometer(std::int64_t t, const Vector3<double>& b) override {
+    const double ts = double(t) * 1e-6;
+    Vector3<double> z = b;
+    if (ts >= 20.0 && ts < 30.0)
+      z = added_ ? Vector3<double>(b + q_.conjugate() * Vector3<double>(0, deg_ / 90.0 * b.norm(), 0))
+                 : Vector3<double>(q_.conjugate() * (quatExp(Vector3<double>(0, 0, deg_ * kPi / 180.0)) * (q_ * b)));
+    FaultWatch<4>::onMagnetometer(t, z);
+  }
+
+ private:
+  double deg_;
+  bool added_;
+  Quaternion<double> q_{Quaternion<double>::Identity()};
+};
+
+/// A magnetometer fault (FieldFaultWatch), as compassFaultJob's flights with a 3-axis
+/// magnetometer in place of the compass.
+inline Row fieldFaultJob(const std::string& mission, double deg, bool added, bool attack, std::uint64_t seed) {
+  TrialConfig cfg = headingFaultTrial(mission, attack, seed);
+  MarsParams<double, 4> p = marsParams();
+  withMagnetometer(cfg, p);
+  Mission m = headingFaultMission(mission, cfg);
+  FieldFaultWatch fc(p, attack ? 15.0 : 2.0, deg, added);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  const std::string what = added ? "field " + sig(deg / 90.0) + " added" : "field turned " + sig(deg) + " deg";
+  return faultRow("magnetometer " + what + "/" + mission + (attack ? " AR-DoS" : ""), r, fc, attack ? 15.0 : 20.0);
 }
 
 inline const double kImuGaps[] = {0.05, 0.1, 0.3, 1.0, 5.0};
@@ -328,6 +375,18 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
             const std::string ms = mission;
             jobs.push_back({"faults", "compass", [ms, deg, drift, attack, i] {
                               return compassFaultJob(ms, deg, drift, attack, std::uint64_t(4990 + i));
+                            }});
+          }
+        }
+  for (const char* mission : {"hover", "random"})
+    for (const double deg : {45.0, 90.0})
+      for (const bool added : {false, true})
+        for (const bool attack : {false, true}) {
+          if ((added && attack) || (s.quick && (deg != 90.0 || added))) continue;
+          for (int i = 1; i <= (s.quick ? 1 : 6); ++i) {
+            const std::string ms = mission;
+            jobs.push_back({"faults", "magnetometer-jump", [ms, deg, added, attack, i] {
+                              return fieldFaultJob(ms, deg, added, attack, std::uint64_t(5990 + i));
                             }});
           }
         }

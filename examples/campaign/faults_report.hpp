@@ -35,7 +35,9 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "of now, in place of the compass) or AR-DoS from 10 s (tracking: 6 s) for 15 s; \"compass\": the heading "
         "wrong from 20 s to 30 s, off by the angle given (\"jump\") or by an error growing to it (\"drift\"), hover "
         "45 s or random way-points at 3 m/s with yaw steps for 60 s in 3 m/s of wind, \"AR-DoS\" from 15 s for 20 s "
-        "(without it every alarm is false). Alarm "
+        "(without it every alarm is false); \"magnetometer field\": the same flights with a 3-axis magnetometer "
+        "whose field is turned about the vertical, or has a horizontal field of the share given added, from 20 s "
+        "to 30 s. Alarm "
         "delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
         "it "
@@ -48,6 +50,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   double hexaMinSurvived = 1, imuMissed = 0, cleanOutageAlarms = 0, cleanOutageMinSurvived = 1;
   double jammedWorstDelay = -1, jammedMissed = 0, jammedMinSurvived = 1;
   // late fixes: per latency, at the delayed horizon and on arrival
+  double fieldJumpAlarms = 0, fieldJumpMinSurvived = 1, fieldAddedAlarms = 0, fieldAddedMinSurvived = 1;
   double compassJumpAlarms = 0, compassJumpMinSurvived = 1, compassDriftAlarms = 0, compassDriftMinSurvived = 1;
   double lateMagAlarms = 0, lateAlarms = 0, lateMinSurvived = 1, lateWorstDelay = -1, lateMissed = 0, arrivalAlarms = 0,
          arrivalMinSurvived = 1;
@@ -115,6 +118,15 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
       double& minSurvived = drift ? compassDriftMinSurvived : compassJumpMinSurvived;
       minSurvived = std::min(minSurvived, surv);
     }
+    if (l.rfind("magnetometer field ", 0) == 0) {
+      double alarms = 0;
+      for (const Row& r : rows)
+        if (r.experiment == "faults" && r.label == l) alarms += r.v.at("alarms");
+      const bool added = l.find(" added") != std::string::npos;
+      if (l.find("AR-DoS") == std::string::npos) (added ? fieldAddedAlarms : fieldJumpAlarms) += alarms;
+      double& minSurvived = added ? fieldAddedMinSurvived : fieldJumpMinSurvived;
+      minSurvived = std::min(minSurvived, surv);
+    }
     if (l.rfind("jammed ", 0) == 0) {
       jammedWorstDelay = std::max(jammedWorstDelay, delayMax);
       jammedMissed += (1.0 - alarm) * n;
@@ -176,6 +188,12 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   num("faults_compass_jump_min_survived", compassJumpMinSurvived);
   num("faults_compass_drift_false_alarms", compassDriftAlarms);
   num("faults_compass_drift_min_survived", compassDriftMinSurvived);
+  // a 3-axis magnetometer's field turned 45-90 deg about the vertical for 10 s
+  // (MagnetometerParams::headingJump); and half or all of it added horizontally
+  num("faults_magnetometer_jump_false_alarms", fieldJumpAlarms);
+  num("faults_magnetometer_jump_min_survived", fieldJumpMinSurvived);
+  num("faults_magnetometer_added_false_alarms", fieldAddedAlarms);
+  num("faults_magnetometer_added_min_survived", fieldAddedMinSurvived);
   // fixes 20-200 ms late: false alarms in clean dynamic flight and survival of an AR-DoS, fused at
   // the delayed horizon (AidingParams::fixDelayS) and, for reference, on arrival
   num("faults_late_fixes_false_alarms", lateAlarms);

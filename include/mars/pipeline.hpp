@@ -45,6 +45,16 @@ template <typename Scalar> struct MagnetometerParams {
   /// from gravity, in normal flight), not otherwise. Measured without it: a field turned 45 deg
   /// about east for 10 s crashed 2 of 4 hovers with a healthy IMU. 0 = off.
   Scalar maxDipError{Scalar(0.2)};
+  /// A reading whose direction in the earth frame, or whose heading, steps by more than this
+  /// (rad) from the one before, by more than twice what the estimate turned meanwhile, after at
+  /// least 2 gate timeouts of readings that fitted, is a jump of the field (a current switched
+  /// on, steel): for AidingParams::headingJumpHoldUs it is then fused turned back by the jump
+  /// (about the vertical, then by a dip step beyond the readings' noise; Status::Debiased) until
+  /// the reading as read fits better. Its sigma is wide, so a jumped field is fused within the
+  /// gate: measured without this (x500, 3 m/s of wind, 6 seeds), a field turned 90 deg about the
+  /// vertical for 10 s crashed every hover. Judged on arrival against the estimate of now, so not
+  /// with a delayed horizon (its readings held: DelayedMarsConfig). 0 = off.
+  Scalar headingJump{Scalar(0.3)};
 };
 
 template <typename Scalar, int N> struct MarsParams {
@@ -116,8 +126,9 @@ struct MarsHealth {
   /// because it was too short for the delay (late fixes then fused stale), plus measurements too
   /// large to hold that were fused on arrival; counts since construction, 0 when all is held.
   std::uint32_t horizonShortfalls{0};
-  /// The compass jumped out of either estimator's gate (a magnetic disturbance) and is fused with
-  /// the jump taken off, or held out, until it fits as read again (AidingParams::headingJumpHoldUs).
+  /// The compass or the magnetometer's field jumped (a magnetic disturbance) on either estimator
+  /// and is fused with the jump taken off, or held out, until it fits as read again
+  /// (AidingParams::headingJumpHoldUs, MagnetometerParams::headingJump).
   bool compassDisturbed{false};
 };
 
@@ -204,6 +215,13 @@ template <typename E>
 struct HorizonMisses<E, std::void_t<decltype(std::declval<const E&>().horizonShortfalls() +
                                              std::declval<const E&>().unheldMeasurements())>> {
   static std::uint32_t of(const E& e) { return e.horizonShortfalls() + e.unheldMeasurements(); }
+};
+/// The magnetometer's heading jumps on one estimator (AidingParams::headingJumpHoldUs).
+template <typename Scalar> struct FieldJump {
+  HeadingJump<Scalar> jump{};
+  Scalar mark{0};                                           ///< the estimate's heading after the previous reading
+  Vector3<Scalar> last{Vector3<Scalar>::Zero()};            ///< that reading in the earth frame (unit)
+  Quaternion<Scalar> back{Quaternion<Scalar>::Identity()};  ///< turns the field back by its jump
 };
 /// Whether an estimator holds its compass as jumped (false for one that cannot tell).
 template <typename E, typename = void> struct HeadingHeld {
@@ -436,15 +454,95 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     const MagnetometerParams<Scalar>& mp = p_.magnetometer;
     const Matrix3<Scalar> R = Matrix3<Scalar>::Identity() * (mp.sigma * mp.sigma);
     magChannels_.resilient.gate = magChannels_.standard.gate = mp.gate;
-    s.resilient = plausibleDip(z, rse_)
-                      ? rse_.update(tUs, MagneticFieldMeasurement<typename Resilient::State>{mp.earthField}, z, R,
-                                    magChannels_.resilient)
-                      : Status::Rejected;
-    s.standard = plausibleDip(z, std_)
-                     ? std_.update(tUs, MagneticFieldMeasurement<typename Standard::State>{mp.earthField}, z, R,
-                                   magChannels_.standard)
-                     : Status::Rejected;
+    s.resilient = fuseField(tUs, z, R, rse_, magChannels_.resilient, magJumps_[0], p_.resilient.aiding);
+    s.standard = fuseField(tUs, z, R, std_, magChannels_.standard, magJumps_[1], p_.standard.aiding);
     return s;
+  }
+  /// One estimator's magnetometer update. A reading whose heading jumps as a compass's can
+  /// (AidingParams::headingJumpHoldUs: a current switched on, steel under the take-off point) is
+  /// fused turned back by the jump about the vertical (Debiased) until the reading as read fits
+  /// better again or the hold ends. Its dip is checked first (plausibleDip).
+  template <typename E>
+  Status fuseField(std::int64_t tUs, const Vector3<Scalar>& z, const Matrix3<Scalar>& R, E& e,
+                   MeasurementChannel<Scalar>& ch, detail::FieldJump<Scalar>& fj, const AidingParams<Scalar>& a) {
+    const MagneticFieldMeasurement<typename E::State> model{p_.magnetometer.earthField};
+    if (!plausibleDip(z, e)) return Status::Rejected;
+    if constexpr (!detail::HasCovariance<E>::value) {
+      return e.update(tUs, model, z, R, ch);
+    } else {
+      using std::abs;
+      using std::sqrt;
+      const std::uint32_t epoch = ch.epoch;
+      const Quaternion<Scalar> q = e.state().q;
+      const Vector3<Scalar> up = q.conjugate() * Vector3<Scalar>::UnitZ();  // earth down, in the body frame
+      const Vector3<Scalar> eh(p_.magnetometer.earthField.x(), p_.magnetometer.earthField.y(), Scalar(0));
+      const Scalar h = eh.norm() / p_.magnetometer.earthField.norm();  // horizontal share of the field
+      const auto& P = e.covariance();
+      const int k = E::State::kAtt;
+      const Scalar var = up.dot(P.template block<3, 3>(k, k) * up) +
+                         p_.magnetometer.sigma * p_.magnetometer.sigma / (h * h + Scalar(1e-12));
+      const Scalar width = sqrt(a.headingGate * var);  // the heading gate's width for this reading
+      const Scalar nu = fieldHeadingInnovation(z, q);
+      if (!std::isfinite(nu) || !(a.headingGate > Scalar(0)) || !(h > Scalar(0.05)))
+        return e.update(tUs, model, z, R, ch);
+      using std::acos;
+      using std::max;
+      using std::min;
+      const auto angle = [](const Vector3<Scalar>& u, const Vector3<Scalar>& v) {
+        return acos(max(Scalar(-1), min(Scalar(1), u.dot(v))));
+      };
+      const Scalar turn = abs(wrapPi(Scalar(yawOf(q) - fj.mark)));
+      const Vector3<Scalar> m = q * z;  // the reading in the earth frame
+      const Vector3<Scalar> f = p_.magnetometer.earthField.normalized();
+      // the reading's sigma is wide (misalignment, calibration), so a jump shows as a step of its
+      // direction in the earth frame beyond MagnetometerParams::headingJump, gated or not
+      const Scalar jump = p_.magnetometer.headingJump;
+      if (a.headingJumpHoldUs > 0 && jump > Scalar(0) && fj.jump.established(tUs, ch.gateTimeoutUs)) {
+        const Scalar step = angle(m, fj.last), headingStep = wrapPi(Scalar(nu - fj.jump.lastNu));
+        if ((step > jump || abs(headingStep) > jump) && step > Scalar(2) * turn) {
+          // the jump's turn about the vertical, then a dip step beyond the readings' noise (under
+          // maxDipError): turned back in that order, a later heading error is not made a tilt one
+          fj.jump.start(tUs, a.headingJumpHoldUs, headingStep);
+          const Quaternion<Scalar> about(Eigen::AngleAxis<Scalar>(headingStep, Vector3<Scalar>::UnitZ()));
+          const Vector3<Scalar> level = about * m;
+          fj.back = abs(level.z() - fj.last.z()) > Scalar(0.05)
+                        ? Quaternion<Scalar>::FromTwoVectors(level, fj.last) * about
+                        : about;
+        }
+      }
+      if (a.headingJumpHoldUs > 0 && fj.jump.holdUntilUs >= 0 && tUs < fj.jump.holdUntilUs) {
+        const Vector3<Scalar> md = fj.back * m;                    // turned back by the jump
+        if (!(angle(m, f) <= angle(md, f) && abs(nu) <= width)) {  // still disturbed
+          const Status s = e.update(tUs, model, Vector3<Scalar>(q.conjugate() * md), R, ch);
+          fj.mark = yawOf(e.state().q);
+          return s == Status::Ok ? Status::Debiased : s;
+        }
+        fj.jump.holdUntilUs = -1;  // the reading as read fits again
+      }
+      Innovation<Scalar, 3> inn;
+      const Status s = e.update(tUs, model, z, R, ch, &inn);
+      if (ch.epoch != epoch) {  // the estimator was initialised again: a fresh record
+        const std::uint32_t jumps = fj.jump.jumps;
+        fj.jump = detail::HeadingJump<Scalar>{};
+        fj.jump.jumps = jumps;
+      } else if (s == Status::Rejected && a.headingJumpHoldUs > 0) {
+        fj.jump.holds(tUs, ch.gateTimeoutUs, a.headingJumpHoldUs, nu, width, turn);
+      } else if (s == Status::Ok || s == Status::Ungated) {
+        fj.jump.fused(tUs, s == Status::Ok, inn.nis < Scalar(0.25) * ch.gate, nu);
+      }
+      fj.mark = yawOf(e.state().q);
+      fj.last = e.state().q * z;
+      return s;
+    }
+  }
+  /// The heading innovation (rad; the true heading less the estimate's) that unit reading z
+  /// implies against attitude q: the turn about the vertical from the reading's horizontal
+  /// direction in the earth frame to the earth field's.
+  Scalar fieldHeadingInnovation(const Vector3<Scalar>& z, const Quaternion<Scalar>& q) const {
+    using std::atan2;
+    const Vector3<Scalar> m = q * z;
+    const Vector3<Scalar>& f = p_.magnetometer.earthField;
+    return wrapPi(Scalar(atan2(f.y(), f.x()) - atan2(m.y(), m.x())));
   }
   /// Whether the unit field reading z dips below the horizontal of attitude q as the earth field
   /// does (MagnetometerParams::maxDipError), judged only when q's tilt is certain enough.
@@ -542,6 +640,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     out.health.horizonShortfalls =
         detail::HorizonMisses<Resilient>::of(rse_) + detail::HorizonMisses<Standard>::of(std_);
     out.health.compassDisturbed = detail::HeadingHeld<Resilient>::of(rse_) || detail::HeadingHeld<Standard>::of(std_);
+    for (const detail::FieldJump<Scalar>& f : magJumps_)
+      out.health.compassDisturbed |= f.jump.holdUntilUs >= 0 && tUs < f.jump.holdUntilUs;
     return out;
   }
 
@@ -620,6 +720,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   TachometerMonitor<Scalar, N> tach_{};
   Innovation<Scalar, 6> stdInnovation_{};
   SensorChannels<Scalar> magChannels_{};         ///< onMagneticField's gates and clocks
+  detail::FieldJump<Scalar> magJumps_[2]{};      ///< its jumps, resilient and standard
   std::uint32_t preparedRevision_{0};            ///< rse_.revision() the residual was prepared for
   std::uint32_t preparedCovarianceRevision_{0};  ///< rse_.covarianceRevision() of its normaliser
   Scalar lastScore_{0};

@@ -323,6 +323,58 @@ TEST(PipelineFaults, AMagneticallyDisturbedFieldIsToldByItsDipAndNotFused) {
   }
 }
 
+// A magnetometer whose field jumps while its dip barely moves, the IMU healthy: turned 90 deg
+// about the vertical, or a horizontal disturbance of half the field added (a current switched on
+// near it), from 20 s to 30 s. Measured before the jump check (exploratory, seeds 700-711): every
+// flight alarmed (the disturbed readings fused within the magnetometer's wide gate, then past it),
+// and the 90 deg turn crashed every hover. Now a step of the reading's direction is a jump of the
+// field, fused turned back by it (MagnetometerParams::headingJump).
+class JumpingField : public WrongHeadingSensor {
+ public:
+  JumpingField(const MarsParams<double, 4>& p, bool additive) : WrongHeadingSensor(p), additive_(additive) {}
+  void onMagnetometer(std::int64_t tUs, const Vector3<double>& b) override {
+    Vector3<double> z = b;
+    if (wrong(tUs))
+      z = additive_ ? Vector3<double>(b + truth_.conjugate() * Vector3<double>(0, 0.5 * b.norm(), 0))
+                    : Vector3<double>(truth_.conjugate() * (quatExp(Vector3<double>(0, 0, kPi / 2)) * (truth_ * b)));
+    debiased += pipeline().onMagneticField(tUs, z).standard == Status::Debiased;
+  }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    WrongHeadingSensor::onTachometers(tUs, w);
+    disturbedTicks += lastOutput().health.compassDisturbed;
+  }
+  int debiased{0}, disturbedTicks{0};
+
+ private:
+  bool additive_;
+};
+
+TEST(PipelineFaults, AMagnetometerWhoseFieldJumpsIsFusedTurnedBackByTheJump) {
+  for (int i = 0; i < 4; ++i) {
+    TrialConfig cfg = windyHover(i);
+    cfg.sensors.magnetometer = true;
+    const bool waypoints = i == 3, additive = i == 2;
+    if (waypoints) cfg.durationS = 60;
+    MarsParams<double, 4> p = x500Mars();
+    p.magnetometer.earthField =
+        earthMagneticField(cfg.sensors.magInclinationDeg * kPi / 180.0, cfg.sensors.magDeclinationDeg * kPi / 180.0);
+    JumpingField fc(p, additive);
+    Mission m =
+        waypoints ? Mission::randomWaypoints(cfg.start, cfg.seed, 12, 10.0, 3.0, true) : Mission::hover(cfg.start, 1.0);
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    std::printf(
+        "%s, %s: crashed %d, alarms %d, worst standard tilt error %.1f deg, %d readings debiased, "
+        "disturbed for %.1f s\n",
+        additive ? "half the field added" : "turned 90 deg", waypoints ? "way-points" : "hover", int(r.crashed),
+        fc.alarms, fc.worstTiltDeg, fc.debiased, fc.disturbedTicks / 250.0);
+    EXPECT_FALSE(r.crashed) << i;
+    EXPECT_EQ(fc.alarms, 0) << i;
+    EXPECT_LT(fc.worstTiltDeg, 6.0) << i;
+    EXPECT_GT(fc.disturbedTicks, 250 * 9) << i;   // the 10 s of the jump
+    EXPECT_LT(fc.disturbedTicks, 250 * 11) << i;  // and not after it
+  }
+}
+
 /// Detection pauses in an outage and resumes after it: an AR-DoS armDelayS after the fixes
 /// return is alarmed as fast as in steady flight, and the vehicle survives it.
 TEST(PipelineFaults, DetectionResumesAfterAGpsOutage) {

@@ -206,16 +206,29 @@ template <typename Scalar> struct HeadingJump {
   /// the gate's width (gateWidth = sqrt(gate S)) and by more than twice what the estimate turned
   /// since that heading (turn): the compass moved, not the estimate.
   bool holds(std::int64_t tUs, std::int64_t timeoutUs, std::int64_t holdUs, Scalar nu, Scalar gateWidth, Scalar turn) {
-    using std::abs;
-    const Scalar step = abs(wrapPi(Scalar(nu - lastNu)));
-    if (holdUntilUs < 0 && lastCalm && lastUs >= 0 && tUs - lastUs <= timeoutUs && runSinceUs >= 0 &&
-        lastUs - runSinceUs >= 2 * timeoutUs && step > gateWidth && step > Scalar(2) * turn) {
-      holdUntilUs = tUs + holdUs;
-      offset = nu;
-      ++jumps;
-    }
+    if (jumped(tUs, timeoutUs, nu, gateWidth, turn)) start(tUs, holdUs, nu);
     fused(tUs, false, false, nu);
     return holdUntilUs >= 0 && tUs < holdUntilUs;
+  }
+  /// Whether innovation nu at tUs is a jump: no hold running, the heading before it (within
+  /// timeoutUs) calm in a run within the gate of at least 2 timeoutUs, and the innovation stepped
+  /// by more than minStep and by more than twice the estimate's own turn since.
+  bool jumped(std::int64_t tUs, std::int64_t timeoutUs, Scalar nu, Scalar minStep, Scalar turn) const {
+    using std::abs;
+    const Scalar step = abs(wrapPi(Scalar(nu - lastNu)));
+    return established(tUs, timeoutUs) && step > minStep && step > Scalar(2) * turn;
+  }
+  /// No hold running, and the sample before tUs (within timeoutUs) calm in a run within the
+  /// gate of at least 2 timeoutUs.
+  bool established(std::int64_t tUs, std::int64_t timeoutUs) const {
+    return holdUntilUs < 0 && lastCalm && lastUs >= 0 && tUs - lastUs <= timeoutUs && runSinceUs >= 0 &&
+           lastUs - runSinceUs >= 2 * timeoutUs;
+  }
+  /// A hold from tUs for holdUs of a sensor that jumped by jump.
+  void start(std::int64_t tUs, std::int64_t holdUs, Scalar jump) {
+    holdUntilUs = tUs + holdUs;
+    offset = jump;
+    ++jumps;
   }
 };
 
