@@ -219,21 +219,51 @@ inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, s
   return faultRow(label, r, fc, attackS);
 }
 
-/// A compass wrong from 20 s to 30 s: off by deg ("jump"), or by an error growing from 0 to deg
-/// over the 10 s ("drift"). Alarms are counted from 2 s (armed), the fault's delay from 20 s.
+/// How a heading sensor is wrong from 20 s to 30 s: off by the angle given ("jump"), by an error
+/// growing to it over the 10 s ("drift"), off by it and right again every 1.5 s ("switching"), or
+/// off by half of it from 20 s and by all of it from 25 s ("jump again": a second jump on the first).
+enum class HeadingFault { Jump, Drift, Switching, JumpAgain };
+inline const char* headingFaultName(HeadingFault f) {
+  switch (f) {
+    case HeadingFault::Drift:
+      return "drift";
+    case HeadingFault::Switching:
+      return "switching";
+    case HeadingFault::JumpAgain:
+      return "jump again";
+    default:
+      return "jump";
+  }
+}
+/// The error (rad) of a heading sensor wrong by rad at time ts (s), as fault f.
+inline double headingFaultError(HeadingFault f, double rad, double ts) {
+  if (ts < 20.0 || ts >= 30.0) return 0.0;
+  const double s = ts - 20.0;
+  switch (f) {
+    case HeadingFault::Drift:
+      return rad * s / 10.0;
+    case HeadingFault::Switching:
+      return int(s / 1.5) % 2 == 0 ? rad : 0.0;
+    case HeadingFault::JumpAgain:
+      return s < 5.0 ? rad / 2 : rad;
+    default:
+      return rad;
+  }
+}
+
+/// A compass wrong from 20 s to 30 s by deg, as fault f. Alarms are counted from 2 s (armed),
+/// the fault's delay from 20 s.
 class CompassFaultWatch : public FaultWatch<4> {
  public:
-  CompassFaultWatch(const MarsParams<double, 4>& p, double fromS, double deg, bool drift)
-      : FaultWatch<4>(p, fromS, 1e9), offset_(deg * kPi / 180.0), drift_(drift) {}
+  CompassFaultWatch(const MarsParams<double, 4>& p, double fromS, double deg, HeadingFault f)
+      : FaultWatch<4>(p, fromS, 1e9), offset_(deg * kPi / 180.0), fault_(f) {}
   void onCompass(std::int64_t t, double psi) override {
-    const double ts = double(t) * 1e-6;
-    const double e = ts >= 20.0 && ts < 30.0 ? (drift_ ? offset_ * (ts - 20.0) / 10.0 : offset_) : 0.0;
-    FaultWatch<4>::onCompass(t, wrapPi(psi + e));
+    FaultWatch<4>::onCompass(t, wrapPi(psi + headingFaultError(fault_, offset_, double(t) * 1e-6)));
   }
 
  private:
   double offset_;
-  bool drift_;
+  HeadingFault fault_;
 };
 
 /// The flights of the heading-sensor faults, in 3 m/s of wind: hover 45 s, or random way-points
@@ -252,22 +282,22 @@ inline Mission headingFaultMission(const std::string& mission, const TrialConfig
 }
 
 /// A compass fault (CompassFaultWatch) on headingFaultTrial's flights.
-inline Row compassFaultJob(const std::string& mission, double deg, bool drift, bool attack, std::uint64_t seed) {
+inline Row compassFaultJob(const std::string& mission, double deg, HeadingFault f, bool attack, std::uint64_t seed) {
   const TrialConfig cfg = headingFaultTrial(mission, attack, seed);
   Mission m = headingFaultMission(mission, cfg);
-  CompassFaultWatch fc(marsParams(), attack ? 15.0 : 2.0, deg, drift);
+  CompassFaultWatch fc(marsParams(), attack ? 15.0 : 2.0, deg, f);
   const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
   return faultRow(
-      "compass " + std::string(drift ? "drift " : "jump ") + sig(deg) + " deg/" + mission + (attack ? " AR-DoS" : ""),
-      r, fc, attack ? 15.0 : 20.0);
+      "compass " + std::string(headingFaultName(f)) + " " + sig(deg) + " deg/" + mission + (attack ? " AR-DoS" : ""), r,
+      fc, attack ? 15.0 : 20.0);
 }
 
 /// A 3-axis magnetometer's field disturbed from 20 s to 30 s: turned by deg about the vertical
-/// ("turned"), or a horizontal field of deg / 90 times the earth's added ("added").
+/// as fault f ("turned"), or a horizontal field of deg / 90 times the earth's added ("added").
 class FieldFaultWatch : public FaultWatch<4> {
  public:
-  FieldFaultWatch(const MarsParams<double, 4>& p, double fromS, double deg, bool added)
-      : FaultWatch<4>(p, fromS, 1e9), deg_(deg), added_(added) {}
+  FieldFaultWatch(const MarsParams<double, 4>& p, double fromS, double deg, bool added, HeadingFault f)
+      : FaultWatch<4>(p, fromS, 1e9), deg_(deg), added_(added), fault_(f) {}
   void onTruth(const RigidBodyState<double>& x, const RotorSpeeds<double, 4>& w) override {
     FaultWatch<4>::onTruth(x, w);
     q_ = x.q;
@@ -277,26 +307,31 @@ class FieldFaultWatch : public FaultWatch<4> {
     Vector3<double> z = b;
     if (ts >= 20.0 && ts < 30.0)
       z = added_ ? Vector3<double>(b + q_.conjugate() * Vector3<double>(0, deg_ / 90.0 * b.norm(), 0))
-                 : Vector3<double>(q_.conjugate() * (quatExp(Vector3<double>(0, 0, deg_ * kPi / 180.0)) * (q_ * b)));
+                 : Vector3<double>(
+                       q_.conjugate() *
+                       (quatExp(Vector3<double>(0, 0, headingFaultError(fault_, deg_ * kPi / 180.0, ts))) * (q_ * b)));
     FaultWatch<4>::onMagnetometer(t, z);
   }
 
  private:
   double deg_;
   bool added_;
+  HeadingFault fault_;
   Quaternion<double> q_{Quaternion<double>::Identity()};
 };
 
 /// A magnetometer fault (FieldFaultWatch), as compassFaultJob's flights with a 3-axis
 /// magnetometer in place of the compass.
-inline Row fieldFaultJob(const std::string& mission, double deg, bool added, bool attack, std::uint64_t seed) {
+inline Row fieldFaultJob(const std::string& mission, double deg, bool added, HeadingFault f, bool attack,
+                         std::uint64_t seed) {
   TrialConfig cfg = headingFaultTrial(mission, attack, seed);
   MarsParams<double, 4> p = marsParams();
   withMagnetometer(cfg, p);
   Mission m = headingFaultMission(mission, cfg);
-  FieldFaultWatch fc(p, attack ? 15.0 : 2.0, deg, added);
+  FieldFaultWatch fc(p, attack ? 15.0 : 2.0, deg, added, f);
   const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
-  const std::string what = added ? "field " + sig(deg / 90.0) + " added" : "field turned " + sig(deg) + " deg";
+  const std::string how = f == HeadingFault::Jump ? "" : std::string(headingFaultName(f)) + " ";
+  const std::string what = added ? "field " + sig(deg / 90.0) + " added" : "field turned " + how + sig(deg) + " deg";
   return faultRow("magnetometer " + what + "/" + mission + (attack ? " AR-DoS" : ""), r, fc, attack ? 15.0 : 20.0);
 }
 
@@ -366,30 +401,40 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
                           [mi, ms, horizon, i] { return lateFixJob(mi, ms, horizon, std::uint64_t(3990 + i)); }});
         }
       }
+  // a jump of 30-180 deg (with and without AR-DoS); a drift to 90 deg; 90 deg on and off every
+  // 1.5 s; 90 deg, then 180 deg (healthy IMU)
+  const HeadingFault kFaults[] = {HeadingFault::Jump, HeadingFault::Drift, HeadingFault::Switching,
+                                  HeadingFault::JumpAgain};
   for (const char* mission : {"hover", "random"})
     for (const double deg : {30.0, 90.0, 180.0})
-      for (const bool drift : {false, true})
+      for (const HeadingFault f : kFaults)
         for (const bool attack : {false, true}) {
-          if ((drift && (attack || deg != 90.0)) || (s.quick && deg != 90.0)) continue;
+          const double only = f == HeadingFault::JumpAgain ? 180.0 : 90.0;  // the size of the other faults
+          if ((f != HeadingFault::Jump && (attack || deg != only)) || (s.quick && deg != only)) continue;
           for (int i = 1; i <= (s.quick ? 1 : 6); ++i) {
             const std::string ms = mission;
-            jobs.push_back({"faults", "compass", [ms, deg, drift, attack, i] {
-                              return compassFaultJob(ms, deg, drift, attack, std::uint64_t(4990 + i));
+            jobs.push_back({"faults", "compass", [ms, deg, f, attack, i] {
+                              return compassFaultJob(ms, deg, f, attack, std::uint64_t(4990 + i));
                             }});
           }
         }
   for (const char* mission : {"hover", "random"})
-    for (const double deg : {45.0, 90.0})
+    for (const double deg : {45.0, 90.0, 180.0})
       for (const bool added : {false, true})
-        for (const bool attack : {false, true}) {
-          if ((added && attack) || (s.quick && (deg != 90.0 || added))) continue;
-          for (int i = 1; i <= (s.quick ? 1 : 6); ++i) {
-            const std::string ms = mission;
-            jobs.push_back({"faults", "magnetometer-jump", [ms, deg, added, attack, i] {
-                              return fieldFaultJob(ms, deg, added, attack, std::uint64_t(5990 + i));
-                            }});
+        for (const HeadingFault f : {HeadingFault::Jump, HeadingFault::Switching, HeadingFault::JumpAgain})
+          for (const bool attack : {false, true}) {
+            const double only = f == HeadingFault::JumpAgain ? 180.0 : 90.0;
+            if ((added && (attack || f != HeadingFault::Jump || deg == 180.0)) ||
+                (f != HeadingFault::Jump && (attack || deg != only)) || (f == HeadingFault::Jump && deg == 180.0) ||
+                (s.quick && (deg != only || added)))
+              continue;
+            for (int i = 1; i <= (s.quick ? 1 : 6); ++i) {
+              const std::string ms = mission;
+              jobs.push_back({"faults", "magnetometer-jump", [ms, deg, added, f, attack, i] {
+                                return fieldFaultJob(ms, deg, added, f, attack, std::uint64_t(5990 + i));
+                              }});
+            }
           }
-        }
   for (const char* mission : {"hover", "tracking"})
     for (double d : kOutages) {
       if (s.quick && d != 5 && d != 20) continue;

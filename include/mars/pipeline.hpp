@@ -46,11 +46,14 @@ template <typename Scalar> struct MagnetometerParams {
   /// about east for 10 s crashed 2 of 4 hovers with a healthy IMU. 0 = off.
   Scalar maxDipError{Scalar(0.2)};
   /// A reading whose direction in the earth frame, or whose heading, steps by more than this
-  /// (rad) from the one before, by more than twice what the estimate turned meanwhile, after at
-  /// least 2 gate timeouts of readings that fitted, is a jump of the field (a current switched
-  /// on, steel): for AidingParams::headingJumpHoldUs it is then fused turned back by the jump
-  /// (about the vertical, then by a dip step beyond the readings' noise; Status::Debiased) until
-  /// the reading as read fits better. Its sigma is wide, so a jumped field is fused within the
+  /// (rad) from the one before, a step the estimate's own turn meanwhile does not explain
+  /// (AidingParams::headingJumpHoldUs), after at least 2 gate timeouts of readings that fitted,
+  /// is a jump of the field (a current switched on, steel). Readings refused by the dip check in
+  /// between do not break that run. For AidingParams::headingJumpHoldUs it is then fused turned
+  /// back by the jump (about the vertical, then by a dip step beyond the readings' noise; the turn
+  /// refined over the first 10 readings; Status::Debiased) until the reading as read fits better,
+  /// or neither fits for a gate timeout; a further jump while held is judged on the reading as
+  /// turned back, and adds to the turn. Its sigma is wide, so a jumped field is fused within the
   /// gate: measured without this (x500, 3 m/s of wind, 6 seeds), a field turned 90 deg about the
   /// vertical for 10 s crashed every hover. Judged on arrival against the estimate of now, so not
   /// with a delayed horizon (its readings held: DelayedMarsConfig). 0 = off.
@@ -466,7 +469,10 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   Status fuseField(std::int64_t tUs, const Vector3<Scalar>& z, const Matrix3<Scalar>& R, E& e,
                    MeasurementChannel<Scalar>& ch, detail::FieldJump<Scalar>& fj, const AidingParams<Scalar>& a) {
     const MagneticFieldMeasurement<typename E::State> model{p_.magnetometer.earthField};
-    if (!plausibleDip(z, e)) return Status::Rejected;
+    if (!plausibleDip(z, e)) {
+      fj.jump.refused(tUs);
+      return Status::Rejected;
+    }
     if constexpr (!detail::HasCovariance<E>::value) {
       return e.update(tUs, model, z, R, ch);
     } else {
@@ -491,48 +497,57 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
       const auto angle = [](const Vector3<Scalar>& u, const Vector3<Scalar>& v) {
         return acos(max(Scalar(-1), min(Scalar(1), u.dot(v))));
       };
-      const Scalar turn = abs(wrapPi(Scalar(yawOf(q) - fj.mark)));
-      const Vector3<Scalar> m = q * z;  // the reading in the earth frame
+      const Scalar turn = wrapPi(Scalar(yawOf(q) - fj.mark));  // the estimate's own, since the last reading
+      const Vector3<Scalar> m = q * z;                         // the reading in the earth frame
       const Vector3<Scalar> f = p_.magnetometer.earthField.normalized();
+      detail::HeadingJump<Scalar>& hj = fj.jump;
+      const bool holds = a.headingJumpHoldUs > 0;
+      if (holds && hj.holding(tUs) && angle(m, f) <= angle(fj.back * m, f) && abs(nu) <= width)
+        hj.end();  // the reading as read fits again
+      if (holds && hj.holding(tUs) && hj.heldOut(tUs, ch.gateTimeoutUs))
+        hj.end();  // neither fits for the gate's timeout: as read, past the gate
+      if (!hj.holding(tUs)) fj.back = Quaternion<Scalar>::Identity();
       // the reading's sigma is wide (misalignment, calibration), so a jump shows as a step of its
-      // direction in the earth frame beyond MagnetometerParams::headingJump, gated or not
+      // direction in the earth frame beyond MagnetometerParams::headingJump, gated or not; judged
+      // on the reading as it would be fused (turned back by a hold running), so a field that
+      // jumps back and forth, or again while held, is told at each jump
+      const Vector3<Scalar> md = fj.back * m;
+      const Scalar nud = fieldHeadingInnovation(q.conjugate() * md, q);
       const Scalar jump = p_.magnetometer.headingJump;
-      if (a.headingJumpHoldUs > 0 && jump > Scalar(0) && fj.jump.established(tUs, ch.gateTimeoutUs)) {
-        const Scalar step = angle(m, fj.last), headingStep = wrapPi(Scalar(nu - fj.jump.lastNu));
-        if ((step > jump || abs(headingStep) > jump) && step > Scalar(2) * turn) {
-          // the jump's turn about the vertical, then a dip step beyond the readings' noise (under
-          // maxDipError): turned back in that order, a later heading error is not made a tilt one
-          fj.jump.start(tUs, a.headingJumpHoldUs, headingStep);
-          const Quaternion<Scalar> about(Eigen::AngleAxis<Scalar>(headingStep, Vector3<Scalar>::UnitZ()));
-          const Vector3<Scalar> level = about * m;
-          fj.back = abs(level.z() - fj.last.z()) > Scalar(0.05)
-                        ? Quaternion<Scalar>::FromTwoVectors(level, fj.last) * about
-                        : about;
-        }
+      const auto aboutVertical = [](Scalar c) {
+        return Quaternion<Scalar>(Eigen::AngleAxis<Scalar>(c, Vector3<Scalar>::UnitZ()));
+      };
+      const Scalar step = angle(md, fj.last), headingStep = wrapPi(Scalar(nud - hj.lastNu));
+      if (holds && jump > Scalar(0) && hj.established(tUs, ch.gateTimeoutUs) &&
+          (step > jump || abs(headingStep) > jump) &&
+          detail::HeadingJump<Scalar>::unexplained(headingStep, step, jump, turn)) {
+        // the jump's turn about the vertical, then a dip step beyond the readings' noise (under
+        // maxDipError): turned back in that order, a later heading error is not made a tilt one
+        const Quaternion<Scalar> about = aboutVertical(hj.start(tUs, a.headingJumpHoldUs, nud));
+        const Vector3<Scalar> level = about * md;
+        fj.back =
+            (abs(level.z() - fj.last.z()) > Scalar(0.05) ? Quaternion<Scalar>::FromTwoVectors(level, fj.last) * about
+                                                         : about) *
+            fj.back;
+      } else if (holds && hj.holding(tUs)) {
+        fj.back = aboutVertical(hj.refine(nud)) * fj.back;
       }
-      if (a.headingJumpHoldUs > 0 && fj.jump.holdUntilUs >= 0 && tUs < fj.jump.holdUntilUs) {
-        const Vector3<Scalar> md = fj.back * m;                    // turned back by the jump
-        if (!(angle(m, f) <= angle(md, f) && abs(nu) <= width)) {  // still disturbed
-          const Status s = e.update(tUs, model, Vector3<Scalar>(q.conjugate() * md), R, ch);
-          fj.mark = yawOf(e.state().q);
-          return s == Status::Ok ? Status::Debiased : s;
-        }
-        fj.jump.holdUntilUs = -1;  // the reading as read fits again
-      }
+      const bool held = hj.holding(tUs);
+      const Vector3<Scalar> zf = held ? Vector3<Scalar>(q.conjugate() * (fj.back * m)) : z;  // as fused
       Innovation<Scalar, 3> inn;
-      const Status s = e.update(tUs, model, z, R, ch, &inn);
+      const Status s = e.update(tUs, model, zf, R, ch, &inn);
       if (ch.epoch != epoch) {  // the estimator was initialised again: a fresh record
-        const std::uint32_t jumps = fj.jump.jumps;
-        fj.jump = detail::HeadingJump<Scalar>{};
-        fj.jump.jumps = jumps;
-      } else if (s == Status::Rejected && a.headingJumpHoldUs > 0) {
-        fj.jump.holds(tUs, ch.gateTimeoutUs, a.headingJumpHoldUs, nu, width, turn);
-      } else if (s == Status::Ok || s == Status::Ungated) {
-        fj.jump.fused(tUs, s == Status::Ok, inn.nis < Scalar(0.25) * ch.gate, nu);
+        const std::uint32_t jumps = hj.jumps;
+        hj = detail::HeadingJump<Scalar>{};
+        hj.jumps = jumps;
+      } else if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) {
+        if (s == Status::Ok && !held) hj.end();  // within the gate as read: the disturbance is over
+        if (held && s != Status::Rejected) hj.pull(wrapPi(Scalar(yawOf(e.state().q) - yawOf(q))));
+        hj.fused(tUs, s == Status::Ok, held ? fieldHeadingInnovation(zf, q) : nu);
       }
       fj.mark = yawOf(e.state().q);
-      fj.last = e.state().q * z;
-      return s;
+      fj.last = e.state().q * zf;
+      return held && s == Status::Ok ? Status::Debiased : s;
     }
   }
   /// The heading innovation (rad; the true heading less the estimate's) that unit reading z

@@ -154,6 +154,58 @@ TYPED_TEST(Standard, ACompassThatJumpsIsFusedWithTheJumpTakenOffUntilItFitsAsRea
   }
 }
 
+// A compass that jumps again while held (1 rad, then 2.5 rad), and one that switches between right
+// and 1.5 rad off every 1.5 s: the run within the gate goes on through a hold, so each jump is
+// told and taken off. Before, the second jump was not judged (no hold could start on a hold) and
+// the switching compass's run since the last hold was too short to judge one: the gate opened
+// after its timeout and the wrong compass was fused past it.
+TYPED_TEST(Standard, ACompassThatJumpsAgainOrSwitchesBackAndForthIsDebiasedAtEachJump) {
+  using S = TypeParam;
+  {
+    StandardRun<S> run(34);
+    for (int k = 0; k < 250 * 8; ++k) run.stepWithCompass(0);
+    int headings = 0, debiased = 0;
+    double worst = 0;
+    for (int k = 0; k < 250 * 10; ++k) {
+      const Status s = run.stepWithCompass(k < 250 * 5 ? 1.0 : 2.5);
+      if (s == Status::NotInitialized) continue;
+      ++headings;
+      debiased += s == Status::Debiased;
+      EXPECT_TRUE(s == Status::Debiased || s == Status::Rejected) << toString(s) << " at " << k;
+      worst = std::max(worst, run.headingError());
+    }
+    EXPECT_EQ(run.est.headingJumps(), 2u);
+    EXPECT_GE(debiased, headings - 2);  // all but the two jumps
+    EXPECT_LT(worst, 0.05);
+    for (int k = 0; k < 250 * 3; ++k) {
+      const Status s = run.stepWithCompass(0);
+      if (s != Status::NotInitialized) {
+        EXPECT_EQ(s, Status::Ok) << k;
+      }
+    }
+    std::printf("jumped 1 rad, then 2.5 rad: %d of %d headings debiased, heading error at most %.3f rad\n", debiased,
+                headings, worst);
+  }
+  {
+    StandardRun<S> run(35);
+    for (int k = 0; k < 250 * 8; ++k) run.stepWithCompass(0);
+    double worst = 0;
+    int wrong = 0;
+    for (int k = 0; k < 250 * 12; ++k) {
+      const bool off = (k / (250 * 3 / 2)) % 2 == 0;
+      const Status s = run.stepWithCompass(off ? 1.5 : 0.0);
+      if (s == Status::NotInitialized) continue;
+      wrong += s == Status::Ungated || (!off && s == Status::Debiased);
+      worst = std::max(worst, run.headingError());
+    }
+    EXPECT_EQ(run.est.headingJumps(), 4u);  // every time it went off
+    EXPECT_EQ(wrong, 0);
+    EXPECT_LT(worst, 0.05);
+    std::printf("switching 1.5 rad every 1.5 s: %u jumps, heading error at most %.3f rad\n", run.est.headingJumps(),
+                worst);
+  }
+}
+
 // The other case the heading alone cannot tell from it: the estimate off and the compass right.
 // Never within the gate, the compass did not jump: the gate opens after its timeout, as before.
 TYPED_TEST(Standard, AnEstimateThatStartedOffIsPulledToTheCompassAfterTheGateTimeout) {

@@ -287,6 +287,47 @@ TEST(PipelineFaults, ACompassThatJumpsIsFusedWithTheJumpTakenOffAndTheFlightGoes
     }
 }
 
+// A compass that switches between right and 90 deg off every periodS from 20 s to 30 s, or that
+// jumps 90 deg at 20 s and on to 180 deg at 25 s (a second disturbance on the first), the IMU
+// healthy. Measured before the run of headings within the gate was carried through the hold
+// (main at 9e51e56): with 3 s on and off the second jump was not told (the heading before it not
+// well inside the gate), the gate opened after its timeout and the standard heading followed the
+// wrong compass; with 1.5 s the run since the first hold ended was too short to judge a jump.
+class SwitchingCompass : public JumpingCompass {
+ public:
+  SwitchingCompass(const MarsParams<double, 4>& p, double periodS) : JumpingCompass(p, 0.0), periodS_(periodS) {}
+  void onCompass(std::int64_t tUs, double psi) override { MarsComputer<4>::onCompass(tUs, wrapPi(psi + offset(tUs))); }
+  double offset(std::int64_t tUs) const {
+    if (!wrong(tUs)) return 0.0;
+    const double s = double(tUs - 20000000) * 1e-6;
+    if (periodS_ <= 0) return s < 5.0 ? kPi / 2 : kPi;  // 90 deg, then 180 deg
+    return int(s / periodS_) % 2 == 0 ? kPi / 2 : 0.0;
+  }
+
+ private:
+  double periodS_;
+};
+
+TEST(PipelineFaults, ACompassThatSwitchesOnAndOffOrJumpsAgainIsFusedWithEachJumpTakenOff) {
+  for (const double periodS : {3.0, 1.5, 0.0})
+    for (int i = 0; i < 4; ++i) {
+      TrialConfig cfg = windyHover(i);
+      const bool waypoints = i >= 2;
+      if (waypoints) cfg.durationS = 60;
+      SwitchingCompass fc(x500Mars(), periodS);
+      Mission m = waypoints ? Mission::randomWaypoints(cfg.start, cfg.seed, 12, 10.0, 3.0, true)
+                            : Mission::hover(cfg.start, 1.0);
+      const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+      std::printf(
+          "period %.1f s, %s %d: crashed %d, alarms %d, worst heading error %.1f deg, worst tilt error %.1f deg\n",
+          periodS, waypoints ? "way-points" : "hover", i, int(r.crashed), fc.alarms, fc.worstYawDeg, fc.worstTiltDeg);
+      EXPECT_FALSE(r.crashed) << periodS << " " << i;
+      EXPECT_EQ(fc.alarms, 0) << periodS << " " << i;
+      EXPECT_LT(fc.worstYawDeg, 8.0) << periodS << " " << i;
+      EXPECT_LT(fc.worstTiltDeg, 10.0) << periodS << " " << i;
+    }
+}
+
 // A 3-axis magnetometer near steel: the field it reads turned 45 deg about east from 20 s to
 // 30 s, the IMU healthy. Measured before the dip check (exploratory, seeds 700-703): every hover
 // alarmed and 2 of 4 crashed, the disturbed field fused past its gate into the standard
@@ -373,6 +414,94 @@ TEST(PipelineFaults, AMagnetometerWhoseFieldJumpsIsFusedTurnedBackByTheJump) {
     EXPECT_GT(fc.disturbedTicks, 250 * 9) << i;   // the 10 s of the jump
     EXPECT_LT(fc.disturbedTicks, 250 * 11) << i;  // and not after it
   }
+}
+
+// Half the field added (as above) under a steeper field (dip 66.9 deg: a smaller horizontal share),
+// the wind from a direction per seed, hover and way-points. Measured before (main at 9e51e56,
+// seeds 5991-5996, the campaign's): 2 of 12 alarmed. In the hover the first 1.4 s of disturbed
+// readings failed the dip check, so the one that passed came more than a gate timeout after the
+// last calm reading and was not judged a jump (now readings refused before the gate extend that
+// window); in the way-point flight the vehicle turned 34 deg between the two readings and the
+// step (52 deg) was under twice the turn (now a step the estimate's own turn does not explain is
+// a jump: an estimate that turns while the sensor stays steps the innovation by minus its turn).
+TEST(PipelineFaults, AFieldAddedIsToldAsAJumpAfterDipRejectionsAndWhileTheVehicleTurns) {
+  for (int i = 0; i < 12; ++i) {
+    TrialConfig cfg;
+    cfg.seed = std::uint64_t(5991 + i % 6);
+    const bool waypoints = i >= 6;
+    cfg.durationS = waypoints ? 60 : 45;
+    const double dir = 2.0 * kPi * std::fmod(double(cfg.seed) * 0.6180339887498949, 1.0);
+    cfg.wind.mean = Vector3<double>(3.0 * std::cos(dir), 3.0 * std::sin(dir), 0.0);
+    cfg.wind.windAt6m = 3.0;
+    cfg.sensors.magnetometer = true;
+    cfg.sensors.magInclinationDeg = 66.9;
+    cfg.sensors.magDeclinationDeg = 2.4;
+    MarsParams<double, 4> p = x500Mars();
+    p.magnetometer.earthField = earthMagneticField(66.9 * kPi / 180.0, 2.4 * kPi / 180.0);
+    JumpingField fc(p, true);
+    Mission m =
+        waypoints ? Mission::randomWaypoints(cfg.start, cfg.seed, 12, 10.0, 3.0, true) : Mission::hover(cfg.start, 1.0);
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    std::printf("seed %d, %s: crashed %d, alarms %d, worst standard tilt error %.1f deg, %d readings debiased\n",
+                int(cfg.seed), waypoints ? "way-points" : "hover", int(r.crashed), fc.alarms, fc.worstTiltDeg,
+                fc.debiased);
+    EXPECT_FALSE(r.crashed) << i;
+    EXPECT_EQ(fc.alarms, 0) << i;
+    EXPECT_LT(fc.worstTiltDeg, 6.0) << i;
+  }
+}
+
+// The same for a magnetometer: its field turned 90 deg about the vertical and back every 1.5 s,
+// or turned 90 deg at 20 s and on to 180 deg at 25 s. Measured before the second jump was judged
+// on the reading as fused (main at 9e51e56): the double jump crashed 2 of the 4 flights and
+// alarmed all 4. Now none crashes and 1 alarms (hover, seed 701: the resilient estimate's tilt
+// error in the wind, about the east axis, turns into a heading error of about 2 tan(dip) times it
+// once the field points east; its heading swung by 7 deg and the residual score rose to the
+// band's edge 3.5 s after the second jump).
+class SwitchingField : public WrongHeadingSensor {
+ public:
+  SwitchingField(const MarsParams<double, 4>& p, double periodS) : WrongHeadingSensor(p), periodS_(periodS) {}
+  void onMagnetometer(std::int64_t tUs, const Vector3<double>& b) override {
+    const double turn = offset(tUs);
+    const Vector3<double> z = truth_.conjugate() * (quatExp(Vector3<double>(0, 0, turn)) * (truth_ * b));
+    pipeline().onMagneticField(tUs, z);
+  }
+  double offset(std::int64_t tUs) const {
+    if (!wrong(tUs)) return 0.0;
+    const double s = double(tUs - 20000000) * 1e-6;
+    if (periodS_ <= 0) return s < 5.0 ? kPi / 2 : kPi;
+    return int(s / periodS_) % 2 == 0 ? kPi / 2 : 0.0;
+  }
+
+ private:
+  double periodS_;
+};
+
+TEST(PipelineFaults, AMagnetometerWhoseFieldSwitchesOrJumpsAgainIsFusedTurnedBackByEachJump) {
+  int alarmed = 0;
+  for (const double periodS : {1.5, 0.0})
+    for (int i = 0; i < 4; ++i) {
+      TrialConfig cfg = windyHover(i);
+      cfg.sensors.magnetometer = true;
+      const bool waypoints = i >= 2;
+      if (waypoints) cfg.durationS = 60;
+      MarsParams<double, 4> p = x500Mars();
+      p.magnetometer.earthField =
+          earthMagneticField(cfg.sensors.magInclinationDeg * kPi / 180.0, cfg.sensors.magDeclinationDeg * kPi / 180.0);
+      SwitchingField fc(p, periodS);
+      Mission m = waypoints ? Mission::randomWaypoints(cfg.start, cfg.seed, 12, 10.0, 3.0, true)
+                            : Mission::hover(cfg.start, 1.0);
+      const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+      std::printf("field, period %.1f s, %s %d: crashed %d, alarms %d, worst standard tilt error %.1f deg\n", periodS,
+                  waypoints ? "way-points" : "hover", i, int(r.crashed), fc.alarms, fc.worstTiltDeg);
+      EXPECT_FALSE(r.crashed) << periodS << " " << i;
+      if (periodS > 0) {
+        EXPECT_EQ(fc.alarms, 0) << periodS << " " << i;
+      }
+      alarmed += fc.alarms > 0;
+      EXPECT_LT(fc.worstTiltDeg, 8.0) << periodS << " " << i;
+    }
+  EXPECT_LE(alarmed, 1);
 }
 
 /// Detection pauses in an outage and resumes after it: an AR-DoS armDelayS after the fixes

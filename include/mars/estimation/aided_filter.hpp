@@ -62,18 +62,20 @@ template <typename Scalar> struct AidingParams {
   /// never locked out, and a single outlier is still rejected
   std::int64_t gateTimeoutUs{1000000};
   /// A compass that jumps (steel, a current; Status::Debiased): the heading is rejected by its
-  /// gate right after one well inside it (NIS under a quarter of the gate, in a run within the
-  /// gate of at least 2 gateTimeoutUs), its innovation stepped by more than the gate's width,
-  /// and the estimate itself turned by less than half that step since. An estimate that
-  /// drifts or started off leaves (or never enters) the gate gradually, and one that turns fast
-  /// (a large fix update, a spinning unaided RSE) explains the step itself: those open the gate
-  /// after gateTimeoutUs as before (Ungated). For this long after a jump the compass is fused
-  /// with the jump taken off (Debiased, counted by headingJumps(), MarsHealth::compassDisturbed)
-  /// while that fits the estimate better than the heading as read, and Rejected when neither
-  /// fits; once the heading as read fits better the hold ends (Ok). After it the heading as read
-  /// is fused past the gate (Ungated): no estimate is held off its compass for good. Measured
-  /// without it (x500, 3 m/s of wind, 12 seeds): a compass 90 deg off for 10 s crashed every
-  /// flight in hover and in way-point flight. 0: off.
+  /// gate right after one within it (in a run within the gate of at least 2 gateTimeoutUs), its
+  /// innovation stepped by more than the gate's width, and the estimate's own turn since does not
+  /// explain the step (an estimate that turns by t while the compass stays steps the innovation
+  /// by -t). An estimate that drifts or started off leaves (or never enters) the gate gradually,
+  /// and one that turns fast (a large fix update, a spinning unaided RSE) explains the step
+  /// itself: those open the gate after gateTimeoutUs as before (Ungated). For this long after a
+  /// jump the compass is fused with the jump taken off (Debiased, counted by headingJumps(),
+  /// MarsHealth::compassDisturbed; the jump is the mean over its first 10 headings), and
+  /// Rejected when neither fits; once the heading as read fits better the hold ends (Ok), and
+  /// it ends when neither fits for gateTimeoutUs. The run goes on through a hold, so a compass
+  /// that jumps back and forth, or again while held, is told at each jump. After the hold the
+  /// heading as read is fused past the gate (Ungated): no estimate is held off its compass for
+  /// good. Measured without it (x500, 3 m/s of wind, 12 seeds): a compass 90 deg off for 10 s
+  /// crashed every flight in hover and in way-point flight. 0: off.
   std::int64_t headingJumpHoldUs{30000000};
   Scalar maxDt{Scalar(0.1)};  ///< s, largest prediction step
   /// a confirmed gap up to this long is bridged by sub-steps of at most maxDt with the held input
@@ -183,52 +185,121 @@ struct EstimatorClock {
   }
 };
 
-/// The compass's jumps out of its gate (AidingParams::headingJumpHoldUs).
+/// The compass's jumps out of its gate (AidingParams::headingJumpHoldUs). Innovations are of
+/// the heading as fused: as read, or with the offset held taken off; the run within the gate goes
+/// on through a hold, so a compass that jumps back and forth, or jumps again while held, is told
+/// at each jump.
 template <typename Scalar> struct HeadingJump {
   std::int64_t lastUs{-1};       ///< the previous heading (-1: none since initialisation)
   std::int64_t runSinceUs{-1};   ///< first of the run of headings fused within the gate up to it (-1: none)
-  bool lastCalm{false};          ///< the previous heading was fused well inside the gate (NIS < gate / 4)
-  Scalar lastNu{0};              ///< and its innovation
+  std::int64_t outSinceUs{-1};   ///< first of the run of headings rejected by the gate up to it (-1: none)
+  std::int64_t quietUs{-1};      ///< the first reading since lastUs refused before the gate (-1: none)
+  Scalar lastNu{0};              ///< the previous heading's innovation (less the offset held)
+  Scalar meanNu{0};              ///< the run's average innovation (weight kMeanWeight)
   std::int64_t holdUntilUs{-1};  ///< held as jumped until then (-1: no hold)
-  Scalar offset{0};              ///< what the compass jumped by
+  Scalar offset{0};              ///< what the compass jumped by (the jumps since the hold began)
   std::uint32_t jumps{0};
-  /// A heading at tUs with innovation nu, fused within the gate (inGate; calm: well inside it) or not.
-  void fused(std::int64_t tUs, bool inGate, bool calm, Scalar nu) {
+  // the offset of the latest jump, refined over its first kOffsetSamples headings
+  Scalar offsetBefore{0};  ///< the offset held before the jump (0: none)
+  Scalar baseNu{0};        ///< meanNu before the jump
+  Scalar pulled{0};        ///< the estimate's turn by the headings fused since the jump
+  Scalar first{0}, sum{0};
+  int samples{kOffsetSamples};
+  static constexpr int kOffsetSamples = 10;
+  static constexpr Scalar kMeanWeight = Scalar(0.125);
+  bool holding(std::int64_t tUs) const { return holdUntilUs >= 0 && tUs < holdUntilUs; }
+  /// Whether the headings held have been rejected by the gate for timeoutUs up to tUs: neither
+  /// the heading as read nor the one with the offset taken off fits, so the hold ends.
+  bool heldOut(std::int64_t tUs, std::int64_t timeoutUs) const {
+    return outSinceUs >= 0 && tUs - outSinceUs > timeoutUs;
+  }
+  /// A heading at tUs with innovation nu, fused within the gate (inGate) or not.
+  void fused(std::int64_t tUs, bool inGate, Scalar nu) {
     if (!inGate) runSinceUs = -1;
-    if (inGate && runSinceUs < 0) runSinceUs = tUs;
+    if (inGate) outSinceUs = -1;
+    if (!inGate && outSinceUs < 0) outSinceUs = tUs;
+    quietUs = -1;
+    if (inGate && runSinceUs < 0) {
+      runSinceUs = tUs;
+      meanNu = nu;
+    } else if (inGate) {
+      meanNu += kMeanWeight * wrapPi(Scalar(nu - meanNu));
+    }
     lastUs = tUs;
-    lastCalm = inGate && calm;
     lastNu = nu;
   }
-  /// For a heading rejected by the gate at tUs with innovation nu: whether it is held out (a
-  /// jump now, or a hold still running). A jump: the heading before it (within timeoutUs) calm,
-  /// in a run within the gate of at least 2 timeoutUs, and the innovation stepped by more than
-  /// the gate's width (gateWidth = sqrt(gate S)) and by more than twice what the estimate turned
-  /// since that heading (turn): the compass moved, not the estimate.
-  bool holds(std::int64_t tUs, std::int64_t timeoutUs, std::int64_t holdUs, Scalar nu, Scalar gateWidth, Scalar turn) {
-    if (jumped(tUs, timeoutUs, nu, gateWidth, turn)) start(tUs, holdUs, nu);
-    fused(tUs, false, false, nu);
-    return holdUntilUs >= 0 && tUs < holdUntilUs;
+  /// One sample of the latest jump while it is refined: innovation nuHeld of a heading with the
+  /// offset held taken off, against the estimate before the heading is fused. The jump is the mean
+  /// of its samples (each the innovation against the offset before the jump, plus what the fused
+  /// headings turned the estimate since) less the run's mean innovation before it: a single
+  /// reading's noise (a magnetometer's: 2.5 deg of heading) is not held for the whole hold.
+  /// Returns the change of the offset.
+  Scalar refine(Scalar nuHeld) {
+    if (samples >= kOffsetSamples) return Scalar(0);
+    const Scalar sample = wrapPi(Scalar(nuHeld + wrapPi(Scalar(offset - offsetBefore)) + pulled));
+    if (samples == 0) first = sample;
+    sum += wrapPi(Scalar(sample - first));
+    ++samples;
+    const Scalar next = wrapPi(Scalar(offsetBefore + first + sum / Scalar(samples) - baseNu));
+    const Scalar change = wrapPi(Scalar(next - offset));
+    offset = next;
+    return change;
   }
-  /// Whether innovation nu at tUs is a jump: no hold running, the heading before it (within
-  /// timeoutUs) calm in a run within the gate of at least 2 timeoutUs, and the innovation stepped
-  /// by more than minStep and by more than twice the estimate's own turn since.
+  /// The estimate turned by yawTurn by a heading fused in the hold.
+  void pull(Scalar yawTurn) {
+    if (samples < kOffsetSamples) pulled += yawTurn;
+  }
+  /// Whether innovation nu at tUs is a jump: the heading before it (within timeoutUs) in a run
+  /// within the gate of at least 2 timeoutUs, no hold run out and awaiting the gate, and the
+  /// innovation stepped by more than minStep (the gate's width), a step that what the estimate
+  /// turned since that heading (turn, signed) does not explain: the compass moved, not the estimate.
   bool jumped(std::int64_t tUs, std::int64_t timeoutUs, Scalar nu, Scalar minStep, Scalar turn) const {
     using std::abs;
-    const Scalar step = abs(wrapPi(Scalar(nu - lastNu)));
-    return established(tUs, timeoutUs) && step > minStep && step > Scalar(2) * turn;
+    const Scalar step = wrapPi(Scalar(nu - lastNu));
+    return established(tUs, timeoutUs) && abs(step) > minStep && unexplained(step, abs(step), minStep, turn);
   }
-  /// No hold running, and the sample before tUs (within timeoutUs) calm in a run within the
-  /// gate of at least 2 timeoutUs.
+  /// Whether an innovation step (size: its size, or for a 3-axis field the step of its direction)
+  /// is not the estimate's own turn: an estimate that turns by turn while the sensor stays steps
+  /// the innovation by -turn. Larger than twice the turn, or beyond minStep from -turn (the
+  /// vehicle turned as the sensor jumped).
+  static bool unexplained(Scalar step, Scalar size, Scalar minStep, Scalar turn) {
+    using std::abs;
+    return size > Scalar(2) * abs(turn) || abs(wrapPi(Scalar(step + turn))) > minStep;
+  }
+  /// The run judged by: readings refused before the gate (a magnetometer's implausible dip: the
+  /// disturbance began there) extend the window from the previous heading, up to kQuietUs.
   bool established(std::int64_t tUs, std::int64_t timeoutUs) const {
-    return holdUntilUs < 0 && lastCalm && lastUs >= 0 && tUs - lastUs <= timeoutUs && runSinceUs >= 0 &&
+    const std::int64_t upTo = quietUs >= 0 && tUs - quietUs <= kQuietUs ? quietUs : tUs;
+    return (holdUntilUs < 0 || tUs < holdUntilUs) && lastUs >= 0 && upTo - lastUs <= timeoutUs && runSinceUs >= 0 &&
            lastUs - runSinceUs >= 2 * timeoutUs;
   }
-  /// A hold from tUs for holdUs of a sensor that jumped by jump.
-  void start(std::int64_t tUs, std::int64_t holdUs, Scalar jump) {
+  /// A reading at tUs refused before the gate.
+  void refused(std::int64_t tUs) {
+    if (quietUs < 0) quietUs = tUs;
+  }
+  static constexpr std::int64_t kQuietUs = 10000000;
+  /// A hold from tUs for holdUs of a sensor that jumped: nu, the innovation of the heading that
+  /// jumped (with the offset of a hold running taken off), is the jump's first sample. Returns the
+  /// change of the offset.
+  Scalar start(std::int64_t tUs, std::int64_t holdUs, Scalar nu) {
+    offsetBefore = holding(tUs) ? offset : Scalar(0);
+    offset = offsetBefore;
+    baseNu = meanNu;
+    pulled = sum = Scalar(0);
+    samples = 0;
+    outSinceUs = -1;
+    const Scalar change = refine(nu);
     holdUntilUs = tUs + holdUs;
-    offset = jump;
+    lastUs = tUs;
+    lastNu = meanNu = wrapPi(Scalar(nu - change));
     ++jumps;
+    return change;
+  }
+  /// The disturbance is over: fused as read from now on.
+  void end() {
+    holdUntilUs = -1;
+    offset = Scalar(0);
+    samples = kOffsetSamples;
   }
 };
 
@@ -395,31 +466,26 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   }
 
   /// Fuses one compass heading (rad) stamped tUs. A heading that jumps out of its gate
-  /// (AidingParams::headingJumpHoldUs) is from then on fused with the jump taken off (Debiased)
-  /// while that fits the estimate better than the heading as read, until the heading as read
-  /// fits better again (Ok: the disturbance is over) or the hold ends.
+  /// (AidingParams::headingJumpHoldUs) is from then on fused with the jump taken off (Debiased;
+  /// the jump refined over its first headings) while that fits the estimate better than the
+  /// heading as read, until the heading as read fits better again (Ok: the disturbance is over),
+  /// neither fits for the gate's timeout, or the hold ends. A further jump while held adds to it.
   Status updateHeading(std::int64_t tUs, Scalar psi, const AidingParams<Scalar>& a, Innovation<Scalar, 1>* info) {
     const Status adm = clock_.admit(tUs, clock_.lastHeadingUs, a);
     if (adm != Status::Ok) return adm;
     Innovation<Scalar, 1> local;
     Innovation<Scalar, 1>* inn = info ? info : &local;
     const Eigen::Matrix<Scalar, 1, 1> R(a.headingSigma * a.headingSigma);
-    Eigen::Matrix<Scalar, 1, 1> z(psi);
-    const bool held = a.headingJumpHoldUs > 0 && headingJump_.holdUntilUs >= 0 && tUs < headingJump_.holdUntilUs;
-    if (held && a.headingGate > Scalar(0)) {
-      const Eigen::Matrix<Scalar, 1, 1> zd(wrapPi(Scalar(psi - headingJump_.offset)));
-      const Scalar nisRead = headingNis(z, R(0, 0)), nisDebiased = headingNis(zd, R(0, 0));
-      if (!(nisRead <= a.headingGate && nisRead <= nisDebiased)) {  // still disturbed
-        Status s = ekf_.update(HeadingMeasurement<State>{}, zd, R, inn, a.headingGate);
-        if (s == Status::Ok) s = Status::Debiased;
-        if (s == Status::Rejected || s == Status::Debiased) clock_.lastHeadingUs = tUs;
+    const Eigen::Matrix<Scalar, 1, 1> z(psi);
+    const Scalar yaw = yawOf(ekf_.state().q);
+    const Scalar turn = wrapPi(Scalar(yaw - headingMark_));  // the estimate's own, since the last heading
+    if (a.headingJumpHoldUs > 0 && a.headingGate > Scalar(0) && headingJump_.holding(tUs)) {
+      Status s = Status::Ok;
+      if (updateHeld(tUs, psi, R, inn, a, yaw, turn, &s)) {
         headingMark_ = yawOf(ekf_.state().q);
         return s;
       }
-      headingJump_.holdUntilUs = -1;  // the heading as read fits again
     }
-    using std::abs;
-    const Scalar turn = abs(wrapPi(Scalar(yawOf(ekf_.state().q) - headingMark_)));  // since the last heading
     const Status s = fuse(HeadingMeasurement<State>{}, z, R, inn, a.headingGate, tUs, clock_.fusedHeadingUs,
                           a.gateTimeoutUs, headingGateOpen_, Scalar(0), &headingJump_, a.headingJumpHoldUs, turn);
     headingMark_ = yawOf(ekf_.state().q);
@@ -476,7 +542,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// Headings that jumped out of their gate (AidingParams::headingJumpHoldUs).
   std::uint32_t headingJumps() const { return headingJump_.jumps; }
   /// Whether the compass is held as jumped now (fused with the jump taken off, or rejected).
-  bool headingHeld() const { return headingJump_.holdUntilUs >= 0 && clock_.stateUs < headingJump_.holdUntilUs; }
+  bool headingHeld() const { return headingJump_.holding(clock_.stateUs); }
 
   const State& state() const { return ekf_.state(); }
   /// As of the last covariance propagation (Ekf::setPropagationInterval).
@@ -611,9 +677,13 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
         if (ungated) decorrelateHeading();
       s = ekf_.update(m, z, R, inn, ungated ? Scalar(0) : gate, ungated ? Scalar(0) : maxStep);
       using std::sqrt;
-      if (jump && holdUs > 0 && s == Status::Rejected &&
-          jump->holds(tUs, timeoutUs, holdUs, inn->nu(0), sqrt(gate * inn->S(0, 0)), estimateTurn))
-        break;
+      if (jump && holdUs > 0 && s == Status::Rejected && !ungated) {
+        if (jump->jumped(tUs, timeoutUs, inn->nu(0), sqrt(gate * inn->S(0, 0)), estimateTurn)) {
+          jump->start(tUs, holdUs, inn->nu(0));
+          break;
+        }
+        jump->fused(tUs, false, inn->nu(0));
+      }
       if ((s != Status::Rejected && s != Status::Nonlinear) || tUs - fusedUs <= timeoutUs) break;
       ungated = open = true;
     }
@@ -624,11 +694,51 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     if (s == Status::Ok || s == Status::Ungated) {
       fusedUs = tUs;
       if (jump) {
-        if (!open) jump->holdUntilUs = -1;  // within the gate: the disturbance is over
-        jump->fused(tUs, s == Status::Ok, inn->nis < Scalar(0.25) * gate, inn->nu(0));
+        if (!open) jump->end();  // within the gate: the disturbance is over
+        jump->fused(tUs, s == Status::Ok, inn->nu(0));
       }
     }
     return s;
+  }
+
+  /// A heading psi while the compass is held as jumped: fused with the offset taken off (Debiased)
+  /// unless the heading as read fits better (the hold ends). Rejected, it may be a further jump
+  /// (the offset grows by it); rejected for the gate's timeout without one, the hold ends. Returns
+  /// false when the heading is to be fused as read (*s untouched).
+  bool updateHeld(std::int64_t tUs, Scalar psi, const Eigen::Matrix<Scalar, 1, 1>& R, Innovation<Scalar, 1>* inn,
+                  const AidingParams<Scalar>& a, Scalar yaw, Scalar turn, Status* s) {
+    const Eigen::Matrix<Scalar, 1, 1> z(psi);
+    Eigen::Matrix<Scalar, 1, 1> zd(wrapPi(Scalar(psi - headingJump_.offset)));
+    const Scalar nisRead = headingNis(z, R(0, 0));
+    if (nisRead <= a.headingGate && nisRead <= headingNis(zd, R(0, 0))) {
+      headingJump_.end();  // the heading as read fits again
+      return false;
+    }
+    headingJump_.refine(wrapPi(Scalar(zd(0) - yaw)));
+    zd(0) = wrapPi(Scalar(psi - headingJump_.offset));
+    const Status u = ekf_.update(HeadingMeasurement<State>{}, zd, R, inn, a.headingGate);
+    const Scalar nu = inn->nu(0);
+    if (u == Status::Ok) {
+      clock_.fusedHeadingUs = tUs;
+      headingJump_.pull(wrapPi(Scalar(yawOf(ekf_.state().q) - yaw)));
+      headingJump_.fused(tUs, true, nu);
+      *s = Status::Debiased;
+    } else if (u == Status::Rejected) {
+      using std::sqrt;
+      if (headingJump_.jumped(tUs, a.gateTimeoutUs, nu, sqrt(a.headingGate * inn->S(0, 0)), turn)) {
+        headingJump_.start(tUs, a.headingJumpHoldUs, nu);
+      } else if (headingJump_.heldOut(tUs, a.gateTimeoutUs)) {
+        headingJump_.end();  // neither fits: the gate's timeout, as for any heading
+        return false;
+      } else {
+        headingJump_.fused(tUs, false, nu);
+      }
+      *s = Status::Rejected;
+    } else {
+      *s = u;
+    }
+    if (u == Status::Ok || u == Status::Rejected) clock_.lastHeadingUs = tUs;
+    return true;
   }
 
   /// The NIS of heading z against the estimate (variance R), without fusing it.
