@@ -469,6 +469,11 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   Status fuseField(std::int64_t tUs, const Vector3<Scalar>& z, const Matrix3<Scalar>& R, E& e,
                    MeasurementChannel<Scalar>& ch, detail::FieldJump<Scalar>& fj, const AidingParams<Scalar>& a) {
     const MagneticFieldMeasurement<typename E::State> model{p_.magnetometer.earthField};
+    if constexpr (detail::HasCovariance<E>::value) {  // a reading its clock refuses: the record untouched
+      const std::int64_t now = e.timeUs();
+      if (!validTimeUs(tUs) || tUs <= ch.lastUs || now - tUs > ch.maxAgeUs || tUs - now > ch.maxLeadUs)
+        return e.update(tUs, model, z, R, ch);
+    }
     if (!plausibleDip(z, e)) {
       fj.jump.refused(tUs);
       return Status::Rejected;

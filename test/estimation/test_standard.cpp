@@ -1,4 +1,6 @@
 // The IMU-driven standard estimator on the synthetic flight, and hand-over to the RSE.
+#include <limits>
+
 #include <gtest/gtest.h>
 
 #include "../scalar_types.hpp"
@@ -204,6 +206,34 @@ TYPED_TEST(Standard, ACompassThatJumpsAgainOrSwitchesBackAndForthIsDebiasedAtEac
     std::printf("switching 1.5 rad every 1.5 s: %u jumps, heading error at most %.3f rad\n", run.est.headingJumps(),
                 worst);
   }
+}
+
+// A heading that is not finite, or stamped out of order, while the compass is held as jumped is
+// refused and leaves the hold as it was: the jump's offset, still being refined over its first
+// headings, must not take a NaN (it would refuse every heading for the rest of the hold).
+TYPED_TEST(Standard, ABadHeadingDuringAHoldIsRefusedAndLeavesTheHoldAsItWas) {
+  using S = TypeParam;
+  StandardRun<S> run(36);
+  for (int k = 0; k < 250 * 8; ++k) run.stepWithCompass(0);
+  int headings = 0;
+  while (headings < 2) headings += run.stepWithCompass(1.0) != Status::NotInitialized;  // the jump, one more
+  ASSERT_TRUE(run.est.headingHeld());
+  const std::int64_t t = run.flight.timeUs();
+  EXPECT_EQ(run.est.updateHeading(t + 1, std::numeric_limits<S>::quiet_NaN()), Status::NonFinite);
+  EXPECT_EQ(run.est.updateHeading(t + 2, std::numeric_limits<S>::infinity()), Status::NonFinite);
+  EXPECT_EQ(run.est.updateHeading(t - 10, S(0)), Status::OutOfOrder);
+  EXPECT_TRUE(run.est.headingHeld());
+  int debiased = 0;
+  headings = 0;
+  for (int k = 0; k < 250 * 3; ++k) {
+    const Status s = run.stepWithCompass(1.0);
+    if (s == Status::NotInitialized) continue;
+    ++headings;
+    debiased += s == Status::Debiased;
+  }
+  EXPECT_EQ(debiased, headings);
+  EXPECT_LT(run.headingError(), 0.05);
+  EXPECT_EQ(run.est.headingJumps(), 1u);
 }
 
 // The other case the heading alone cannot tell from it: the estimate off and the compass right.

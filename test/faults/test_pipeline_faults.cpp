@@ -451,6 +451,48 @@ TEST(PipelineFaults, AFieldAddedIsToldAsAJumpAfterDipRejectionsAndWhileTheVehicl
   }
 }
 
+// A magnetometer reading the estimators' clocks refuse (out of order, stale, ahead of the state)
+// leaves the jump record as it was, even when it reads a field turned 90 deg: before, the jump
+// test ran before the clock's check, and one such reading held the field as jumped until the next
+// (12 ticks of compassDisturbed in a clean hover).
+class RefusedFieldReadings : public WrongHeadingSensor {
+ public:
+  using WrongHeadingSensor::WrongHeadingSensor;
+  void onMagnetometer(std::int64_t tUs, const Vector3<double>& b) override {
+    if (tUs >= 20000000 && injected < 3) {
+      const Vector3<double> turned = truth_.conjugate() * (quatExp(Vector3<double>(0, 0, kPi / 2)) * (truth_ * b));
+      const std::int64_t stamps[] = {tUs - 500000, tUs - 5000000, tUs + 5000000};
+      const FusionStatus s = pipeline().onMagneticField(stamps[injected], turned);
+      refused += !accepted(s.standard) && s.standard != Status::Rejected;
+      refused += !accepted(s.resilient) && s.resilient != Status::Rejected;
+      ++injected;
+    }
+    pipeline().onMagneticField(tUs, b);
+  }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    WrongHeadingSensor::onTachometers(tUs, w);
+    disturbedTicks += lastOutput().health.compassDisturbed;
+  }
+  int injected{0}, refused{0}, disturbedTicks{0};
+};
+
+TEST(PipelineFaults, AFieldReadingTheClockRefusesLeavesTheJumpRecordAsItWas) {
+  TrialConfig cfg = windyHover(0);
+  cfg.durationS = 25;
+  cfg.sensors.magnetometer = true;
+  MarsParams<double, 4> p = x500Mars();
+  p.magnetometer.earthField =
+      earthMagneticField(cfg.sensors.magInclinationDeg * kPi / 180.0, cfg.sensors.magDeclinationDeg * kPi / 180.0);
+  RefusedFieldReadings fc(p);
+  Mission m = Mission::hover(cfg.start, 1.0);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  EXPECT_FALSE(r.crashed);
+  EXPECT_EQ(fc.injected, 3);
+  EXPECT_EQ(fc.refused, 6);  // both estimators, each reading
+  EXPECT_EQ(fc.disturbedTicks, 0);
+  EXPECT_EQ(fc.alarms, 0);
+}
+
 // The same for a magnetometer: its field turned 90 deg about the vertical and back every 1.5 s,
 // or turned 90 deg at 20 s and on to 180 deg at 25 s. Measured before the second jump was judged
 // on the reading as fused (main at 9e51e56): the double jump crashed 2 of the 4 flights and

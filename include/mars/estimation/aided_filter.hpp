@@ -471,6 +471,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// heading as read, until the heading as read fits better again (Ok: the disturbance is over),
   /// neither fits for the gate's timeout, or the hold ends. A further jump while held adds to it.
   Status updateHeading(std::int64_t tUs, Scalar psi, const AidingParams<Scalar>& a, Innovation<Scalar, 1>* info) {
+    if (!std::isfinite(psi)) return Status::NonFinite;  // before a held jump's offset can take it
     const Status adm = clock_.admit(tUs, clock_.lastHeadingUs, a);
     if (adm != Status::Ok) return adm;
     Innovation<Scalar, 1> local;
