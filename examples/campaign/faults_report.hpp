@@ -53,6 +53,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   double jammedWorstDelay = -1, jammedMissed = 0, jammedMinSurvived = 1;
   // late fixes: per latency, at the delayed horizon and on arrival
   double fieldJumpAlarms = 0, fieldJumpMinSurvived = 1, fieldAddedAlarms = 0, fieldAddedMinSurvived = 1;
+  double fieldAgainAlarms = 0;  // a field turned again while held: known to alarm (docs/fault-tolerance.md)
   double compassJumpAlarms = 0, compassJumpMinSurvived = 1, compassDriftAlarms = 0, compassDriftMinSurvived = 1;
   double lateMagAlarms = 0, lateAlarms = 0, lateMinSurvived = 1, lateWorstDelay = -1, lateMissed = 0, arrivalAlarms = 0,
          arrivalMinSurvived = 1;
@@ -125,7 +126,9 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
       for (const Row& r : rows)
         if (r.experiment == "faults" && r.label == l) alarms += r.v.at("alarms");
       const bool added = l.find(" added") != std::string::npos;
-      if (l.find("AR-DoS") == std::string::npos) (added ? fieldAddedAlarms : fieldJumpAlarms) += alarms;
+      const bool again = l.find(" jump again ") != std::string::npos;
+      if (l.find("AR-DoS") == std::string::npos)
+        (added ? fieldAddedAlarms : again ? fieldAgainAlarms : fieldJumpAlarms) += alarms;
       double& minSurvived = added ? fieldAddedMinSurvived : fieldJumpMinSurvived;
       minSurvived = std::min(minSurvived, surv);
     }
@@ -195,6 +198,8 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   num("faults_magnetometer_jump_false_alarms", fieldJumpAlarms);
   num("faults_magnetometer_jump_min_survived", fieldJumpMinSurvived);
   num("faults_magnetometer_added_false_alarms", fieldAddedAlarms);
+  // turned 90 deg, then 180 deg from 25 s (a second jump while held): not claimed
+  num("faults_magnetometer_jump_again_false_alarms", fieldAgainAlarms);
   num("faults_magnetometer_added_min_survived", fieldAddedMinSurvived);
   // fixes 20-200 ms late: false alarms in clean dynamic flight and survival of an AR-DoS, fused at
   // the delayed horizon (AidingParams::fixDelayS) and, for reference, on arrival
