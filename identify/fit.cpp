@@ -16,7 +16,7 @@ namespace {
 /// Which entry of the stage-1 parameter vector holds which coefficient (-1: not fitted).
 struct Layout {
   int a{-1}, l1{-1}, l3{-1}, l2{-1}, l4{-1}, b{-1}, m1{-1}, m3{-1}, m2{-1}, m4{-1}, m5{-1}, jr{-1}, kx{-1}, sx{-1},
-      sy{-1}, ba{-1}, cg{-1};
+      sy{-1}, ba{-1}, cg{-1}, imu{-1};
   int size{0}, flights{1};
   std::vector<std::string> names, units;
   void add(int& slot, const char* name, const char* unit) {
@@ -67,6 +67,12 @@ Layout makeLayout(const FitOptions& o, int flights) {
     int y = 0;
     L.add(L.cg, "com_offset_x", "m");
     L.add(y, "com_offset_y", "m");
+  }
+  if (o.imuPosition) {
+    int y = 0, z = 0;
+    L.add(L.imu, "imu_position_x", "m");
+    L.add(y, "imu_position_y", "m");
+    L.add(z, "imu_position_z", "m");
   }
   return L;
 }
@@ -120,6 +126,13 @@ void netWrench(const RotorCoefficients<T>& coefficients, const VehicleModel& veh
   }
 }
 
+/// What an accelerometer at r from the centre of mass senses beyond the centre's specific force:
+/// Omega_dot x r + Omega x (Omega x r) (linear in r).
+template <typename T> Vector3<T> leverArm(const Vector3<double>& w, const Vector3<double>& wd, const Vector3<T>& r) {
+  const Vector3<T> wT = w.cast<T>();
+  return Vector3<T>(wd.cast<T>().cross(r) + wT.cross(Vector3<T>(wT.cross(r))));
+}
+
 /// I Omega_dot + Omega x I Omega with roll/pitch inertia scales.
 template <typename T>
 Vector3<T> measuredTorque(const Matrix3<double>& I0, const Vector3<double>& w, const Vector3<double>& wd, T sx, T sy) {
@@ -156,8 +169,12 @@ struct WrenchResidual {
               L->kx >= 0 ? th[L->kx] : T(1));
     if (!torque) {
       const int bias = L->ba >= 0 ? L->ba + 2 * (i < s->flight.size() ? s->flight[i] : 0) : -1;
+      const Vector3<T> lever =
+          L->imu >= 0 ? leverArm(s->gyro[i], s->gyroDot[i], Vector3<T>(th[L->imu], th[L->imu + 1], th[L->imu + 2]))
+                      : Vector3<T>::Zero();
       for (int k = 0; k < 3; ++k) {
-        const T fk = (T(s->specificForce[i](k)) - (bias >= 0 && k < 2 ? th[bias + k] : T(0))) * T(veh->massKg);
+        const T fk =
+            (T(s->specificForce[i](k)) - lever(k) - (bias >= 0 && k < 2 ? th[bias + k] : T(0))) * T(veh->massKg);
         r[k] = (fk - F(k)) / T(sigma(k));
       }
     } else {
@@ -440,7 +457,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       for (int k = 0; k < 2 * L.flights; ++k)
         colNorm(L.ba + k) = std::hypot(colNorm(L.ba + k), 1.0 / opt.accelBiasSigma);
     for (int c = 0; c < L.size; ++c) scale[std::size_t(c)] = std::max(std::fabs(theta(c)), 1.0 / colNorm(c));
-    for (int k = 0; k < 2 && L.cg >= 0; ++k) scale[std::size_t(L.cg + k)] = 0.01;  // m
+    for (int k = 0; k < 2 && L.cg >= 0; ++k) scale[std::size_t(L.cg + k)] = 0.01;    // m
+    for (int k = 0; k < 3 && L.imu >= 0; ++k) scale[std::size_t(L.imu + k)] = 0.01;  // m
     if (L.kx >= 0) scale[std::size_t(L.kx)] = 1;
   }
 
@@ -577,13 +595,16 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
       bool scaleFactor{false};
     };
     std::vector<int> add;
-    for (const Holdable& h : {Holdable{L.l1, 0.0, "forward/sideways speed"}, Holdable{L.l2, 0.0, "rolls and pitches"},
-                              Holdable{L.l3, 0.0, "forward/sideways speed"}, Holdable{L.l4, 0.0, "rolls and pitches"},
-                              Holdable{L.m1, 0.0, "forward/sideways speed"}, Holdable{L.m2, 0.0, "rolls and pitches"},
-                              Holdable{L.m3, 0.0, "forward/sideways speed"}, Holdable{L.m4, 0.0, "rolls and pitches"},
-                              Holdable{L.m5, 0.0, "forward/sideways speed"}, Holdable{L.jr, 0.0, "yaw steps"},
-                              Holdable{L.sx, 1.0, "rolls", true}, Holdable{L.sy, 1.0, "pitches", true},
-                              Holdable{L.kx, 1.0, "pitches and rolls", true}}) {
+    for (const Holdable& h :
+         {Holdable{L.l1, 0.0, "forward/sideways speed"}, Holdable{L.l2, 0.0, "rolls and pitches"},
+          Holdable{L.l3, 0.0, "forward/sideways speed"}, Holdable{L.l4, 0.0, "rolls and pitches"},
+          Holdable{L.m1, 0.0, "forward/sideways speed"}, Holdable{L.m2, 0.0, "rolls and pitches"},
+          Holdable{L.m3, 0.0, "forward/sideways speed"}, Holdable{L.m4, 0.0, "rolls and pitches"},
+          Holdable{L.m5, 0.0, "forward/sideways speed"}, Holdable{L.jr, 0.0, "yaw steps"},
+          Holdable{L.sx, 1.0, "rolls", true}, Holdable{L.sy, 1.0, "pitches", true},
+          Holdable{L.kx, 1.0, "pitches and rolls", true}, Holdable{L.imu, 0.0, "yaw and roll/pitch steps"},
+          Holdable{L.imu >= 0 ? L.imu + 1 : -1, 0.0, "yaw and roll/pitch steps"},
+          Holdable{L.imu >= 0 ? L.imu + 2 : -1, 0.0, "rolls and pitches"}}) {
       if (h.index < 0 || std::find(held.begin(), held.end(), h.index) != held.end()) continue;
       const double value = thetaHat[std::size_t(h.index)];
       const double se = relError(h.index) * std::max(std::fabs(value), 1e-300);
@@ -618,6 +639,10 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   const double jrHat = L.jr >= 0 ? thetaHat[std::size_t(L.jr)] : 0.0;
 
   const double kxHat = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
+  const Vector3<double> imuHat = L.imu >= 0
+                                     ? Vector3<double>(thetaHat[std::size_t(L.imu)], thetaHat[std::size_t(L.imu + 1)],
+                                                       thetaHat[std::size_t(L.imu + 2)])
+                                     : Vector3<double>::Zero();
   auto accelBiasOf = [&](std::size_t i) {
     if (L.ba < 0) return Vector3<double>::Zero().eval();
     const std::size_t b = std::size_t(L.ba + 2 * (i < s.flight.size() ? s.flight[i] : 0));
@@ -782,6 +807,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   cs.rotor = rc;
   cs.compensation = comp;
   cs.comOffset = comHat;
+  cs.imuPosition = imuHat;
+  cs.hasImuPosition = L.imu >= 0;
   res.rotorInertia = jrHat;
   res.mu5 = L.m5 >= 0 ? thetaHat[std::size_t(L.m5)] : 0.0;
   res.armScaleX = L.kx >= 0 ? thetaHat[std::size_t(L.kx)] : 1.0;
@@ -801,7 +828,8 @@ Error fitCoefficients(const Samples& s, const VehicleModel& veh, const FitOption
   std::vector<std::vector<double>> measTr(9), fitTr(9), measTe(9), fitTe(9), residualAll(6), residualTest(6);
   for (std::size_t i = 0; i < n; ++i) {
     const Prediction pr = predictSample(cs, jrHat, res.mu5, res.armScaleX, veh, s, i, opt.fullModel);
-    const Vector3<double> fm = (s.specificForce[i] - accelBiasOf(i)) * veh.massKg;
+    const Vector3<double> fm =
+        (s.specificForce[i] - leverArm(s.gyro[i], s.gyroDot[i], imuHat) - accelBiasOf(i)) * veh.massKg;
     const bool test = isTest[i] != 0;
     for (int k = 0; k < 3; ++k) {
       residualAll[std::size_t(k)].push_back(fm(k) - pr.F(k));
@@ -920,6 +948,7 @@ std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const V
   if (int(veh.rotors.size()) != s.rotors || s.size() == 0) return out;
   int flights = 1;
   for (int f : s.flight) flights = std::max(flights, f + 1);
+  const Vector3<double> imu = fit.coefficients.imuPosition;
   std::vector<Prediction> pr(s.size());
   for (std::size_t i = 0; i < s.size(); ++i)
     pr[i] = predictSample(fit.coefficients, fit.rotorInertia, fit.mu5, fit.armScaleX, veh, s, i, opt.fullModel);
@@ -929,7 +958,7 @@ std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const V
   if (opt.accelBias) {
     for (std::size_t i = 0; i < s.size(); ++i) {
       const std::size_t f = std::size_t(i < s.flight.size() ? s.flight[i] : 0);
-      bias[f] += s.specificForce[i] - pr[i].F / veh.massKg;
+      bias[f] += s.specificForce[i] - leverArm(s.gyro[i], s.gyroDot[i], imu) - pr[i].F / veh.massKg;
       count[f] += 1;
     }
     for (std::size_t f = 0; f < bias.size(); ++f) {
@@ -940,7 +969,7 @@ std::vector<ChannelFit> scoreFit(const FitResult& fit, const Samples& s, const V
   std::vector<std::vector<double>> meas(9), model(9);
   for (std::size_t i = 0; i < s.size(); ++i) {
     const std::size_t f = std::size_t(i < s.flight.size() ? s.flight[i] : 0);
-    const Vector3<double> fm = (s.specificForce[i] - bias[f]) * veh.massKg;
+    const Vector3<double> fm = (s.specificForce[i] - leverArm(s.gyro[i], s.gyroDot[i], imu) - bias[f]) * veh.massKg;
     for (int k = 0; k < 3; ++k) {
       meas[std::size_t(k)].push_back(fm(k));
       model[std::size_t(k)].push_back(pr[i].F(k));

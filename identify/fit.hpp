@@ -4,10 +4,11 @@
 /// torque compensation (eq. 4) in Ceres, with automatic differentiation, a Huber loss and bounds.
 ///
 /// Stage 1 fits, on the training part of the in-air samples,
-///   m (f_meas - b_acc) = sum_i F_i(a, lambda)                   (force, body FRD)
+///   m (f_meas - L(r) - b_acc) = sum_i F_i(a, lambda)           (force, body FRD)
 ///   I Omega_dot + Omega x I Omega = sum_i CA_i x F_i + M_i(b, mu)  (torque)
 /// (CA_i measured from a fitted x/y centre-of-mass offset: bilinear, hence nonlinear least squares)
-/// with I = diag(s_x, s_y, 1) I_0 when inertia scales are fitted and b_acc a constant
+/// with L(r) = Omega_dot x r + Omega x (Omega x r) the lever arm of an IMU at r from the centre
+/// of mass, I = diag(s_x, s_y, 1) I_0 when inertia scales are fitted and b_acc a constant
 /// x/y accelerometer bias with a Gaussian prior. A z bias is not fitted (it trades against a);
 /// its prior width is added to a's standard error. The full model (default) is used whenever body rates are logged (they
 /// always are: the torque needs them): eq. 2 neglects the hub velocities Omega x CA_i, whose
@@ -33,11 +34,14 @@ struct FitOptions {
   bool fitInertia{false};       ///< fit roll and pitch inertia scale factors s_x, s_y
   bool fitCenterOfMass{true};   ///< estimate the centre of mass's x/y offset from the geometry's origin (m)
   bool comFromHoverBalance{
-      false};                   ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
-  bool flappingMoment{true};    ///< fit mu5: a spin-independent moment -omega mu5 (v_A x k_i) (blade flapping)
-  bool fitArmRatio{true};       ///< fit a scale of the rotors' x positions (stretched frames)
-  bool rotorInertia{true};      ///< fit the rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i (yaw)
-  bool diagonalKcp{true};       ///< the paper's per-axis K_cp (default); false: a full 3x3
+      false};                 ///< that offset from the quasi-static rotor balance, held in the fit (default: fitted)
+  bool flappingMoment{true};  ///< fit mu5: a spin-independent moment -omega mu5 (v_A x k_i) (blade flapping)
+  bool fitArmRatio{true};     ///< fit a scale of the rotors' x positions (stretched frames)
+  bool rotorInertia{true};    ///< fit the rotor-inertia reaction torque -eps_i J_r domega_i/dt k_i (yaw)
+  bool diagonalKcp{true};     ///< the paper's per-axis K_cp (default); false: a full 3x3
+  /// fit the IMU's position from the centre of mass (m, body FRD): the accelerometer senses
+  /// Omega_dot x r + Omega x (Omega x r) besides the centre's specific force
+  bool imuPosition{true};
   double holdOut{0.2};          ///< fraction kept for validation: every (1/holdOut)-th one-second block
   double huberDelta{3.0};       ///< Huber threshold, in units of the robust residual scale
   double scalePriorSigma{0.5};  ///< uncertainty of the nominal vehicle's scales (inertia, arm ratio): a weak

@@ -106,6 +106,10 @@ int main(int argc, char** argv) {
   app.add_flag("--fit-inertia", fit.fitInertia, "also fit roll and pitch inertia scale factors");
   bool noRotorInertia = false;
   app.add_flag("--no-rotor-inertia", noRotorInertia, "do not fit the rotor-inertia reaction torque J_r domega/dt");
+  bool noImuPosition = false;
+  app.add_flag(
+      "--no-imu-position", noImuPosition,
+      "do not fit the IMU's position from the centre of mass (its lever arm: Omega_dot x r + Omega x (Omega x r))");
   app.add_option("--kcp", kcp, "K_cp per axis as in the paper, or a full 3x3 matrix")
       ->check(CLI::IsMember({"full", "diagonal"}))
       ->capture_default_str();
@@ -143,6 +147,7 @@ int main(int argc, char** argv) {
   }
   fit.fullModel = model == "full";
   fit.rotorInertia = !noRotorInertia;
+  fit.imuPosition = !noImuPosition;
   if (logPaths.size() > 1 && app.count("--holdout") == 0) fit.holdOut = 0;
   fit.diagonalKcp = kcp == "diagonal";
   fit.accelBias = !noAccelBias;

@@ -123,7 +123,7 @@ endif()
 mars_add_gtest(test_detection detection/test_detectors.cpp recovery/test_policy.cpp)
 mars_add_gtest(test_pipeline pipeline/test_mars_closed_loop.cpp pipeline/test_dae.cpp pipeline/test_external_estimator.cpp
                pipeline/test_point_detectors.cpp pipeline/test_custom_measurement.cpp pipeline/test_magnetometer.cpp
-               pipeline/test_tachometer_lag.cpp)
+               pipeline/test_tachometer_lag.cpp pipeline/test_imu_position.cpp)
 target_link_libraries(test_pipeline PRIVATE mars::sim)
 
 # The evaluation campaign's quick protocol runs and its headline claims hold (summary.json).

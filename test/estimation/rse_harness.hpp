@@ -28,8 +28,9 @@ template <typename S, typename Estimator = ResilientEstimator<S, 4>> struct RseR
 
   RseRun(unsigned seed, const RseParams<S, 4>& params = x500RseParams<S>()) : flight(seed), rse(params) {}
   /// The flight of params.airframe (the truth's airframe, in double), with yaw steps every yawStepS.
-  RseRun(unsigned seed, const Airframe<double, 4>& truth, const RseParams<S, 4>& params, double yawStepS)
-      : flight(seed, truth, yawStepS), rse(params) {}
+  RseRun(unsigned seed, const Airframe<double, 4>& truth, const RseParams<S, 4>& params, double yawStepS,
+         const sim::SensorProfile& sensors = sim::SensorProfile::sitl())
+      : flight(seed, truth, yawStepS, sensors), rse(params) {}
 
   /// Initialises from the truth, rotated by an attitude error (rad, body rotation vector).
   Status start(const Vector3<double>& attitudeError = Vector3<double>::Zero(), double attSigma = 0.05) {

@@ -3,6 +3,8 @@
 
 #include <limits>
 
+#include <Eigen/Dense>
+
 #include "../scalar_types.hpp"
 #include "rse_harness.hpp"
 
@@ -257,6 +259,86 @@ TYPED_TEST(Rse, TachometerDelayExtrapolatesTheRotorSpeeds) {
   EXPECT_LT((now.u.torque - expected.u.torque).norm(), S(0.01) * (late.u.torque - expected.u.torque).norm());
   // without a delay nothing is extrapolated (and, without a rotor inertia, nothing differentiated)
   EXPECT_EQ(undelayed.rotorAccelerations(), (RotorSpeeds<S, 4>::Zero()));
+}
+
+// Lagged tachometers (ESC telemetry, a first-order lag of 15 ms) and a rotor inertia: with
+// RseParams::tachometerDelayS the speeds are extrapolated to now, and so are the accelerations
+// behind the rotor-inertia torque (their filtered rate of change times the delay). Before the
+// accelerations were extrapolated the spin-up torque came as late as the readings: on the shared
+// real 5-inch flight okt25 the RSE's yaw rate fell behind the gyro at a yaw onset by 1.6 rad/s
+// in 22 ms, and the residual alarmed. Here: yaw steps of a vehicle whose yaw is mostly spin-up
+// torque; the yaw-rate error with the delay compensated is near that with tachometers that do
+// not lag at all.
+TYPED_TEST(Rse, LaggedTachometersGiveTheRotorInertiaTorqueOfNow) {
+  using S = TypeParam;
+  Airframe<double, 4> truth = x500<double>();
+  truth.rotor.rotorInertia = 6e-5;
+  const auto yawRateRmse = [&](double lagS) {
+    sim::SensorProfile sensors = sim::SensorProfile::sitl();
+    sensors.tachLagS = lagS;
+    auto p = mars::test::x500RseParams<S>();
+    p.airframe.rotor.rotorInertia = S(6e-5);
+    p.tachometerDelayS = S(lagS);
+    RseRun<S> run(11, truth, p, 2.0, sensors);
+    run.strict = false;
+    EXPECT_EQ(run.start(), Status::Ok);
+    double sq = 0;
+    long n = 0;
+    for (int k = 0; k < 250 * 20; ++k) {
+      run.step();
+      if (k < 250 * 3) continue;
+      sq += run.rateError().z() * run.rateError().z();
+      ++n;
+    }
+    return std::sqrt(sq / double(n));
+  };
+  const double unlagged = yawRateRmse(0), lagged = yawRateRmse(0.015);
+  std::printf("yaw-rate RMSE: tachometers without lag %.4f rad/s, lagged 15 ms and compensated %.4f rad/s\n", unlagged,
+              lagged);
+  EXPECT_LT(lagged, 1.75 * unlagged);  // 0.087 against 0.057 rad/s (0.117 before the accelerations were extrapolated)
+}
+
+// An IMU off the centre of mass (Airframe::imuPosition r) senses Omega_dot x r + Omega x (Omega x r)
+// besides the centre's specific force: the prediction adds it (Omega_dot from the held torque and
+// the rigid body), and the torque's uncertainty widens the accelerometer band through the arm.
+// Measured on the shared real 5-inch flights: the IMU 1.2 cm left of the centre of mass, 1.4 m/s^2
+// at a yaw onset, 3-5 sigma of accelerometer residual and an alarm without it.
+TYPED_TEST(Rse, AnImuOffTheCentreOfMassIsPredictedWithItsLeverArm) {
+  using S = TypeParam;
+  auto p = mars::test::x500RseParams<S>();
+  auto q = p;
+  const Vector3<S> r(S(0.05), S(-0.03), S(-0.04));
+  q.airframe.imuPosition = r;
+  ResilientEstimator<S, 4> centre(p), off(q);
+  typename ResilientEstimator<S, 4>::State x;
+  x.p = Vector3<S>(0, 0, -5);
+  x.Omega = Vector3<S>(S(0.5), S(-0.3), S(4));
+  const auto P = centre.covarianceFrom(InitSigmas<S>{});
+  ASSERT_EQ(centre.initialize(1000000, x, P), Status::Ok);
+  ASSERT_EQ(off.initialize(1000000, x, P), Status::Ok);
+  RotorSpeeds<S, 4> w = RotorSpeeds<S, 4>::Constant(p.airframe.hoverSpeed());
+  w(0) += S(60);  // a yaw and roll/pitch torque
+  w(3) -= S(40);
+  ASSERT_TRUE(accepted(centre.predict(1004000, w)));
+  ASSERT_TRUE(accepted(off.predict(1004000, w)));
+  const ImuPrediction<S> a = centre.imuPrediction(), b = off.imuPrediction();
+  ASSERT_TRUE(a.valid && b.valid);
+  const auto& y = off.state();
+  const Vector3<S> tau = off.currentInput().u.torque + y.torque;
+  const Matrix3<S> J = q.airframe.inertia;
+  const Vector3<S> OmDot = J.inverse() * (tau - y.Omega.cross(J * y.Omega));
+  const Vector3<S> expected = OmDot.cross(r) + y.Omega.cross(y.Omega.cross(r));
+  const S tol = mars::test::tol<S>(1e-9, 2e-4);
+  EXPECT_LT((b.accel - a.accel - expected).norm(), tol * (S(1) + expected.norm())) << expected.transpose();
+  EXPECT_GT(expected.norm(), S(0.5));  // m/s^2: the arm matters at 4 rad/s
+  EXPECT_EQ(b.gyro, a.gyro);
+  // the band: the rate's and the torque's uncertainty through the arm widen every accelerometer axis
+  for (int k = 3; k < 6; ++k) EXPECT_GT(b.covariance(k, k), a.covariance(k, k)) << k;
+  EXPECT_LT((b.covariance - b.covariance.transpose()).norm(), tol * b.covariance.norm());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<S, 6, 6>> es(b.covariance);
+  EXPECT_GT(es.eigenvalues().minCoeff(), S(0));
+  // means alone (the normaliser reused): the same accelerometer prediction
+  EXPECT_LT((off.imuPrediction(false).accel - b.accel).norm(), tol);
 }
 
 // Speeds that are the rotors' now (the motor model's while the tachometers are silent) are not

@@ -21,7 +21,8 @@ using namespace mars::identify;
 namespace {
 
 /// Runs a closed-loop simulated flight and returns its CSV log text.
-std::string simulatedLog(bool identification, double seconds, std::uint64_t seed = 7) {
+std::string simulatedLog(bool identification, double seconds, std::uint64_t seed = 7,
+                         const Airframe<double, 4>& af = x500<double>()) {
   sim::TrialConfig cfg;
   cfg.durationS = seconds;
   cfg.seed = seed;
@@ -29,7 +30,7 @@ std::string simulatedLog(bool identification, double seconds, std::uint64_t seed
   sim::Mission m =
       identification ? sim::Mission::identification(cfg.start, 3.0) : sim::Mission::hover(cfg.start, seconds);
   sim::CsvLog<4> log;
-  const sim::TrialResult r = sim::runTrial(x500<double>(), cfg, m, fc, &log);
+  const sim::TrialResult r = sim::runTrial(af, cfg, m, fc, &log);
   EXPECT_FALSE(r.crashed);
   return log.text();
 }
@@ -82,7 +83,8 @@ TEST(IdentifySim, FullModelRecoversTheX500Coefficients) {
   expectCovered(f.result, "b", truth.b);
   expectCovered(f.result, "lambda1", truth.lambda1);
   expectCovered(f.result, "mu1", truth.mu1);
-  for (const char* zero : {"lambda2", "lambda3", "lambda4", "mu2", "mu3", "mu4", "com_offset_x", "com_offset_y"})
+  for (const char* zero : {"lambda2", "lambda3", "lambda4", "mu2", "mu3", "mu4", "com_offset_x", "com_offset_y",
+                           "imu_position_x", "imu_position_y", "imu_position_z"})
     expectCovered(f.result, zero, 0.0);
   // the standard errors are informative, not inflated to cover anything
   EXPECT_LT(f.result.find("a")->stdError / truth.a, 0.01);
@@ -96,6 +98,32 @@ TEST(IdentifySim, FullModelRecoversTheX500Coefficients) {
       EXPECT_GT(ch.r2Test, 0.8);
     }
   }
+}
+
+// An IMU off the centre of mass: the fit finds where it sits (the accelerometer's lever arm,
+// Omega_dot x r + Omega x (Omega x r)) and records it for the estimator; the rotor coefficients
+// come out as with the IMU at the centre.
+TEST(IdentifySim, FitsTheImuPositionFromTheAccelerometersLeverArm) {
+  Airframe<double, 4> af = x500<double>();
+  af.imuPosition = Vector3<double>(0.06, 0.04, -0.08);
+  const Fitted f = fitText(simulatedLog(true, 60, 7, af), FitOptions{});
+  ASSERT_FALSE(f.error) << f.error.message;
+  const io::CoefficientSet& c = f.result.coefficients;
+  ASSERT_TRUE(c.hasImuPosition);
+  std::printf("fitted IMU position %.4f %.4f %.4f m (truth 0.06 0.04 -0.08)\n", c.imuPosition.x(), c.imuPosition.y(),
+              c.imuPosition.z());
+  EXPECT_LT((c.imuPosition - af.imuPosition).norm(), 0.01);
+  EXPECT_LT(rel(c.rotor.a, af.rotor.a), 0.02);
+  EXPECT_LT(rel(c.rotor.b, af.rotor.b), 0.02);
+  // it travels in the file and into the estimator's airframe
+  std::string text = io::coefficientsJson(c).dump();
+  io::CoefficientSet back;
+  std::string err;
+  ASSERT_TRUE(io::parseCoefficients(text, back, &err)) << err;
+  Airframe<float, 4> target = x500<float>();
+  TorqueCompensation<float> comp;
+  ASSERT_TRUE(io::applyCoefficients(back, target, comp, &err)) << err;
+  EXPECT_LT((target.imuPosition.cast<double>() - c.imuPosition).norm(), 1e-6);
 }
 
 TEST(IdentifySim, NearHoverModelMeetsTheAccuracyTargets) {
@@ -193,6 +221,19 @@ TEST(IdentifySim, CoefficientFileRoundTripsIntoTheEstimatorTypes) {
   EXPECT_FALSE(io::parseCoefficients(
       R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, "rotor_delay_s": -0.01})", reject, &err));
   EXPECT_NE(err.find("rotor_delay_s"), std::string::npos) << err;
+  for (const char* bad :
+       {R"("imu_position_m": [0, 0])", R"("imu_position_m": [0, 1e9, 0])", R"("imu_position_m": [0, "x", 0])"}) {
+    EXPECT_FALSE(io::parseCoefficients(
+        std::string(R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}, )") + bad + "}", reject,
+        &err))
+        << bad;
+    EXPECT_NE(err.find("imu_position_m"), std::string::npos) << err;
+  }
+  io::CoefficientSet bare;  // a file that does not record it: the airframe's own is kept
+  ASSERT_TRUE(
+      io::parseCoefficients(R"({"format": "mars-coefficients", "version": 1, "rotor": {"a": 1e-6}})", bare, &err))
+      << err;
+  EXPECT_FALSE(bare.hasImuPosition);
   auto af = x500<float>();
   TorqueCompensation<float> comp;
   ASSERT_TRUE(io::applyCoefficients(back, af, comp, &err)) << err;

@@ -15,9 +15,10 @@ class SimFlight {
 
   explicit SimFlight(unsigned seed) : SimFlight(seed, x500<S>()) {}
   /// The same flight of another airframe; yawStepS > 0 steps the yaw set-point by +-0.6 rad
-  /// every yawStepS seconds.
-  SimFlight(unsigned seed, const Airframe<S, 4>& af, double yawStepS = 0)
-      : sp_(sim::SensorProfile::sitl()),
+  /// every yawStepS seconds; sensors: another profile (e.g. lagged tachometers).
+  SimFlight(unsigned seed, const Airframe<S, 4>& af, double yawStepS = 0,
+            const sim::SensorProfile& sensors = sim::SensorProfile::sitl())
+      : sp_(sensors),
         plant_(af, {}, sim::substream(seed, 1)),
         imu_(sp_, sim::substream(seed, 2)),
         tach_(sp_, sim::substream(seed, 3)),

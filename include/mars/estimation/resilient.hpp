@@ -56,8 +56,12 @@ template <typename Scalar, int N> struct RseParams {
   Scalar rotorAccelerationMaxGapS{Scalar(0.05)};
   /// The tachometers lag the rotors by this much (s; telemetry and filtering): the wrench is
   /// formed from the speeds extrapolated to now, omega + delay * domega/dt (the filtered rotor
-  /// accelerations above), their sigma widened by the extrapolation's noise. mars-identify
-  /// records the delay it fitted with (`--rotor-delay`) in the coefficient file. 0: none.
+  /// accelerations above), and the rotor-inertia torque from the accelerations extrapolated the
+  /// same way, domega/dt + delay * d2omega/dt2 (the filtered difference of the filtered
+  /// accelerations), each sigma widened by its extrapolation's noise: the inverse of a
+  /// first-order lag, so speeds and accelerations both stand for now, as mars-identify aligned
+  /// them. mars-identify records the delay it fitted with (`--rotor-delay`) in the coefficient
+  /// file. 0: none.
   Scalar tachometerDelayS{Scalar(0)};
   /// A rotor speed beyond this multiple of airframe.motor.maxSpeed (or below minus the same
   /// margin), or changing faster than the motor can (motor limits and time constants, plus 6
@@ -241,11 +245,15 @@ class ResilientEstimator {
  private:
   /// A tachometer sample as the wrench is formed from it: the plausible speeds of the rotors at
   /// tUs (the reading extrapolated by tachometerDelayS), their sigmas (hasSigma; else
-  /// RseParams::tachometerSigma) and the filtered rotor accelerations with their variances.
+  /// RseParams::tachometerSigma), the filtered rotor accelerations and their rates of change
+  /// (the front end's state, with variances) and the accelerations at tUs (extrapolated by
+  /// tachometerDelayS as the speeds are) that the rotor-inertia torque takes.
   struct RotorSample {
     std::int64_t tUs{0};
     RotorSpeeds<Scalar, N> w{RotorSpeeds<Scalar, N>::Zero()}, sigma{RotorSpeeds<Scalar, N>::Zero()};
     RotorSpeeds<Scalar, N> omegaDot{RotorSpeeds<Scalar, N>::Zero()}, omegaDotVar{RotorSpeeds<Scalar, N>::Zero()};
+    RotorSpeeds<Scalar, N> jerk{RotorSpeeds<Scalar, N>::Zero()}, jerkVar{RotorSpeeds<Scalar, N>::Zero()};
+    RotorSpeeds<Scalar, N> accel{RotorSpeeds<Scalar, N>::Zero()}, accelVar{RotorSpeeds<Scalar, N>::Zero()};
     bool hasSigma{false};
   };
 
@@ -265,6 +273,8 @@ class ResilientEstimator {
     if (!accepted(s)) return s;
     omegaDot_ = smp.omegaDot;
     omegaDotVar_ = smp.omegaDotVar;
+    jerk_ = smp.jerk;
+    jerkVar_ = smp.jerkVar;
     lastOmega_ = w;
     lastOmegaUs_ = tUs;
     for (int i = 0; i < N; ++i) substitutions_[i] = substitutions[i];
@@ -278,15 +288,20 @@ class ResilientEstimator {
     smp.tUs = tUs;
     smp.omegaDot = omegaDot_;
     smp.omegaDotVar = omegaDotVar_;
+    smp.jerk = jerk_;
+    smp.jerkVar = jerkVar_;
     const Scalar d = current ? Scalar(0) : params_.tachometerDelayS;
-    if (params_.airframe.rotor.rotorInertia > Scalar(0) || d > Scalar(0))
-      rotorAcceleration(tUs, w, sigma, smp.omegaDot, smp.omegaDotVar);
+    if (params_.airframe.rotor.rotorInertia > Scalar(0) || d > Scalar(0)) rotorAcceleration(tUs, w, sigma, smp);
+    smp.accel = smp.omegaDot;
+    smp.accelVar = smp.omegaDotVar;
     if (d > Scalar(0)) {  // the speeds now: the delayed reading extrapolated by its filtered rate
       for (int i = 0; i < N; ++i) {
         const Scalar e = w(i) + d * smp.omegaDot(i);
         smp.w(i) = e > Scalar(0) ? e : Scalar(0);
         const Scalar si = sigma ? (*sigma)(i) : params_.tachometerSigma;
         smp.sigma(i) = std::sqrt(si * si + d * d * smp.omegaDotVar(i));
+        smp.accel(i) += d * smp.jerk(i);  // and the accelerations now, the same way
+        smp.accelVar(i) += d * d * smp.jerkVar(i);
       }
       smp.hasSigma = true;
     } else {
@@ -323,8 +338,8 @@ class ResilientEstimator {
   RseInput<Scalar> inputFrom(const RotorSpeeds<Scalar, N>& omega) const {
     RotorSample smp;
     smp.w = omega;
-    smp.omegaDot = omegaDot_;
-    smp.omegaDotVar = omegaDotVar_;
+    smp.accel = omegaDot_ + params_.tachometerDelayS * jerk_;
+    smp.accelVar = omegaDotVar_ + params_.tachometerDelayS * params_.tachometerDelayS * jerkVar_;
     RseInput<Scalar> in;
     formInput(state(), smp, in);
     return in;
@@ -669,8 +684,11 @@ class ResilientEstimator {
   /// h_r (Sec. III-B) from the current estimate and the wrench acting now, and its covariance
   /// H P H^T plus the wrench's force covariance / m^2. h_gyro = Omega; h_acc = (f + d_f +
   /// R^T f_a(a)) / m with f the held wrench at the current air velocity a (disturbance model), or
-  /// (f + R^T f_a(v)) / m (paper). Invalid before the first tachometer sample. Without
-  /// withCovariance only the means (gyro, accel, q) are formed, the covariances left zero.
+  /// (f + R^T f_a(v)) / m (paper); with the IMU off the centre of mass (Airframe::imuPosition r)
+  /// plus Omega_dot x r + Omega x (Omega x r), Omega_dot the rigid body's from the held torque
+  /// (and d_tau), its sensitivities to Omega and d_tau and the torque's covariance entering the
+  /// band (not its small velocity sensitivity). Invalid before the first tachometer sample.
+  /// Without withCovariance only the means (gyro, accel, q) are formed, the covariances left zero.
   ImuPrediction<Scalar> imuPrediction(bool withCovariance = true) const {
     ImuPrediction<Scalar> out;
     if (!filter_.initialized() || !hasInput()) return out;
@@ -688,6 +706,20 @@ class ResilientEstimator {
     const Vector3<Scalar> drag = Rt * params_.airframe.drag.force(a);
     out.gyro = x.Omega;
     out.accel = (f + drag) / m;
+    // the lever arm of an IMU off the centre of mass
+    const Vector3<Scalar>& rI = params_.airframe.imuPosition;
+    const bool lever = (rI.array() != Scalar(0)).any();
+    Matrix3<Scalar> Kt = Matrix3<Scalar>::Zero();
+    if (lever) {
+      Vector3<Scalar> tau = in.u.torque;
+      if constexpr (kDisturbance) {
+        Kt = in.rateJacobian.template bottomRows<3>();
+        tau +=
+            in.velocityJacobian.template bottomRows<3>() * (a - in.airVelocity) + Kt * (x.Omega - in.rate) + x.torque;
+      }
+      const Vector3<Scalar> OmDot = model_.body.inertiaInv * (tau - x.Omega.cross(model_.body.inertia * x.Omega));
+      out.accel += OmDot.cross(rI) + x.Omega.cross(x.Omega.cross(rI));
+    }
     Hv += Rt * params_.airframe.drag.jacobian(a) / m;
     out.q = x.q;
     if (!withCovariance) {
@@ -708,6 +740,17 @@ class ResilientEstimator {
       H[State::kWind / 3] = Hw, nz[State::kWind / 3] = true;
       H[State::kForce / 3] = Matrix3<Scalar>::Identity() / m, nz[State::kForce / 3] = true;
     }
+    Matrix3<Scalar> A = Matrix3<Scalar>::Zero();  // d lever / d torque = -[r]x J^-1
+    if (lever) {
+      const Matrix3<Scalar>& J = model_.body.inertia;
+      A = -skew(rI) * model_.body.inertiaInv;
+      // d lever / d Omega: A (K_t + [J Omega]x - [Omega]x J) + (Omega . r) I + Omega r^T - 2 r Omega^T
+      Matrix3<Scalar> Hr = A * (Kt + skew(Vector3<Scalar>(J * x.Omega)) - skew(x.Omega) * J);
+      Hr += x.Omega.dot(rI) * Matrix3<Scalar>::Identity() + x.Omega * rI.transpose() -
+            Scalar(2) * rI * x.Omega.transpose();
+      H[State::kRate / 3] = Hr, nz[State::kRate / 3] = true;
+      if constexpr (kDisturbance) H[State::kTorque / 3] = A, nz[State::kTorque / 3] = true;
+    }
     const Covariance& P = filter_.covariance();
     constexpr int r = State::kRate;
     Matrix3<Scalar> Saa = Matrix3<Scalar>::Zero(), Sga = Matrix3<Scalar>::Zero();
@@ -725,6 +768,11 @@ class ResilientEstimator {
     out.covariance.template block<3, 3>(0, 3) = Sga;
     out.covariance.template block<3, 3>(3, 0) = Sga.transpose();
     out.covariance.template block<3, 3>(3, 3) = Saa + in.covariance.template block<3, 3>(0, 0) / (m * m);
+    if (lever) {  // the wrench's torque through the lever arm, and its correlation with the force
+      const Matrix3<Scalar> Cft = in.covariance.template block<3, 3>(0, 3) * A.transpose() / m;
+      out.covariance.template block<3, 3>(3, 3) +=
+          A * in.covariance.template block<3, 3>(3, 3) * A.transpose() + Cft + Cft.transpose();
+    }
     out.attitudeCovariance = P.template block<3, 3>(State::kAtt, State::kAtt);
     if (lined()) {
       // a delayed horizon's covariance is as of the horizon: over the lag L the output predictor
@@ -818,6 +866,8 @@ class ResilientEstimator {
         lastOmegaUs_ = -1;
         omegaDot_.setZero();
         omegaDotVar_.setZero();
+        jerk_.setZero();
+        jerkVar_.setZero();
         for (int& k : substitutions_) k = 0;
       }
       tiltAidedUs_ = -1;
@@ -938,7 +988,7 @@ class ResilientEstimator {
       // (J_r [h]x) and to each rotor speed (-J_r Omega x n_i); the filtered acceleration's noise
       // is added below
       const auto& rotors = params_.airframe.rotors;
-      in.u.torque += rotorMomentTorque(params_.airframe.rotor, rotors, omega, smp.omegaDot, x.Omega);
+      in.u.torque += rotorMomentTorque(params_.airframe.rotor, rotors, omega, smp.accel, x.Omega);
       Vector3<Scalar> h = Vector3<Scalar>::Zero();
       for (int i = 0; i < N; ++i) {
         const Vector3<Scalar> n = rotors[std::size_t(i)].epsilon * rotors[std::size_t(i)].normal;
@@ -969,31 +1019,48 @@ class ResilientEstimator {
       for (int i = 0; i < N; ++i) {
         const auto& g = params_.airframe.rotors[std::size_t(i)];
         const Vector3<Scalar> n = (Jr * g.epsilon) * g.normal;
-        in.covariance.template bottomRightCorner<3, 3>() += smp.omegaDotVar(i) * n * n.transpose();
+        in.covariance.template bottomRightCorner<3, 3>() += smp.accelVar(i) * n * n.transpose();
       }
   }
 
   /// The filtered rotor accelerations for the sample w at tUs (RseParams::rotorAccelerationCutoffHz)
-  /// and their variances: a first-order low-pass y += alpha (dw/dt - y) of white speed noise sigma
-  /// has the variance 2 alpha^2 sigma^2 / ((2 - alpha) dt^2).
+  /// and their rates of change (the same low-pass of their difference quotient), with variances:
+  /// of white speed noise sigma, the low-pass y += alpha (dw/dt - y) leaves 2 alpha^2 sigma^2 /
+  /// ((2 - alpha) dt^2), the same low-pass of dy/dt 2 alpha^4 (4 - alpha) sigma^2 / ((2 - alpha)^3
+  /// dt^4). A restart (the first sample, a gap) takes the raw quotient and no rate of change.
   void rotorAcceleration(std::int64_t tUs, const RotorSpeeds<Scalar, N>& w, const RotorSpeeds<Scalar, N>* sigma,
-                         RotorSpeeds<Scalar, N>& omegaDot, RotorSpeeds<Scalar, N>& omegaDotVar) const {
+                         RotorSample& smp) const {
     using std::exp;
     const Scalar dt = lastOmegaUs_ >= 0 && tUs > lastOmegaUs_ ? Scalar(double(tUs - lastOmegaUs_) * 1e-6) : Scalar(0);
     if (!(dt > Scalar(0))) {  // the first sample: nothing to differentiate
-      omegaDot.setZero();
-      omegaDotVar.setZero();
+      smp.omegaDot.setZero();
+      smp.omegaDotVar.setZero();
+      smp.jerk.setZero();
+      smp.jerkVar.setZero();
       return;
     }
     const Scalar fc = params_.rotorAccelerationCutoffHz;
     const bool restart = dt > params_.rotorAccelerationMaxGapS;
     const Scalar alpha = restart || !(fc > Scalar(0)) ? Scalar(1) : Scalar(1) - exp(-Scalar(2 * EIGEN_PI) * fc * dt);
-    const Scalar k = Scalar(2) * alpha * alpha / ((Scalar(2) - alpha) * dt * dt);
+    const Scalar a2 = alpha * alpha, c = Scalar(2) - alpha;
+    const Scalar quotientVar = Scalar(2) / (dt * dt);  // per sigma^2, unfiltered
+    const Scalar rateVar = quotientVar * a2 / c;
+    const Scalar jerkVar = rateVar * a2 * (Scalar(4) - alpha) / (c * c * dt * dt);
     for (int i = 0; i < N; ++i) {
       const Scalar raw = (w(i) - lastOmega_(i)) / dt;
-      omegaDot(i) = restart ? raw : omegaDot(i) + alpha * (raw - omegaDot(i));
-      const Scalar s = sigma ? (*sigma)(i) : params_.tachometerSigma;
-      omegaDotVar(i) = k * s * s;
+      const Scalar s2 = sigma ? (*sigma)(i) * (*sigma)(i) : params_.tachometerSigma * params_.tachometerSigma;
+      if (restart) {
+        smp.omegaDot(i) = raw;
+        smp.omegaDotVar(i) = quotientVar * s2;
+        smp.jerk(i) = Scalar(0);
+        smp.jerkVar(i) = Scalar(0);
+        continue;
+      }
+      const Scalar step = alpha * (raw - smp.omegaDot(i));
+      smp.omegaDot(i) += step;
+      smp.omegaDotVar(i) = rateVar * s2;
+      smp.jerk(i) += alpha * (step / dt - smp.jerk(i));
+      smp.jerkVar(i) = jerkVar * s2;
     }
   }
 
@@ -1058,6 +1125,8 @@ class ResilientEstimator {
   RotorSpeeds<Scalar, N> lastOmega_{RotorSpeeds<Scalar, N>::Zero()};    ///< last plausible rotor speeds
   RotorSpeeds<Scalar, N> omegaDot_{RotorSpeeds<Scalar, N>::Zero()};     ///< filtered rotor accelerations, rad/s^2
   RotorSpeeds<Scalar, N> omegaDotVar_{RotorSpeeds<Scalar, N>::Zero()};  ///< their variances
+  RotorSpeeds<Scalar, N> jerk_{RotorSpeeds<Scalar, N>::Zero()};         ///< their filtered rates of change, rad/s^3
+  RotorSpeeds<Scalar, N> jerkVar_{RotorSpeeds<Scalar, N>::Zero()};      ///< and the variances of those
   std::int64_t lastOmegaUs_{-1};
   int substitutions_[N]{};  ///< slew substitutions in a row, per rotor
   Eigen::Matrix<Scalar, 6, 1> gapWrenchVariance_{Eigen::Matrix<Scalar, 6, 1>::Zero()};

@@ -8,6 +8,7 @@
 ///     "per_unit_mass": false,            // true: every force/moment coefficient is per kg
 ///     "mass_kg": 2.0, "inertia_kg_m2": [Ixx, Iyy, Izz] or 3x3 rows,
 ///     "com_offset_m": [x, y, z],          // centre of mass relative to the geometry's origin
+///     "imu_position_m": [x, y, z],        // the IMU relative to the centre of mass (optional)
 ///     "rotor_delay_s": d,                 // the rotor speeds lag the motion by d (optional, 0)
 ///     "rotor": { "a":…, "b":…, "lambda1":…, …, "mu4":…,        // SI, see RotorCoefficients
 ///                "rotor_inertia": J_r,    // kg m^2: reaction torque -eps_i J_r domega_i/dt k_i (optional, 0)
@@ -45,6 +46,10 @@ struct CoefficientSet {
   Matrix3<double> inertia{Matrix3<double>::Zero()};    ///< inertia the fit assumed or found (0: unknown)
   Vector3<double> comOffset{Vector3<double>::Zero()};  ///< centre of mass from the rotor geometry's origin, m
   double rotorDelayS{0};  ///< the logged rotor speeds lag the motion by this much (RseParams::tachometerDelayS)
+  /// The IMU's position from the centre of mass, body FRD, m (Airframe::imuPosition), when the
+  /// file records it (hasImuPosition).
+  Vector3<double> imuPosition{Vector3<double>::Zero()};
+  bool hasImuPosition{false};
   /// eq. 1's coefficients, mu5 and J_r (rotor.rotor_inertia; per kg when perUnitMass)
   RotorCoefficients<double> rotor{};
   TorqueCompensation<double> compensation{};
@@ -158,6 +163,11 @@ inline bool parseCoefficients(std::string_view text, CoefficientSet& out, std::s
   if (const Json* com = member(root, "com_offset_m"))
     if (!detail::readVector3(*com, c.comOffset))
       return detail::fail(err, "coefficient file: \"com_offset_m\" must be 3 numbers");
+  if (const Json* imu = member(root, "imu_position_m")) {
+    if (!detail::readVector3(*imu, c.imuPosition) || !(c.imuPosition.cwiseAbs().maxCoeff() <= 10))
+      return detail::fail(err, "coefficient file: \"imu_position_m\" must be 3 numbers within 10 m");
+    c.hasImuPosition = true;
+  }
   const Json* rotor = member(root, "rotor");
   if (!rotor || !rotor->is_object()) return detail::fail(err, "coefficient file: \"rotor\" object missing");
   for (const auto& m : rotor->items()) {
@@ -276,6 +286,7 @@ inline Json coefficientsJson(const CoefficientSet& c) {
   root["inertia_kg_m2"] = detail::matrixJson(c.inertia);
   root["com_offset_m"] = detail::vectorJson(c.comOffset);
   if (c.rotorDelayS > 0) root["rotor_delay_s"] = c.rotorDelayS;
+  if (c.hasImuPosition) root["imu_position_m"] = detail::vectorJson(c.imuPosition);
   Json rotor = Json::object();
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) rotor[name] = *detail::rotorField(r, name);
@@ -337,6 +348,7 @@ bool applyCoefficients(const CoefficientSet& c, Airframe<Scalar, N>& af, TorqueC
       out.rotors[std::size_t(i)].normal = c.rotors[std::size_t(i)].normal.cast<Scalar>();
     }
   for (auto& g : out.rotors) g.position -= c.comOffset.cast<Scalar>();  // CA_i from the centre of mass
+  if (c.hasImuPosition) out.imuPosition = c.imuPosition.cast<Scalar>();
   const double scale = c.perUnitMass ? double(out.mass) : 1.0;
   RotorCoefficients<double> r = c.rotor;
   for (const char* name : detail::kRotorNames) *detail::rotorField(r, name) *= scale;

@@ -63,6 +63,12 @@ template <typename Scalar, int N> struct Airframe {
   RotorCoefficients<Scalar> rotor{};
   std::array<RotorGeometry<Scalar>, N> rotors{};
   MotorLimits<Scalar> motor{};
+  /// Where the IMU (its accelerometer) sits relative to the centre of mass, body FRD, m. Off the
+  /// centre it senses the lever arm's Omega_dot x r + Omega x (Omega x r) besides the centre's
+  /// specific force: 1.4 m/s^2 at a 5-inch quadrotor's yaw onsets (130 rad/s^2) 1.2 cm off
+  /// (the shared real flights). The resilient estimator's IMU prediction adds it; mars-identify
+  /// fits it (`imu_position_m`). PX4: EKF2_IMU_POS_X/Y/Z; ArduPilot: INS_POS1_X/Y/Z.
+  Vector3<Scalar> imuPosition{Vector3<Scalar>::Zero()};
 
   /// Equal rotor speed (rad/s) whose total thrust balances gravity, for rotor normals k_b.
   Scalar hoverSpeed(Scalar g = kGravity<Scalar>) const {
@@ -79,6 +85,7 @@ template <typename Scalar, int N> struct Airframe {
     o.rotor = rotor.template cast<Other>();
     for (int i = 0; i < N; ++i) o.rotors[i] = rotors[i].template cast<Other>();
     o.motor = motor.template cast<Other>();
+    o.imuPosition = imuPosition.template cast<Other>();
     return o;
   }
 };

@@ -95,12 +95,15 @@ template <int N> class Plant {
       w.torque += rotorMomentTorque(af_.rotor, af_.rotors, omega_, omegaDot_, s.Omega);
     return w;
   }
-  /// Specific force the accelerometer senses, body frame (m/s^2); zero-g free fall gives 0.
+  /// Specific force the accelerometer senses, body frame (m/s^2), at the airframe's imuPosition
+  /// (the centre of mass's plus Omega_dot x r + Omega x (Omega x r)); zero-g free fall gives 0.
   Vector3<S> specificForce() const {
     if (onGround_) return x_.q.conjugate() * Vector3<S>(0, 0, -body_.gravity);
     const Vector3<S> w = wind_.velocity();
     const auto d = derivative(body_, x_, rotorWrench(x_, w), w);
-    return x_.q.conjugate() * (d.vDot - Vector3<S>(0, 0, body_.gravity));
+    const Vector3<S>& r = af_.imuPosition;
+    return x_.q.conjugate() * (d.vDot - Vector3<S>(0, 0, body_.gravity)) + d.OmegaDot.cross(r) +
+           x_.Omega.cross(x_.Omega.cross(r));
   }
 
   const RigidBodyState<S>& state() const { return x_; }
