@@ -553,9 +553,13 @@ TEST(IdentifyRealFlight, TheCommandLineFitExplainsItsOwnTorquesAndTheOtherFlight
 // and 2.7 deg, p95 20.7 and 10.0. The detector, no longer paused by a Diverged estimate after
 // each jump, runs 5.1 of 7.1 s and 6.0 of 8.0 s (was 2.8 and 3.4) and raises one alarm under
 // 30 deg on okt25: at the onset of a manoeuvre (10.22 s, 6.9 deg of tilt) the yaw gyro residual
-// reaches 7 sigma in 20 ms while the rotor speeds, 15 ms late, have not moved yet. Issue 20 asks
-// 5 deg near hover, 15 deg p95 and no alarm under 30 deg: okt24 meets all three, okt25 none; the
-// bounds guard what is. Every episode above 30 deg that lasts 0.5 s is flagged Diverged.
+// reaches 7 sigma in 20 ms while the rotor speeds, 15 ms late, have not moved yet. With the
+// rotor accelerations extrapolated by the tachometer delay as the speeds are, and the IMU's
+// lever arm fitted (1.2 cm left of the centre of mass: 3-5 sigma of accelerometer x residual
+// at that onset) and predicted (2026-12-24): 5.4 and 2.3 deg, p95 15.2 and 9.2, no alarm under
+// 30 deg on either. Issue 20 asks 5 deg near hover, 15 deg p95 and no alarm under 30 deg: okt24
+// meets all three, okt25 the third; the bounds guard what is. Every episode above 30 deg that
+// lasts 0.5 s is flagged Diverged.
 TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence) {
   const VehicleModel* veh = nullptr;
   const Samples a = realFlight("indiflight-okt24", &veh), b = realFlight("indiflight-okt25", &veh);
@@ -568,9 +572,9 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
   opt.fitInertia = true;
   opt.holdOut = 0;
   const char* names[2] = {"indiflight-okt24", "indiflight-okt25"};
-  const double bound[2] = {8, 4};       // near-hover RMS bound for flight okt24's coefficients on okt25, and back
-  const double boundP95[2] = {24, 13};  // and for the p95 over the airborne flight
-  const int alarmsUnder30[2] = {1, 0};  // alarms raised under 30 deg of tilt
+  const double bound[2] = {6.5, 3.5};   // near-hover RMS bound for flight okt24's coefficients on okt25, and back
+  const double boundP95[2] = {18, 12};  // and for the p95 over the airborne flight
+  const int alarmsUnder30[2] = {0, 0};  // alarms raised under 30 deg of tilt
   for (int dir = 0; dir < 2; ++dir) {
     FitResult fit;
     ASSERT_FALSE(fitCoefficients(dir ? b : a, *veh, opt, fit));
