@@ -293,15 +293,20 @@ TEST(PipelineFaults, ACompassThatJumpsIsFusedWithTheJumpTakenOffAndTheFlightGoes
 // (main at 9e51e56): with 3 s on and off the second jump was not told (the heading before it not
 // well inside the gate), the gate opened after its timeout and the standard heading followed the
 // wrong compass; with 1.5 s the run since the first hold ended was too short to judge a jump.
+/// The heading error of a sensor wrong from 20 s to 30 s: 90 deg on and off every periodS, or
+/// (periodS 0) 90 deg, then 180 deg from 25 s.
+double switchingOffset(std::int64_t tUs, double periodS) {
+  if (!WrongHeadingSensor::wrong(tUs)) return 0.0;
+  const double s = double(tUs - 20000000) * 1e-6;
+  if (periodS <= 0) return s < 5.0 ? kPi / 2 : kPi;
+  return int(s / periodS) % 2 == 0 ? kPi / 2 : 0.0;
+}
+
 class SwitchingCompass : public JumpingCompass {
  public:
   SwitchingCompass(const MarsParams<double, 4>& p, double periodS) : JumpingCompass(p, 0.0), periodS_(periodS) {}
-  void onCompass(std::int64_t tUs, double psi) override { MarsComputer<4>::onCompass(tUs, wrapPi(psi + offset(tUs))); }
-  double offset(std::int64_t tUs) const {
-    if (!wrong(tUs)) return 0.0;
-    const double s = double(tUs - 20000000) * 1e-6;
-    if (periodS_ <= 0) return s < 5.0 ? kPi / 2 : kPi;  // 90 deg, then 180 deg
-    return int(s / periodS_) % 2 == 0 ? kPi / 2 : 0.0;
+  void onCompass(std::int64_t tUs, double psi) override {
+    MarsComputer<4>::onCompass(tUs, wrapPi(psi + switchingOffset(tUs, periodS_)));
   }
 
  private:
@@ -506,15 +511,9 @@ class SwitchingField : public WrongHeadingSensor {
  public:
   SwitchingField(const MarsParams<double, 4>& p, double periodS) : WrongHeadingSensor(p), periodS_(periodS) {}
   void onMagnetometer(std::int64_t tUs, const Vector3<double>& b) override {
-    const double turn = offset(tUs);
+    const double turn = switchingOffset(tUs, periodS_);
     const Vector3<double> z = truth_.conjugate() * (quatExp(Vector3<double>(0, 0, turn)) * (truth_ * b));
     pipeline().onMagneticField(tUs, z);
-  }
-  double offset(std::int64_t tUs) const {
-    if (!wrong(tUs)) return 0.0;
-    const double s = double(tUs - 20000000) * 1e-6;
-    if (periodS_ <= 0) return s < 5.0 ? kPi / 2 : kPi;
-    return int(s / periodS_) % 2 == 0 ? kPi / 2 : 0.0;
   }
 
  private:
