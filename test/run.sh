@@ -17,8 +17,14 @@ t0=$SECONDS
 lap() { echo "-- $1: $((SECONDS - t0)) s"; t0=$SECONDS; }
 
 echo "== GCC, Release =="
+# Without the compact-kernel copy of the estimation suite (test_estimation_compact: 3 minutes of
+# compile time, half of it wall time here, in a phase at the 30-minute budget on a slow day):
+# the compact kernels run here in KernelChoice.* and BlockStructure.CompactKernelMatchesDense*
+# (the same estimates and covariances as the dense kernels, to rounding), in the x86 compact
+# firmware (firmware_host_compact_matches) and on the Cortex-M7 below. `cmake --preset dev`
+# builds it (MARS_TEST_COMPACT defaults to ON).
 cmake -S . -B build/gcc-release -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=g++ \
-  -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_BENCHMARKS=ON >/dev/null
+  -DMARS_BUILD_IDENTIFY=ON -DMARS_BUILD_BENCHMARKS=ON -DMARS_TEST_COMPACT=OFF >/dev/null
 cmake --build build/gcc-release -j"$jobs"
 lap "gcc-release build"
 ctest --test-dir build/gcc-release -j"$jobs" --timeout 900
