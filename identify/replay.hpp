@@ -54,6 +54,9 @@ struct ReplayResult {
   double tiltErrP95{0}, tiltErrMax{0};  ///< over the whole replay
   double rateErrRms{0};                 ///< |Omega_RSE - gyro|, rad/s
   double nearHoverFraction{0};
+  /// The tilt error over the RSE's own tilt sigma, RMS near hover and elsewhere (1: an honest
+  /// attitude covariance), and the share of ticks beyond 3 sigma.
+  double tiltErrOverSigmaNearHover{0}, tiltErrOverSigmaElsewhere{0}, beyond3SigmaFraction{0};
   double firstTiltErr10S{-1}, firstTiltErr30S{-1};  ///< first time above 10 / 30 deg (-1: never)
   int alarmsUnderTilt{0};                           ///< system alarms raised while the reference tilt < alarmTiltDeg
   int alarmsTotal{0};

@@ -153,8 +153,11 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   csv =
       "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
       "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z,detecting,dforce_x,dforce_y,dforce_z,"
-      "z_gyro_x,z_gyro_y,z_gyro_z,z_acc_x,z_acc_y,z_acc_z,rse_rate_x,rse_rate_y,rse_rate_z\n";
+      "z_gyro_x,z_gyro_y,z_gyro_z,z_acc_x,z_acc_y,z_acc_z,rse_rate_x,rse_rate_y,rse_rate_z,rse_tilt_sigma_deg\n";
   std::vector<double> errAll, errHover;
+  // the tilt error over the RSE's own tilt sigma (consistency of its attitude covariance)
+  double zSqHover = 0, zSqElse = 0;
+  std::size_t nElse = 0, beyond3 = 0;
   double rateSq = 0;
   bool prevAlarm = false, above30 = false, wasAttacked = false;
   double above30Since = 0;
@@ -221,6 +224,14 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     const double rateErr = (rse.Omega - gyroTrue).norm();
     errAll.push_back(err);
     if (refTilt < opt.nearHoverTiltDeg) errHover.push_back(err);
+    // the body x and y components of the attitude error tilt the body z axis: E|tilt|^2 = P_xx + P_yy
+    const auto& P = mars.resilient().covariance();
+    constexpr int a = DisturbedNavState<double>::kAtt;
+    const double tiltSigma = std::sqrt(std::max(P(a, a) + P(a + 1, a + 1), 0.0)) * 180.0 / kPi;
+    const double zt = tiltSigma > 0 ? err / tiltSigma : 0.0;
+    (refTilt < opt.nearHoverTiltDeg ? zSqHover : zSqElse) += zt * zt;
+    nElse += refTilt < opt.nearHoverTiltDeg ? 0 : 1;
+    beyond3 += zt > 3 ? 1 : 0;
     rateSq += rateErr * rateErr;
     if (err > 10 && out.firstTiltErr10S < 0) out.firstTiltErr10S = rel;
     if (err > 30 && out.firstTiltErr30S < 0) out.firstTiltErr30S = rel;
@@ -260,11 +271,11 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     char buf[520];
     std::snprintf(buf, sizeof buf,
                   "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g,%d,%.4g,%.4g,%.4g,"
-                  "%.3g,%.3g,%.3g,%.3g,%.3g,%.3g,%.4g,%.4g,%.4g\n",
+                  "%.3g,%.3g,%.3g,%.3g,%.3g,%.3g,%.4g,%.4g,%.4g,%.3f\n",
                   t, refTilt, err, errStd, rateErr, o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm),
                   int(o.policy.mode), int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(),
                   wind.y(), dtau.x(), dtau.y(), dtau.z(), int(o.health.detecting), dforce.x(), dforce.y(), dforce.z(),
-                  z(0), z(1), z(2), z(3), z(4), z(5), rse.Omega.x(), rse.Omega.y(), rse.Omega.z());
+                  z(0), z(1), z(2), z(3), z(4), z(5), rse.Omega.x(), rse.Omega.y(), rse.Omega.z(), tiltSigma);
     csv += buf;
   }
   out.ticks = errAll.size();
@@ -276,6 +287,9 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   };
   out.tiltErrRmsNearHover = rms(errHover);
   out.nearHoverFraction = double(errHover.size()) / double(out.ticks);
+  out.tiltErrOverSigmaNearHover = errHover.empty() ? 0.0 : std::sqrt(zSqHover / double(errHover.size()));
+  out.tiltErrOverSigmaElsewhere = nElse == 0 ? 0.0 : std::sqrt(zSqElse / double(nElse));
+  out.beyond3SigmaFraction = double(beyond3) / double(out.ticks);
   std::vector<double> e = errAll;
   std::sort(e.begin(), e.end());
   out.tiltErrP95 = e[std::min(e.size() - 1, std::size_t(0.95 * double(e.size())))];
@@ -356,6 +370,14 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
                     r.log.c_str(), r.touchdownS, opt.landingHeightM, opt.minClimbM);
       o += buf;
     }
+  o += "\nConsistency of the resilient estimator's attitude covariance: the tilt error over its own tilt sigma "
+       "(sqrt(P_roll + P_pitch), column rse_tilt_sigma_deg), RMS near hover / elsewhere (1 for an honest "
+       "covariance; below 1 it is cautious, above 1 overconfident), and the share of ticks beyond 3 sigma\n\n";
+  for (const auto& r : rs) {
+    std::snprintf(buf, sizeof buf, "- `%s`: %.2f / %.2f, %.1f%%\n", r.log.c_str(), r.tiltErrOverSigmaNearHover,
+                  r.tiltErrOverSigmaElsewhere, 100 * r.beyond3SigmaFraction);
+    o += buf;
+  }
   o += "\nTime per mode (s): nominal / braking / near-hover restore / recovered flight\n\n";
   for (const auto& r : rs) {
     std::snprintf(buf, sizeof buf, "- `%s`: %.2f / %.2f / %.2f / %.2f\n", r.log.c_str(), r.modeSeconds[0],
@@ -375,7 +397,8 @@ std::string replayReport(const std::vector<ReplayResult>& rs, const ReplayOption
   }
   o += "\nPer tick: `replay_<n>.csv` (t, reference tilt, tilt errors of both estimators, rate error, score, anomaly, "
        "detection rate, alarm, mode, health codes 0 Ok / 1 Degraded / 2 Diverged, attack, wind, torque disturbance, "
-       "detecting, force disturbance, each IMU axis's residual over its predicted sigma, the RSE's body rate).\n";
+       "detecting, force disturbance, each IMU axis's residual over its predicted sigma, the RSE's body rate, its tilt "
+       "sigma).\n";
   return o;
 }
 

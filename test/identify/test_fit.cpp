@@ -408,17 +408,29 @@ TEST(IdentifySim, SavitzkyGolayIsExactOnQuadratics) {
   EXPECT_NEAR(d, 0.5, 1e-12);
 }
 
+// A simulated 12 s hover (x500) as a log, the x500 preset and the coefficients fitted on it.
+struct SimulatedReplay {
+  FlightLog log;
+  VehicleModel veh;
+  Fitted f;
+};
+void simulatedReplay(SimulatedReplay& sr) {
+  const std::string csv = simulatedLog(false, 12);
+  ASSERT_FALSE(readMappedCsvText(csv, simulationMapping(4), sr.log));
+  vehiclePreset("x500", sr.veh);
+  sr.f = fitText(csv, FitOptions{});
+  ASSERT_FALSE(sr.f.error) << sr.f.error.message;
+}
+
 // A log that starts on the ground ends its replay at touchdown (issue 20: on the shared flights
 // both alarms under 30 deg of tilt were the touchdown impact); one that starts in the air, or
 // with landingHeightM 0, runs to its last in-air sample.
 TEST(IdentifyReplay, ALogThatStartsOnTheGroundEndsAtTouchdown) {
-  const std::string csv = simulatedLog(false, 12);
-  FlightLog log;
-  ASSERT_FALSE(readMappedCsvText(csv, simulationMapping(4), log));
-  VehicleModel veh;
-  vehiclePreset("x500", veh);
-  const Fitted f = fitText(csv, FitOptions{});
-  ASSERT_FALSE(f.error) << f.error.message;
+  SimulatedReplay sr;
+  ASSERT_NO_FATAL_FAILURE(simulatedReplay(sr));
+  FlightLog& log = sr.log;
+  const VehicleModel& veh = sr.veh;
+  const Fitted& f = sr.f;
   ReplayResult air;
   ASSERT_FALSE(replayFlight(log, veh, f.result.coefficients, ReplayOptions{}, air));
   EXPECT_LT(air.touchdownS, 0);  // starts in the air: no take-off height to return to
@@ -443,6 +455,24 @@ TEST(IdentifyReplay, ALogThatStartsOnTheGroundEndsAtTouchdown) {
   EXPECT_LT(all.touchdownS, 0);
   EXPECT_GT(all.endS, t0 + 11.0);
   EXPECT_NE(replayReport({landed}, ReplayOptions{}, "x.json").find("ends at touchdown"), std::string::npos);
+}
+
+// The replay reports the RSE's tilt error over its own tilt sigma: on a simulated hover whose
+// model the fit knows the attitude covariance covers the error (0.37: cautious, the tilt shares
+// the hover null space with the wind and the body force, docs/disturbance.md), no tick beyond 3
+// sigma; the per-tick sigma is in the CSV and the ratio in the report.
+TEST(IdentifyReplay, ReportsTheTiltErrorOverTheEstimatorsOwnSigma) {
+  SimulatedReplay sr;
+  ASSERT_NO_FATAL_FAILURE(simulatedReplay(sr));
+  ReplayResult r;
+  ASSERT_FALSE(replayFlight(sr.log, sr.veh, sr.f.result.coefficients, ReplayOptions{}, r));
+  std::printf("tilt error over sigma: near hover %.2f, elsewhere %.2f, beyond 3 sigma %.2f%%\n",
+              r.tiltErrOverSigmaNearHover, r.tiltErrOverSigmaElsewhere, 100 * r.beyond3SigmaFraction);
+  EXPECT_GT(r.tiltErrOverSigmaNearHover, 0.1);
+  EXPECT_LT(r.tiltErrOverSigmaNearHover, 1.2);
+  EXPECT_LT(r.beyond3SigmaFraction, 0.05);
+  EXPECT_NE(r.csv.find(",rse_tilt_sigma_deg\n"), std::string::npos);
+  EXPECT_NE(replayReport({r}, ReplayOptions{}, "x.json").find("over its own tilt sigma"), std::string::npos);
 }
 
 /// The real 5-inch flights (../shared/data/indiflight-okt24 and -okt25, not part of this
@@ -605,6 +635,13 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
     EXPECT_EQ(r.fixJumps, 1) << names[1 - dir];  // each flight's logged position jumps once (1.0 and 2.1 m)
     // and okt25's alarms stay up for a while (1.0 s under 30 deg)
     EXPECT_LT(r.alarmSecondsUnderTilt, dir ? 0.5 : 3.0) << names[1 - dir];
+    // the attitude covariance: cautious near hover (0.51 and 0.22), at most a little overconfident in
+    // the aggressive rest (1.21 and 1.16), 1.7% and 0.6% of the ticks beyond 3 sigma
+    std::printf("tilt error over sigma: near hover %.2f, elsewhere %.2f, beyond 3 sigma %.2f%%\n",
+                r.tiltErrOverSigmaNearHover, r.tiltErrOverSigmaElsewhere, 100 * r.beyond3SigmaFraction);
+    EXPECT_LT(r.tiltErrOverSigmaNearHover, 1.0) << names[1 - dir];
+    EXPECT_LT(r.tiltErrOverSigmaElsewhere, 1.6) << names[1 - dir];
+    EXPECT_LT(r.beyond3SigmaFraction, 0.04) << names[1 - dir];
     // the library's simulator-grade process noise on the same flight: what the model error buys
     ReplayOptions defaults = ro;
     defaults.modelError = false;
@@ -612,6 +649,10 @@ TEST(IdentifyRealFlight, ReplayOnTheOtherFlightTracksNearHoverAndFlagsDivergence
     ASSERT_FALSE(replayFlight(log, map.vehicle, fit.coefficients, defaults, d));
     EXPECT_FALSE(d.modelError);
     EXPECT_LT(r.tiltErrRmsNearHover, d.tiltErrRmsNearHover) << names[1 - dir];
+    // and what the ratio shows: the simulator-grade noise is overconfident on a real vehicle
+    std::printf("with the library's defaults: near hover %.2f, elsewhere %.2f, beyond 3 sigma %.2f%%\n",
+                d.tiltErrOverSigmaNearHover, d.tiltErrOverSigmaElsewhere, 100 * d.beyond3SigmaFraction);
+    EXPECT_GT(d.tiltErrOverSigmaElsewhere, 2 * r.tiltErrOverSigmaElsewhere) << names[1 - dir];
   }
 }
 

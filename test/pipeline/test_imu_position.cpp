@@ -11,22 +11,11 @@
 #include <mars/mars.hpp>
 #include <mars/sim.hpp>
 
+#include "../support/alarm_counter.hpp"
+
 namespace {
 using namespace mars;
 using namespace mars::sim;
-
-struct AlarmCounter : MarsComputer<4> {
-  explicit AlarmCounter(const MarsParams<double, 4>& p) : MarsComputer<4>(p) {}
-  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
-    MarsComputer<4>::onTachometers(tUs, w);
-    if (lastOutput().alarm && firstAlarmS < 0) firstAlarmS = double(tUs) * 1e-6;
-    alarms += lastOutput().alarm && !wasAlarm;
-    wasAlarm = lastOutput().alarm;
-  }
-  double firstAlarmS{-1};
-  int alarms{0};
-  bool wasAlarm{false};
-};
 
 /// An x500 whose flight controller sits above and ahead of the centre of mass.
 Airframe<double, 4> offsetImu() {
@@ -48,7 +37,7 @@ Flight fly(std::uint64_t seed, bool told, AttackKind attack = AttackKind::None) 
   if (attack != AttackKind::None) cfg.attacks[0] = AttackConfig::paper(attack, 8.0);
   MarsParams<double, 4> p;
   p.resilient.airframe = told ? offsetImu() : x500<double>();
-  AlarmCounter fc(p);
+  mars::test::AlarmCounter fc(p);
   Mission m = attack == AttackKind::None ? Mission::randomWaypoints(cfg.start, 300 + seed, 12, 10.0, 4.0, true)
                                          : Mission::hover(cfg.start, 1.0);
   const TrialResult r = runTrial(offsetImu(), cfg, m, fc);

@@ -16,6 +16,8 @@
 #include <mars/mars.hpp>
 #include <mars/sim.hpp>
 
+#include "../support/alarm_counter.hpp"
+
 namespace {
 using namespace mars;
 using namespace mars::sim;
@@ -38,19 +40,6 @@ TEST(TachometerLag, TheSensorIsAFirstOrderLag) {
   EXPECT_NEAR(m(3), 600.0, 1e-6);
 }
 
-struct LagRecorder : MarsComputer<4> {
-  explicit LagRecorder(const MarsParams<double, 4>& p) : MarsComputer<4>(p) {}
-  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
-    MarsComputer<4>::onTachometers(tUs, w);
-    if (lastOutput().alarm && firstAlarmS < 0) firstAlarmS = double(tUs) * 1e-6;
-    alarms += lastOutput().alarm && !wasAlarm;
-    wasAlarm = lastOutput().alarm;
-  }
-  double firstAlarmS{-1};
-  int alarms{0};
-  bool wasAlarm{false};
-};
-
 MarsParams<double, 4> lagParams(double lagS) {
   MarsParams<double, 4> p;
   p.resilient.airframe = x500<double>();
@@ -65,7 +54,7 @@ TEST(TachometerLag, DynamicFlightWithLaggedTachometersAndCommandsRaisesNoAlarm) 
       cfg.seed = seed;
       cfg.durationS = 60;
       cfg.sensors.tachLagS = lag;
-      LagRecorder fc(lagParams(lag));
+      mars::test::AlarmCounter fc(lagParams(lag));
       Mission m = Mission::randomWaypoints(cfg.start, 200 + seed, 12, 10.0, 4.0, true);
       const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
       std::printf("lag %.3f s, seed %d: %d alarms, first %.3f s\n", lag, int(seed), fc.alarms, fc.firstAlarmS);
@@ -82,7 +71,7 @@ TEST(TachometerLag, TheAttacksAreStillAlarmedAtOnce) {
     cfg.durationS = 12;
     cfg.sensors.tachLagS = kTachLagS;
     cfg.attacks[0] = AttackConfig::paper(kind, 8.0);
-    LagRecorder fc(lagParams(kTachLagS));
+    mars::test::AlarmCounter fc(lagParams(kTachLagS));
     Mission m = Mission::hover(cfg.start, 1.0);
     const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
     std::printf("attack %d: first alarm %.3f s\n", int(kind), fc.firstAlarmS);
