@@ -9,6 +9,7 @@
 
 #include "disturbance.hpp"
 #include "faults.hpp"
+#include "shapes.hpp"
 #include "jobs.hpp"
 
 namespace campaign {
@@ -377,6 +378,7 @@ inline std::vector<Job> allJobs(const Size& s) {
   }
   disturbanceJobs(s, jobs);
   faultJobs(s, jobs);
+  shapeJobs(s, jobs);
   return jobs;
 }
 

@@ -33,6 +33,7 @@ struct Size {
   int falseAlarmSeeds{15};        ///< per mission and wind speed
   double falseAlarmSeconds{300};  ///< per trial (full: 4 missions x 3 winds x 15 x 300 s = 15 h)
   int stealthSeeds{3}, windSeeds{10};
+  int shapeSeeds{5};  ///< per attack shape, mission and wind (shapes.hpp)
   std::string outDir{"report"};
 };
 

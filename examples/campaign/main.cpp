@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
   app.add_option("--shard", shard, "run shard K of N (K/N); merge the shards' outputs with --merge");
   app.add_option("--only", only,
                  "run only these experiments (EXP1,EXP2,...: estimation, detection, hover, tracking, "
-                 "realcase, falsealarm, stealth, wind, faults); the report then covers only them");
+                 "realcase, falsealarm, stealth, wind, faults, shapes); the report then covers only them");
   app.add_option("--wind-prior", gWindPrior,
                  "the resilient estimator's initial horizontal wind sigma, m/s (0: the default, "
                  "RseDisturbanceNoise::withDefaults); the trade-off of docs/disturbance.md")
@@ -97,6 +97,7 @@ int main(int argc, char** argv) {
     size.falseAlarmSeconds = 60;
     size.stealthSeeds = 1;
     size.windSeeds = 2;
+    size.shapeSeeds = 1;
   }
   std::filesystem::create_directories(size.outDir + "/figures");
   const auto t0 = std::chrono::steady_clock::now();

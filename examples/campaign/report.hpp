@@ -9,6 +9,7 @@
 
 #include "disturbance_report.hpp"
 #include "faults_report.hpp"
+#include "shapes_report.hpp"
 #include "experiments.hpp"
 
 namespace campaign {
@@ -76,6 +77,7 @@ class Report {
     if (has("stealth")) stealthSection(rows_, md_, n);
     if (has("wind")) windSection(rows_, md_, n);
     if (has("faults")) faultSection(rows_, md_, n);
+    if (has("shapes")) shapesSection(rows_, md_, n);
     summary_["trials"] = rows_.size();
     std::ofstream(dir + "/report.md") << md_.str();
     std::ofstream(dir + "/summary.json") << mars::io::dumpJson(summary_) << "\n";

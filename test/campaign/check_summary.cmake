@@ -28,6 +28,12 @@ expect(wind_survived_hover_AR-DoS GE 1)          # AR-DoS in 3 m/s wind with tur
 expect(wind_back_to_nominal_hover_AR-DoS GE 1)   # and back to the IMU after it
 expect(wind_position_rmse_hover_AR-DoS LE 0.15)
 expect(wind_complete_tracking_AR-DoS GE 1)
+# attack shapes off the paper's four: one sensor only, weak, low-frequency, bursts, rare bit flips, held packets
+expect(shapes_crashed LE 0)
+expect(shapes_missed LE 0)                       # every shape alarmed
+expect(shapes_incomplete LE 0)                   # hover and tracking complete under each
+expect(shapes_not_back LE 0)                     # and the policy back on the IMU after it
+expect(shapes_worst_signal_delay_s LE 0.05)      # resonance and saturation shapes within 50 ms
 # issue 19: sensor faults
 expect(faults_imu_min_survived GE 1)             # single IMU gaps 0.05-5 s, periodic losses to 50% duty
 expect(faults_imu_worst_alarm_delay_s LE 0.05)   # the alarm within 0.05 s of a gap longer than 0.05 s
