@@ -94,7 +94,7 @@ mars_add_gtest(test_estimation estimation/test_resilient.cpp estimation/test_con
                estimation/test_jacobians.cpp estimation/test_ekf.cpp estimation/test_robustness.cpp
                estimation/test_standard.cpp estimation/test_block_structure.cpp
                estimation/test_reference_rse.cpp estimation/test_kernel_choice.cpp
-               estimation/test_delayed_horizon.cpp)
+               estimation/test_delayed_horizon.cpp estimation/test_heading_vote.cpp)
 target_link_libraries(test_estimation PRIVATE mars::sim)
 # GCC 12 false positive inside Eigen's AutoDiffScalar destructor (dynamic derivative vectors)
 set_source_files_properties(estimation/test_jacobians.cpp PROPERTIES

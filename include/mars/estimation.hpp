@@ -6,6 +6,7 @@
 #include "mars/estimation/aided_filter.hpp"
 #include "mars/estimation/ekf.hpp"
 #include "mars/estimation/external.hpp"
+#include "mars/estimation/heading_vote.hpp"
 #include "mars/estimation/measurements.hpp"
 #include "mars/estimation/resilient.hpp"
 #include "mars/estimation/standard.hpp"

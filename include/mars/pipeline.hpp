@@ -18,6 +18,7 @@
 #include "mars/detection/residual.hpp"
 #include "mars/detection/window.hpp"
 #include "mars/estimation/external.hpp"
+#include "mars/estimation/heading_vote.hpp"
 #include "mars/estimation/resilient.hpp"
 #include "mars/estimation/standard.hpp"
 #include "mars/estimation/tachometer_monitor.hpp"
@@ -106,6 +107,10 @@ template <typename Scalar, int N> struct MarsParams {
   /// driven by the motor model's speeds at each command (a lost tachometer stream).
   Scalar tachometerTimeoutS{Scalar(0.05)};
   MagnetometerParams<Scalar> magnetometer{};  ///< for onMagneticField
+  /// The compass against the gyroscope and the rotor model (HeadingVote, level flight): a
+  /// compass that drifts off both is held out of both estimators, and the resilient estimate
+  /// it turned is turned back to the rotor model's heading and yaw rate.
+  HeadingVoteParams<Scalar> headingVote{};
 };
 
 /// Both estimators' health after a control tick, and what the pipeline did about it.
@@ -131,7 +136,8 @@ struct MarsHealth {
   std::uint32_t horizonShortfalls{0};
   /// The compass or the magnetometer's field jumped (a magnetic disturbance) on either estimator
   /// and is fused with the jump taken off, or held out, until it fits as read again
-  /// (AidingParams::headingJumpHoldUs, MagnetometerParams::headingJump).
+  /// (AidingParams::headingJumpHoldUs, MagnetometerParams::headingJump), or drifts off the
+  /// gyroscope and the rotor model and is held out (MarsParams::headingVote).
   bool compassDisturbed{false};
 };
 
@@ -273,7 +279,9 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
         std_(p.standard),
         residual_(p.residualScale),
         detector_(point, p.windowRate),
-        policy_(p.policy) {
+        policy_(p.policy),
+        vote_(p.headingVote),
+        yawInertiaInv_(p.resilient.airframe.inertia.inverse().row(2).transpose()) {
     TachometerMonitorParams<Scalar> tp = p.tachometers;
     tp.tachometerSigma = p.resilient.tachometerSigma;
     if (!(tp.readingLagS > Scalar(0))) tp.readingLagS = p.resilient.tachometerDelayS;
@@ -304,6 +312,10 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     widenUntilUs_ = 0;
     wasDetecting_ = false;
     seenReacquisitions_ = rse_.reacquisitions();
+    vote_.reset();
+    voteImuUs_ = voteTachUs_ = -1;
+    torqueLagHead_ = torqueLagFill_ = 0;
+    torqueLagAtUs_ = 0;
     initUs_ = e.timeUs;
     armAtUs_ = e.timeUs + durationUs(p_.armDelayS);
     return Status::Ok;
@@ -383,6 +395,7 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
       lastImuUs_ = tUs;
       silenceCounted_ = 0;
     }
+    voteGyro(tUs, gyro);
     return std_.predict(tUs, ImuSample<Scalar>{gyro, accel});
   }
   /// Tachometer sample (rad/s; NaN for a rotor whose reading is missing): checked against the
@@ -400,7 +413,10 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     if (c != Status::Ok) return c;
     const bool model = verdict == TachometerVerdict::Substituted;
     const Status s = model ? rse_.predict(tUs, w, sigma) : rse_.predict(tUs, w);
-    if (accepted(s)) lastTachUs_ = tUs;
+    if (accepted(s)) {
+      lastTachUs_ = tUs;
+      voteModel(tUs);
+    }
     noteReacquisition(tUs);  // a delayed horizon fuses held fixes here
     return s == Status::Ok && model ? Status::Substituted : s;
   }
@@ -431,6 +447,10 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   /// Compass heading: both estimators.
   FusionStatus onHeading(std::int64_t tUs, Scalar psi) {
     FusionStatus s;
+    if (voteHeading(tUs, psi)) {  // drifting off the gyroscope and the rotor model: held out
+      s.resilient = s.standard = Status::Rejected;
+      return s;
+    }
     s.resilient = rse_.updateHeading(tUs, psi);
     noteReacquisition(tUs);
     s.standard = std_.updateHeading(tUs, psi);
@@ -659,11 +679,15 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     out.health.tachometers = out.health.tachometerFaults ? Health::Degraded : Health::Ok;
     out.health.horizonShortfalls =
         detail::HorizonMisses<Resilient>::of(rse_) + detail::HorizonMisses<Standard>::of(std_);
-    out.health.compassDisturbed = detail::HeadingHeld<Resilient>::of(rse_) || detail::HeadingHeld<Standard>::of(std_);
+    out.health.compassDisturbed =
+        vote_.held() || detail::HeadingHeld<Resilient>::of(rse_) || detail::HeadingHeld<Standard>::of(std_);
     for (const detail::FieldJump<Scalar>& f : magJumps_)
       out.health.compassDisturbed |= f.jump.holdUntilUs >= 0 && tUs < f.jump.holdUntilUs;
     return out;
   }
+
+  /// The heading vote (MarsParams::headingVote).
+  const HeadingVote<Scalar>& headingVote() const { return vote_; }
 
   /// No tachometer sample for tachometerTimeoutS (since initialize() or the last sample).
   bool tachometersSilent(std::int64_t tUs) const {
@@ -705,6 +729,73 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     const std::int64_t at = tUs + durationUs(p_.rearmDelayS);
     armAtUs_ = at > armAtUs_ ? at : armAtUs_;
   }
+  /// The Euler yaw rate at attitude q is c q_b + d r_b (body pitch and yaw rates): c = sin(roll) /
+  /// cos(pitch), d = cos(roll) / cos(pitch), from the rotation's third row without trigonometry;
+  /// level: tilt under 45 deg.
+  static void yawRateFactors(const Quaternion<Scalar>& q, Scalar& c, Scalar& d, bool& level) {
+    const Scalar r21 = Scalar(2) * (q.y() * q.z() + q.w() * q.x());              // sin(roll) cos(pitch)
+    const Scalar r22 = Scalar(1) - Scalar(2) * (q.x() * q.x() + q.y() * q.y());  // cos(roll) cos(pitch)
+    Scalar c2 = r21 * r21 + r22 * r22;                                           // cos(pitch)^2
+    if (c2 < Scalar(0.01)) c2 = Scalar(0.01);
+    c = r21 / c2;
+    d = r22 / c2;
+    level = r22 > Scalar(0.7071);
+  }
+  void voteGyro(std::int64_t tUs, const Vector3<Scalar>& gyro) {
+    if (!p_.headingVote.enabled || !std_.initialized() || !gyro.allFinite()) return;
+    if (voteImuUs_ >= 0 && tUs > voteImuUs_) {
+      Scalar c, d;
+      bool level;
+      yawRateFactors(std_.estimate().q, c, d, level);
+      vote_.gyro(Scalar(tUs - voteImuUs_) * Scalar(1e-6), c * gyro.y() + d * gyro.z());
+    }
+    if (tUs > voteImuUs_) voteImuUs_ = tUs;
+  }
+  /// The rotor model's yaw acceleration, I^-1 (tau + d - Omega x I Omega), from the input of the
+  /// last resilient prediction, d its torque disturbance as of kTorqueLagUs ago (a drifting
+  /// compass moves it within a second).
+  void voteModel(std::int64_t tUs) {
+    if (!p_.headingVote.enabled || !rse_.hasInput()) return;
+    if (tUs >= torqueLagAtUs_) {  // the disturbance's record, one entry per kTorqueLagUs / kTorqueLag
+      torqueLag_[torqueLagHead_] = rse_.torqueDisturbance();
+      torqueLagHead_ = (torqueLagHead_ + 1) % kTorqueLag;
+      torqueLagFill_ += torqueLagFill_ < kTorqueLag;
+      torqueLagAtUs_ = tUs + kTorqueLagUs / kTorqueLag;
+    }
+    if (voteTachUs_ >= 0 && tUs > voteTachUs_) {
+      const Matrix3<Scalar>& I = p_.resilient.airframe.inertia;
+      const auto& x = rse_.state();
+      const Scalar wz = yawInertiaInv_.dot(rse_.lastInput().u.torque + laggedTorque() - x.Omega.cross(I * x.Omega));
+      Scalar c, d;
+      bool level;
+      yawRateFactors(x.q, c, d, level);
+      vote_.model(Scalar(tUs - voteTachUs_) * Scalar(1e-6), wz, c * x.Omega.y(), d);
+    }
+    if (tUs > voteTachUs_) voteTachUs_ = tUs;
+  }
+  /// The heading vote on one compass heading; true: held out. At the verdict the resilient
+  /// estimate is turned back to the model track's heading and yaw rate.
+  bool voteHeading(std::int64_t tUs, Scalar psi) {
+    if (!p_.headingVote.enabled || !rse_.initialized() || !std_.initialized() || !validTimeUs(tUs)) return false;
+    Scalar c, d;
+    bool level, stdLevel;
+    yawRateFactors(rse_.state().q, c, d, level);
+    const Scalar rate = c * rse_.state().Omega.y() + d * rse_.state().Omega.z();
+    yawRateFactors(std_.estimate().q, c, d, stdLevel);
+    const bool was = vote_.held();
+    const bool trusted = !detector_.alarm() && policy_.mode() == RecoveryMode::Nominal;
+    const bool held = vote_.compass(tUs, psi, rse_.state().Omega.z(), level && stdLevel, trusted);
+    if (held && !was) {  // the gyroscope agrees with the model: its track and rate, the record's disturbance
+      const Vector3<Scalar> d = laggedTorque();
+      rse_.turnHeading(wrapPi(Scalar(vote_.gyroHeading() - yawOf(rse_.state().q))), vote_.gyroYawRate() - rate, &d);
+    }
+    return held;
+  }
+  /// The resilient torque disturbance about kTorqueLagUs ago (the oldest record).
+  Vector3<Scalar> laggedTorque() const {
+    if (torqueLagFill_ == 0) return rse_.torqueDisturbance();
+    return torqueLag_[torqueLagFill_ < kTorqueLag ? 0 : torqueLagHead_];
+  }
   /// Point anomalies for IMU silence (see MarsParams::imuPeriodS), counted once per period: it
   /// needs no residual, so it counts while the resilient estimate is unaided too.
   void countImuSilence(std::int64_t tUs) {
@@ -739,8 +830,16 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
   Policy policy_;
   TachometerMonitor<Scalar, N> tach_{};
   Innovation<Scalar, 6> stdInnovation_{};
-  SensorChannels<Scalar> magChannels_{};         ///< onMagneticField's gates and clocks
-  detail::FieldJump<Scalar> magJumps_[2]{};      ///< its jumps, resilient and standard
+  SensorChannels<Scalar> magChannels_{};     ///< onMagneticField's gates and clocks
+  detail::FieldJump<Scalar> magJumps_[2]{};  ///< its jumps, resilient and standard
+  HeadingVote<Scalar> vote_;
+  std::int64_t voteImuUs_{-1}, voteTachUs_{-1};  ///< the vote's last gyroscope and model samples
+  Vector3<Scalar> yawInertiaInv_;                ///< row z of the airframe's inverse inertia
+  static constexpr int kTorqueLag = 16;
+  static constexpr std::int64_t kTorqueLagUs = 3200000;
+  Vector3<Scalar> torqueLag_[kTorqueLag]{};  ///< the resilient torque disturbance, every 0.2 s
+  int torqueLagHead_{0}, torqueLagFill_{0};
+  std::int64_t torqueLagAtUs_{0};
   std::uint32_t preparedRevision_{0};            ///< rse_.revision() the residual was prepared for
   std::uint32_t preparedCovarianceRevision_{0};  ///< rse_.covarianceRevision() of its normaliser
   Scalar lastScore_{0};

@@ -52,6 +52,8 @@ expect(faults_late_fixes_false_alarms LE 0)      # and clean random way-points r
 expect(faults_late_fixes_magnetometer_false_alarms LE 0)  # nor with a magnetometer's readings of now held too
 expect(faults_compass_jump_false_alarms LE 0)   # a compass 90 deg off for 10 s (quick): no false alarm
 expect(faults_compass_jump_min_survived GE 1)    # and every flight survives, with or without AR-DoS
+expect(faults_compass_drift_false_alarms LE 0)  # a compass drifting to 90 deg over 10 s, held out (HeadingVote)
+expect(faults_compass_drift_min_survived GE 1)   # hover and way-points survive (0 of 12 before)
 expect(faults_magnetometer_jump_false_alarms LE 0)  # a magnetometer's field turned 90 deg about the vertical
 expect(faults_magnetometer_jump_min_survived GE 1)
 expect(faults_outage_magnetometer_held_5s GE 1)  # GPS out under attack, magnetometer kept: tilt within 5 deg for 5 s

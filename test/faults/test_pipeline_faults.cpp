@@ -1,6 +1,7 @@
 // Fault tolerance of the composed pipeline (issue 19): IMU silence is evidence (the alarm rises
 // within 0.05 s of a dropout and the vehicle flies on the resilient estimate), every stream
 // resumes after a gap, and the output says when an estimate cannot be trusted.
+#include <algorithm>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -285,6 +286,69 @@ TEST(PipelineFaults, ACompassThatJumpsIsFusedWithTheJumpTakenOffAndTheFlightGoes
       EXPECT_GT(fc.disturbedTicks, 250 * 9) << jumpDeg << " " << i;   // the 10 s of the jump
       EXPECT_LT(fc.disturbedTicks, 250 * 11) << jumpDeg << " " << i;  // and not after it
     }
+}
+
+// A compass whose error grows from 0 to 90 deg over 10 s (a magnetic disturbance that builds
+// up), the IMU healthy, in hover and tracking. Measured before the heading vote (main at dd334a3, campaign rows
+// "compass drift", 12 flights): the resilient heading followed the compass (9 deg off 1 s in),
+// its yaw rate against the healthy gyro raised the alarm 1.0-1.3 s into the drift, the policy
+// flew on that heading and every flight crashed; the standard estimator alone survived all 12.
+// Now the compass is found drifting off the gyroscope and the rotor model (HeadingVote) before
+// the alarm, held out of both estimators, and the resilient estimate is turned back.
+class DriftingCompass : public WrongHeadingSensor {
+ public:
+  using WrongHeadingSensor::WrongHeadingSensor;
+  void onCompass(std::int64_t tUs, double psi) override {
+    const double s = wrong(tUs) ? double(tUs - 20000000) * 1e-6 : 0.0;
+    MarsComputer<4>::onCompass(tUs, wrapPi(psi + 0.5 * kPi * s / 10.0));
+  }
+  void onTachometers(std::int64_t tUs, const RotorSpeeds<double, 4>& w) override {
+    WrongHeadingSensor::onTachometers(tUs, w);
+    const auto yawError = [this](const Quaternion<double>& q) {
+      return std::abs(wrapPi(yawOf(q) - yawOf(truth_))) * 180.0 / kPi;
+    };
+    worstYawDeg = std::max(worstYawDeg, yawError(pipeline().standard().estimate().q));
+    worstRseYawDeg = std::max(worstRseYawDeg, yawError(pipeline().resilient().estimate().q));
+    if (lastOutput().health.compassDisturbed && heldAtS < 0) heldAtS = double(tUs) * 1e-6;
+  }
+  double worstYawDeg{0}, worstRseYawDeg{0}, heldAtS{-1};
+};
+
+TEST(PipelineFaults, ACompassThatDriftsOffIsHeldOutBeforeItRaisesAnAlarm) {
+  for (int i = 0; i < 3; ++i) {
+    TrialConfig cfg = windyHover(i);
+    const bool tracking = i == 2;  // 10 m along x (way-points with yaw steps: docs/fault-tolerance.md)
+    if (tracking) cfg.durationS = 45;
+    const auto mission = [&] { return tracking ? Mission::trackingX(cfg.start) : Mission::hover(cfg.start, 1.0); };
+    DriftingCompass fc(x500Mars());
+    Mission m = mission();
+    const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+    std::printf(
+        "%s %d: crashed %d, alarms %d, held from %.2f s, worst heading error %.1f deg (resilient %.1f), "
+        "tilt %.1f deg\n",
+        tracking ? "tracking" : "hover", i, int(r.crashed), fc.alarms, fc.heldAtS, fc.worstYawDeg, fc.worstRseYawDeg,
+        fc.worstTiltDeg);
+    EXPECT_FALSE(r.crashed) << i;
+    EXPECT_EQ(fc.alarms, 0) << i;
+    EXPECT_GT(fc.heldAtS, 20.0) << i;  // not before the drift
+    EXPECT_LT(fc.heldAtS, 21.5) << i;
+    EXPECT_LT(fc.worstYawDeg, 10.0) << i;
+    // held out, the resilient heading is unobserved and swings with the fixes' corrections (up to
+    // 24 deg measured in these flights; it was 9 deg off 1 s into the drift and on to 90 deg before)
+    EXPECT_LT(fc.worstRseYawDeg, 35.0) << i;
+    EXPECT_LT(fc.worstTiltDeg, 10.0) << i;
+    EXPECT_EQ(fc.pipeline().headingVote().verdicts(), 1u) << i;
+    if (i == 0) {  // the failure this fixes, without the vote
+      MarsParams<double, 4> p = x500Mars();
+      p.headingVote.enabled = false;
+      DriftingCompass off(p);
+      Mission m2 = mission();
+      const TrialResult r2 = runTrial(x500<double>(), cfg, m2, off);
+      std::printf("without the vote: crashed %d, alarms %d\n", int(r2.crashed), off.alarms);
+      EXPECT_GT(off.alarms, 0);
+      EXPECT_TRUE(r2.crashed);
+    }
+  }
 }
 
 // A compass that switches between right and 90 deg off every periodS from 20 s to 30 s, or that

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <type_traits>
+#include <utility>
 
 #include "mars/core/cholesky.hpp"
 #include "mars/core/compiler.hpp"
@@ -22,6 +23,12 @@
 namespace mars {
 
 namespace detail {
+/// The state carries a body rate (Omega): the resilient estimators' do, the standard one's not.
+template <typename S, typename = void> struct HasBodyRate : std::false_type {};
+template <typename S> struct HasBodyRate<S, std::void_t<decltype(std::declval<S&>().Omega)>> : std::true_type {};
+template <typename S, typename = void> struct HasTorqueDisturbance : std::false_type {};
+template <typename S>
+struct HasTorqueDisturbance<S, std::void_t<decltype(std::declval<S&>().torque)>> : std::true_type {};
 /// The state's variance ceilings (State::kMaxSigma, one standard deviation per 3-block) squared,
 /// per tangent index; 1e6 for every block of a state that declares none (enough to keep a float
 /// covariance finite).
@@ -544,6 +551,33 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   std::uint32_t headingJumps() const { return headingJump_.jumps; }
   /// Whether the compass is held as jumped now (fused with the jump taken off, or rejected).
   bool headingHeld() const { return headingJump_.holding(clock_.stateUs); }
+  /// Turns the estimate about the vertical by dPsi (rad) and adds dYawRate (rad/s, about the
+  /// earth's vertical) to its body rate, where the state has one (and sets its torque
+  /// disturbance to *torque, where it has one and torque is given); the heading's error is
+  /// decorrelated from the rest first (as for an update past the gate), so nothing else moves.
+  /// Not finite: NonFinite, nothing changed. For an estimate a faulty compass turned
+  /// (HeadingVote: the rotor model's heading and yaw rate put back).
+  Status turnHeading(Scalar dPsi, Scalar dYawRate, const Vector3<Scalar>* torque = nullptr) {
+    if (!ekf_.initialized()) return Status::NotInitialized;
+    if (!std::isfinite(dPsi) || !std::isfinite(dYawRate)) return Status::NonFinite;
+    decorrelateHeading();
+    State x = ekf_.state();
+    const Scalar h = Scalar(0.5) * dPsi;
+    using std::cos;
+    using std::sin;
+    x.q = (Quaternion<Scalar>(cos(h), Scalar(0), Scalar(0), sin(h)) * x.q).normalized();
+    if constexpr (detail::HasBodyRate<State>::value)
+      x.Omega += x.q.conjugate() * Vector3<Scalar>(Scalar(0), Scalar(0), dYawRate);
+    if constexpr (detail::HasTorqueDisturbance<State>::value) {
+      if (torque) x.torque = *torque;
+    } else {
+      (void)torque;
+    }
+    if (!x.allFinite()) return Status::NonFinite;
+    const Status s = ekf_.reset(x, ekf_.covariance());
+    if (s == Status::Ok) headingMark_ = yawOf(ekf_.state().q);
+    return s;
+  }
 
   const State& state() const { return ekf_.state(); }
   /// As of the last covariance propagation (Ekf::setPropagationInterval).

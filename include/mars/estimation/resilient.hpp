@@ -451,6 +451,20 @@ class ResilientEstimator {
   std::uint32_t headingJumps() const { return filter_.headingJumps(); }
   /// Whether the compass is held as jumped now (Debiased or rejected; AidingParams::headingJumpHoldUs).
   bool headingHeld() const { return filter_.headingHeld(); }
+  /// Turns the estimate about the vertical by dPsi and its earth yaw rate by dYawRate
+  /// (AidedFilter::turnHeading): a compass found drifting (HeadingVote) turned it. A delayed
+  /// horizon (Delay > 0) is not turned: InvalidArgument. torque: the torque disturbance to put
+  /// back as well (disturbance-aware model; the compass moves it too).
+  Status turnHeading(Scalar dPsi, Scalar dYawRate, const Vector3<Scalar>* torque = nullptr) {
+    if constexpr (kDelay > 0) {
+      (void)dPsi, (void)dYawRate, (void)torque;
+      return Status::InvalidArgument;
+    } else {
+      const Status s = filter_.turnHeading(dPsi, dYawRate, torque);
+      if (s == Status::Ok) ++revision_;
+      return s;
+    }
+  }
 
   /// The wind estimate beyond RseParams::maxWindSpeed, or the horizontal force disturbance
   /// beyond maxForceDisturbance (disturbance-aware model).
