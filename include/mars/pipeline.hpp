@@ -109,7 +109,8 @@ template <typename Scalar, int N> struct MarsParams {
   MagnetometerParams<Scalar> magnetometer{};  ///< for onMagneticField
   /// The compass against the gyroscope and the rotor model (HeadingVote, level flight): a
   /// compass that drifts off both is held out of both estimators, and the resilient estimate
-  /// it turned is turned back to the rotor model's heading and yaw rate.
+  /// it turned is turned back to the gyroscope track's heading and yaw rate (which the model
+  /// track has just confirmed) and to its torque disturbance from before the drift.
   HeadingVoteParams<Scalar> headingVote{};
 };
 
@@ -774,7 +775,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
     if (tUs > voteTachUs_) voteTachUs_ = tUs;
   }
   /// The heading vote on one compass heading; true: held out. At the verdict the resilient
-  /// estimate is turned back to the model track's heading and yaw rate.
+  /// estimate is turned back to the gyroscope track's heading and yaw rate and to the recorded
+  /// torque disturbance.
   bool voteHeading(std::int64_t tUs, Scalar psi) {
     if (!p_.headingVote.enabled || !rse_.initialized() || !std_.initialized() || !validTimeUs(tUs)) return false;
     Scalar c, d;

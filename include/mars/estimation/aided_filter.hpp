@@ -556,7 +556,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// disturbance to *torque, where it has one and torque is given); the heading's error is
   /// decorrelated from the rest first (as for an update past the gate), so nothing else moves.
   /// Not finite: NonFinite, nothing changed. For an estimate a faulty compass turned
-  /// (HeadingVote: the rotor model's heading and yaw rate put back).
+  /// (HeadingVote: the gyroscope track's heading and yaw rate put back).
   Status turnHeading(Scalar dPsi, Scalar dYawRate, const Vector3<Scalar>* torque = nullptr) {
     if (!ekf_.initialized()) return Status::NotInitialized;
     if (!std::isfinite(dPsi) || !std::isfinite(dYawRate)) return Status::NonFinite;

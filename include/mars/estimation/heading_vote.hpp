@@ -37,9 +37,9 @@ template <typename Scalar> struct HeadingVoteParams {
   Scalar holdS{Scalar(30)};
 };
 
-/// The vote (see the file comment). Feed the gyroscope's and the model's earth yaw rates and
-/// accelerations at their rates, and every compass heading; held() says whether the compass is
-/// to be held out of the estimators.
+/// The vote (see the file comment). Feed the gyroscope's earth yaw rate (gyro), the model's
+/// body-z angular acceleration with its Euler factors (model), each at its rate, and every
+/// compass heading; held() says whether the compass is to be held out of the estimators.
 template <typename Scalar> class HeadingVote {
  public:
   using Params = HeadingVoteParams<Scalar>;
