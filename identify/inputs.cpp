@@ -31,7 +31,7 @@ Error readFlightLog(const std::string& path, const CsvMapping* map, const Vehicl
   if (std::filesystem::path(path).extension() == ".ulg") {
     ULogFile u;
     if (Error e = u.parseFile(path, read.maxBytes)) return e;
-    if (Error e = flightLogFromULog(u, rotors, log)) return {path + ": " + e.message};
+    if (Error e = flightLogFromULog(u, rotors, log, read.dropBadRows)) return {path + ": " + e.message};
     log.source = path + " (ULog)";
   } else if (Error e = readCsvFile(path, map, log, read)) {
     return e;

@@ -127,7 +127,8 @@ int main(int argc, char** argv) {
   app.add_option("--rotor-delay", prep.rotorDelayS, "rotor speeds lag the motion by this much, s")
       ->check(CLI::Range(-1.0, 1.0));
   app.add_flag("--drop-bad-rows,--drop-nonfinite", read.dropBadRows,
-               "drop CSV rows holding NaN/Inf or implausible values (counted) instead of failing");
+               "drop CSV rows and ULog samples holding NaN/Inf or implausible values, and ULog samples stamped "
+               "out of order (counted) instead of failing");
   app.add_option("--max-memory", memoryMiB, "memory for the log's streams, and again for the resampling grid, MiB")
       ->check(CLI::Range(16.0, 1048576.0))
       ->capture_default_str();

@@ -71,6 +71,9 @@ int main(int argc, char** argv) {
                  "mapping's \"air\" declares, else moving")
       ->check(CLI::IsMember({"auto", "still", "moving"}))
       ->capture_default_str();
+  app.add_flag("--drop-bad-rows,--drop-nonfinite", read.dropBadRows,
+               "drop CSV rows and ULog samples holding NaN/Inf or implausible values, and ULog samples stamped "
+               "out of order (counted) instead of failing (as mars-identify)");
   bool libraryNoise = false;
   app.add_flag(
       "--no-model-error", libraryNoise,

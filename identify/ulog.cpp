@@ -1,6 +1,7 @@
 #include "ulog.hpp"
 
 #include <algorithm>
+#include <initializer_list>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -383,8 +384,12 @@ namespace {
 
 /// Reads named fields of one topic into a stream (time from the topic's timestamp, us -> s).
 /// limit: plausible magnitude of the values (0: none). Repeated stamps keep the first sample.
+/// drop: a sample holding a non-finite or implausible value, or stamped before the last one kept,
+/// is skipped and counted in a warning instead of failing the read. skip: samples not to read
+/// (non-zero entries; counted in a warning that gives skipWhy).
 Error topicStream(const ULogFile& u, const ULogSubscription& s, const std::vector<std::string>& fields, double scale,
-                  double limit, Stream& out, std::vector<std::string>& warnings) {
+                  double limit, bool drop, Stream& out, std::vector<std::string>& warnings,
+                  const std::vector<char>* skip = nullptr, const char* skipWhy = "") {
   const ULogLocator ts = u.locate(*s.format, "timestamp");
   if (!ts.valid() || ts.type != "uint64_t") return {"ULog: topic " + s.name + " has no uint64_t timestamp"};
   if (fields.size() > kMaxRotors) return {"ULog: topic " + s.name + ": too many fields requested"};
@@ -396,47 +401,169 @@ Error topicStream(const ULogFile& u, const ULogSubscription& s, const std::vecto
   out = Stream{};
   out.dim = int(fields.size());
   double row[kMaxRotors];
-  std::size_t repeated = 0;
+  std::size_t repeated = 0, bad = 0, backwards = 0, skipped = 0;
+  const char* const hint = " (use --drop-bad-rows to skip such samples)";
   for (std::size_t i = 0; i < s.samples; ++i) {
+    if (skip && i < skip->size() && (*skip)[i]) {
+      ++skipped;
+      continue;
+    }
     const double t = ULogFile::value(s, i, ts) * 1e-6;
-    for (std::size_t k = 0; k < locs.size(); ++k) {
+    bool ok = true;
+    for (std::size_t k = 0; k < locs.size() && ok; ++k) {
       row[k] = ULogFile::value(s, i, locs[k]) * scale;
       if (!std::isfinite(row[k]) || (limit > 0 && std::fabs(row[k]) > limit)) {
+        ok = false;
+        if (drop) break;
         char buf[200];
         std::snprintf(buf, sizeof buf, "%s = %g is %s", fields[k].c_str(), row[k],
                       std::isfinite(row[k]) ? "beyond its plausible magnitude" : "not finite");
         return {"ULog: topic " + s.name + ": " + buf +
-                (limit > 0 ? " (limit " + std::to_string(int(limit)) + ")" : "") + at(s.offsets[i])};
+                (limit > 0 ? " (limit " + std::to_string(int(limit)) + ")" : "") + at(s.offsets[i]) + hint};
       }
+    }
+    if (!ok) {
+      ++bad;
+      continue;
     }
     if (!out.t.empty() && t == out.t.back()) {  // PX4 re-publishes a sample: keep the first
       ++repeated;
       continue;
     }
     if (!out.t.empty() && t < out.t.back()) {
+      if (drop) {
+        ++backwards;
+        continue;
+      }
       char buf[200];
       std::snprintf(buf, sizeof buf, "ULog: topic %s: time goes backwards from %.6f s to %.6f s", s.name.c_str(),
                     out.t.back(), t);
-      return {buf + at(s.offsets[i])};
+      return {buf + at(s.offsets[i]) + hint};
     }
     out.push(t, row);
   }
   if (repeated)
     warnings.push_back("topic " + s.name + ": " + std::to_string(repeated) + " repeated time stamps skipped");
+  if (bad)
+    warnings.push_back("topic " + s.name + ": " + std::to_string(bad) +
+                       " samples holding NaN/Inf or implausible values dropped (--drop-bad-rows)");
+  if (backwards)
+    warnings.push_back("topic " + s.name + ": " + std::to_string(backwards) +
+                       " samples stamped before the last one kept dropped (--drop-bad-rows)");
+  if (skipped) warnings.push_back("topic " + s.name + ": " + std::to_string(skipped) + " samples skipped: " + skipWhy);
   return {};
+}
+
+/// The samples in which any of the given boolean fields that the topic has is false (none of
+/// them in its format: empty).
+std::vector<char> flaggedInvalid(const ULogFile& u, const ULogSubscription& s,
+                                 std::initializer_list<const char*> names) {
+  std::vector<ULogLocator> locs;
+  for (const char* n : names) {
+    const ULogLocator l = u.locate(*s.format, n);
+    if (l.valid()) locs.push_back(l);
+  }
+  std::vector<char> bad;
+  if (locs.empty()) return bad;
+  bad.resize(s.samples);
+  for (std::size_t k = 0; k < s.samples; ++k)
+    for (const auto& l : locs) bad[k] = bad[k] || ULogFile::value(s, k, l) == 0;
+  return bad;
+}
+
+/// The esc_status samples in which a motor's ESC is not flagged online (esc_online_flags: its
+/// rpm is not a measurement then). Empty when the log has no such field or never sets it.
+std::vector<char> escOffline(const ULogFile& u, const ULogSubscription& esc, const std::vector<int>& slots) {
+  const ULogLocator l = u.locate(*esc.format, "esc_online_flags");
+  std::vector<char> off;
+  if (!l.valid()) return off;
+  unsigned need = 0;
+  for (int slot : slots)
+    if (slot < 8) need |= 1u << slot;
+  bool maintained = false;
+  off.resize(esc.samples);
+  for (std::size_t k = 0; k < esc.samples; ++k) {
+    const unsigned flags = unsigned(ULogFile::value(esc, k, l)) & 0xffu;
+    maintained = maintained || flags != 0;
+    off[k] = (flags & need) != need;
+  }
+  if (!maintained) off.clear();
+  return off;
+}
+
+/// The esc_status slot of each motor (Motor1..N): from esc[i].actuator_function (PX4 1.13 on:
+/// 101 + motor index) when one sample names every motor once, else slot order (with a warning
+/// when the field is there but does not name them: a slot order that may not be the motors').
+std::vector<int> escSlots(const ULogFile& u, const ULogSubscription& esc, int rotors,
+                          std::vector<std::string>& warnings) {
+  std::vector<int> slot(static_cast<std::size_t>(rotors));
+  for (int i = 0; i < rotors; ++i) slot[std::size_t(i)] = i;
+  std::vector<ULogLocator> fn;
+  for (int i = 0; i < 16; ++i) {
+    const ULogLocator l = u.locate(*esc.format, "esc[" + std::to_string(i) + "].actuator_function");
+    if (!l.valid()) break;
+    fn.push_back(l);
+  }
+  if (fn.empty()) return slot;
+  bool named = false;
+  std::size_t from = 0, differ = 0;
+  std::vector<int> first, m(static_cast<std::size_t>(rotors));
+  for (std::size_t k = 0; k < esc.samples; ++k) {
+    std::fill(m.begin(), m.end(), -1);
+    bool complete = true;
+    for (std::size_t i = 0; i < fn.size(); ++i) {
+      const double f = ULogFile::value(esc, k, fn[i]) - 101;
+      if (f >= 0 && f < rotors) {
+        int& s = m[std::size_t(f)];
+        if (s >= 0) complete = false;  // one motor named twice
+        s = int(i);
+      }
+    }
+    for (int s : m) complete = complete && s >= 0;
+    if (!complete) continue;
+    if (!named) {
+      named = true;
+      first = m;
+      from = k;
+    } else if (m != first) {
+      ++differ;
+    }
+  }
+  if (!named) {
+    warnings.push_back("esc_status: actuator_function does not name Motor1.." + std::to_string(rotors) +
+                       " once each: rotor speeds taken in ESC slot order; check it is the motor order");
+    return slot;
+  }
+  bool reordered = false;
+  for (int i = 0; i < rotors; ++i) reordered = reordered || first[std::size_t(i)] != i;
+  if (reordered) {
+    std::string order;
+    for (int i = 0; i < rotors; ++i) order += (i ? "," : "") + std::to_string(first[std::size_t(i)]);
+    warnings.push_back("esc_status: rotor speeds of Motor1.." + std::to_string(rotors) + " from ESC slots " + order +
+                       " (actuator_function)");
+  }
+  if (differ || from > 0)
+    warnings.push_back("esc_status: actuator_function changes within the log (" + std::to_string(differ) +
+                       " samples name another order, " + std::to_string(from) +
+                       " before the first complete one): the first complete order kept");
+  return first;
 }
 
 }  // namespace
 
-Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
+Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out, bool dropBad) {
   if (rotors < 1 || rotors > 16) return {"ULog: rotor count must be 1..16"};
   FlightLog log;
   const double rpmToRad = 2 * kPi / 60;
   Error e;
   if (const ULogSubscription* esc = u.find("esc_status")) {
     std::vector<std::string> f;
-    for (int i = 0; i < rotors; ++i) f.push_back("esc[" + std::to_string(i) + "].esc_rpm");
-    if ((e = topicStream(u, *esc, f, rpmToRad, Plausible::rotorSpeed, log.rotorSpeed, log.warnings))) return e;
+    const std::vector<int> slots = escSlots(u, *esc, rotors, log.warnings);
+    for (int slot : slots) f.push_back("esc[" + std::to_string(slot) + "].esc_rpm");
+    const std::vector<char> offline = escOffline(u, *esc, slots);
+    if ((e = topicStream(u, *esc, f, rpmToRad, Plausible::rotorSpeed, dropBad, log.rotorSpeed, log.warnings, &offline,
+                         "a motor's ESC not flagged online (esc_online_flags)")))
+      return e;
     for (double& w : log.rotorSpeed.v) w = std::fabs(w);
   } else if (u.find("rpm", 0)) {
     // one rpm topic instance per rotor, merged on the first instance's time stamps
@@ -446,7 +573,7 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
       if (!s) return {"ULog: topic rpm has no instance " + std::to_string(i) + " (one instance per rotor expected)"};
       const bool old = u.locate(*s->format, "indicated_frequency_rpm").valid();
       if ((e = topicStream(u, *s, {old ? "indicated_frequency_rpm" : "rpm_estimate"}, rpmToRad, Plausible::rotorSpeed,
-                           per[std::size_t(i)], log.warnings)))
+                           dropBad, per[std::size_t(i)], log.warnings)))
         return e;
     }
     log.rotorSpeed.dim = rotors;
@@ -470,31 +597,39 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out) {
   }
   const ULogSubscription* lp = u.find("vehicle_local_position");
   if (!lp) return {"ULog: topic vehicle_local_position (velocity) missing"};
-  if ((e = topicStream(u, *lp, {"vx", "vy", "vz"}, 1.0, Plausible::velocity, log.velocity, log.warnings))) return e;
-  if (Error pe = topicStream(u, *lp, {"x", "y", "z"}, 1.0, Plausible::position, log.position, log.warnings)) {
+  // samples the estimator flags invalid (dead reckoning without aiding) are not measurements
+  const std::vector<char> vBad = flaggedInvalid(u, *lp, {"v_xy_valid", "v_z_valid"}),
+                          pBad = flaggedInvalid(u, *lp, {"xy_valid", "z_valid"});
+  if ((e = topicStream(u, *lp, {"vx", "vy", "vz"}, 1.0, Plausible::velocity, dropBad, log.velocity, log.warnings, &vBad,
+                       "velocity flagged invalid (v_xy_valid, v_z_valid)")))
+    return e;
+  if (Error pe = topicStream(u, *lp, {"x", "y", "z"}, 1.0, Plausible::position, dropBad, log.position, log.warnings,
+                             &pBad, "position flagged invalid (xy_valid, z_valid)")) {
     log.position = Stream{};  // optional: the fit does not need it, mars-replay says so
     log.warnings.push_back("vehicle_local_position: no position (" + pe.message + ")");
   }
   const ULogSubscription* att = u.find("vehicle_attitude");
   if (!att) return {"ULog: topic vehicle_attitude missing"};
-  if ((e = topicStream(u, *att, {"q[0]", "q[1]", "q[2]", "q[3]"}, 1.0, 1.5, log.attitude, log.warnings))) return e;
+  if ((e = topicStream(u, *att, {"q[0]", "q[1]", "q[2]", "q[3]"}, 1.0, 1.5, dropBad, log.attitude, log.warnings)))
+    return e;
   if (const ULogSubscription* av = u.find("vehicle_angular_velocity")) {
-    if ((e = topicStream(u, *av, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::bodyRate, log.gyro, log.warnings)))
+    if ((e = topicStream(u, *av, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::bodyRate, dropBad, log.gyro,
+                         log.warnings)))
       return e;
   } else if (const ULogSubscription* sc = u.find("sensor_combined")) {
-    if ((e = topicStream(u, *sc, {"gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"}, 1.0, Plausible::bodyRate, log.gyro,
-                         log.warnings)))
+    if ((e = topicStream(u, *sc, {"gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"}, 1.0, Plausible::bodyRate, dropBad,
+                         log.gyro, log.warnings)))
       return e;
   } else {
     return {"ULog: no body rate: neither vehicle_angular_velocity nor sensor_combined is logged"};
   }
   if (const ULogSubscription* va = u.find("vehicle_acceleration")) {
-    if ((e = topicStream(u, *va, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::specificForce, log.accel,
+    if ((e = topicStream(u, *va, {"xyz[0]", "xyz[1]", "xyz[2]"}, 1.0, Plausible::specificForce, dropBad, log.accel,
                          log.warnings)))
       return e;
   } else if (const ULogSubscription* sc = u.find("sensor_combined")) {
     if ((e = topicStream(u, *sc, {"accelerometer_m_s2[0]", "accelerometer_m_s2[1]", "accelerometer_m_s2[2]"}, 1.0,
-                         Plausible::specificForce, log.accel, log.warnings)))
+                         Plausible::specificForce, dropBad, log.accel, log.warnings)))
       return e;
   } else {
     log.warnings.push_back("no accelerometer topic: specific force from differentiated velocity");

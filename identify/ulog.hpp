@@ -104,10 +104,15 @@ class ULogFile {
 /// multi-instance rpm topics (rpm -> rad/s), vehicle_local_position (vx, vy, vz),
 /// vehicle_attitude (q), vehicle_angular_velocity (xyz) or sensor_combined (gyro_rad), and the
 /// accelerometer from vehicle_acceleration (xyz) or sensor_combined (accelerometer_m_s2).
-/// Every missing topic is named. A repeated time stamp keeps the first sample (counted); time
-/// going backwards, a non-finite value or one beyond its Plausible magnitude is an error naming
-/// the topic, the field and the message's file offset.
-Error flightLogFromULog(const ULogFile& ulog, int rotors, FlightLog& out);
+/// Every missing topic is named. The esc_status slot of each motor comes from
+/// esc[i].actuator_function (Motor1..N, PX4 1.13 on) when the log names every motor once, else
+/// from the slot order (warned when the field is there but names no such order); samples in which
+/// a motor's ESC is not flagged online (esc_online_flags, in a log that sets it) are skipped and
+/// counted. A repeated time
+/// stamp keeps the first sample (counted); time going backwards, a non-finite value or one beyond
+/// its Plausible magnitude is an error naming the topic, the field and the message's file offset,
+/// or, with dropBad (--drop-bad-rows), a sample skipped and counted in the warnings.
+Error flightLogFromULog(const ULogFile& ulog, int rotors, FlightLog& out, bool dropBad = false);
 
 /// Writes ULog files (used by tests and by tools that convert logs). Builds the file in memory.
 class ULogWriter {

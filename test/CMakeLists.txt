@@ -199,7 +199,12 @@ if(TARGET mars_identify_fit)
          --inject ar-dos --inject-at 20 > ${_d}/replay_attack.txt && \
        grep -q 'alarm latency' ${_d}/replay_attack.txt && ! grep -q 'not detected' ${_d}/replay_attack.txt && \
        { $<TARGET_FILE:mars-replay> ${_d}/ident.csv --coefficients ${_d}/missing.json 2> ${_d}/replay.err; test $? -eq 1; } && \
-       grep -q 'cannot open' ${_d}/replay.err")
+       grep -q 'cannot open' ${_d}/replay.err && \
+       awk -F, -v OFS=, 'NR == 2500 { $18 = \"nan\" } NR <= 5000' ${_d}/ident.csv > ${_d}/nan.csv && \
+       { $<TARGET_FILE:mars-replay> ${_d}/nan.csv --coefficients ${_d}/x500.json --out ${_d}/replay_nan 2> ${_d}/nan.err; \
+         test $? -eq 1; } && grep -q -- '--drop-bad-rows' ${_d}/nan.err && \
+       $<TARGET_FILE:mars-replay> ${_d}/nan.csv --coefficients ${_d}/x500.json --out ${_d}/replay_nan --drop-bad-rows \
+         2> ${_d}/nan.err > /dev/null && grep -q 'dropped 1 rows' ${_d}/nan.err")
     set_tests_properties(identify_cli_replay_sim PROPERTIES FIXTURES_REQUIRED identify_log LABELS identify)
     set_tests_properties(identify_cli_sim PROPERTIES FIXTURES_SETUP identify_log)
     set_tests_properties(identify_cli_bad_input PROPERTIES FIXTURES_REQUIRED identify_log)

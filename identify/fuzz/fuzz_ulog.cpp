@@ -9,6 +9,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (u.parse(data, size)) return 0;
   FlightLog log;
   (void)flightLogFromULog(u, 4, log);
+  (void)flightLogFromULog(u, 4, log, true);  // --drop-bad-rows
   for (const auto& s : u.subscriptions())
     for (const auto& f : s.format->fields) {
       const ULogLocator loc = u.locate(*s.format, f.name);
@@ -19,7 +20,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
 std::vector<std::string> marsFuzzSeeds() {
   ULogWriter w(1000);
-  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;float esc_voltage;uint8_t[4] _padding0");
+  w.format("esc_report",
+           "uint64_t timestamp;int32_t esc_rpm;float esc_voltage;uint8_t actuator_function;uint8_t[3] _padding0");
   w.format("esc_status", "uint64_t timestamp;uint8_t esc_count;uint8_t[7] _padding0;esc_report[4] esc");
   w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
   w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
@@ -33,7 +35,7 @@ std::vector<std::string> marsFuzzSeeds() {
     const std::uint64_t t = 1000000 + 10000 * std::uint64_t(k);
     ULogPayload e;
     e.put(t).put(std::uint8_t(4)).pad(7);
-    for (int i = 0; i < 4; ++i) e.put(t).put(std::int32_t(7000 + i)).put(16.0f).pad(4);
+    for (int i = 0; i < 4; ++i) e.put(t).put(std::int32_t(7000 + i)).put(16.0f).put(std::uint8_t(104 - i)).pad(3);
     w.data(esc, e.bytes());
     w.data(lp, ULogPayload().put(t).put(0.5f).put(0.0f).put(-0.1f).bytes());
     w.data(att, ULogPayload().put(t).put(1.0f).put(0.0f).put(0.0f).put(0.0f).bytes());

@@ -2,6 +2,7 @@
 // malformed file), mapped CSV (units, frames, bad rows).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -394,6 +395,178 @@ TEST(ULog, TimeGoingBackwardsAndImplausibleValuesAreErrorsWithTheirOffset) {
     EXPECT_TRUE(contains(e.message, "sensor_combined: accelerometer_m_s2[2]")) << e.message;
     EXPECT_TRUE(contains(e.message, "file offset")) << e.message;
   }
+}
+
+// A real log's bad samples (a telemetry glitch, a NaN while an estimator resets, a clock that
+// steps back) end the read with a hint, or with --drop-bad-rows are skipped and counted.
+TEST(ULog, BadSamplesAreDroppedAndCountedOnRequest) {
+  FlightLog log;
+  ULogFile u;
+  for (float bad : {1e30f, std::nanf("")}) {
+    const auto b = minimalLog([](int k) { return std::uint64_t(10000000 + 4000 * k); }, bad);
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    const Error e = flightLogFromULog(u, 4, log);
+    EXPECT_TRUE(contains(e.message, "--drop-bad-rows")) << e.message;
+    ASSERT_FALSE(flightLogFromULog(u, 4, log, true));
+    EXPECT_EQ(log.accel.size(), 199u);
+    EXPECT_EQ(log.gyro.size(), 200u);  // the same topic's other fields are read by their own pass
+    bool counted = false;
+    for (const auto& w : log.warnings) counted = counted || contains(w, "sensor_combined: 1 samples holding NaN/Inf");
+    EXPECT_TRUE(counted);
+  }
+  // the clock steps 2 s back at sample 120 and never catches up within the log
+  const auto b = minimalLog([](int k) { return std::uint64_t(10000000 + 4000 * k - (k >= 120 ? 2000000 : 0)); });
+  ASSERT_FALSE(u.parse(b.data(), b.size()));
+  EXPECT_TRUE(contains(flightLogFromULog(u, 4, log).message, "--drop-bad-rows"));
+  ASSERT_FALSE(flightLogFromULog(u, 4, log, true));
+  EXPECT_EQ(log.rotorSpeed.size(), 120u);
+  bool counted = false;
+  for (const auto& w : log.warnings) counted = counted || contains(w, "esc_status: 80 samples stamped before");
+  EXPECT_TRUE(counted);
+}
+
+/// esc_status with an actuator_function per slot (values as given; 0: not set); with online,
+/// esc_online_flags (slot 3 offline in samples 10-14; all flags 0 with online 2).
+std::vector<std::uint8_t> escFunctionLog(const std::array<int, 4>& function, bool changeHalfway = false,
+                                         int online = 0) {
+  ULogWriter w;
+  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;uint8_t actuator_function;uint8_t[3] _padding0");
+  w.format("esc_status", online ? "uint64_t timestamp;uint8_t esc_online_flags;uint8_t[7] _padding0;esc_report[4] esc"
+                                : "uint64_t timestamp;esc_report[4] esc");
+  w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
+  w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
+  w.format("sensor_combined", "uint64_t timestamp;float[3] gyro_rad;float[3] accelerometer_m_s2");
+  const auto esc = w.subscribe("esc_status"), lp = w.subscribe("vehicle_local_position"),
+             att = w.subscribe("vehicle_attitude"), sc = w.subscribe("sensor_combined");
+  for (int k = 0; k < 50; ++k) {
+    const std::uint64_t t = 1000000 + 4000 * std::uint64_t(k);
+    ULogPayload e;
+    e.put(t);
+    if (online) e.put(std::uint8_t(online == 2 ? 0 : k >= 10 && k < 15 ? 0x7 : 0xf)).pad(7);
+    for (int i = 0; i < 4; ++i) {
+      const int f = changeHalfway && k >= 25 ? function[std::size_t(3 - i)] : function[std::size_t(i)];
+      e.put(t).put(std::int32_t(6000 + 100 * i)).put(std::uint8_t(f)).pad(3);
+    }
+    w.data(esc, e.bytes());
+    w.data(lp, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).bytes());
+    w.data(att, ULogPayload().put(t).put(1.f).put(0.f).put(0.f).put(0.f).bytes());
+    w.data(sc, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).put(0.f).put(0.f).put(-9.8f).bytes());
+  }
+  return w.bytes();
+}
+
+// ESC telemetry comes in output order; Motor1..N of the airframe follow actuator_function.
+TEST(ULog, EscSlotsFollowTheirActuatorFunction) {
+  const double rad = 2 * kPi / 60;
+  FlightLog log;
+  ULogFile u;
+  auto rpmOfMotor = [&](int motor) { return log.rotorSpeed.at(0, motor) / rad; };
+  auto warned = [&](const char* what) {
+    for (const auto& w : log.warnings)
+      if (contains(w, what)) return true;
+    return false;
+  };
+  {
+    const auto b = escFunctionLog({103, 101, 104, 102});  // slot 0 drives Motor3, slot 1 Motor1, ...
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_NEAR(rpmOfMotor(0), 6100, 1e-6);
+    EXPECT_NEAR(rpmOfMotor(1), 6300, 1e-6);
+    EXPECT_NEAR(rpmOfMotor(2), 6000, 1e-6);
+    EXPECT_NEAR(rpmOfMotor(3), 6200, 1e-6);
+    EXPECT_TRUE(warned("from ESC slots 1,3,0,2"));
+  }
+  {
+    const auto b = escFunctionLog({101, 102, 103, 104});  // in order: no warning
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_NEAR(rpmOfMotor(3), 6300, 1e-6);
+    EXPECT_FALSE(warned("esc_status"));
+  }
+  for (const auto& f : {std::array<int, 4>{0, 0, 0, 0}, std::array<int, 4>{101, 101, 103, 104}}) {
+    const auto b = escFunctionLog(f);  // not set, or one motor twice: slot order, said so
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_NEAR(rpmOfMotor(0), 6000, 1e-6);
+    EXPECT_NEAR(rpmOfMotor(2), 6200, 1e-6);
+    EXPECT_TRUE(warned("ESC slot order"));
+  }
+  {
+    const auto b = escFunctionLog({103, 101, 104, 102}, true);  // reassigned halfway: the first kept, said so
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_NEAR(rpmOfMotor(0), 6100, 1e-6);
+    EXPECT_TRUE(warned("actuator_function changes within the log (25 samples"));
+  }
+  {
+    const auto b = escFunctionLog({101, 102, 103, 104}, false, 1);  // Motor4's ESC offline in 5 samples
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_EQ(log.rotorSpeed.size(), 45u);
+    EXPECT_NEAR(log.rotorSpeed.t[10] - log.rotorSpeed.t[9], 0.024, 1e-9);
+    EXPECT_TRUE(warned("esc_status: 5 samples skipped: a motor's ESC not flagged online"));
+    ASSERT_FALSE(flightLogFromULog(u, 3, log));  // a tricopter's three ESCs were online throughout
+    EXPECT_EQ(log.rotorSpeed.size(), 50u);
+  }
+  {
+    const auto b = escFunctionLog({101, 102, 103, 104}, false, 2);  // flags never set: not maintained
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_EQ(log.rotorSpeed.size(), 50u);
+  }
+}
+
+// PX4's local position before the estimator has aiding (or while it dead-reckons) is flagged
+// invalid: those samples are not measurements of the vehicle's motion.
+TEST(ULog, SamplesTheEstimatorFlagsInvalidAreSkipped) {
+  ULogWriter w;
+  w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm");
+  w.format("esc_status", "uint64_t timestamp;esc_report[4] esc");
+  w.format("vehicle_local_position",
+           "uint64_t timestamp;float x;float y;float z;float vx;float vy;float vz;bool xy_valid;bool z_valid;"
+           "bool v_xy_valid;bool v_z_valid;uint8_t[4] _padding0");
+  w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
+  w.format("sensor_combined", "uint64_t timestamp;float[3] gyro_rad;float[3] accelerometer_m_s2");
+  const auto esc = w.subscribe("esc_status"), lp = w.subscribe("vehicle_local_position"),
+             att = w.subscribe("vehicle_attitude"), sc = w.subscribe("sensor_combined");
+  for (int k = 0; k < 40; ++k) {
+    const std::uint64_t t = 1000000 + 4000 * std::uint64_t(k);
+    ULogPayload e;
+    e.put(t);
+    for (int i = 0; i < 4; ++i) e.put(t).put(std::int32_t(6000));
+    w.data(esc, e.bytes());
+    const std::uint8_t pos = k >= 10, vel = k >= 5 && k != 20;  // velocity lost for one sample
+    w.data(lp, ULogPayload()
+                   .put(t)
+                   .put(0.f)
+                   .put(0.f)
+                   .put(0.f)
+                   .put(1.f)
+                   .put(0.f)
+                   .put(0.f)
+                   .put(pos)
+                   .put(pos)
+                   .put(vel)
+                   .put(vel)
+                   .pad(4)
+                   .bytes());
+    w.data(att, ULogPayload().put(t).put(1.f).put(0.f).put(0.f).put(0.f).bytes());
+    w.data(sc, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).put(0.f).put(0.f).put(-9.8f).bytes());
+  }
+  ULogFile u;
+  ASSERT_FALSE(u.parse(w.bytes().data(), w.bytes().size()));
+  FlightLog log;
+  ASSERT_FALSE(flightLogFromULog(u, 4, log));
+  EXPECT_EQ(log.velocity.size(), 34u);
+  EXPECT_EQ(log.position.size(), 30u);
+  EXPECT_NEAR(log.velocity.t[0], 1.02, 1e-9);
+  bool v = false, p = false;
+  for (const auto& m : log.warnings) {
+    v = v || contains(m, "vehicle_local_position: 6 samples skipped: velocity flagged invalid");
+    p = p || contains(m, "vehicle_local_position: 10 samples skipped: position flagged invalid");
+  }
+  EXPECT_TRUE(v);
+  EXPECT_TRUE(p);
 }
 
 TEST(ULog, MissingTopicsAreNamed) {
