@@ -1,11 +1,11 @@
 #include "ulog.hpp"
 
 #include <algorithm>
-#include <initializer_list>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <initializer_list>
 
 namespace mars::identify {
 
@@ -634,8 +634,26 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out, bool drop
   } else {
     log.warnings.push_back("no accelerometer topic: specific force from differentiated velocity");
   }
-  for (const auto* s : {&log.rotorSpeed, &log.velocity, &log.attitude, &log.gyro})
-    if (s->size() < 2) return {"ULog: a required topic has fewer than two samples"};
+  {
+    struct Required {
+      const Stream* s;
+      const char* what;
+      std::initializer_list<const char*> topics;
+    };
+    for (const Required& r : {Required{&log.rotorSpeed, "rotor speeds", {"esc_status", "rpm"}},
+                              Required{&log.velocity, "velocity", {"vehicle_local_position"}},
+                              Required{&log.attitude, "attitude", {"vehicle_attitude"}},
+                              Required{&log.gyro, "body rate", {"vehicle_angular_velocity", "sensor_combined"}}}) {
+      if (r.s->size() >= 2) continue;
+      std::string why;  // what the reader skipped or dropped of that topic
+      for (const auto& w : log.warnings)
+        for (const char* t : r.topics)
+          if (w.rfind(std::string("topic ") + t + ":", 0) == 0 || w.rfind(std::string(t) + ":", 0) == 0)
+            why += "; " + w;
+      return {"ULog: " + std::string(r.what) + ": " + std::to_string(r.s->size()) + " samples kept, at least 2 needed" +
+              why};
+    }
+  }
   for (const auto& w : u.warnings()) log.warnings.push_back("ULog: " + w);
   if (u.dropouts()) log.warnings.push_back(std::to_string(u.dropouts()) + " logging dropouts in the file");
   out = std::move(log);

@@ -156,6 +156,31 @@ TYPED_TEST(Standard, ACompassThatJumpsIsFusedWithTheJumpTakenOffUntilItFitsAsRea
   }
 }
 
+// A compass fused loosely (headingSigma 0.3 rad, as PX4's EKF2_HEAD_NOISE default, so that the
+// fixes can correct a slowly drifting heading) is still gated by its own noise with
+// AidingParams::headingGateSigma: a 0.5 rad jump is told. Gated by the loose sigma (NIS 24 on a
+// 0.3 rad reading: 1.5 rad wide), the same jump is fused as a heading.
+TYPED_TEST(Standard, ALooselyFusedCompassIsGatedByItsGateSigma) {
+  using S = TypeParam;
+  for (const double gateSigma : {0.02, 0.0}) {
+    StandardParams<S> p;
+    p.aiding.headingSigma = S(0.3);
+    p.aiding.headingGateSigma = S(gateSigma);
+    StandardRun<S> run(31, p);
+    for (int k = 0; k < 250 * 8; ++k) ASSERT_NE(run.stepWithCompass(0), Status::Rejected) << k;
+    Status first = Status::NotInitialized;
+    for (int k = 0; k < 250 * 2 && first == Status::NotInitialized; ++k) first = run.stepWithCompass(0.5);
+    if (gateSigma > 0) {
+      EXPECT_EQ(first, Status::Rejected);
+      EXPECT_EQ(run.est.headingJumps(), 1u);
+      EXPECT_TRUE(run.est.headingHeld());
+    } else {
+      EXPECT_EQ(first, Status::Ok);
+      EXPECT_EQ(run.est.headingJumps(), 0u);
+    }
+  }
+}
+
 // A compass that jumps again while held (1 rad, then 2.5 rad), and one that switches between right
 // and 1.5 rad off every 1.5 s: the run within the gate goes on through a hold, so each jump is
 // told and taken off. Before, the second jump was not judged (no hold could start on a hold) and

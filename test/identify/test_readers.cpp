@@ -516,9 +516,9 @@ TEST(ULog, EscSlotsFollowTheirActuatorFunction) {
   }
 }
 
-// PX4's local position before the estimator has aiding (or while it dead-reckons) is flagged
-// invalid: those samples are not measurements of the vehicle's motion.
-TEST(ULog, SamplesTheEstimatorFlagsInvalidAreSkipped) {
+/// A log whose vehicle_local_position flags its velocity valid from sample velocityFrom (but for
+/// sample 20) and its position from sample 10, of 40.
+ULogWriter flaggedLog(int velocityFrom) {
   ULogWriter w;
   w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm");
   w.format("esc_status", "uint64_t timestamp;esc_report[4] esc");
@@ -535,7 +535,7 @@ TEST(ULog, SamplesTheEstimatorFlagsInvalidAreSkipped) {
     e.put(t);
     for (int i = 0; i < 4; ++i) e.put(t).put(std::int32_t(6000));
     w.data(esc, e.bytes());
-    const std::uint8_t pos = k >= 10, vel = k >= 5 && k != 20;  // velocity lost for one sample
+    const std::uint8_t pos = k >= 10, vel = k >= velocityFrom && k != 20;  // velocity lost for one sample
     w.data(lp, ULogPayload()
                    .put(t)
                    .put(0.f)
@@ -553,6 +553,13 @@ TEST(ULog, SamplesTheEstimatorFlagsInvalidAreSkipped) {
     w.data(att, ULogPayload().put(t).put(1.f).put(0.f).put(0.f).put(0.f).bytes());
     w.data(sc, ULogPayload().put(t).put(0.f).put(0.f).put(0.f).put(0.f).put(0.f).put(-9.8f).bytes());
   }
+  return w;
+}
+
+// PX4's local position before the estimator has aiding (or while it dead-reckons) is flagged
+// invalid: those samples are not measurements of the vehicle's motion.
+TEST(ULog, SamplesTheEstimatorFlagsInvalidAreSkipped) {
+  const ULogWriter w = flaggedLog(5);
   ULogFile u;
   ASSERT_FALSE(u.parse(w.bytes().data(), w.bytes().size()));
   FlightLog log;
@@ -567,6 +574,18 @@ TEST(ULog, SamplesTheEstimatorFlagsInvalidAreSkipped) {
   }
   EXPECT_TRUE(v);
   EXPECT_TRUE(p);
+}
+
+// Every velocity flagged invalid: the error names the stream and why its samples were skipped.
+TEST(ULog, AStreamFlaggedInvalidThroughoutIsNamedInTheError) {
+  const ULogWriter w = flaggedLog(40);
+  ULogFile u;
+  ASSERT_FALSE(u.parse(w.bytes().data(), w.bytes().size()));
+  FlightLog log;
+  const Error e = flightLogFromULog(u, 4, log);
+  ASSERT_TRUE(e);
+  EXPECT_TRUE(contains(e.message, "velocity: 0 samples kept, at least 2 needed")) << e.message;
+  EXPECT_TRUE(contains(e.message, "40 samples skipped: velocity flagged invalid")) << e.message;
 }
 
 TEST(ULog, MissingTopicsAreNamed) {

@@ -60,6 +60,10 @@ template <typename Scalar> struct AidingParams {
   /// chi-square gate on the 6-dof position/velocity NIS (38.26: false rejection 1e-6), 0 = off
   Scalar positionVelocityGate{Scalar(38.26)};
   Scalar headingGate{Scalar(23.93)};  ///< gate on the 1-dof heading NIS (false rejection 1e-6), 0 = off
+  /// The compass noise the heading gate judges a heading by (rad; 0 = headingSigma): a compass
+  /// fused loosely (headingSigma wide, so that the fixes can correct a slowly drifting heading)
+  /// is gated, and its jumps told (headingJumpHoldUs), as the sensor it is.
+  Scalar headingGateSigma{Scalar(0)};
   /// A position/velocity fix whose update would turn the attitude by more than this (rad) is
   /// refused (Status::Nonlinear): the linearisation does not reach that far. It counts as gated
   /// for the gate's timeout, after which the fix is fused regardless (Ungated). 0 = off.
@@ -487,15 +491,16 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     const Eigen::Matrix<Scalar, 1, 1> z(psi);
     const Scalar yaw = yawOf(ekf_.state().q);
     const Scalar turn = wrapPi(Scalar(yaw - headingMark_));  // the estimate's own, since the last heading
-    if (a.headingJumpHoldUs > 0 && a.headingGate > Scalar(0) && headingJump_.holding(tUs)) {
+    const Scalar gate = headingGateNow(R(0, 0), a);
+    if (a.headingJumpHoldUs > 0 && gate > Scalar(0) && headingJump_.holding(tUs)) {
       Status s = Status::Ok;
-      if (updateHeld(tUs, psi, R, inn, a, yaw, turn, &s)) {
+      if (updateHeld(tUs, psi, R, inn, a, gate, yaw, turn, &s)) {
         headingMark_ = yawOf(ekf_.state().q);
         return s;
       }
     }
-    const Status s = fuse(HeadingMeasurement<State>{}, z, R, inn, a.headingGate, tUs, clock_.fusedHeadingUs,
-                          a.gateTimeoutUs, headingGateOpen_, Scalar(0), &headingJump_, a.headingJumpHoldUs, turn);
+    const Status s = fuse(HeadingMeasurement<State>{}, z, R, inn, gate, tUs, clock_.fusedHeadingUs, a.gateTimeoutUs,
+                          headingGateOpen_, Scalar(0), &headingJump_, a.headingJumpHoldUs, turn);
     headingMark_ = yawOf(ekf_.state().q);
     if (s == Status::Rejected || s == Status::Ok || s == Status::Ungated) clock_.lastHeadingUs = tUs;
     return s;
@@ -741,17 +746,17 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// (the offset grows by it); rejected for the gate's timeout without one, the hold ends. Returns
   /// false when the heading is to be fused as read (*s untouched).
   bool updateHeld(std::int64_t tUs, Scalar psi, const Eigen::Matrix<Scalar, 1, 1>& R, Innovation<Scalar, 1>* inn,
-                  const AidingParams<Scalar>& a, Scalar yaw, Scalar turn, Status* s) {
+                  const AidingParams<Scalar>& a, Scalar gate, Scalar yaw, Scalar turn, Status* s) {
     const Eigen::Matrix<Scalar, 1, 1> z(psi);
     Eigen::Matrix<Scalar, 1, 1> zd(wrapPi(Scalar(psi - headingJump_.offset)));
     const Scalar nisRead = headingNis(z, R(0, 0));
-    if (nisRead <= a.headingGate && nisRead <= headingNis(zd, R(0, 0))) {
+    if (nisRead <= gate && nisRead <= headingNis(zd, R(0, 0))) {
       headingJump_.end();  // the heading as read fits again
       return false;
     }
     headingJump_.refine(wrapPi(Scalar(zd(0) - yaw)));
     zd(0) = wrapPi(Scalar(psi - headingJump_.offset));
-    const Status u = ekf_.update(HeadingMeasurement<State>{}, zd, R, inn, a.headingGate);
+    const Status u = ekf_.update(HeadingMeasurement<State>{}, zd, R, inn, gate);
     const Scalar nu = inn->nu(0);
     if (u == Status::Ok) {
       clock_.fusedHeadingUs = tUs;
@@ -760,7 +765,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
       *s = Status::Debiased;
     } else if (u == Status::Rejected) {
       using std::sqrt;
-      if (headingJump_.jumped(tUs, a.gateTimeoutUs, nu, sqrt(a.headingGate * inn->S(0, 0)), turn)) {
+      if (headingJump_.jumped(tUs, a.gateTimeoutUs, nu, sqrt(gate * inn->S(0, 0)), turn)) {
         headingJump_.start(tUs, a.headingJumpHoldUs, nu);
       } else if (headingJump_.heldOut(tUs, a.gateTimeoutUs)) {
         headingJump_.end();  // neither fits: the gate's timeout, as for any heading
@@ -778,12 +783,29 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
 
   /// The NIS of heading z against the estimate (variance R), without fusing it.
   Scalar headingNis(const Eigen::Matrix<Scalar, 1, 1>& z, Scalar R) {
-    if (ekf_.completePrediction() != Status::Ok) return std::numeric_limits<Scalar>::infinity();
+    Scalar S(0);
+    const Scalar nu = headingInnovation(z, R, &S);
+    return S > Scalar(0) ? nu * nu / S : std::numeric_limits<Scalar>::infinity();
+  }
+  /// The innovation of heading z against the estimate, and its variance *S (0: no estimate).
+  Scalar headingInnovation(const Eigen::Matrix<Scalar, 1, 1>& z, Scalar R, Scalar* S) {
+    *S = Scalar(0);
+    if (ekf_.completePrediction() != Status::Ok) return Scalar(0);
     Eigen::Matrix<Scalar, 1, State::DoF> H;
     const HeadingMeasurement<State> m;
     const Scalar nu = m.residual(z, m.predict(ekf_.state(), &H))(0);
-    const Scalar S = (H * ekf_.covariance() * H.transpose())(0, 0) + R;
-    return S > Scalar(0) ? nu * nu / S : std::numeric_limits<Scalar>::infinity();
+    *S = (H * ekf_.covariance() * H.transpose())(0, 0) + R;
+    return nu;
+  }
+  /// The heading's NIS gate now for a reading fused with variance R: AidingParams::headingGate on
+  /// the innovation variance with AidingParams::headingGateSigma in place of the reading's.
+  Scalar headingGateNow(Scalar R, const AidingParams<Scalar>& a) {
+    const Scalar g = a.headingGateSigma;
+    if (!(g > Scalar(0)) || !(a.headingGate > Scalar(0))) return a.headingGate;
+    Scalar S(0);
+    headingInnovation(Eigen::Matrix<Scalar, 1, 1>(Scalar(0)), R, &S);
+    using std::max;
+    return S > Scalar(0) ? a.headingGate * (max(S - R, Scalar(0)) + g * g) / S : a.headingGate;
   }
 
   /// Before a heading is fused past its gate: the heading's error (the attitude error about the
