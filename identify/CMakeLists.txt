@@ -41,8 +41,11 @@ if(MARS_BUILD_FUZZERS)
   # coverage feedback from the readers themselves, not only from the fuzz entry points
   target_compile_options(mars_identify_io PRIVATE -fsanitize=fuzzer-no-link)
 endif()
+# the replay driver is the same for every target: compiled once
+add_library(mars_fuzz_replay_main OBJECT fuzz/replay_main.cpp)
+target_link_libraries(mars_fuzz_replay_main PRIVATE CLI11::CLI11)
 foreach(target ulog csv json)
-  add_executable(mars_fuzz_replay_${target} fuzz/fuzz_${target}.cpp fuzz/replay_main.cpp)
+  add_executable(mars_fuzz_replay_${target} fuzz/fuzz_${target}.cpp $<TARGET_OBJECTS:mars_fuzz_replay_main>)
   target_link_libraries(mars_fuzz_replay_${target} PRIVATE mars_identify_io CLI11::CLI11)
   if(MARS_BUILD_FUZZERS)
     add_executable(mars_fuzz_${target} fuzz/fuzz_${target}.cpp)

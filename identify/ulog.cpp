@@ -471,24 +471,44 @@ std::vector<char> flaggedInvalid(const ULogFile& u, const ULogSubscription& s,
   return bad;
 }
 
-/// The esc_status samples in which a motor's ESC is not flagged online (esc_online_flags: its
-/// rpm is not a measurement then). Empty when the log has no such field or never sets it.
-std::vector<char> escOffline(const ULogFile& u, const ULogSubscription& esc, const std::vector<int>& slots) {
-  const ULogLocator l = u.locate(*esc.format, "esc_online_flags");
-  std::vector<char> off;
-  if (!l.valid()) return off;
+/// The esc_status samples that do not measure every motor: a motor's ESC not flagged online
+/// (esc_online_flags), or its slot at or beyond esc_count (the ESCs reporting). Either field counts
+/// only in logs that set it at all. An error when no sample reports as many ESCs as the motors'
+/// slots need (a vehicle with more rotors than the log's ESCs: zero speeds, not measurements).
+Error escUnmeasured(const ULogFile& u, const ULogSubscription& esc, const std::vector<int>& slots,
+                    std::vector<char>& off) {
+  off.clear();
+  const ULogLocator flagsAt = u.locate(*esc.format, "esc_online_flags"), countAt = u.locate(*esc.format, "esc_count");
+  if (!flagsAt.valid() && !countAt.valid()) return {};
   unsigned need = 0;
-  for (int slot : slots)
+  int slotsNeeded = 0;
+  for (int slot : slots) {
     if (slot < 8) need |= 1u << slot;
-  bool maintained = false;
-  off.resize(esc.samples);
-  for (std::size_t k = 0; k < esc.samples; ++k) {
-    const unsigned flags = unsigned(ULogFile::value(esc, k, l)) & 0xffu;
-    maintained = maintained || flags != 0;
-    off[k] = (flags & need) != need;
+    slotsNeeded = std::max(slotsNeeded, slot + 1);
   }
-  if (!maintained) off.clear();
-  return off;
+  bool flagsSet = false;
+  int countMax = 0;
+  std::vector<char> offline(esc.samples, 0), uncounted(esc.samples, 0);
+  for (std::size_t k = 0; k < esc.samples; ++k) {
+    if (flagsAt.valid()) {
+      const unsigned flags = unsigned(ULogFile::value(esc, k, flagsAt)) & 0xffu;
+      flagsSet = flagsSet || flags != 0;
+      offline[k] = (flags & need) != need;
+    }
+    if (countAt.valid()) {
+      const double c = ULogFile::value(esc, k, countAt);
+      countMax = std::max(countMax, c > 0 && c < 256 ? int(c) : 0);
+      uncounted[k] = !(c >= slotsNeeded);
+    }
+  }
+  if (countMax > 0 && countMax < slotsNeeded)
+    return {"ULog: esc_status reports at most " + std::to_string(countMax) +
+            " ESCs (esc_count), but the rotor speeds need " + std::to_string(slotsNeeded) +
+            " slots: does the vehicle (--vehicle, the mapping) have more rotors than the log?"};
+  if (!flagsSet && countMax == 0) return {};
+  off.assign(esc.samples, 0);
+  for (std::size_t k = 0; k < esc.samples; ++k) off[k] = (flagsSet && offline[k]) || (countMax > 0 && uncounted[k]);
+  return {};
 }
 
 /// The esc_status slot of each motor (Motor1..N): from esc[i].actuator_function (PX4 1.13 on:
@@ -560,9 +580,10 @@ Error flightLogFromULog(const ULogFile& u, int rotors, FlightLog& out, bool drop
     std::vector<std::string> f;
     const std::vector<int> slots = escSlots(u, *esc, rotors, log.warnings);
     for (int slot : slots) f.push_back("esc[" + std::to_string(slot) + "].esc_rpm");
-    const std::vector<char> offline = escOffline(u, *esc, slots);
+    std::vector<char> offline;
+    if ((e = escUnmeasured(u, *esc, slots, offline))) return e;
     if ((e = topicStream(u, *esc, f, rpmToRad, Plausible::rotorSpeed, dropBad, log.rotorSpeed, log.warnings, &offline,
-                         "a motor's ESC not flagged online (esc_online_flags)")))
+                         "a motor's ESC not flagged online (esc_online_flags) or not counted (esc_count)")))
       return e;
     for (double& w : log.rotorSpeed.v) w = std::fabs(w);
   } else if (u.find("rpm", 0)) {

@@ -107,8 +107,9 @@ class ULogFile {
 /// Every missing topic is named. The esc_status slot of each motor comes from
 /// esc[i].actuator_function (Motor1..N, PX4 1.13 on) when the log names every motor once, else
 /// from the slot order (warned when the field is there but names no such order); samples in which
-/// a motor's ESC is not flagged online (esc_online_flags, in a log that sets it) are skipped and
-/// counted. A repeated time
+/// a motor's ESC is not flagged online (esc_online_flags) or its slot is beyond esc_count (each
+/// in a log that sets it) are skipped and counted, and a log whose esc_count never reaches the
+/// motors' slots is an error (a vehicle with more rotors than the log). A repeated time
 /// stamp keeps the first sample (counted); time going backwards, a non-finite value or one beyond
 /// its Plausible magnitude is an error naming the topic, the field and the message's file offset,
 /// or, with dropBad (--drop-bad-rows), a sample skipped and counted in the warnings.

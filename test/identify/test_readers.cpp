@@ -426,13 +426,15 @@ TEST(ULog, BadSamplesAreDroppedAndCountedOnRequest) {
 }
 
 /// esc_status with an actuator_function per slot (values as given; 0: not set); with online,
-/// esc_online_flags (slot 3 offline in samples 10-14; all flags 0 with online 2).
-std::vector<std::uint8_t> escFunctionLog(const std::array<int, 4>& function, bool changeHalfway = false,
-                                         int online = 0) {
+/// esc_online_flags (slot 3 offline in samples 10-14; all flags 0 with online 2); with escCount > 0,
+/// esc_count escCount (escCount - 1 in samples 30-34 when countDips).
+std::vector<std::uint8_t> escFunctionLog(const std::array<int, 4>& function, bool changeHalfway = false, int online = 0,
+                                         int escCount = 0, bool countDips = false) {
   ULogWriter w;
   w.format("esc_report", "uint64_t timestamp;int32_t esc_rpm;uint8_t actuator_function;uint8_t[3] _padding0");
   w.format("esc_status", online ? "uint64_t timestamp;uint8_t esc_online_flags;uint8_t[7] _padding0;esc_report[4] esc"
-                                : "uint64_t timestamp;esc_report[4] esc");
+                         : escCount ? "uint64_t timestamp;uint8_t esc_count;uint8_t[7] _padding0;esc_report[4] esc"
+                                    : "uint64_t timestamp;esc_report[4] esc");
   w.format("vehicle_local_position", "uint64_t timestamp;float vx;float vy;float vz");
   w.format("vehicle_attitude", "uint64_t timestamp;float[4] q");
   w.format("sensor_combined", "uint64_t timestamp;float[3] gyro_rad;float[3] accelerometer_m_s2");
@@ -443,6 +445,7 @@ std::vector<std::uint8_t> escFunctionLog(const std::array<int, 4>& function, boo
     ULogPayload e;
     e.put(t);
     if (online) e.put(std::uint8_t(online == 2 ? 0 : k >= 10 && k < 15 ? 0x7 : 0xf)).pad(7);
+    if (!online && escCount) e.put(std::uint8_t(countDips && k >= 30 && k < 35 ? escCount - 1 : escCount)).pad(7);
     for (int i = 0; i < 4; ++i) {
       const int f = changeHalfway && k >= 25 ? function[std::size_t(3 - i)] : function[std::size_t(i)];
       e.put(t).put(std::int32_t(6000 + 100 * i)).put(std::uint8_t(f)).pad(3);
@@ -510,6 +513,40 @@ TEST(ULog, EscSlotsFollowTheirActuatorFunction) {
   }
   {
     const auto b = escFunctionLog({101, 102, 103, 104}, false, 2);  // flags never set: not maintained
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_EQ(log.rotorSpeed.size(), 50u);
+  }
+}
+
+// esc_count: the ESCs reporting. A sample that counts fewer than the motors' slots does not
+// measure them all (skipped, counted); a log that never counts enough is refused: the vehicle
+// has more rotors than the log (PX4 logs 8 slots, the unused ones at zero rpm).
+TEST(ULog, EscCountBelowTheMotorsSlotsIsSkippedOrRefused) {
+  FlightLog log;
+  ULogFile u;
+  {
+    const auto b = escFunctionLog({101, 102, 103, 104}, false, 0, 4, true);  // 3 ESCs in samples 30-34
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    ASSERT_FALSE(flightLogFromULog(u, 4, log));
+    EXPECT_EQ(log.rotorSpeed.size(), 45u);
+    bool warned = false;
+    for (const auto& w : log.warnings)
+      warned = warned || (contains(w, "5 samples skipped") && contains(w, "esc_count"));
+    EXPECT_TRUE(warned);
+    ASSERT_FALSE(flightLogFromULog(u, 3, log));  // three motors: counted in every sample
+    EXPECT_EQ(log.rotorSpeed.size(), 50u);
+  }
+  {
+    const auto b = escFunctionLog({101, 102, 103, 104}, false, 0, 3);  // 3 ESCs throughout, 4 motors
+    ASSERT_FALSE(u.parse(b.data(), b.size()));
+    const Error e = flightLogFromULog(u, 4, log);
+    ASSERT_TRUE(e);
+    EXPECT_TRUE(contains(e.message, "reports at most 3 ESCs (esc_count)")) << e.message;
+    EXPECT_FALSE(flightLogFromULog(u, 3, log));
+  }
+  {
+    const auto b = escFunctionLog({101, 102, 103, 104}, false, 0, 0);  // no esc_count: as before
     ASSERT_FALSE(u.parse(b.data(), b.size()));
     ASSERT_FALSE(flightLogFromULog(u, 4, log));
     EXPECT_EQ(log.rotorSpeed.size(), 50u);
