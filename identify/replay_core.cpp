@@ -153,7 +153,8 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
   csv =
       "t_s,ref_tilt_deg,rse_tilt_err_deg,std_tilt_err_deg,rse_rate_err_rad_s,score,anomaly,detection_rate,alarm,mode,"
       "rse_health,std_health,attack,wind_n,wind_e,dtau_x,dtau_y,dtau_z,detecting,dforce_x,dforce_y,dforce_z,"
-      "z_gyro_x,z_gyro_y,z_gyro_z,z_acc_x,z_acc_y,z_acc_z,rse_rate_x,rse_rate_y,rse_rate_z,rse_tilt_sigma_deg\n";
+      "z_gyro_x,z_gyro_y,z_gyro_z,z_acc_x,z_acc_y,z_acc_z,rse_rate_x,rse_rate_y,rse_rate_z,rse_tilt_sigma_deg,"
+      "fix_noise_scale\n";
   std::vector<double> errAll, errHover;
   // the tilt error over the RSE's own tilt sigma (consistency of its attitude covariance)
   double zSqHover = 0, zSqElse = 0;
@@ -271,11 +272,12 @@ Error run(const FlightLog& log, const VehicleModel& veh, const io::CoefficientSe
     char buf[520];
     std::snprintf(buf, sizeof buf,
                   "%.4f,%.3f,%.3f,%.3f,%.4f,%.4g,%d,%.4f,%d,%d,%d,%d,%d,%.3f,%.3f,%.4g,%.4g,%.4g,%d,%.4g,%.4g,%.4g,"
-                  "%.3g,%.3g,%.3g,%.3g,%.3g,%.3g,%.4g,%.4g,%.4g,%.3f\n",
+                  "%.3g,%.3g,%.3g,%.3g,%.3g,%.3g,%.4g,%.4g,%.4g,%.3f,%.3g\n",
                   t, refTilt, err, errStd, rateErr, o.score, int(o.pointAnomaly), o.detectionRate, int(o.alarm),
                   int(o.policy.mode), int(o.health.resilient), int(o.health.standard), int(attacked), wind.x(),
                   wind.y(), dtau.x(), dtau.y(), dtau.z(), int(o.health.detecting), dforce.x(), dforce.y(), dforce.z(),
-                  z(0), z(1), z(2), z(3), z(4), z(5), rse.Omega.x(), rse.Omega.y(), rse.Omega.z(), tiltSigma);
+                  z(0), z(1), z(2), z(3), z(4), z(5), rse.Omega.x(), rse.Omega.y(), rse.Omega.z(), tiltSigma,
+                  double(o.health.fixNoiseScale));
     csv += buf;
   }
   out.ticks = errAll.size();

@@ -219,6 +219,28 @@ inline Row lateFixJob(const std::string& mission, int latencyMs, bool horizon, s
   return faultRow(label, r, fc, attackS);
 }
 
+/// A GNSS-grade position source in place of motion capture, MARS left at its motion-capture
+/// sigmas (0.05 m, 0.05 m/s; AidingParams::maxFixNoiseScale learns the fixes' noise):
+/// "gnss10" 10 Hz with 0.3 m and 0.1 m/s of white noise, "gnss5" 5 Hz with 0.7 m and 0.15 m/s,
+/// "gnss10-velocity" 10 Hz with 0.05 m and 0.3 m/s (PX4's EKF2_GPS_V_NOISE). Clean (alarms are
+/// false) or AR-DoS from 10 s (tracking and random way-points: 6 s) for 20 s, 3 m/s of wind.
+inline Row gnssJob(const std::string& profile, const std::string& mission, bool attack, std::uint64_t seed) {
+  TrialConfig cfg;
+  cfg.seed = seed;
+  cfg.wind = windOf(3.0, seed);
+  cfg.durationS = mission == "random" ? 90 : 60;
+  SensorProfile& sp = cfg.sensors;
+  sp.gpsHz = sp.compassHz = profile == "gnss5" ? 5 : 10;
+  sp.gpsPosNoise = profile == "gnss5" ? 0.7 : profile == "gnss10" ? 0.3 : 0.05;
+  sp.gpsVelNoise = profile == "gnss5" ? 0.15 : profile == "gnss10" ? 0.1 : 0.3;
+  const double attackS = mission == "hover" ? 10.0 : 6.0;
+  if (attack) cfg.attacks[0] = AttackConfig::paper(AttackKind::AcousticDoS, attackS, 20.0);
+  Mission m = missionOf(mission, cfg.start, seed);
+  FaultWatch<4> fc(marsParams(), attack ? attackS : 0.0, attackS);
+  const TrialResult r = runTrial(x500<double>(), cfg, m, fc);
+  return faultRow(profile + (attack ? " AR-DoS/" : "/") + mission, r, fc, attack ? attackS : 0.0);
+}
+
 /// How a heading sensor is wrong from 20 s to 30 s: off by the angle given ("jump"), by an error
 /// growing to it over the 10 s ("drift"), off by it and right again every 1.5 s ("switching"), or
 /// off by half of it from 20 s and by all of it from 25 s ("jump again": a second jump on the first).
@@ -435,6 +457,16 @@ inline void faultJobs(const Size& s, std::vector<Job>& jobs) {
                               }});
             }
           }
+  for (const char* profile : {"gnss10", "gnss5", "gnss10-velocity"})
+    for (const char* mission : {"hover", "tracking", "random"})
+      for (const bool attack : {false, true}) {
+        if (s.quick && (std::string(profile) == "gnss10-velocity" || std::string(mission) == "random")) continue;
+        for (int i = 1; i <= (s.quick ? 1 : 5); ++i) {
+          const std::string pr = profile, ms = mission;
+          jobs.push_back(
+              {"faults", "gnss", [pr, ms, attack, i] { return gnssJob(pr, ms, attack, std::uint64_t(6990 + i)); }});
+        }
+      }
   for (const char* mission : {"hover", "tracking"})
     for (double d : kOutages) {
       if (s.quick && d != 5 && d != 20) continue;

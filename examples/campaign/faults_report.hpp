@@ -39,7 +39,10 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         "(without it every alarm is false); \"magnetometer field\": the same flights with a 3-axis magnetometer "
         "whose field is turned about the vertical (as the compass faults), or has a horizontal field of the share "
         "given added, from 20 s "
-        "to 30 s. Alarm "
+        "to 30 s; \"gnss10\", \"gnss5\", \"gnss10-velocity\": a GNSS in place of motion capture (10 Hz, 0.3 m, "
+        "0.1 m/s; 5 Hz, 0.7 m, 0.15 m/s; 10 Hz, 0.05 m, 0.3 m/s of white noise) with MARS at its motion-capture "
+        "sigmas (0.05 m, 0.05 m/s: the fixes' noise is learned), clean or AR-DoS from 10 s (tracking and random "
+        "way-points: 6 s) for 20 s, 3 m/s of wind. Alarm "
         "delay from the fault's start; RSE tilt error against the truth; \"held\": "
         "seconds from the outage's start until the RSE tilt error first exceeded 5 deg (the smallest over seeds; - if "
         "it "
@@ -55,6 +58,7 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   double fieldJumpAlarms = 0, fieldJumpMinSurvived = 1, fieldAddedAlarms = 0, fieldAddedMinSurvived = 1;
   double fieldAgainAlarms = 0;  // a field turned again while held: known to alarm (docs/fault-tolerance.md)
   double compassJumpAlarms = 0, compassJumpMinSurvived = 1, compassDriftAlarms = 0, compassDriftMinSurvived = 1;
+  double gnssAlarms = 0, gnssMissed = 0, gnssMinSurvived = 1, gnssWorstDelay = -1, gnssVelocityAlarms = 0;
   double lateMagAlarms = 0, lateAlarms = 0, lateMinSurvived = 1, lateWorstDelay = -1, lateMissed = 0, arrivalAlarms = 0,
          arrivalMinSurvived = 1;
   for (const std::string& l : labels) {
@@ -131,6 +135,19 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
         (added ? fieldAddedAlarms : again ? fieldAgainAlarms : fieldJumpAlarms) += alarms;
       double& minSurvived = added ? fieldAddedMinSurvived : fieldJumpMinSurvived;
       minSurvived = std::min(minSurvived, surv);
+    }
+    if (l.rfind("gnss", 0) == 0) {
+      const bool attacked = l.find("AR-DoS") != std::string::npos;
+      const bool velocity = l.rfind("gnss10-velocity", 0) == 0;
+      double alarms = 0;
+      for (const Row& r : rows)
+        if (r.experiment == "faults" && r.label == l) alarms += r.v.at("alarms");
+      if (!attacked) (velocity ? gnssVelocityAlarms : gnssAlarms) += alarms;
+      if (attacked && !velocity) {
+        gnssMissed += (1.0 - alarm) * n;
+        gnssWorstDelay = std::max(gnssWorstDelay, delayMax);
+      }
+      if (!velocity) gnssMinSurvived = std::min(gnssMinSurvived, surv);
     }
     if (l.rfind("jammed ", 0) == 0) {
       jammedWorstDelay = std::max(jammedWorstDelay, delayMax);
@@ -210,6 +227,13 @@ inline void faultSection(const std::vector<Row>& rows, std::ostream& md, const N
   num("faults_late_fixes_missed_alarms", lateMissed);
   num("faults_late_fixes_on_arrival_false_alarms", arrivalAlarms);
   num("faults_late_fixes_on_arrival_min_survived", arrivalMinSurvived);
+  // GNSS-grade fixes with MARS at its motion-capture sigmas (AidingParams::maxFixNoiseScale):
+  // false alarms in clean flight, AR-DoS alarmed and survived; 0.3 m/s of velocity noise apart
+  num("faults_gnss_false_alarms", gnssAlarms);
+  num("faults_gnss_missed_alarms", gnssMissed);
+  num("faults_gnss_worst_alarm_delay_s", gnssWorstDelay);
+  num("faults_gnss_min_survived", gnssMinSurvived);
+  num("faults_gnss_velocity_false_alarms", gnssVelocityAlarms);
 }
 
 }  // namespace campaign

@@ -140,6 +140,10 @@ struct MarsHealth {
   /// (AidingParams::headingJumpHoldUs, MagnetometerParams::headingJump), or drifts off the
   /// gyroscope and the rotor model and is held out (MarsParams::headingVote).
   bool compassDisturbed{false};
+  /// The largest of the two estimators' learned fix-noise scales (AidingParams::maxFixNoiseScale,
+  /// position and velocity): above 1 the fixes are noisier than their configured sigmas and are
+  /// fused at that multiple of them.
+  float fixNoiseScale{1.0f};
 };
 
 /// Everything the controller and the logs need after one control tick.
@@ -239,6 +243,18 @@ template <typename E, typename = void> struct HeadingHeld {
 };
 template <typename E> struct HeadingHeld<E, std::void_t<decltype(std::declval<const E&>().headingHeld())>> {
   static bool of(const E& e) { return e.headingHeld(); }
+};
+/// The larger scale an estimator fuses its fixes' sigmas with (1 for one that does not learn them).
+template <typename E, typename = void> struct FixNoiseScale {
+  static float of(const E&) { return 1.0f; }
+};
+template <typename E>
+struct FixNoiseScale<E, std::void_t<decltype(std::declval<const E&>().fixNoiseScale()),
+                                    decltype(std::declval<const E&>().fixVelocityNoiseScale())>> {
+  static float of(const E& e) {
+    const auto p = e.fixNoiseScale(), v = e.fixVelocityNoiseScale();
+    return float(p > v ? p : v);
+  }
 };
 template <typename R, typename Scalar, int N, typename = void> struct IsResilientEstimator : std::false_type {};
 template <typename R, typename Scalar, int N>
@@ -684,6 +700,8 @@ template <typename Scalar, int N, typename Config = MarsConfig<Scalar, N>> class
         vote_.held() || detail::HeadingHeld<Resilient>::of(rse_) || detail::HeadingHeld<Standard>::of(std_);
     for (const detail::FieldJump<Scalar>& f : magJumps_)
       out.health.compassDisturbed |= f.jump.holdUntilUs >= 0 && tUs < f.jump.holdUntilUs;
+    out.health.fixNoiseScale =
+        std::max(detail::FixNoiseScale<Resilient>::of(rse_), detail::FixNoiseScale<Standard>::of(std_));
     return out;
   }
 

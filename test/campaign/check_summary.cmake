@@ -50,6 +50,10 @@ expect(faults_late_fixes_missed_alarms LE 0)
 expect(faults_late_fixes_worst_alarm_delay_s LE 0.05)
 expect(faults_late_fixes_false_alarms LE 0)      # and clean random way-points raise no alarm
 expect(faults_late_fixes_magnetometer_false_alarms LE 0)  # nor with a magnetometer's readings of now held too
+expect(faults_gnss_false_alarms LE 0)             # GNSS-grade fixes (5-10 Hz, 0.3-0.7 m) at mocap sigmas: no alarm
+expect(faults_gnss_missed_alarms LE 0)           # and an AR-DoS alarmed within 0.05 s and survived
+expect(faults_gnss_worst_alarm_delay_s LE 0.05)
+expect(faults_gnss_min_survived GE 1)
 expect(faults_compass_jump_false_alarms LE 0)   # a compass 90 deg off for 10 s (quick): no false alarm
 expect(faults_compass_jump_min_survived GE 1)    # and every flight survives, with or without AR-DoS
 expect(faults_compass_drift_false_alarms LE 0)  # a compass drifting to 90 deg over 10 s, held out (HeadingVote)

@@ -55,6 +55,7 @@ TEST(ReferenceRse, TheDisturbedReferenceMatchesTheDefaultEstimatorStepForStep) {
   prm.airframe.drag.kdx = prm.airframe.drag.kdy = 0.2;
   prm.propagationInterval = 1;
   prm.aiding.positionVelocityGate = prm.aiding.headingGate = 0;
+  prm.aiding.maxFixNoiseScale = 1;  // the reference fuses every fix at its configured sigmas
   ResilientEstimator<double, 4> rse(prm);
   static_assert(decltype(rse)::kDisturbance, "the default RSE is the disturbance-aware one");
   DisturbedNavState<double> x0;

@@ -70,6 +70,15 @@ template <typename S> struct Flight {
       }
     }
   }
+  /// One tick, both estimators predicted (each must accept); returns whether a fix is due.
+  bool predictBoth() {
+    const bool gpsDue = sim.tick();
+    const std::int64_t t = sim.timeUs();
+    const ImuSample<double> imu = sim.imu();
+    EXPECT_TRUE(accepted(rse.predict(t, sim.tachometers().template cast<S>())));
+    EXPECT_TRUE(accepted(std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()})));
+    return gpsDue;
+  }
   void count(Status s, int what) {
     if (what & 8) return;                              // the faulty sample itself
     if ((what & 16) && s == Status::Rejected) return;  // a gated fix is not a lock-out
@@ -417,12 +426,8 @@ TYPED_TEST(Faults, FixesNoisierThanTheirSigmaAreNotHeldForever) {
   };
   int stdFused = 0, rseFused = 0, fixes = 0;
   for (const std::int64_t end = f.sim.timeUs() + 10000000; f.sim.timeUs() < end;) {
-    const bool gpsDue = f.sim.tick();
+    if (!f.predictBoth()) continue;
     const std::int64_t t = f.sim.timeUs();
-    const ImuSample<double> imu = f.sim.imu();
-    EXPECT_TRUE(accepted(f.rse.predict(t, f.sim.tachometers().template cast<S>())));
-    EXPECT_TRUE(accepted(f.std.predict(t, ImuSample<S>{imu.gyro.template cast<S>(), imu.accel.template cast<S>()})));
-    if (!gpsDue) continue;
     ++fixes;
     const Vector3<S> p = f.sim.gpsPosition().template cast<S>() + Vector3<S>(noise(), noise(), noise());
     const Vector3<S> v = f.sim.gpsVelocity().template cast<S>();
@@ -432,6 +437,87 @@ TYPED_TEST(Faults, FixesNoisierThanTheirSigmaAreNotHeldForever) {
   EXPECT_GT(stdFused, fixes / 4) << stdFused << " of " << fixes;
   EXPECT_GT(rseFused, fixes / 4) << rseFused << " of " << fixes;
   EXPECT_LT((f.std.state().p.template cast<double>() - f.sim.truth().p).norm(), 3.0);
+}
+
+// Fixes 14 times noisier than positionSigma (a GNSS configured as motion capture, or one whose
+// accuracy degrades in flight): fused at the configured sigma they turned the resilient attitude
+// tens of degrees within a second and kept both estimators Diverged (the detector paused: in
+// closed loop an AR-DoS then went unalarmed). The fixes' own noise is learned from consecutive
+// fixes (AidingParams::maxFixNoiseScale) and the sigma widened to it; clean fixes leave it at 1,
+// and a refused fix leaves it as it was.
+TYPED_TEST(Faults, FixesNoisierThanConfiguredAreLearnedNotADivergence) {
+  using S = TypeParam;
+  enum Case { kPosition, kVelocity, kPositionUnlearned };
+  for (const Case c : {kPosition, kVelocity, kPositionUnlearned}) {
+    SCOPED_TRACE(c == kPosition   ? "0.7 m of position noise"
+                 : c == kVelocity ? "0.3 m/s of velocity noise"
+                                  : "not learned");
+    Flight<S> f;
+    if (c == kPositionUnlearned) {
+      RseParams<S, 4> rp = x500Rse<S>();
+      rp.aiding.maxFixNoiseScale = S(1);
+      f.rse.setParams(rp);
+      StandardParams<S> sp;
+      sp.aiding.maxFixNoiseScale = S(1);
+      f.std.setParams(sp);
+    }
+    f.run(3.0, [](std::int64_t, auto&, auto&, auto&, auto&) { return kNone; });
+    EXPECT_LT(f.rse.fixNoiseScale(), S(1.5)) << "clean fixes";
+    EXPECT_LT(f.std.fixNoiseScale(), S(1.5)) << "clean fixes";
+    EXPECT_LT(f.rse.fixVelocityNoiseScale(), S(1.5)) << "clean fixes";
+    std::uint32_t seed = 777;
+    const auto noise = [&seed](S sd) {  // uniform, of standard deviation sd
+      seed = seed * 1664525u + 1013904223u;
+      return S(3.4641) * sd * (S(seed >> 8) / S(1 << 24) - S(0.5));
+    };
+    const S pn = c == kVelocity ? S(0) : S(0.7), vn = c == kVelocity ? S(0.3) : S(0);
+    int rseDiverged = 0, stdDiverged = 0, late = 0;
+    double worstTilt = 0;
+    for (const std::int64_t end = f.sim.timeUs() + 10000000; f.sim.timeUs() < end;) {
+      if (!f.predictBoth()) continue;
+      const std::int64_t t = f.sim.timeUs();
+      const Vector3<S> p = f.sim.gpsPosition().template cast<S>() + Vector3<S>(noise(pn), noise(pn), noise(pn));
+      const Vector3<S> v = f.sim.gpsVelocity().template cast<S>() + Vector3<S>(noise(vn), noise(vn), noise(vn));
+      (void)f.rse.updatePositionVelocity(t, p, v);
+      (void)f.std.updatePositionVelocity(t, p, v);
+      (void)f.rse.updateHeading(t, S(f.sim.compass()));
+      (void)f.std.updateHeading(t, S(f.sim.compass()));
+      if (end - t > 7000000) continue;  // judged after the first 3 s of noisy fixes
+      ++late;
+      rseDiverged += f.rse.health() == Health::Diverged;
+      stdDiverged += f.std.health() == Health::Diverged;
+      worstTilt = std::max(worstTilt, f.tiltError());
+    }
+    if (c == kPositionUnlearned) {
+      EXPECT_EQ(f.rse.fixNoiseScale(), S(1));
+      EXPECT_GT(rseDiverged + stdDiverged, 0) << "without learning the noisy fixes should show as a divergence";
+      continue;
+    }
+    if (c == kPosition) {
+      EXPECT_GT(f.rse.fixNoiseScale(), S(9));
+      EXPECT_LE(f.rse.fixNoiseScale(), S(20));
+      EXPECT_GT(f.std.fixNoiseScale(), S(9));
+    } else {
+      EXPECT_GT(f.rse.fixVelocityNoiseScale(), S(3.5));
+      EXPECT_GT(f.std.fixVelocityNoiseScale(), S(3.5));
+      EXPECT_LT(f.rse.fixNoiseScale(), S(2)) << "velocity noise is not position noise";
+    }
+    EXPECT_EQ(rseDiverged, 0) << "of " << late << " fixes";
+    EXPECT_EQ(stdDiverged, 0) << "of " << late << " fixes";
+    EXPECT_LT(worstTilt, 5 * kPi / 180);
+    // refused fixes do not count
+    const S before = f.rse.fixNoiseScale(), beforeV = f.rse.fixVelocityNoiseScale();
+    const std::int64_t t = f.sim.timeUs();
+    const Vector3<S> p = f.sim.gpsPosition().template cast<S>();
+    const S nan = std::numeric_limits<S>::quiet_NaN();
+    EXPECT_EQ(f.rse.updatePositionVelocity(t + 1000, Vector3<S>(nan, p.y(), p.z()), Vector3<S>(Vector3<S>::Zero())),
+              Status::NonFinite);
+    EXPECT_EQ(
+        f.rse.updatePositionVelocity(t - 2000000, p + Vector3<S>(S(50), S(0), S(0)), Vector3<S>(S(9), S(0), S(0))),
+        Status::OutOfOrder);
+    EXPECT_EQ(f.rse.fixNoiseScale(), before);
+    EXPECT_EQ(f.rse.fixVelocityNoiseScale(), beforeV);
+  }
 }
 
 // The same null space in calm air, below the wind bound: a confident attitude 0.3 rad off was

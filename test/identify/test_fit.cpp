@@ -471,7 +471,7 @@ TEST(IdentifyReplay, ReportsTheTiltErrorOverTheEstimatorsOwnSigma) {
   EXPECT_GT(r.tiltErrOverSigmaNearHover, 0.1);
   EXPECT_LT(r.tiltErrOverSigmaNearHover, 1.2);
   EXPECT_LT(r.beyond3SigmaFraction, 0.05);
-  EXPECT_NE(r.csv.find(",rse_tilt_sigma_deg\n"), std::string::npos);
+  EXPECT_NE(r.csv.find(",rse_tilt_sigma_deg,fix_noise_scale\n"), std::string::npos);
   EXPECT_NE(replayReport({r}, ReplayOptions{}, "x.json").find("over its own tilt sigma"), std::string::npos);
 }
 

@@ -118,6 +118,25 @@ template <typename Scalar> struct AidingParams {
   /// position stepped 1.0 and 2.1 m in one sample; the gated fixes drove the resilient
   /// estimate's health to Diverged and the detector paused 2.2-2.7 s. 0: off.
   Scalar fixJumpM{Scalar(0.3)};
+  /// The fixes' own noise is learned, and positionSigma and velocitySigma widened to it (a GNSS
+  /// noisier than configured, or one whose accuracy degrades in flight), from the fixes alone,
+  /// independent of the estimate: each pair of consecutive fixes up to 1 s apart gives
+  /// e = p - p0 - (v + v0) dt / 2, of mean square 3 (2 sigma_p^2 + (sigma_v dt)^2 / 2) for white
+  /// noise, and each three the velocities' second difference d = (v - v0) / dt - (v0 - v-) / dt-,
+  /// of mean square 3 sigma_v^2 (1/dt^2 + (1/dt + 1/dt-)^2 + 1/dt-^2) (plus the jerk's: a
+  /// manoeuvre between sparse fixes widens it, the conservative side). The exponentially weighted
+  /// mean of each over that value with the configured sigmas (weight fixNoiseWeight, at least
+  /// 1/(n + 2) over the first n; each sample's ratio capped at 25 times the mean; a jump held or
+  /// re-anchored by fixJumpM not counted), less 1 (3-4 times its spread for noise as configured), is the
+  /// square of the scale applied to the sigma, clamped to [1, maxFixNoiseScale]: never tighter than
+  /// configured. fixNoiseScale() and
+  /// fixVelocityNoiseScale() report them (MarsHealth::fixNoiseScale). Measured without it (x500,
+  /// 3 m/s of wind, sigmas 0.05 m and 0.05 m/s): fixes at 5 Hz with 0.7 m of noise turned the
+  /// resilient estimate 68 deg within 1 s and kept it Diverged, the detector paused, and an AR-DoS
+  /// went unalarmed and crashed 9 of 9 flights; at 10 Hz with 0.3 m/s of velocity noise 7 of 9
+  /// clean flights crashed. 1 = off.
+  Scalar maxFixNoiseScale{Scalar(20)};
+  Scalar fixNoiseWeight{Scalar(0.1)};  ///< the learned fix noise's averaging weight per pair of fixes
   /// The position source's latency (s): its fixes are stamped when measured and arrive this much
   /// later (PX4's EKF2_GPS_DELAY, 110 ms by default; motion capture 5-20 ms). An estimator with a
   /// delay line (the Delay template argument) runs its filter at a horizon this far behind the
@@ -131,6 +150,30 @@ template <typename Scalar> struct AidingParams {
   /// (MarsParams::resilient and MarsParams::standard).
   Scalar fixDelayS{Scalar(0)};
 };
+
+namespace detail {
+/// A learned noise scale (AidingParams::maxFixNoiseScale): the exponentially weighted mean of
+/// squared departures over their expectation with the configured sigma; the root of the mean
+/// less 1, clamped to [1, maxFixNoiseScale].
+template <typename Scalar> struct LearnedNoise {
+  Scalar mean{1};
+  int count{0};
+  Scalar scale{1};
+  void add(Scalar squared, Scalar expected, const AidingParams<Scalar>& a) {
+    using std::max;
+    using std::min;
+    using std::sqrt;
+    if (!(expected > Scalar(0))) return;
+    const Scalar ratio = min(squared / expected, Scalar(25) * max(mean, Scalar(1)));
+    if (!std::isfinite(ratio)) return;
+    if (count < 1000) ++count;
+    mean += max(a.fixNoiseWeight, Scalar(1) / Scalar(count + 2)) * (ratio - mean);
+    // widened only by what the mean shows beyond its own spread about 1 (sd 0.2-0.3 for noise as
+    // configured), so that a source as noisy as its sigmas keeps them
+    scale = sqrt(min(max(mean - Scalar(1), Scalar(1)), a.maxFixNoiseScale * a.maxFixNoiseScale));
+  }
+};
+}  // namespace detail
 
 /// Initial standard deviations for (re-)initialisation.
 template <typename Scalar> struct InitSigmas {
@@ -347,7 +390,7 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     headingJump_ = detail::HeadingJump<Scalar>{};
     headingJump_.jumps = jumps;
     headingMark_ = yawOf(x.q);
-    trackUs_ = heldUs_ = -1;
+    trackUs_ = heldUs_ = noiseUs_ = noisePrevUs_ = -1;
     trackRun_ = 0;
     return Status::Ok;
   }
@@ -436,11 +479,15 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     Eigen::Matrix<Scalar, 6, 1> z, sig;
     z.template head<3>() = p;
     z.template tail<3>() = v;
-    sig.template head<3>().setConstant(a.positionSigma);
-    sig.template tail<3>().setConstant(a.velocitySigma);
     if (!z.allFinite()) return Status::NonFinite;
+    // the sigmas as learned from the fixes before this one
+    const Scalar sp = a.positionSigma * posNoise_.scale, sv = a.velocitySigma * velNoise_.scale;
+    sig.template head<3>().setConstant(sp);
+    sig.template tail<3>().setConstant(sv);
+    FixVerdict j = FixVerdict::Continues;
+    if (a.fixJumpM > Scalar(0)) j = judgeFix(tUs, p, v, a, sp);
+    if (j != FixVerdict::Held) learnFixNoise(tUs, p, v, a, j == FixVerdict::Continues);
     if (a.fixJumpM > Scalar(0)) {
-      const FixVerdict j = judgeFix(tUs, p, v, a);
       if (j == FixVerdict::Held) {
         clock_.lastPosVelUs = tUs;
         if (info) heldInnovation(z, sig, *info);
@@ -451,8 +498,8 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
         // again one or two fixes later): half the jump bounds how far its new track is trusted
         using std::max;
         Eigen::Matrix<Scalar, 6, 1> sj;
-        sj.template head<3>().setConstant(max(a.positionSigma, Scalar(0.5) * jumpP_));
-        sj.template tail<3>().setConstant(max(a.velocitySigma, Scalar(0.5) * jumpV_));
+        sj.template head<3>().setConstant(max(sp, Scalar(0.5) * jumpP_));
+        sj.template tail<3>().setConstant(max(sv, Scalar(0.5) * jumpV_));
         const Status s = resetPositionVelocity(tUs, z, sj);
         fixJumps_ += s == Status::Reanchored;
         return s;
@@ -552,6 +599,11 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   Scalar averageNis() const { return nisAverage_; }
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
   std::uint32_t fixJumps() const { return fixJumps_; }
+  /// The scale positionSigma is fused with, learned from the fixes (AidingParams::maxFixNoiseScale):
+  /// 1 while they are no noisier than configured.
+  Scalar fixNoiseScale() const { return posNoise_.scale; }
+  /// The same for velocitySigma.
+  Scalar fixVelocityNoiseScale() const { return velNoise_.scale; }
   /// Headings that jumped out of their gate (AidingParams::headingJumpHoldUs).
   std::uint32_t headingJumps() const { return headingJump_.jumps; }
   /// Whether the compass is held as jumped now (fused with the jump taken off, or rejected).
@@ -610,13 +662,15 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// Whether the fix (tUs, p, v) continues the fix (t0, p0, v0) (AidingParams::fixJumpM); any fix
   /// does after none (t0 < 0) or more than 1 s later.
   /// e, if given, receives the position inconsistency (m).
+  /// Whether the fix (tUs, p, v) continues (t0, p0, v0) within the jump bound, sp the position
+  /// sigma in force; e, when given, receives |p - p0 - (v + v0) dt / 2|.
   static bool continuesFix(std::int64_t t0, const Vector3<Scalar>& p0, const Vector3<Scalar>& v0, std::int64_t tUs,
-                           const Vector3<Scalar>& p, const Vector3<Scalar>& v, const AidingParams<Scalar>& a,
+                           const Vector3<Scalar>& p, const Vector3<Scalar>& v, const AidingParams<Scalar>& a, Scalar sp,
                            Scalar* e = nullptr) {
     if (t0 < 0 || tUs <= t0 || tUs - t0 > 1000000) return true;
     using std::sqrt;
     const Scalar dt = Scalar(tUs - t0) * Scalar(1e-6);
-    const Scalar sp = a.positionSigma, sv = a.velocitySigma * dt;
+    const Scalar sv = a.velocitySigma * dt;
     const Scalar bound = a.fixJumpM + Scalar(6) * sqrt(Scalar(2) * sp * sp + Scalar(0.5) * sv * sv);
     const Scalar e2 = (p - p0 - Scalar(0.5) * (v + v0) * dt).squaredNorm();
     if (e) *e = sqrt(e2);
@@ -628,12 +682,12 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   /// continued each other): fixes noisier than their sigma look like a jump at every fix, and
   /// held one after another only 15 of 200 were fused (1 m of noise, positionSigma 0.05 m).
   FixVerdict judgeFix(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
-                      const AidingParams<Scalar>& a) {
+                      const AidingParams<Scalar>& a, Scalar sp) {
     FixVerdict verdict = FixVerdict::Continues;
     Scalar e = Scalar(0);
-    const bool continues = continuesFix(trackUs_, trackP_, trackV_, tUs, p, v, a, &e);
+    const bool continues = continuesFix(trackUs_, trackP_, trackV_, tUs, p, v, a, sp, &e);
     if (!continues && trackRun_ >= kEstablishedTrack) {
-      if (heldUs_ < 0 || !continuesFix(heldUs_, heldP_, heldV_, tUs, p, v, a)) {
+      if (heldUs_ < 0 || !continuesFix(heldUs_, heldP_, heldV_, tUs, p, v, a, sp)) {
         heldUs_ = tUs;
         heldP_ = p;
         heldV_ = v;
@@ -651,6 +705,35 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
     trackP_ = p;
     trackV_ = v;
     return verdict;
+  }
+  /// Learns the fixes' noise from this fix and the last ones counted (AidingParams::maxFixNoiseScale):
+  /// position from the pair's position step against its velocities, velocity from the second
+  /// difference of three velocities. A fix that re-anchored the track (counts false) starts the
+  /// next pairs without counting.
+  void learnFixNoise(std::int64_t tUs, const Vector3<Scalar>& p, const Vector3<Scalar>& v,
+                     const AidingParams<Scalar>& a, bool counts) {
+    const std::int64_t t0 = noiseUs_, tm = counts ? noisePrevUs_ : -1;
+    const Vector3<Scalar> p0 = noiseP_, v0 = noiseV_, vm = noisePrevV_;
+    noisePrevUs_ = counts ? t0 : -1;
+    noisePrevV_ = v0;
+    noiseUs_ = tUs;
+    noiseP_ = p;
+    noiseV_ = v;
+    const auto within = [](std::int64_t from, std::int64_t to) {
+      return from >= 0 && to > from && to - from <= 1000000;
+    };
+    if (!counts || !(a.maxFixNoiseScale > Scalar(1)) || !within(t0, tUs)) return;
+    const Scalar dt = Scalar(tUs - t0) * Scalar(1e-6);
+    const Scalar sp = a.positionSigma, sv = a.velocitySigma;
+    // e = p - p0 - (v + v0) dt / 2: E|e|^2 = 3 (2 sp^2 + (sv dt)^2 / 2)
+    posNoise_.add((p - p0 - Scalar(0.5) * (v + v0) * dt).squaredNorm(),
+                  Scalar(3) * (Scalar(2) * sp * sp + Scalar(0.5) * sv * sv * dt * dt), a);
+    if (!within(tm, t0)) return;
+    // d = (v - v0) / dt - (v0 - vm) / dtm: E|d|^2 = 3 sv^2 (1/dt^2 + (1/dt + 1/dtm)^2 + 1/dtm^2),
+    // plus the jerk's (a manoeuvre between sparse fixes widens it: conservative)
+    const Scalar i1 = Scalar(1) / dt, i0 = Scalar(1e6) / Scalar(t0 - tm);
+    velNoise_.add(((v - v0) * i1 - (v0 - vm) * i0).squaredNorm(),
+                  Scalar(3) * sv * sv * (i1 * i1 + (i1 + i0) * (i1 + i0) + i0 * i0), a);
   }
   /// The innovation of a held fix, reported gated (not fused).
   void heldInnovation(const Eigen::Matrix<Scalar, 6, 1>& z, const Eigen::Matrix<Scalar, 6, 1>& sig,
@@ -840,7 +923,13 @@ template <typename State, bool Compact = kCompactDefault> class AidedFilter {
   Vector3<Scalar> heldP_{Vector3<Scalar>::Zero()}, heldV_{Vector3<Scalar>::Zero()};
   Scalar jumpP_{0}, jumpV_{0};  ///< the held fix's position inconsistency and velocity step
   std::uint32_t fixJumps_{0};
-  std::uint32_t epoch_{0};  ///< initialisations so far (MeasurementChannel::epoch)
+  // the fixes' learned position noise (AidingParams::maxFixNoiseScale): a property of the sensor,
+  // kept through initialisations
+  std::int64_t noiseUs_{-1}, noisePrevUs_{-1};  ///< the last two fixes counted (-1: none)
+  Vector3<Scalar> noiseP_{Vector3<Scalar>::Zero()}, noiseV_{Vector3<Scalar>::Zero()};
+  Vector3<Scalar> noisePrevV_{Vector3<Scalar>::Zero()};
+  detail::LearnedNoise<Scalar> posNoise_{}, velNoise_{};  ///< positionSigma's and velocitySigma's scales
+  std::uint32_t epoch_{0};                                ///< initialisations so far (MeasurementChannel::epoch)
 };
 
 }  // namespace mars

@@ -210,6 +210,10 @@ template <typename Scalar, bool Compact = kCompactDefault, int Delay = 0> class 
   const State& horizonState() const { return filter_.state(); }
   /// Position/velocity resets at a jump of the fixes (AidingParams::fixJumpM) since construction.
   std::uint32_t fixJumps() const { return filter_.fixJumps(); }
+  /// The scale its fixes' position sigma is fused with, learned from them (AidingParams::maxFixNoiseScale).
+  Scalar fixNoiseScale() const { return filter_.fixNoiseScale(); }
+  /// The same for the velocity sigma.
+  Scalar fixVelocityNoiseScale() const { return filter_.fixVelocityNoiseScale(); }
   /// Compass headings that jumped out of their gate (AidingParams::headingJumpHoldUs) since construction.
   std::uint32_t headingJumps() const { return filter_.headingJumps(); }
   /// Whether the compass is held as jumped now (Debiased or rejected; AidingParams::headingJumpHoldUs).
